@@ -1,0 +1,80 @@
+//! `dasfa build`.
+
+use std::path::PathBuf;
+
+use clap::Args;
+use dasfa_core::assembly::{system_modes, Assembler};
+use dasfa_core::io::write_atomic;
+use dasfa_core::model::load_model;
+use dasfa_core::report::model_json;
+
+use crate::summary::print_summary;
+use crate::CliError;
+
+pub const LONG_ABOUT: &str = "\
+Assemble the hybrid-coordinate model described by MODEL (a model.toml) and
+write OUT/model.json: mass, stiffness and damping matrices with their DOF
+names, the paper's named coupling coefficients per appendage, component and
+system modes, effective masses and completeness. A readable summary is
+printed. Nothing is written when the run fails.
+
+Example:
+    dasfa build examples/dasfa2/model.toml -o out/dasfa2
+    dasfa build model.toml -o out/ --angle array_py=30 --quiet";
+
+#[derive(Args)]
+pub struct BuildArgs {
+    /// The model description (model.toml).
+    pub model: PathBuf,
+    /// Output directory (created if needed).
+    #[arg(short, long, default_value = "out")]
+    pub out: PathBuf,
+    /// Override a hinge angle: NAME=DEGREES (repeatable).
+    #[arg(long = "angle", value_name = "NAME=DEG")]
+    pub angles: Vec<String>,
+    /// Output formats, comma separated: json (model.json).
+    #[arg(long, default_value = "json", value_delimiter = ',')]
+    pub format: Vec<String>,
+    /// Print no summary.
+    #[arg(short, long)]
+    pub quiet: bool,
+}
+
+pub fn run(args: &BuildArgs) -> Result<(), CliError> {
+    let doc = load_model(&args.model)?;
+    let sc = &doc.spacecraft;
+    let mut angles = sc.default_angles();
+    for a in &args.angles {
+        let (name, deg) = a.split_once('=').ok_or_else(|| usage(format!("--angle `{a}`: expected NAME=DEGREES")))?;
+        let i = sc
+            .appendage_index(name.trim())
+            .ok_or_else(|| usage(format!("--angle `{a}`: no appendage named `{name}`")))?;
+        let d: f64 = deg
+            .trim()
+            .parse()
+            .map_err(|_| usage(format!("--angle `{a}`: `{deg}` is not a number of degrees")))?;
+        angles[i] = d.to_radians();
+    }
+    for f in &args.format {
+        if f != "json" {
+            return Err(usage(format!("--format `{f}`: expected json")));
+        }
+    }
+    let asm = Assembler::new(sc)?;
+    let model = asm.assemble_at(&angles)?;
+    let kinds: Vec<_> = sc.appendages.iter().map(|a| a.hinge.kind).collect();
+    let modes = system_modes(&model, &kinds)?;
+    let json = model_json(&asm, &model, &modes);
+    let text = serde_json::to_string_pretty(&json).map_err(|e| usage(e.to_string()))?;
+    let path = args.out.join("model.json");
+    write_atomic(&path, |w| w.write_all(text.as_bytes()))?;
+    if !args.quiet {
+        print_summary(&asm, &model, &modes);
+        println!("wrote {}", path.display());
+    }
+    Ok(())
+}
+
+fn usage(msg: String) -> CliError {
+    CliError(dasfa_core::Error::invalid("command line", msg))
+}

@@ -1,0 +1,76 @@
+//! `dasfa`: the command-line front end. Thin: argument parsing, calls into
+//! dasfa-core, and user-facing messages.
+//!
+//! Exit codes: 0 success; 1 the input was rejected or a computation failed
+//! (the message says which file, line and key); 2 bad command-line usage.
+
+mod build;
+mod summary;
+
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+
+const LONG_ABOUT: &str = "\
+dasfa turns the finite-element modal data of a spacecraft's parts (rigid core,
+flexible modules, hinged appendages) into the hybrid-coordinate dynamics model
+that attitude-control engineers design and simulate with.
+
+Example:
+    dasfa build examples/dasfa1/model.toml -o out/
+    python3 -c \"import json; m = json.load(open('out/model.json')); print(m['system_modes']['frequencies_hz'][:10])\"
+
+Exit codes: 0 success, 1 input rejected or computation failed, 2 usage error.
+Documentation: docs/user-guide.md, docs/model-toml.md, docs/modal-format.md.";
+
+#[derive(Parser)]
+#[command(name = "dasfa", version, about = "Hybrid-coordinate dynamics models of flexible spacecraft", long_about = LONG_ABOUT)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Assemble the system model described by a model.toml and write OUT/model.json.
+    #[command(long_about = build::LONG_ABOUT)]
+    Build(build::BuildArgs),
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Build(args) => build::run(&args),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("{:?}", miette::Report::new(e));
+            ExitCode::from(1)
+        }
+    }
+}
+
+/// A core error shown with its cause chain.
+#[derive(Debug)]
+pub struct CliError(pub dasfa_core::Error);
+
+impl std::fmt::Display for CliError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}", self.0)
+    }
+}
+
+impl std::error::Error for CliError {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        std::error::Error::source(&self.0)
+    }
+}
+
+impl miette::Diagnostic for CliError {}
+
+impl From<dasfa_core::Error> for CliError {
+    fn from(e: dasfa_core::Error) -> Self {
+        CliError(e)
+    }
+}

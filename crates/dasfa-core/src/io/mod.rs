@@ -1,0 +1,65 @@
+//! Readers and writers of external formats. Each parses into plain data
+//! ([`crate::modal::ModalData`]); no physics here.
+
+pub mod npy;
+pub mod open;
+
+use std::io::Write;
+use std::path::Path;
+
+use crate::error::{Error, Result};
+use crate::modal::ModalData;
+
+/// How to read a modal file: what model.toml's `modal = {...}` says.
+#[derive(Debug, Clone, Default)]
+pub struct ModalSource {
+    /// The results or open-format file.
+    pub path: std::path::PathBuf,
+    /// The bulk-data deck, for NASTRAN results (positions, masses, frames).
+    pub bdf: Option<std::path::PathBuf>,
+    /// NASTRAN subcase id; the first SOL 103 subcase when `None`.
+    pub subcase: Option<u32>,
+    /// Units of the file when it does not say (NASTRAN decks).
+    pub units: Option<crate::units::UnitSystem>,
+}
+
+/// Read modal data, choosing the reader by extension (case-insensitive):
+/// `.json` open format; NASTRAN `.f06`, `.pch`, `.op2` (with `bdf`).
+pub fn read_modal(src: &ModalSource) -> Result<ModalData> {
+    let ext = src
+        .path
+        .extension()
+        .map(|e| e.to_string_lossy().to_ascii_lowercase())
+        .unwrap_or_default();
+    match ext.as_str() {
+        "json" => open::read_open(&src.path),
+        "f06" | "pch" | "op2" => Err(Error::parse(
+            &src.path,
+            "file",
+            "NASTRAN results are not readable by this build yet; convert to the open modal format (docs/modal-format.md)",
+        )),
+        _ => Err(Error::parse(
+            &src.path,
+            "file name",
+            format!("unknown modal file extension `.{ext}`; expected .json (open format), .f06, .pch or .op2"),
+        )),
+    }
+}
+
+/// Write a file atomically: into a temporary file in the same directory,
+/// then renamed into place, so a failure never leaves half a file.
+pub fn write_atomic(path: &Path, f: impl FnOnce(&mut dyn Write) -> std::io::Result<()>) -> Result<()> {
+    let dir = match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
+        _ => std::path::PathBuf::from("."),
+    };
+    std::fs::create_dir_all(&dir).map_err(|e| Error::io(&dir, e))?;
+    let mut tmp = tempfile::NamedTempFile::new_in(&dir).map_err(|e| Error::io(&dir, e))?;
+    {
+        let mut w = std::io::BufWriter::new(tmp.as_file_mut());
+        f(&mut w).map_err(|e| Error::io(path, e))?;
+        w.flush().map_err(|e| Error::io(path, e))?;
+    }
+    tmp.persist(path).map_err(|e| Error::io(path, e.error))?;
+    Ok(())
+}

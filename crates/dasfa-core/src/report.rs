@@ -1,0 +1,184 @@
+//! model.json: the self-describing output of `dasfa build`
+//! (`docs/model-json.md` lists every key).
+#![allow(non_snake_case)]
+
+use nalgebra::{DMatrix, Matrix3, Vector3};
+use serde_json::{json, Map, Value};
+
+use crate::assembly::{Assembler, AppendageCoefficients, SystemModel, SystemModes};
+use crate::model::{HingeKind, Mount};
+
+/// The `schema` value of model.json.
+pub const SCHEMA: &str = "dasfa-model";
+/// The schema version written.
+pub const SCHEMA_VERSION: u32 = 1;
+
+/// A matrix as JSON rows.
+pub fn mat(m: &DMatrix<f64>) -> Value {
+    Value::Array(
+        (0..m.nrows())
+            .map(|i| Value::from((0..m.ncols()).map(|j| m[(i, j)]).collect::<Vec<_>>()))
+            .collect(),
+    )
+}
+
+fn m3(m: &Matrix3<f64>) -> Value {
+    json!([[m[(0, 0)], m[(0, 1)], m[(0, 2)]], [m[(1, 0)], m[(1, 1)], m[(1, 2)]], [m[(2, 0)], m[(2, 1)], m[(2, 2)]]])
+}
+
+fn v3(v: &Vector3<f64>) -> Value {
+    json!([v.x, v.y, v.z])
+}
+
+fn mx<R: nalgebra::Dim, C: nalgebra::Dim, S: nalgebra::storage::Storage<f64, R, C>>(m: &nalgebra::Matrix<f64, R, C, S>) -> Value {
+    Value::Array(
+        (0..m.nrows())
+            .map(|i| Value::from((0..m.ncols()).map(|j| m[(i, j)]).collect::<Vec<_>>()))
+            .collect(),
+    )
+}
+
+fn app_coeffs(c: &AppendageCoefficients, with_hinge: bool) -> Map<String, Value> {
+    let mut o = Map::new();
+    o.insert("F_tai".into(), mat(&c.F_tai));
+    o.insert("F_sai".into(), mat(&c.F_sai));
+    o.insert("R_sai".into(), mat(&c.R_sai));
+    o.insert("I_ai".into(), mat(&c.I_ai));
+    o.insert("F_ai".into(), mat(&c.F_ai));
+    o.insert("F_aib".into(), mat(&c.F_aib));
+    o.insert("F_fai".into(), mat(&c.F_fai));
+    o.insert("hinge_terms_in_M".into(), with_hinge.into());
+    o
+}
+
+/// Build the model.json document.
+pub fn model_json(asm: &Assembler, model: &SystemModel, modes: &SystemModes) -> Value {
+    let sc = &asm.spacecraft;
+    let sysc = &model.coefficients.system;
+    let mut system_coeffs = Map::new();
+    system_coeffs.insert("m_s".into(), mat(&sysc.m_s));
+    system_coeffs.insert("S_vw".into(), mat(&sysc.S_vw));
+    system_coeffs.insert("I_s".into(), mat(&sysc.I_s));
+    system_coeffs.insert("F_tb".into(), mat(&sysc.F_tb));
+    system_coeffs.insert("F_sb".into(), mat(&sysc.F_sb));
+    system_coeffs.insert("F_b".into(), mat(&sysc.F_b));
+
+    let mut components = Vec::new();
+    let comp = asm.completeness();
+    let mut ci = 0;
+    if let (Some(b), Some(inv)) = (&sc.body, &asm.body) {
+        let (_, c) = &comp[ci];
+        ci += 1;
+        components.push(json!({
+            "name": b.name,
+            "kind": "body",
+            "source": b.data.origin,
+            "reference_point": v3(&inv.reference_point),
+            "n_modes": inv.n_modes(),
+            "mode_ids": b.data.mode_ids,
+            "frequencies_hz": b.data.frequencies_hz,
+            "damping": b.damping,
+            "mass": inv.m,
+            "first_moment": v3(&inv.s),
+            "inertia": m3(&inv.J),
+            "L": mx(&inv.L),
+            "H": mx(&inv.H),
+            "invariants_from": inv.source,
+            "completeness": {"translation": c.translation, "rotation": c.rotation, "about": "interface_grid"},
+            "effective_mass_fraction": c.mode_fractions,
+            "selection": b.selection,
+            "notes": b.data.notes,
+        }));
+    }
+    let mut appendages = Vec::new();
+    for (i, a) in sc.appendages.iter().enumerate() {
+        let inv = &asm.appendages[i];
+        let (_, c) = &comp[ci + i];
+        components.push(json!({
+            "name": a.name,
+            "kind": "appendage",
+            "source": a.data.origin,
+            "reference_point": v3(&inv.reference_point),
+            "n_modes": inv.n_modes(),
+            "mode_ids": a.data.mode_ids,
+            "frequencies_hz": a.data.frequencies_hz,
+            "damping": a.damping,
+            "mass": inv.m,
+            "first_moment": v3(&inv.s),
+            "inertia": m3(&inv.J),
+            "L": mx(&inv.L),
+            "H": mx(&inv.H),
+            "invariants_from": inv.source,
+            "completeness": {"translation": c.translation, "rotation": c.rotation, "about": "clamp_grid"},
+            "effective_mass_fraction": c.mode_fractions,
+            "selection": a.selection,
+            "notes": a.data.notes,
+        }));
+        let p = &model.placements[i];
+        let mut coeffs = app_coeffs(&model.coefficients.appendages[i], a.hinge.kind != HingeKind::Fixed);
+        for (k, v) in &system_coeffs {
+            coeffs.insert(k.clone(), v.clone());
+        }
+        appendages.push(json!({
+            "name": a.name,
+            "mount": match a.mount {
+                Mount::Core(pt) => json!({"core": v3(&pt)}),
+                Mount::BodyGrid(g) => json!({"body_grid": g.0}),
+            },
+            "clamp_grid": a.clamp.0,
+            "hinge": {
+                "kind": a.hinge.kind,
+                "axis": v3(&a.hinge.axis),
+                "angle_rad": p.theta,
+                "angle_deg": p.theta.to_degrees(),
+                "stiffness": a.hinge.stiffness,
+                "damping": a.hinge.damping,
+                "dof": model.layout.hinge[i],
+            },
+            "R_BA": m3(&p.C),
+            "R_BA0": m3(&a.R_BA0),
+            "r": v3(&p.r),
+            "dofs": [model.layout.appendages[i].start, model.layout.appendages[i].end],
+            "coefficients": Value::Object(coeffs),
+        }));
+    }
+    let cm = &modes.constrained;
+    let mut angles = Map::new();
+    let mut angles_deg = Map::new();
+    for (a, th) in sc.appendages.iter().zip(&model.angles) {
+        angles.insert(a.name.clone(), (*th).into());
+        angles_deg.insert(a.name.clone(), th.to_degrees().into());
+    }
+    json!({
+        "schema": SCHEMA,
+        "schema_version": SCHEMA_VERSION,
+        "dasfa_version": crate::VERSION,
+        "name": model.name,
+        "units": {"length": "m", "mass": "kg", "time": "s", "angle": "rad"},
+        "hinge_rotation": model.hinge_rotation,
+        "reference_point": v3(&model.reference_point),
+        "total_mass": model.total_mass,
+        "center_of_mass": v3(&model.center_of_mass),
+        "n_dofs": model.layout.n,
+        "dof_names": model.dof_names,
+        "hinge_angles": Value::Object(angles),
+        "hinge_angles_deg": Value::Object(angles_deg),
+        "mass_matrix": mat(&model.mass_matrix),
+        "stiffness_matrix": mat(&model.stiffness_matrix),
+        "damping_matrix": mat(&model.damping_matrix),
+        "system_modes": {
+            "frequencies_hz": modes.frequencies_hz,
+            "n_rigid": modes.n_rigid,
+            "dofs": modes.dofs,
+            "shapes": mat(&modes.shapes),
+            "core_fixed": {
+                "frequencies_hz": cm.frequencies_hz,
+                "effective_mass": mat(&cm.effective_mass),
+                "effective_mass_fraction": mat(&cm.effective_mass_fraction),
+            },
+        },
+        "components": components,
+        "appendages": appendages,
+        "coefficients": Value::Object(system_coeffs),
+    })
+}
