@@ -23,6 +23,7 @@ pub mod error;
 pub mod frame;
 pub mod io;
 pub mod linalg;
+pub mod linear;
 pub mod modal;
 pub mod model;
 pub mod report;
