@@ -1,1 +1,5 @@
-//! End-to-end tests.
+//! End-to-end tests of dasfa: one test binary, one module per topic.
+
+mod assembly;
+mod hub_beam;
+mod model_toml;

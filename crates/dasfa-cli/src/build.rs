@@ -45,7 +45,9 @@ pub fn run(args: &BuildArgs) -> Result<(), CliError> {
     let sc = &doc.spacecraft;
     let mut angles = sc.default_angles();
     for a in &args.angles {
-        let (name, deg) = a.split_once('=').ok_or_else(|| usage(format!("--angle `{a}`: expected NAME=DEGREES")))?;
+        let (name, deg) = a
+            .split_once('=')
+            .ok_or_else(|| usage(format!("--angle `{a}`: expected NAME=DEGREES")))?;
         let i = sc
             .appendage_index(name.trim())
             .ok_or_else(|| usage(format!("--angle `{a}`: no appendage named `{name}`")))?;

@@ -54,7 +54,9 @@ pub fn euler_intrinsic(sequence: &str, angles: [f64; 3]) -> Result<Matrix3<f64>,
             "sequence `{sequence}`: consecutive axes must differ"
         ));
     }
-    Ok(elementary(axes[0], angles[0]) * elementary(axes[1], angles[1]) * elementary(axes[2], angles[2]))
+    Ok(elementary(axes[0], angles[0])
+        * elementary(axes[1], angles[1])
+        * elementary(axes[2], angles[2]))
 }
 
 /// `R_BA` from a quaternion `[w, x, y, z]` (normalised here; zero norm is an error).
@@ -64,9 +66,7 @@ pub fn quaternion_to_dcm(q: [f64; 4]) -> Result<Matrix3<f64>, String> {
         return Err("quaternion has zero or non-finite norm".into());
     }
     if (n - 1.0).abs() > 1e-6 {
-        return Err(format!(
-            "quaternion norm is {n:.9}, expected 1 (to 1e-6)"
-        ));
+        return Err(format!("quaternion norm is {n:.9}, expected 1 (to 1e-6)"));
     }
     let (w, x, y, z) = (q[0] / n, q[1] / n, q[2] / n, q[3] / n);
     Ok(Matrix3::new(
@@ -129,7 +129,12 @@ mod tests {
     fn quaternion_matches_axis_angle() {
         let a = 0.7f64;
         let h = Vector3::new(1.0, 2.0, -2.0).normalize();
-        let q = [(a / 2.0).cos(), h.x * (a / 2.0).sin(), h.y * (a / 2.0).sin(), h.z * (a / 2.0).sin()];
+        let q = [
+            (a / 2.0).cos(),
+            h.x * (a / 2.0).sin(),
+            h.y * (a / 2.0).sin(),
+            h.z * (a / 2.0).sin(),
+        ];
         let r1 = quaternion_to_dcm(q).unwrap();
         let r2 = rotation_about(&h, a);
         assert!((r1 - r2).abs().max() < 1e-15);

@@ -5,7 +5,9 @@
 //! handed to faer for factorisations and eigen-solutions.
 #![allow(non_snake_case)]
 
-use faer::linalg::triangular_solve::{solve_lower_triangular_in_place, solve_upper_triangular_in_place};
+use faer::linalg::triangular_solve::{
+    solve_lower_triangular_in_place, solve_upper_triangular_in_place,
+};
 use faer::{Mat, Par, Side};
 use nalgebra::DMatrix;
 
@@ -38,7 +40,11 @@ pub struct GeneralizedEigen {
 
 /// Solve `K x = lambda M x` for symmetric `K` and symmetric positive definite `M`
 /// (Cholesky `M = L L^T`, then the symmetric eigenproblem of `L^-1 K L^-T`).
-pub fn generalized_eigen(K: &DMatrix<f64>, M: &DMatrix<f64>, context: &str) -> Result<GeneralizedEigen> {
+pub fn generalized_eigen(
+    K: &DMatrix<f64>,
+    M: &DMatrix<f64>,
+    context: &str,
+) -> Result<GeneralizedEigen> {
     let n = M.nrows();
     if n == 0 {
         return Ok(GeneralizedEigen {
@@ -48,7 +54,10 @@ pub fn generalized_eigen(K: &DMatrix<f64>, M: &DMatrix<f64>, context: &str) -> R
     }
     let Mf = to_faer(M);
     let llt = Mf.llt(Side::Lower).map_err(|e| {
-        Error::numerical(context, format!("mass matrix is not positive definite ({e:?})"))
+        Error::numerical(
+            context,
+            format!("mass matrix is not positive definite ({e:?})"),
+        )
     })?;
     let L = llt.L();
     // A = L^-1 K L^-T
@@ -58,9 +67,9 @@ pub fn generalized_eigen(K: &DMatrix<f64>, M: &DMatrix<f64>, context: &str) -> R
     solve_lower_triangular_in_place(L, At.as_mut(), Par::Seq);
     // symmetrise round-off
     let A = Mat::from_fn(n, n, |i, j| 0.5 * (At[(i, j)] + At[(j, i)]));
-    let eig = A
-        .self_adjoint_eigen(Side::Lower)
-        .map_err(|e| Error::numerical(context, format!("eigen-solution did not converge ({e:?})")))?;
+    let eig = A.self_adjoint_eigen(Side::Lower).map_err(|e| {
+        Error::numerical(context, format!("eigen-solution did not converge ({e:?})"))
+    })?;
     let mut X = eig.U().to_owned();
     // x = L^-T v
     solve_upper_triangular_in_place(L.transpose(), X.as_mut(), Par::Seq);

@@ -5,7 +5,7 @@
 use nalgebra::{DMatrix, Matrix3, Vector3};
 use serde_json::{json, Map, Value};
 
-use crate::assembly::{Assembler, AppendageCoefficients, SystemModel, SystemModes};
+use crate::assembly::{AppendageCoefficients, Assembler, SystemModel, SystemModes};
 use crate::model::{HingeKind, Mount};
 
 /// The `schema` value of model.json.
@@ -23,14 +23,20 @@ pub fn mat(m: &DMatrix<f64>) -> Value {
 }
 
 fn m3(m: &Matrix3<f64>) -> Value {
-    json!([[m[(0, 0)], m[(0, 1)], m[(0, 2)]], [m[(1, 0)], m[(1, 1)], m[(1, 2)]], [m[(2, 0)], m[(2, 1)], m[(2, 2)]]])
+    json!([
+        [m[(0, 0)], m[(0, 1)], m[(0, 2)]],
+        [m[(1, 0)], m[(1, 1)], m[(1, 2)]],
+        [m[(2, 0)], m[(2, 1)], m[(2, 2)]]
+    ])
 }
 
 fn v3(v: &Vector3<f64>) -> Value {
     json!([v.x, v.y, v.z])
 }
 
-fn mx<R: nalgebra::Dim, C: nalgebra::Dim, S: nalgebra::storage::Storage<f64, R, C>>(m: &nalgebra::Matrix<f64, R, C, S>) -> Value {
+fn mx<R: nalgebra::Dim, C: nalgebra::Dim, S: nalgebra::storage::Storage<f64, R, C>>(
+    m: &nalgebra::Matrix<f64, R, C, S>,
+) -> Value {
     Value::Array(
         (0..m.nrows())
             .map(|i| Value::from((0..m.ncols()).map(|j| m[(i, j)]).collect::<Vec<_>>()))
@@ -115,7 +121,10 @@ pub fn model_json(asm: &Assembler, model: &SystemModel, modes: &SystemModes) -> 
             "notes": a.data.notes,
         }));
         let p = &model.placements[i];
-        let mut coeffs = app_coeffs(&model.coefficients.appendages[i], a.hinge.kind != HingeKind::Fixed);
+        let mut coeffs = app_coeffs(
+            &model.coefficients.appendages[i],
+            a.hinge.kind != HingeKind::Fixed,
+        );
         for (k, v) in &system_coeffs {
             coeffs.insert(k.clone(), v.clone());
         }

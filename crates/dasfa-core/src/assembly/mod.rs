@@ -15,7 +15,9 @@
 mod coefficients;
 mod modes;
 
-pub use coefficients::{paper_coefficients, AppendageCoefficients, Coefficients, SystemCoefficients};
+pub use coefficients::{
+    paper_coefficients, AppendageCoefficients, Coefficients, SystemCoefficients,
+};
 pub use modes::{system_modes, ConstrainedModes, SystemModes};
 
 use std::ops::Range;
@@ -122,10 +124,12 @@ impl Assembler {
             Some(b) => {
                 b.data.validate()?;
                 let inv = b.data.invariants(&Vector3::zeros())?;
-                let ji = b
-                    .data
-                    .node_index(b.interface)
-                    .ok_or_else(|| Error::invalid(&b.name, format!("interface grid {} not in the body model", b.interface)))?;
+                let ji = b.data.node_index(b.interface).ok_or_else(|| {
+                    Error::invalid(
+                        &b.name,
+                        format!("interface grid {} not in the body model", b.interface),
+                    )
+                })?;
                 let at_if = inv_about_clamp(&b.data, &inv, ji)?;
                 (Some(inv), Some(at_if))
             }
@@ -136,10 +140,9 @@ impl Assembler {
         let mut hinge_points = Vec::new();
         for a in &sc.appendages {
             a.data.validate()?;
-            let jc = a
-                .data
-                .node_index(a.clamp)
-                .ok_or_else(|| Error::invalid(&a.name, format!("clamp grid {} not in its model", a.clamp)))?;
+            let jc = a.data.node_index(a.clamp).ok_or_else(|| {
+                Error::invalid(&a.name, format!("clamp grid {} not in its model", a.clamp))
+            })?;
             let p = a.data.positions[jc];
             let inv = a.data.invariants(&p)?;
             appendages.push(inv);
@@ -149,14 +152,15 @@ impl Assembler {
                     hinge_points.push(pt);
                 }
                 Mount::BodyGrid(g) => {
-                    let b = sc
-                        .body
-                        .as_ref()
-                        .ok_or_else(|| Error::invalid(&a.name, "attached to a body grid but the spacecraft has no body"))?;
-                    let j = b
-                        .data
-                        .node_index(g)
-                        .ok_or_else(|| Error::invalid(&a.name, format!("body grid {g} not in the body model")))?;
+                    let b = sc.body.as_ref().ok_or_else(|| {
+                        Error::invalid(
+                            &a.name,
+                            "attached to a body grid but the spacecraft has no body",
+                        )
+                    })?;
+                    let j = b.data.node_index(g).ok_or_else(|| {
+                        Error::invalid(&a.name, format!("body grid {g} not in the body model"))
+                    })?;
                     let shapes = b
                         .data
                         .shapes
@@ -201,7 +205,10 @@ impl Assembler {
         let sc = &self.spacecraft;
         let na = sc.appendages.len();
         if angles.len() != na {
-            return Err(Error::invalid(&sc.name, format!("{} hinge angles for {na} appendages", angles.len())));
+            return Err(Error::invalid(
+                &sc.name,
+                format!("{} hinge angles for {na} appendages", angles.len()),
+            ));
         }
         let nb = self.body.as_ref().map_or(0, |b| b.n_modes());
         // Extended layout: a hinge column for every appendage (fixed ones are
@@ -243,7 +250,8 @@ impl Assembler {
             let d = core.center_of_mass - O;
             let mut m = core.mass;
             let mut s = core.mass * d;
-            let mut J = core.inertia + core.mass * (d.dot(&d) * Matrix3::identity() - d * d.transpose());
+            let mut J =
+                core.inertia + core.mass * (d.dot(&d) * Matrix3::identity() - d * d.transpose());
             if let Some(b) = &self.body {
                 let bo = b.about(&O);
                 m += bo.m;
@@ -251,13 +259,16 @@ impl Assembler {
                 J += bo.J;
                 M.view_mut((0, ext_body.start), (3, nb)).copy_from(&bo.L);
                 M.view_mut((3, ext_body.start), (3, nb)).copy_from(&bo.H);
-                M.view_mut((ext_body.start, 0), (nb, 3)).copy_from(&bo.L.transpose());
-                M.view_mut((ext_body.start, 3), (nb, 3)).copy_from(&bo.H.transpose());
+                M.view_mut((ext_body.start, 0), (nb, 3))
+                    .copy_from(&bo.L.transpose());
+                M.view_mut((ext_body.start, 3), (nb, 3))
+                    .copy_from(&bo.H.transpose());
                 for k in 0..nb {
                     M[(ext_body.start + k, ext_body.start + k)] = 1.0;
                 }
             }
-            M.view_mut((0, 0), (3, 3)).copy_from(&(m * Matrix3::identity()));
+            M.view_mut((0, 0), (3, 3))
+                .copy_from(&(m * Matrix3::identity()));
             M.view_mut((0, 3), (3, 3)).copy_from(&(-skew(&s)));
             M.view_mut((3, 0), (3, 3)).copy_from(&skew(&s));
             M.view_mut((3, 3), (3, 3)).copy_from(&J);
@@ -403,7 +414,11 @@ fn mode_id(ids: &[u32], k: usize) -> u32 {
 
 /// Invariants of a component about its clamp node `j` (for completeness):
 /// the same numbers as `inv` moved to the node, with `m_free`, `J_free` kept.
-fn inv_about_clamp(data: &crate::modal::ModalData, inv: &Invariants, j: usize) -> Result<Invariants> {
+fn inv_about_clamp(
+    data: &crate::modal::ModalData,
+    inv: &Invariants,
+    j: usize,
+) -> Result<Invariants> {
     // Recompute from the data: m_free / J_free must be about the clamp.
     let p = data.positions[j];
     let mut out = data.invariants(&p)?;
@@ -421,7 +436,8 @@ fn inv_about_clamp(data: &crate::modal::ModalData, inv: &Invariants, j: usize) -
 pub fn component_mass_matrix(inv: &Invariants) -> DMatrix<f64> {
     let n = inv.n_modes();
     let mut M = DMatrix::zeros(6 + n, 6 + n);
-    M.view_mut((0, 0), (3, 3)).copy_from(&(inv.m * Matrix3::identity()));
+    M.view_mut((0, 0), (3, 3))
+        .copy_from(&(inv.m * Matrix3::identity()));
     M.view_mut((0, 3), (3, 3)).copy_from(&(-skew(&inv.s)));
     M.view_mut((3, 0), (3, 3)).copy_from(&skew(&inv.s));
     M.view_mut((3, 3), (3, 3)).copy_from(&inv.J);

@@ -51,7 +51,9 @@ pub fn system_modes(model: &SystemModel, hinge_kinds: &[HingeKind]) -> Result<Sy
         }
     }
     let dofs: Vec<usize> = (0..n).filter(|d| !held[*d]).collect();
-    let sub = |A: &DMatrix<f64>, r: &[usize], c: &[usize]| DMatrix::from_fn(r.len(), c.len(), |i, j| A[(r[i], c[j])]);
+    let sub = |A: &DMatrix<f64>, r: &[usize], c: &[usize]| {
+        DMatrix::from_fn(r.len(), c.len(), |i, j| A[(r[i], c[j])])
+    };
     let M = sub(&model.mass_matrix, &dofs, &dofs);
     let K = sub(&model.stiffness_matrix, &dofs, &dofs);
     let e = generalized_eigen(&K, &M, "system modes")?;

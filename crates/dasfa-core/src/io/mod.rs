@@ -48,7 +48,10 @@ pub fn read_modal(src: &ModalSource) -> Result<ModalData> {
 
 /// Write a file atomically: into a temporary file in the same directory,
 /// then renamed into place, so a failure never leaves half a file.
-pub fn write_atomic(path: &Path, f: impl FnOnce(&mut dyn Write) -> std::io::Result<()>) -> Result<()> {
+pub fn write_atomic(
+    path: &Path,
+    f: impl FnOnce(&mut dyn Write) -> std::io::Result<()>,
+) -> Result<()> {
     let dir = match path.parent() {
         Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
         _ => std::path::PathBuf::from("."),

@@ -4,7 +4,6 @@
 //! Supported element types: little- and big-endian `f8`, `f4`, `i4`, `i8`,
 //! `u4`, `u8`; C or Fortran order (Fortran order is transposed to C order).
 
-
 use std::path::Path;
 
 use crate::error::{Error, Result};
@@ -28,7 +27,10 @@ pub fn read_npy(path: &Path) -> Result<NpyArray> {
 pub fn parse_npy(bytes: &[u8], path: &Path) -> Result<NpyArray> {
     let err = |at: usize, m: String| Error::parse(path, format!("byte {at}"), m);
     if bytes.len() < 10 || &bytes[..6] != b"\x93NUMPY" {
-        return Err(err(0, "not a .npy file (missing the \\x93NUMPY magic)".into()));
+        return Err(err(
+            0,
+            "not a .npy file (missing the \\x93NUMPY magic)".into(),
+        ));
     }
     let major = bytes[6];
     let (hlen, hstart) = match major {
@@ -136,7 +138,10 @@ pub fn parse_npy(bytes: &[u8], path: &Path) -> Result<NpyArray> {
 fn dict_value<'a>(header: &'a str, key: &str) -> Option<&'a str> {
     let pat1 = format!("'{key}':");
     let pat2 = format!("\"{key}\":");
-    let i = header.find(&pat1).map(|i| i + pat1.len()).or_else(|| header.find(&pat2).map(|i| i + pat2.len()))?;
+    let i = header
+        .find(&pat1)
+        .map(|i| i + pat1.len())
+        .or_else(|| header.find(&pat2).map(|i| i + pat2.len()))?;
     let rest = header[i..].trim_start();
     if rest.starts_with('(') {
         let end = rest.find(')')?;
@@ -178,7 +183,11 @@ pub fn write_npy(path: &Path, shape: &[usize], data: &[f64]) -> Result<()> {
         1 => format!("({},)", shape[0]),
         _ => format!(
             "({})",
-            shape.iter().map(|s| s.to_string()).collect::<Vec<_>>().join(", ")
+            shape
+                .iter()
+                .map(|s| s.to_string())
+                .collect::<Vec<_>>()
+                .join(", ")
         ),
     };
     let mut header = format!("{{'descr': '<f8', 'fortran_order': False, 'shape': {shape_s}, }}");

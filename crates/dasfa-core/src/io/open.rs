@@ -142,7 +142,10 @@ impl Ctx<'_> {
     fn shaped(&self, key: &str, v: &Value, expect: &[Option<usize>]) -> Result<Arr> {
         let a = self.array(key, v)?;
         let ok = a.shape.len() == expect.len()
-            && a.shape.iter().zip(expect).all(|(s, e)| e.is_none_or(|e| *s == e));
+            && a.shape
+                .iter()
+                .zip(expect)
+                .all(|(s, e)| e.is_none_or(|e| *s == e));
         if !ok {
             let want: Vec<String> = expect
                 .iter()
@@ -207,14 +210,23 @@ pub fn read_open(path: &Path) -> Result<ModalData> {
     if doc.version != FORMAT_VERSION {
         return Err(ctx.err(
             "version",
-            format!("is {}, this dasfa reads version {FORMAT_VERSION}", doc.version),
+            format!(
+                "is {}, this dasfa reads version {FORMAT_VERSION}",
+                doc.version
+            ),
         ));
     }
     let units = match &doc.units {
         None => UnitSystem::SI,
         Some(u) => UnitSystem {
-            length: u.length.parse().map_err(|m: String| ctx.err("units.length", m))?,
-            mass: u.mass.parse().map_err(|m: String| ctx.err("units.mass", m))?,
+            length: u
+                .length
+                .parse()
+                .map_err(|m: String| ctx.err("units.length", m))?,
+            mass: u
+                .mass
+                .parse()
+                .map_err(|m: String| ctx.err("units.mass", m))?,
             wtmass: 1.0,
         },
     };
@@ -242,7 +254,10 @@ pub fn read_open(path: &Path) -> Result<ModalData> {
                 if *x >= 0.0 && x.fract() == 0.0 && *x <= u32::MAX as f64 {
                     Ok(GridId(*x as u32))
                 } else {
-                    Err(ctx.err("nodes.ids", format!("entry {i} is {x}, expected a non-negative integer")))
+                    Err(ctx.err(
+                        "nodes.ids",
+                        format!("entry {i} is {x}, expected a non-negative integer"),
+                    ))
                 }
             })
             .collect::<Result<_>>()?;
@@ -314,7 +329,10 @@ pub fn read_open(path: &Path) -> Result<ModalData> {
     }
     for (i, c) in doc.clamped.iter().enumerate() {
         if !idx.contains_key(&GridId(*c)) {
-            return Err(ctx.err(&format!("clamped[{i}]"), format!("node {c} is not in `nodes.ids`")));
+            return Err(ctx.err(
+                &format!("clamped[{i}]"),
+                format!("node {c} is not in `nodes.ids`"),
+            ));
         }
     }
     data.clamped = doc.clamped.iter().map(|c| GridId(*c)).collect();
@@ -355,7 +373,9 @@ pub fn read_open(path: &Path) -> Result<ModalData> {
     if let Some(g) = &doc.modes.generalized_mass {
         let gm = ctx.shaped("modes.generalized_mass", g, &[Some(n)])?.data;
         data.renormalize(&gm)?;
-        data.notes.push("mode shapes renormalised to unit modal mass with `modes.generalized_mass`".into());
+        data.notes.push(
+            "mode shapes renormalised to unit modal mass with `modes.generalized_mass`".into(),
+        );
     }
     data.validate().map_err(|e| match e {
         Error::InvalidData { message, .. } => Error::parse(path, "content", message),
@@ -388,10 +408,17 @@ pub fn write_open(data: &ModalData, path: &Path, npy_arrays: bool) -> Result<()>
     doc.insert("format".into(), FORMAT_NAME.into());
     doc.insert("version".into(), FORMAT_VERSION.into());
     doc.insert("name".into(), data.name.clone().into());
-    doc.insert("units".into(), serde_json::json!({"length": "m", "mass": "kg"}));
+    doc.insert(
+        "units".into(),
+        serde_json::json!({"length": "m", "mass": "kg"}),
+    );
     if nn > 0 {
         let ids: Vec<f64> = data.node_ids.iter().map(|g| g.0 as f64).collect();
-        let pos: Vec<f64> = data.positions.iter().flat_map(|p| [p.x, p.y, p.z]).collect();
+        let pos: Vec<f64> = data
+            .positions
+            .iter()
+            .flat_map(|p| [p.x, p.y, p.z])
+            .collect();
         doc.insert(
             "nodes".into(),
             serde_json::json!({
@@ -409,7 +436,10 @@ pub fn write_open(data: &ModalData, path: &Path, npy_arrays: bool) -> Result<()>
                 .iter()
                 .flat_map(|J| (0..9).map(move |i| J[(i / 3, i % 3)]))
                 .collect();
-            o.insert("rotary_inertia".into(), put("rotary_inertia", &[nn, 3, 3], vals)?);
+            o.insert(
+                "rotary_inertia".into(),
+                put("rotary_inertia", &[nn, 3, 3], vals)?,
+            );
         }
         doc.insert("masses".into(), Value::Object(o));
     }
@@ -426,7 +456,10 @@ pub fn write_open(data: &ModalData, path: &Path, npy_arrays: bool) -> Result<()>
         modes.insert("damping".into(), z.clone().into());
     }
     if let Some(s) = &data.shapes {
-        modes.insert("shapes".into(), put("shapes", &[n, nn, 6], s.as_slice().to_vec())?);
+        modes.insert(
+            "shapes".into(),
+            put("shapes", &[n, nn, 6], s.as_slice().to_vec())?,
+        );
     }
     doc.insert("modes".into(), Value::Object(modes));
     if let Some(r) = &data.rigid_mass {
@@ -443,7 +476,8 @@ pub fn write_open(data: &ModalData, path: &Path, npy_arrays: bool) -> Result<()>
             serde_json::json!({"reference_point": p.reference_point.as_slice(), "factors": nest(&vals, &[6, n])}),
         );
     }
-    let text = serde_json::to_string_pretty(&Value::Object(doc)).map_err(|e| Error::invalid(&data.name, e.to_string()))?;
+    let text = serde_json::to_string_pretty(&Value::Object(doc))
+        .map_err(|e| Error::invalid(&data.name, e.to_string()))?;
     super::write_atomic(path, |w| std::io::Write::write_all(w, text.as_bytes()))
 }
 

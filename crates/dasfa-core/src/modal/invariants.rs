@@ -86,7 +86,11 @@ impl Invariants {
         let mut mode_fractions = Vec::with_capacity(n);
         let mut translation = [0.0; 3];
         let mut rotation = [0.0; 3];
-        let jd = [self.J_free[(0, 0)], self.J_free[(1, 1)], self.J_free[(2, 2)]];
+        let jd = [
+            self.J_free[(0, 0)],
+            self.J_free[(1, 1)],
+            self.J_free[(2, 2)],
+        ];
         for k in 0..n {
             let mut f = [0.0; 6];
             for a in 0..3 {
@@ -115,7 +119,12 @@ fn frac(x: f64, full: f64) -> f64 {
 
 /// `J` about a new point from `J` about an old one, given the first moments
 /// `s_old`, `s_new` about the old and new points (mass `m`).
-fn shift_inertia(J_old: &Matrix3<f64>, m: f64, s_old: &Vector3<f64>, s_new: &Vector3<f64>) -> Matrix3<f64> {
+fn shift_inertia(
+    J_old: &Matrix3<f64>,
+    m: f64,
+    s_old: &Vector3<f64>,
+    s_new: &Vector3<f64>,
+) -> Matrix3<f64> {
     if m <= 0.0 {
         return *J_old;
     }
@@ -205,7 +214,10 @@ impl ModalData {
 
     /// Invariants from the rigid mass matrix and the participation factors
     /// (consistent mass: no nodal masses needed), shifted to `reference_point`.
-    pub fn invariants_from_participation(&self, reference_point: &Vector3<f64>) -> Result<Invariants> {
+    pub fn invariants_from_participation(
+        &self,
+        reference_point: &Vector3<f64>,
+    ) -> Result<Invariants> {
         let (Some(rm), Some(pf)) = (&self.rigid_mass, &self.participation) else {
             return Err(Error::invalid(
                 self.name.clone(),
@@ -253,7 +265,8 @@ impl ModalData {
                     let rho = self.positions[j] - reference_point;
                     let mj = masses[j];
                     out.m_free -= mj;
-                    out.J_free -= mj * (rho.dot(&rho) * Matrix3::identity() - rho * rho.transpose());
+                    out.J_free -=
+                        mj * (rho.dot(&rho) * Matrix3::identity() - rho * rho.transpose());
                     if let Some(ri) = &self.rotary_inertia {
                         out.J_free -= ri[j];
                     }

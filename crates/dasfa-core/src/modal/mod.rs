@@ -17,7 +17,7 @@ pub use invariants::{Completeness, InvariantSource, Invariants};
 
 use std::collections::HashMap;
 
-use nalgebra::{Matrix3, Matrix6, OMatrix, Vector3, Dyn, U6};
+use nalgebra::{Dyn, Matrix3, Matrix6, OMatrix, Vector3, U6};
 
 use crate::error::{Error, Result};
 use crate::units::UnitSystem;
@@ -26,7 +26,9 @@ use crate::units::UnitSystem;
 pub type Matrix6xX = OMatrix<f64, U6, Dyn>;
 
 /// A grid (node) id as written in the source file; never a matrix row index.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize, serde::Deserialize)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize, serde::Deserialize,
+)]
 #[serde(transparent)]
 pub struct GridId(pub u32);
 

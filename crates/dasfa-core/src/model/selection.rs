@@ -61,7 +61,11 @@ impl ModeCriterion {
 /// Choose modes of `data` by `crit`; `reference` is the clamp point that
 /// completeness is measured about. Returns the kept 0-based indices (ascending)
 /// or a message saying why the criterion cannot be met.
-pub fn select_modes(data: &ModalData, crit: &ModeCriterion, reference: &Vector3<f64>) -> Result<Vec<usize>, String> {
+pub fn select_modes(
+    data: &ModalData,
+    crit: &ModeCriterion,
+    reference: &Vector3<f64>,
+) -> Result<Vec<usize>, String> {
     let n = data.n_modes();
     if crit.is_all() {
         return Ok((0..n).collect());
@@ -89,10 +93,13 @@ pub fn select_modes(data: &ModalData, crit: &ModeCriterion, reference: &Vector3<
     }
     if let Some(list) = &crit.list {
         for id in list {
-            let k = ids
-                .iter()
-                .position(|x| x == id)
-                .ok_or_else(|| format!("mode {id} is not among the component's modes (ids {}..{})", ids.first().unwrap_or(&0), ids.last().unwrap_or(&0)))?;
+            let k = ids.iter().position(|x| x == id).ok_or_else(|| {
+                format!(
+                    "mode {id} is not among the component's modes (ids {}..{})",
+                    ids.first().unwrap_or(&0),
+                    ids.last().unwrap_or(&0)
+                )
+            })?;
             keep[k] = true;
         }
     }
@@ -103,15 +110,24 @@ pub fn select_modes(data: &ModalData, crit: &ModeCriterion, reference: &Vector3<
         keep.iter_mut().take(c).for_each(|x| *x = true);
     }
     if let Some((tt, tr)) = crit.completeness {
-        let inv = data
-            .invariants(reference)
-            .map_err(|e| e.to_string())?;
+        let inv = data.invariants(reference).map_err(|e| e.to_string())?;
         let comp = inv.completeness();
-        let names = ["x translation", "y translation", "z translation", "x rotation", "y rotation", "z rotation"];
+        let names = [
+            "x translation",
+            "y translation",
+            "z translation",
+            "x rotation",
+            "y rotation",
+            "z rotation",
+        ];
         for axis in 0..6 {
             let target = if axis < 3 { tt } else { tr };
             let total: f64 = comp.mode_fractions.iter().map(|f| f[axis]).sum();
-            let full_ref = if axis < 3 { inv.m_free } else { inv.J_free[(axis - 3, axis - 3)] };
+            let full_ref = if axis < 3 {
+                inv.m_free
+            } else {
+                inv.J_free[(axis - 3, axis - 3)]
+            };
             if full_ref <= 0.0 {
                 continue; // no mass / inertia on this axis: nothing to represent
             }
@@ -122,8 +138,13 @@ pub fn select_modes(data: &ModalData, crit: &ModeCriterion, reference: &Vector3<
                 ));
             }
             let mut order: Vec<usize> = (0..n).collect();
-            order.sort_by(|&a, &b| comp.mode_fractions[b][axis].total_cmp(&comp.mode_fractions[a][axis]));
-            let mut acc: f64 = (0..n).filter(|&k| keep[k]).map(|k| comp.mode_fractions[k][axis]).sum();
+            order.sort_by(|&a, &b| {
+                comp.mode_fractions[b][axis].total_cmp(&comp.mode_fractions[a][axis])
+            });
+            let mut acc: f64 = (0..n)
+                .filter(|&k| keep[k])
+                .map(|k| comp.mode_fractions[k][axis])
+                .sum();
             for k in order {
                 if acc + 1e-12 >= target {
                     break;

@@ -224,7 +224,13 @@ pub fn parse_model(text: &str, path: &Path) -> Result<ModelDocument> {
     let doc: Doc = toml::from_str(text).map_err(|e| {
         let line = e
             .span()
-            .map(|s| text[..s.start.min(text.len())].bytes().filter(|b| *b == b'\n').count() + 1)
+            .map(|s| {
+                text[..s.start.min(text.len())]
+                    .bytes()
+                    .filter(|b| *b == b'\n')
+                    .count()
+                    + 1
+            })
             .unwrap_or(0);
         Error::Model {
             path: path.to_path_buf(),
@@ -250,14 +256,28 @@ pub fn parse_model(text: &str, path: &Path) -> Result<ModelDocument> {
     let core_sec = doc.core.get_ref();
     let mass = *core_sec.mass.get_ref();
     if !(mass.is_finite() && mass > 0.0) {
-        return Err(ctx.err("core.mass", &core_sec.mass.span(), format!("is {mass}, expected a finite mass > 0")));
+        return Err(ctx.err(
+            "core.mass",
+            &core_sec.mass.span(),
+            format!("is {mass}, expected a finite mass > 0"),
+        ));
     }
-    let c = core_sec.center_of_mass.as_ref().map(|s| *s.get_ref()).unwrap_or([0.0; 3]);
+    let c = core_sec
+        .center_of_mass
+        .as_ref()
+        .map(|s| *s.get_ref())
+        .unwrap_or([0.0; 3]);
     if let Some(s) = &core_sec.center_of_mass {
         finite(&ctx, "core.center_of_mass", &s.span(), &c)?;
     }
     let I = mat3(core_sec.inertia.get_ref());
-    check_inertia(&I, false).map_err(|m| ctx.err("core.inertia", &core_sec.inertia.span(), format!("the inertia {m}")))?;
+    check_inertia(&I, false).map_err(|m| {
+        ctx.err(
+            "core.inertia",
+            &core_sec.inertia.span(),
+            format!("the inertia {m}"),
+        )
+    })?;
     let core = RigidCore {
         mass: mass * fm,
         center_of_mass: Vector3::from(c) * fl,
@@ -273,7 +293,9 @@ pub fn parse_model(text: &str, path: &Path) -> Result<ModelDocument> {
             toml::Value::Array(a) if a.len() == 3 => {
                 let mut p = [0.0; 3];
                 for (i, x) in a.iter().enumerate() {
-                    p[i] = num(x).ok_or_else(|| ctx.err("model.reference", &s.span(), "expected three numbers"))?;
+                    p[i] = num(x).ok_or_else(|| {
+                        ctx.err("model.reference", &s.span(), "expected three numbers")
+                    })?;
                 }
                 Reference::Point(Vector3::from(p) * fl)
             }
@@ -301,10 +323,23 @@ pub fn parse_model(text: &str, path: &Path) -> Result<ModelDocument> {
                     format!("grid {interface} is not in the body model {}", data.origin),
                 ));
             };
-            check_clamped(&ctx, &data, ji, "body.interface_grid", &b.interface_grid.span())?;
+            check_clamped(
+                &ctx,
+                &data,
+                ji,
+                "body.interface_grid",
+                &b.interface_grid.span(),
+            )?;
             let crit = criterion(&ctx, "body.modes", b.modes.as_ref())?;
             let reference_pt = data.positions[ji];
-            let (data, selection) = apply_selection(&ctx, "body.modes", b.modes.as_ref(), data, &crit, &reference_pt)?;
+            let (data, selection) = apply_selection(
+                &ctx,
+                "body.modes",
+                b.modes.as_ref(),
+                data,
+                &crit,
+                &reference_pt,
+            )?;
             let damping = damping_of(&ctx, "body.damping", b.damping.as_ref(), &data)?;
             Some(FlexBody {
                 name: b.name.clone().unwrap_or_else(|| "body".into()),
@@ -322,23 +357,43 @@ pub fn parse_model(text: &str, path: &Path) -> Result<ModelDocument> {
         let a = asp.get_ref();
         let key = |k: &str| format!("appendage[{i}].{k}");
         let name = a.name.get_ref().clone();
-        if name.is_empty() || !name.chars().all(|c| c.is_alphanumeric() || c == '_' || c == '-') {
-            return Err(ctx.err(key("name"), &a.name.span(), format!("`{name}`: use letters, digits, `_` or `-`")));
+        if name.is_empty()
+            || !name
+                .chars()
+                .all(|c| c.is_alphanumeric() || c == '_' || c == '-')
+        {
+            return Err(ctx.err(
+                key("name"),
+                &a.name.span(),
+                format!("`{name}`: use letters, digits, `_` or `-`"),
+            ));
         }
         if appendages.iter().any(|x: &Appendage| x.name == name) {
-            return Err(ctx.err(key("name"), &a.name.span(), format!("`{name}` is used by two appendages")));
+            return Err(ctx.err(
+                key("name"),
+                &a.name.span(),
+                format!("`{name}` is used by two appendages"),
+            ));
         }
         let data = load_component(&ctx, &key("modal"), &a.modal)?;
         let clamp = GridId(*a.clamp_grid.get_ref());
         let Some(jc) = data.node_index(clamp) else {
-            return Err(ctx.err(key("clamp_grid"), &a.clamp_grid.span(), format!("grid {clamp} is not in {}", data.origin)));
+            return Err(ctx.err(
+                key("clamp_grid"),
+                &a.clamp_grid.span(),
+                format!("grid {clamp} is not in {}", data.origin),
+            ));
         };
         check_clamped(&ctx, &data, jc, &key("clamp_grid"), &a.clamp_grid.span())?;
         let at = a.attach.get_ref();
         let mount = match (at.body_grid, at.core) {
             (Some(g), None) => {
                 let Some(b) = &body else {
-                    return Err(ctx.err(key("attach.body_grid"), &a.attach.span(), "attaches to a body grid but the model has no [body]"));
+                    return Err(ctx.err(
+                        key("attach.body_grid"),
+                        &a.attach.span(),
+                        "attaches to a body grid but the model has no [body]",
+                    ));
                 };
                 if b.data.node_index(GridId(g)).is_none() {
                     return Err(ctx.err(
@@ -371,7 +426,8 @@ pub fn parse_model(text: &str, path: &Path) -> Result<ModelDocument> {
         };
         let crit = criterion(&ctx, &key("modes"), a.modes.as_ref())?;
         let ref_pt = data.positions[jc];
-        let (data, selection) = apply_selection(&ctx, &key("modes"), a.modes.as_ref(), data, &crit, &ref_pt)?;
+        let (data, selection) =
+            apply_selection(&ctx, &key("modes"), a.modes.as_ref(), data, &crit, &ref_pt)?;
         let damping = damping_of(&ctx, &key("damping"), a.damping.as_ref(), &data)?;
         appendages.push(Appendage {
             name,
@@ -437,7 +493,11 @@ fn units_of(ctx: &Ctx, u: &UnitsSec, key: &str) -> Result<UnitSystem> {
     }
     if let Some(w) = u.wtmass {
         if !(w.is_finite() && w > 0.0) {
-            return Err(ctx.err(format!("{key}.wtmass"), &(0..0), format!("is {w}, expected > 0")));
+            return Err(ctx.err(
+                format!("{key}.wtmass"),
+                &(0..0),
+                format!("is {w}, expected > 0"),
+            ));
         }
         out.wtmass = w;
     }
@@ -475,12 +535,22 @@ fn load_component(ctx: &Ctx, key: &str, v: &Spanned<toml::Value>) -> Result<Moda
         }
     };
     if !src.path.exists() {
-        return Err(ctx.err(key, &span, format!("file {} does not exist", src.path.display())));
+        return Err(ctx.err(
+            key,
+            &span,
+            format!("file {} does not exist", src.path.display()),
+        ));
     }
     read_modal(&src)
 }
 
-fn check_clamped(ctx: &Ctx, data: &ModalData, j: usize, key: &str, span: &Range<usize>) -> Result<()> {
+fn check_clamped(
+    ctx: &Ctx,
+    data: &ModalData,
+    j: usize,
+    key: &str,
+    span: &Range<usize>,
+) -> Result<()> {
     let g = data.node_ids[j];
     if !data.clamped.is_empty() && !data.clamped.contains(&g) {
         return Err(ctx.err(
@@ -535,28 +605,50 @@ fn criterion(ctx: &Ctx, key: &str, v: Option<&Spanned<toml::Value>>) -> Result<M
                 toml::Value::Table(t) => {
                     for k in t.keys() {
                         if k != "translation" && k != "rotation" {
-                            return Err(ctx.err(format!("{key}.completeness.{k}"), &span, "unknown key; expected `translation` and `rotation`"));
+                            return Err(ctx.err(
+                                format!("{key}.completeness.{k}"),
+                                &span,
+                                "unknown key; expected `translation` and `rotation`",
+                            ));
                         }
                     }
                     let g = |k: &str| t.get(k).and_then(num).unwrap_or(0.0);
                     (g("translation"), g("rotation"))
                 }
-                _ => return Err(ctx.err(format!("{key}.completeness"), &span, "expected a fraction or { translation = .., rotation = .. }")),
+                _ => {
+                    return Err(ctx.err(
+                        format!("{key}.completeness"),
+                        &span,
+                        "expected a fraction or { translation = .., rotation = .. }",
+                    ))
+                }
             };
             if !(frac_ok(t) || t == 0.0) || !(frac_ok(r) || r == 0.0) {
-                return Err(ctx.err(format!("{key}.completeness"), &span, format!("fractions must be in (0, 1], got translation {t}, rotation {r}")));
+                return Err(ctx.err(
+                    format!("{key}.completeness"),
+                    &span,
+                    format!("fractions must be in (0, 1], got translation {t}, rotation {r}"),
+                ));
             }
             Some((t, r))
         }
     };
     if let Some(f) = ms.max_frequency_hz {
         if !(f.is_finite() && f > 0.0) {
-            return Err(ctx.err(format!("{key}.max_frequency_hz"), &span, format!("is {f}, expected > 0 Hz")));
+            return Err(ctx.err(
+                format!("{key}.max_frequency_hz"),
+                &span,
+                format!("is {f}, expected > 0 Hz"),
+            ));
         }
     }
     if let Some(t) = ms.near_tolerance {
         if !(t.is_finite() && t > 0.0) {
-            return Err(ctx.err(format!("{key}.near_tolerance"), &span, format!("is {t}, expected > 0")));
+            return Err(ctx.err(
+                format!("{key}.near_tolerance"),
+                &span,
+                format!("is {t}, expected > 0"),
+            ));
         }
     }
     Ok(ModeCriterion {
@@ -586,7 +678,12 @@ fn apply_selection(
     Ok((data.select_modes(&kept), report))
 }
 
-fn damping_of(ctx: &Ctx, key: &str, v: Option<&Spanned<toml::Value>>, data: &ModalData) -> Result<Vec<f64>> {
+fn damping_of(
+    ctx: &Ctx,
+    key: &str,
+    v: Option<&Spanned<toml::Value>>,
+    data: &ModalData,
+) -> Result<Vec<f64>> {
     let n = data.n_modes();
     let out = match v {
         None => data.damping.clone().unwrap_or_else(|| vec![0.0; n]),
@@ -596,13 +693,24 @@ fn damping_of(ctx: &Ctx, key: &str, v: Option<&Spanned<toml::Value>>, data: &Mod
                 toml::Value::Array(a) => {
                     // a per-mode list refers to the modes kept, in order
                     if a.len() != n {
-                        return Err(ctx.err(key, &span, format!("has {} values for the {n} kept modes", a.len())));
+                        return Err(ctx.err(
+                            key,
+                            &span,
+                            format!("has {} values for the {n} kept modes", a.len()),
+                        ));
                     }
                     a.iter()
                         .map(|x| num(x).ok_or_else(|| ctx.err(key, &span, "expected numbers")))
                         .collect::<Result<Vec<_>>>()?
                 }
-                x => vec![num(x).ok_or_else(|| ctx.err(key, &span, "expected a damping ratio or a per-mode list"))?; n],
+                x => vec![
+                    num(x).ok_or_else(|| ctx.err(
+                        key,
+                        &span,
+                        "expected a damping ratio or a per-mode list"
+                    ))?;
+                    n
+                ],
             }
         }
     };
@@ -618,21 +726,36 @@ fn damping_of(ctx: &Ctx, key: &str, v: Option<&Spanned<toml::Value>>, data: &Mod
 fn orientation(ctx: &Ctx, key: &str, o: &Spanned<OrientSec>) -> Result<Matrix3<f64>> {
     let span = o.span();
     let os = o.get_ref();
-    let given = [os.euler_deg.is_some(), os.dcm.is_some(), os.quaternion.is_some()]
-        .iter()
-        .filter(|x| **x)
-        .count();
+    let given = [
+        os.euler_deg.is_some(),
+        os.dcm.is_some(),
+        os.quaternion.is_some(),
+    ]
+    .iter()
+    .filter(|x| **x)
+    .count();
     if given != 1 {
-        return Err(ctx.err(key, &span, "give exactly one of `euler_deg` (+ `sequence`), `dcm` or `quaternion`"));
+        return Err(ctx.err(
+            key,
+            &span,
+            "give exactly one of `euler_deg` (+ `sequence`), `dcm` or `quaternion`",
+        ));
     }
     if os.sequence.is_some() && os.euler_deg.is_none() {
-        return Err(ctx.err(format!("{key}.sequence"), &span, "`sequence` goes with `euler_deg`"));
+        return Err(ctx.err(
+            format!("{key}.sequence"),
+            &span,
+            "`sequence` goes with `euler_deg`",
+        ));
     }
     if let Some(e) = os.euler_deg {
         finite(ctx, &format!("{key}.euler_deg"), &span, &e)?;
         let seq = os.sequence.clone().unwrap_or_else(|| "ZYX".into());
-        return frame::euler_intrinsic(&seq, [e[0].to_radians(), e[1].to_radians(), e[2].to_radians()])
-            .map_err(|m| ctx.err(format!("{key}.sequence"), &span, m));
+        return frame::euler_intrinsic(
+            &seq,
+            [e[0].to_radians(), e[1].to_radians(), e[2].to_radians()],
+        )
+        .map_err(|m| ctx.err(format!("{key}.sequence"), &span, m));
     }
     if let Some(d) = os.dcm {
         let R = mat3(&d);
@@ -648,7 +771,11 @@ fn hinge_of(ctx: &Ctx, key: &str, h: &Spanned<HingeSec>) -> Result<Hinge> {
     let axis = Vector3::from(*hs.axis.get_ref());
     let n = axis.norm();
     if !(n.is_finite() && n > 1e-12) {
-        return Err(ctx.err(format!("{key}.axis"), &hs.axis.span(), "must be a non-zero vector"));
+        return Err(ctx.err(
+            format!("{key}.axis"),
+            &hs.axis.span(),
+            "must be a non-zero vector",
+        ));
     }
     let kind = match hs.kind.get_ref().as_str() {
         "fixed" => HingeKind::Fixed,
@@ -669,10 +796,18 @@ fn hinge_of(ctx: &Ctx, key: &str, h: &Spanned<HingeSec>) -> Result<Hinge> {
             Some(s) => {
                 let x = *s.get_ref();
                 if kind == HingeKind::Fixed {
-                    return Err(ctx.err(format!("{key}.{name}"), &s.span(), "a fixed hinge has no spring or damper (use kind = \"free\")"));
+                    return Err(ctx.err(
+                        format!("{key}.{name}"),
+                        &s.span(),
+                        "a fixed hinge has no spring or damper (use kind = \"free\")",
+                    ));
                 }
                 if !(x.is_finite() && x >= 0.0) {
-                    return Err(ctx.err(format!("{key}.{name}"), &s.span(), format!("is {x}, expected >= 0")));
+                    return Err(ctx.err(
+                        format!("{key}.{name}"),
+                        &s.span(),
+                        format!("is {x}, expected >= 0"),
+                    ));
                 }
                 Ok(x * torque)
             }
