@@ -6,7 +6,7 @@ use nalgebra::{DMatrix, Matrix3, Vector3};
 use serde_json::{json, Map, Value};
 
 use crate::assembly::{AppendageCoefficients, Assembler, SystemModel, SystemModes};
-use crate::model::{HingeKind, Mount};
+use crate::model::Mount;
 
 /// The `schema` value of model.json.
 pub const SCHEMA: &str = "dasfa-model";
@@ -44,7 +44,7 @@ fn mx<R: nalgebra::Dim, C: nalgebra::Dim, S: nalgebra::storage::Storage<f64, R, 
     )
 }
 
-fn app_coeffs(c: &AppendageCoefficients, with_hinge: bool) -> Map<String, Value> {
+fn app_coeffs(c: &AppendageCoefficients) -> Map<String, Value> {
     let mut o = Map::new();
     o.insert("F_tai".into(), mat(&c.F_tai));
     o.insert("F_sai".into(), mat(&c.F_sai));
@@ -53,7 +53,6 @@ fn app_coeffs(c: &AppendageCoefficients, with_hinge: bool) -> Map<String, Value>
     o.insert("F_ai".into(), mat(&c.F_ai));
     o.insert("F_aib".into(), mat(&c.F_aib));
     o.insert("F_fai".into(), mat(&c.F_fai));
-    o.insert("hinge_terms_in_M".into(), with_hinge.into());
     o
 }
 
