@@ -120,10 +120,7 @@ pub fn model_json(asm: &Assembler, model: &SystemModel, modes: &SystemModes) -> 
             "notes": a.data.notes,
         }));
         let p = &model.placements[i];
-        let mut coeffs = app_coeffs(
-            &model.coefficients.appendages[i],
-            a.hinge.kind != HingeKind::Fixed,
-        );
+        let mut coeffs = app_coeffs(&model.coefficients.appendages[i]);
         for (k, v) in &system_coeffs {
             coeffs.insert(k.clone(), v.clone());
         }
