@@ -5,7 +5,7 @@
 //!
 //! Nothing here uses dasfa-core's physics: it is the reference the core is
 //! checked against. Eigen-solutions use nalgebra (the core uses faer).
-#![allow(non_snake_case, missing_docs)]
+#![allow(non_snake_case, missing_docs, clippy::needless_range_loop)]
 
 pub mod spacecraft;
 

@@ -1,6 +1,6 @@
 //! Test spacecraft built from the beam FE assembler, with their full FE
 //! reference models.
-#![allow(non_snake_case, missing_docs)]
+#![allow(non_snake_case, missing_docs, clippy::needless_range_loop)]
 
 use std::collections::HashMap;
 

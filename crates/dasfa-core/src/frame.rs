@@ -85,7 +85,7 @@ pub fn quaternion_to_dcm(q: [f64; 4]) -> Result<Matrix3<f64>, String> {
 /// Check that `r` is a proper rotation: `r^T r = I` to `tol` and `det r = +1`.
 pub fn check_rotation(r: &Matrix3<f64>, tol: f64) -> Result<(), String> {
     let e = (r.transpose() * r - Matrix3::identity()).abs().max();
-    if !(e <= tol) {
+    if e.is_nan() || e > tol {
         return Err(format!(
             "matrix is not orthonormal: max |R^T R - I| = {e:.3e} (tolerance {tol:.0e})"
         ));

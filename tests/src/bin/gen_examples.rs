@@ -52,7 +52,11 @@ fn antenna() -> FeModel {
     let mut fe = FeModel::new();
     let h = fe.add_node(1, Vector3::zeros());
     let c = fe.add_chain(h, Vector3::new(1.5, 0.0, 0.0), 5, 2, &boom, &Vector3::y());
-    fe.add_mass(*c.last().unwrap(), 12.0, Matrix3::from_diagonal(&Vector3::new(1.2, 0.7, 0.7)));
+    fe.add_mass(
+        *c.last().unwrap(),
+        12.0,
+        Matrix3::from_diagonal(&Vector3::new(1.2, 0.7, 0.7)),
+    );
     fe
 }
 
@@ -66,9 +70,27 @@ fn module() -> FeModel {
     let i = fe.add_node(1, Vector3::new(0.0, 0.0, 1.0));
     let m = fe.add_chain(i, Vector3::new(0.0, 0.0, 4.0), 6, 2, &mast, &Vector3::x());
     let top = *m.last().unwrap();
-    fe.add_mass(top, 35.0, Matrix3::from_diagonal(&Vector3::new(2.0, 2.0, 3.0)));
-    let py = fe.add_chain(top, Vector3::new(0.0, 2.5, 4.0), 5, 116, &boom, &Vector3::z());
-    let my = fe.add_chain(top, Vector3::new(0.0, -2.5, 4.0), 5, 216, &boom, &Vector3::z());
+    fe.add_mass(
+        top,
+        35.0,
+        Matrix3::from_diagonal(&Vector3::new(2.0, 2.0, 3.0)),
+    );
+    let py = fe.add_chain(
+        top,
+        Vector3::new(0.0, 2.5, 4.0),
+        5,
+        116,
+        &boom,
+        &Vector3::z(),
+    );
+    let my = fe.add_chain(
+        top,
+        Vector3::new(0.0, -2.5, 4.0),
+        5,
+        216,
+        &boom,
+        &Vector3::z(),
+    );
     fe.add_mass(*py.last().unwrap(), 8.0, Matrix3::identity() * 0.2);
     fe.add_mass(*my.last().unwrap(), 8.0, Matrix3::identity() * 0.2);
     fe
@@ -79,7 +101,13 @@ fn write(data: ModalData, n: usize, path: &Path) {
     let mut d = data.select_modes(&(0..n).collect::<Vec<_>>());
     d.origin = String::new();
     write_open(&d, path, false).expect("write example");
-    println!("wrote {} ({} nodes, {} modes, first {:.3} Hz)", path.display(), d.n_nodes(), n, d.frequencies_hz[0]);
+    println!(
+        "wrote {} ({} nodes, {} modes, first {:.3} Hz)",
+        path.display(),
+        d.n_nodes(),
+        n,
+        d.frequencies_hz[0]
+    );
 }
 
 fn main() {
@@ -90,9 +118,29 @@ fn main() {
     for dir in ["dasfa1", "dasfa2"] {
         std::fs::create_dir_all(root.join(dir)).unwrap();
     }
-    write(sa.clamped_modes("solar_array", &[0]), 40, &root.join("dasfa1/solar_array.json"));
-    write(ant.clamped_modes("antenna", &[0]), 20, &root.join("dasfa1/antenna.json"));
-    write(sa.clamped_modes("solar_array", &[0]), 40, &root.join("dasfa2/solar_array.json"));
-    write(ant.clamped_modes("antenna", &[0]), 20, &root.join("dasfa2/antenna.json"));
-    write(md.clamped_modes("truss_module", &[0]), 40, &root.join("dasfa2/truss_module.json"));
+    write(
+        sa.clamped_modes("solar_array", &[0]),
+        40,
+        &root.join("dasfa1/solar_array.json"),
+    );
+    write(
+        ant.clamped_modes("antenna", &[0]),
+        20,
+        &root.join("dasfa1/antenna.json"),
+    );
+    write(
+        sa.clamped_modes("solar_array", &[0]),
+        40,
+        &root.join("dasfa2/solar_array.json"),
+    );
+    write(
+        ant.clamped_modes("antenna", &[0]),
+        20,
+        &root.join("dasfa2/antenna.json"),
+    );
+    write(
+        md.clamped_modes("truss_module", &[0]),
+        40,
+        &root.join("dasfa2/truss_module.json"),
+    );
 }

@@ -67,7 +67,9 @@ pub fn write_atomic(
     {
         use std::os::unix::fs::PermissionsExt;
         // NamedTempFile is created 0600; a result file is an ordinary file.
-        let _ = tmp.as_file().set_permissions(std::fs::Permissions::from_mode(0o644));
+        let _ = tmp
+            .as_file()
+            .set_permissions(std::fs::Permissions::from_mode(0o644));
     }
     tmp.persist(path).map_err(|e| Error::io(path, e.error))?;
     Ok(())

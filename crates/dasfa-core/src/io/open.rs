@@ -311,7 +311,7 @@ pub fn read_open(path: &Path) -> Result<ModalData> {
                     data.rotary_inertia = Some(
                         a.data
                             .chunks_exact(9)
-                            .map(|c| Matrix3::from_row_slice(c))
+                            .map(Matrix3::from_row_slice)
                             .collect(),
                     );
                 }

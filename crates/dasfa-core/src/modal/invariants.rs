@@ -226,7 +226,7 @@ impl ModalData {
         };
         let M0 = &rm.matrix;
         let m = M0[(0, 0)];
-        if !(m > 0.0) {
+        if m.is_nan() || m <= 0.0 {
             return Err(Error::invalid(
                 self.name.clone(),
                 format!("rigid mass matrix has mass {m}, expected > 0"),
