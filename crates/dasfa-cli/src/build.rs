@@ -3,7 +3,7 @@
 use std::path::PathBuf;
 
 use clap::Args;
-use dasfa_core::assembly::{system_modes, Assembler};
+use dasfa_core::assembly::{hinge_rotation_effect, system_modes, Assembler};
 use dasfa_core::io::write_atomic;
 use dasfa_core::model::load_model;
 use dasfa_core::report::model_json;
@@ -66,12 +66,13 @@ pub fn run(args: &BuildArgs) -> Result<(), CliError> {
     let model = asm.assemble_at(&angles)?;
     let kinds: Vec<_> = sc.appendages.iter().map(|a| a.hinge.kind).collect();
     let modes = system_modes(&model, &kinds)?;
-    let json = model_json(&asm, &model, &modes);
+    let effect = hinge_rotation_effect(&asm, &model, &modes, &kinds)?;
+    let json = model_json(&asm, &model, &modes, effect.as_ref());
     let text = serde_json::to_string_pretty(&json).map_err(|e| usage(e.to_string()))?;
     let path = args.out.join("model.json");
     write_atomic(&path, |w| w.write_all(text.as_bytes()))?;
     if !args.quiet {
-        print_summary(&asm, &model, &modes);
+        print_summary(&asm, &model, &modes, effect.as_ref());
         println!("wrote {}", path.display());
     }
     Ok(())

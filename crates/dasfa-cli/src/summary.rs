@@ -1,8 +1,13 @@
 //! The readable summary `dasfa build` prints.
 
-use dasfa_core::assembly::{Assembler, SystemModel, SystemModes};
+use dasfa_core::assembly::{Assembler, HingeRotationEffect, SystemModel, SystemModes};
 
-pub fn print_summary(asm: &Assembler, model: &SystemModel, modes: &SystemModes) {
+pub fn print_summary(
+    asm: &Assembler,
+    model: &SystemModel,
+    modes: &SystemModes,
+    effect: Option<&HingeRotationEffect>,
+) {
     let sc = &asm.spacecraft;
     println!(
         "model `{}`: {} DOFs, total mass {:.3} kg, hinge_rotation = {}",
@@ -49,6 +54,25 @@ pub fn print_summary(asm: &Assembler, model: &SystemModel, modes: &SystemModes) 
         .map(|x| format!("{x:.4}"))
         .collect();
     println!("  {}", elastic.join("  "));
+    if let Some(e) = effect {
+        let worst = e
+            .relative_difference
+            .iter()
+            .take(10)
+            .fold(0.0f64, |m, x| m.max(x.abs()));
+        let d: Vec<String> = e
+            .relative_difference
+            .iter()
+            .take(10)
+            .map(|x| format!("{:+.2}%", 100.0 * x))
+            .collect();
+        println!(
+            "with hinge_rotation = {} the first elastic frequencies move by: {} (largest {:.2}%)",
+            e.alternative,
+            d.join(" "),
+            100.0 * worst
+        );
+    }
     let cf: Vec<String> = modes
         .constrained
         .frequencies_hz

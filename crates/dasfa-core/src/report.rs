@@ -5,7 +5,9 @@
 use nalgebra::{DMatrix, Matrix3, Vector3};
 use serde_json::{json, Map, Value};
 
-use crate::assembly::{AppendageCoefficients, Assembler, SystemModel, SystemModes};
+use crate::assembly::{
+    AppendageCoefficients, Assembler, HingeRotationEffect, SystemModel, SystemModes,
+};
 use crate::model::Mount;
 
 /// The `schema` value of model.json.
@@ -57,7 +59,12 @@ fn app_coeffs(c: &AppendageCoefficients) -> Map<String, Value> {
 }
 
 /// Build the model.json document.
-pub fn model_json(asm: &Assembler, model: &SystemModel, modes: &SystemModes) -> Value {
+pub fn model_json(
+    asm: &Assembler,
+    model: &SystemModel,
+    modes: &SystemModes,
+    effect: Option<&HingeRotationEffect>,
+) -> Value {
     let sc = &asm.spacecraft;
     let sysc = &model.coefficients.system;
     let mut system_coeffs = Map::new();
@@ -154,6 +161,13 @@ pub fn model_json(asm: &Assembler, model: &SystemModel, modes: &SystemModes) -> 
         angles.insert(a.name.clone(), (*th).into());
         angles_deg.insert(a.name.clone(), th.to_degrees().into());
     }
+    let effect = effect.map(|e| {
+        json!({
+            "alternative_hinge_rotation": e.alternative,
+            "frequencies_hz": e.frequencies_hz,
+            "relative_difference": e.relative_difference,
+        })
+    });
     json!({
         "schema": SCHEMA,
         "schema_version": SCHEMA_VERSION,
@@ -182,6 +196,7 @@ pub fn model_json(asm: &Assembler, model: &SystemModel, modes: &SystemModes) -> 
                 "effective_mass_fraction": mat(&cm.effective_mass_fraction),
             },
         },
+        "hinge_rotation_effect": effect,
         "components": components,
         "appendages": appendages,
         "coefficients": Value::Object(system_coeffs),

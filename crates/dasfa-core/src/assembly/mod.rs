@@ -18,7 +18,9 @@ mod modes;
 pub use coefficients::{
     paper_coefficients, AppendageCoefficients, Coefficients, SystemCoefficients,
 };
-pub use modes::{system_modes, ConstrainedModes, SystemModes};
+pub use modes::{
+    hinge_rotation_effect, system_modes, ConstrainedModes, HingeRotationEffect, SystemModes,
+};
 
 use std::ops::Range;
 

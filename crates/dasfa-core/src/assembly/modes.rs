@@ -101,3 +101,50 @@ pub fn system_modes(model: &SystemModel, hinge_kinds: &[HingeKind]) -> Result<Sy
         },
     })
 }
+
+/// How much the choice of `hinge_rotation` matters for a model: the
+/// free-free frequencies with the other choice, compared mode by mode.
+#[derive(Debug, Clone)]
+pub struct HingeRotationEffect {
+    /// The `hinge_rotation` value of the alternative model.
+    pub alternative: bool,
+    /// Free-free frequencies of the alternative model, Hz.
+    pub frequencies_hz: Vec<f64>,
+    /// Per elastic mode, `(f_alt - f) / f`.
+    pub relative_difference: Vec<f64>,
+}
+
+/// Assemble the same spacecraft with `hinge_rotation` toggled and compare the
+/// system frequencies. `None` when no appendage hangs on the flexible body
+/// (the choice then changes nothing).
+pub fn hinge_rotation_effect(
+    asm: &super::Assembler,
+    model: &SystemModel,
+    modes: &SystemModes,
+    hinge_kinds: &[HingeKind],
+) -> Result<Option<HingeRotationEffect>> {
+    let on_body = asm
+        .spacecraft
+        .appendages
+        .iter()
+        .any(|a| matches!(a.mount, crate::model::Mount::BodyGrid(_)));
+    if !on_body {
+        return Ok(None);
+    }
+    let mut alt = asm.clone();
+    alt.spacecraft.hinge_rotation = !asm.spacecraft.hinge_rotation;
+    let m2 = alt.assemble_at(&model.angles)?;
+    let s2 = system_modes(&m2, hinge_kinds)?;
+    let relative_difference = modes
+        .frequencies_hz
+        .iter()
+        .zip(&s2.frequencies_hz)
+        .skip(modes.n_rigid)
+        .map(|(a, b)| (b - a) / a)
+        .collect();
+    Ok(Some(HingeRotationEffect {
+        alternative: alt.spacecraft.hinge_rotation,
+        frequencies_hz: s2.frequencies_hz,
+        relative_difference,
+    }))
+}
