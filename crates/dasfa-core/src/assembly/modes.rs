@@ -11,8 +11,9 @@ use crate::model::HingeKind;
 /// Free-free ("unconstrained") modes of the spacecraft.
 #[derive(Debug, Clone)]
 pub struct SystemModes {
-    /// Frequencies, Hz, ascending; rigid-body modes are ~0 (negative round-off
-    /// eigenvalues are reported as negative frequencies).
+    /// Frequencies, Hz, ascending; rigid-body modes (`|lambda| <= 1e-10
+    /// lambda_max`) are exactly 0, and a negative eigenvalue beyond that would
+    /// show as a negative frequency.
     pub frequencies_hz: Vec<f64>,
     /// Number of rigid-body (zero-frequency) modes: 6 for a free spacecraft,
     /// plus one per free hinge without a spring.
@@ -60,10 +61,17 @@ pub fn system_modes(model: &SystemModel, hinge_kinds: &[HingeKind]) -> Result<Sy
     let lmax = e.eigenvalues.iter().fold(0.0f64, |m, x| m.max(x.abs()));
     let tol = 1e-10 * lmax.max(1.0);
     let n_rigid = e.eigenvalues.iter().filter(|l| l.abs() <= tol).count();
+    // rigid-body modes are reported as exactly 0 Hz
     let frequencies_hz = e
         .eigenvalues
         .iter()
-        .map(|l| l.signum() * l.abs().sqrt() / (2.0 * std::f64::consts::PI))
+        .map(|l| {
+            if l.abs() <= tol {
+                0.0
+            } else {
+                l.signum() * l.abs().sqrt() / (2.0 * std::f64::consts::PI)
+            }
+        })
         .collect();
 
     // Core-fixed modes.

@@ -19,7 +19,9 @@ pub struct ModalSource {
     pub bdf: Option<std::path::PathBuf>,
     /// NASTRAN subcase id; the first SOL 103 subcase when `None`.
     pub subcase: Option<u32>,
-    /// Units of the file when it does not say (NASTRAN decks).
+    /// Units of the file when it does not say (NASTRAN decks); model.toml
+    /// passes `modal.units`, or `[model].units` when that is absent. The open
+    /// format ignores it (its files state their units).
     pub units: Option<crate::units::UnitSystem>,
 }
 

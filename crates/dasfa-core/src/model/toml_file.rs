@@ -332,6 +332,7 @@ pub fn parse_model(text: &str, path: &Path) -> Result<ModelDocument> {
             )?;
             let crit = criterion(&ctx, "body.modes", b.modes.as_ref())?;
             let reference_pt = data.positions[ji];
+            let file_ids = data.mode_ids.clone();
             let (data, selection) = apply_selection(
                 &ctx,
                 "body.modes",
@@ -340,7 +341,7 @@ pub fn parse_model(text: &str, path: &Path) -> Result<ModelDocument> {
                 &crit,
                 &reference_pt,
             )?;
-            let damping = damping_of(&ctx, "body.damping", b.damping.as_ref(), &data)?;
+            let damping = damping_of(&ctx, "body.damping", b.damping.as_ref(), &data, &file_ids)?;
             Some(FlexBody {
                 name: b.name.clone().unwrap_or_else(|| "body".into()),
                 data,
@@ -426,9 +427,10 @@ pub fn parse_model(text: &str, path: &Path) -> Result<ModelDocument> {
         };
         let crit = criterion(&ctx, &key("modes"), a.modes.as_ref())?;
         let ref_pt = data.positions[jc];
+        let file_ids = data.mode_ids.clone();
         let (data, selection) =
             apply_selection(&ctx, &key("modes"), a.modes.as_ref(), data, &crit, &ref_pt)?;
-        let damping = damping_of(&ctx, &key("damping"), a.damping.as_ref(), &data)?;
+        let damping = damping_of(&ctx, &key("damping"), a.damping.as_ref(), &data, &file_ids)?;
         appendages.push(Appendage {
             name,
             data,
@@ -509,6 +511,7 @@ fn load_component(ctx: &Ctx, key: &str, v: &Spanned<toml::Value>) -> Result<Moda
     let src = match v.get_ref() {
         toml::Value::String(p) => ModalSource {
             path: ctx.dir.join(p),
+            units: Some(ctx.units),
             ..Default::default()
         },
         toml::Value::Table(t) => {
@@ -522,7 +525,7 @@ fn load_component(ctx: &Ctx, key: &str, v: &Spanned<toml::Value>) -> Result<Moda
                 subcase: mt.subcase,
                 units: match &mt.units {
                     Some(u) => Some(units_of(ctx, u, &format!("{key}.units"))?),
-                    None => None,
+                    None => Some(ctx.units),
                 },
             }
         }
@@ -683,6 +686,7 @@ fn damping_of(
     key: &str,
     v: Option<&Spanned<toml::Value>>,
     data: &ModalData,
+    file_mode_ids: &[u32],
 ) -> Result<Vec<f64>> {
     let n = data.n_modes();
     let out = match v {
@@ -691,17 +695,32 @@ fn damping_of(
             let span = s.span();
             match s.get_ref() {
                 toml::Value::Array(a) => {
-                    // a per-mode list refers to the modes kept, in order
-                    if a.len() != n {
+                    // one value per kept mode, or one per mode of the file
+                    let vals = a
+                        .iter()
+                        .map(|x| num(x).ok_or_else(|| ctx.err(key, &span, "expected numbers")))
+                        .collect::<Result<Vec<_>>>()?;
+                    if vals.len() == n {
+                        vals
+                    } else if vals.len() == file_mode_ids.len() {
+                        data.mode_ids
+                            .iter()
+                            .map(|id| {
+                                let k = file_mode_ids.iter().position(|x| x == id).unwrap_or(0);
+                                vals[k]
+                            })
+                            .collect()
+                    } else {
                         return Err(ctx.err(
                             key,
                             &span,
-                            format!("has {} values for the {n} kept modes", a.len()),
+                            format!(
+                                "has {} values for the {n} kept modes (or the {} modes of the file)",
+                                vals.len(),
+                                file_mode_ids.len()
+                            ),
                         ));
                     }
-                    a.iter()
-                        .map(|x| num(x).ok_or_else(|| ctx.err(key, &span, "expected numbers")))
-                        .collect::<Result<Vec<_>>>()?
                 }
                 x => vec![
                     num(x).ok_or_else(|| ctx.err(
