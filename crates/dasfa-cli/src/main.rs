@@ -5,6 +5,7 @@
 //! (the message says which file, line and key); 2 bad command-line usage.
 
 mod build;
+mod inspect;
 mod summary;
 
 use std::process::ExitCode;
@@ -35,12 +36,16 @@ enum Command {
     /// Assemble the system model described by a model.toml and write OUT/model.json.
     #[command(long_about = build::LONG_ABOUT)]
     Build(build::BuildArgs),
+    /// Show what a NASTRAN modal file holds and what a model still needs.
+    #[command(long_about = inspect::LONG_ABOUT)]
+    Inspect(inspect::InspectArgs),
 }
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Build(args) => build::run(&args),
+        Command::Inspect(args) => inspect::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -1,6 +1,7 @@
 //! Readers and writers of external formats. Each parses into plain data
 //! ([`crate::modal::ModalData`]); no physics here.
 
+pub mod nastran;
 pub mod npy;
 pub mod open;
 
@@ -35,11 +36,7 @@ pub fn read_modal(src: &ModalSource) -> Result<ModalData> {
         .unwrap_or_default();
     match ext.as_str() {
         "json" => open::read_open(&src.path),
-        "f06" | "pch" | "op2" => Err(Error::parse(
-            &src.path,
-            "file",
-            "NASTRAN results are not readable by this build yet; convert to the open modal format (docs/modal-format.md)",
-        )),
+        "f06" | "pch" | "op2" => nastran::read_nastran(src, None),
         _ => Err(Error::parse(
             &src.path,
             "file name",
@@ -75,4 +72,16 @@ pub fn write_atomic(
     }
     tmp.persist(path).map_err(|e| Error::io(path, e.error))?;
     Ok(())
+}
+
+/// [`read_modal`] with a progress callback `(bytes done, bytes total)` for
+/// long NASTRAN reads (the CLI draws a bar with it; the core never prints).
+pub fn read_modal_with_progress(
+    src: &ModalSource,
+    progress: nastran::Progress<'_>,
+) -> Result<ModalData> {
+    match nastran::format_of(&src.path) {
+        Some(_) => nastran::read_nastran(src, Some(progress)),
+        None => read_modal(src),
+    }
 }

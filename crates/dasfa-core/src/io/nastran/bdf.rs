@@ -1,0 +1,700 @@
+//! Bulk-data deck (.bdf / .dat) reader: the cards dasfa needs (GRID, GRDSET,
+//! CORD2R/C/S, CORD1R/C/S, CONM2, CONM1, PARAM, SPC, SPC1, EIGRL, EIGR,
+//! INCLUDE) in small-field, large-field and free-field form (FORMATS.md f).
+//! Every other card is skipped.
+
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+
+use super::coord::{CoordCard, CoordDef, CoordKind, GridCard};
+use super::num::{parse_int, parse_real};
+use crate::error::{Error, Result};
+use crate::units::{LengthUnit, MassUnit, UnitSystem};
+
+/// A CONM2 (or CONM1 reduced to mass and inertia) as written in the deck.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Conm2 {
+    /// Element id.
+    pub eid: u32,
+    /// The grid it is attached to.
+    pub grid: u32,
+    /// CID: 0 basic, > 0 a system, -1 offsets are basic CG coordinates.
+    pub cid: i64,
+    /// Mass, deck units (before WTMASS).
+    pub mass: f64,
+    /// CG offset from the grid (or basic CG position when `cid == -1`).
+    pub offset: [f64; 3],
+    /// I11, I21, I22, I31, I32, I33 about the CG (products entered with the
+    /// positive sign convention; the tensor has `-I21` etc.).
+    pub inertia: [f64; 6],
+}
+
+/// The parts of a deck dasfa uses. Lengths and masses are in the deck's units.
+#[derive(Debug, Clone, Default)]
+pub struct Deck {
+    /// The main file.
+    pub path: PathBuf,
+    /// Every file read (the main file and its INCLUDEs).
+    pub files: Vec<PathBuf>,
+    /// Grids by id.
+    pub grids: HashMap<u32, GridCard>,
+    /// Coordinate systems by id.
+    pub coords: HashMap<u32, CoordCard>,
+    /// Concentrated masses.
+    pub conm2: Vec<Conm2>,
+    /// CONM1 cards that carried coupling terms dasfa cannot keep.
+    pub conm1_coupled: usize,
+    /// PARAM name -> value text (upper case).
+    pub params: HashMap<String, String>,
+    /// SPC/SPC1: (set id, grid, components).
+    pub spcs: Vec<(u32, u32, String)>,
+    /// GRID PS fields: (grid, components).
+    pub permanent_spc: Vec<(u32, String)>,
+    /// The case-control `SPC = n`, if present.
+    pub spc_case: Option<u32>,
+    /// The eigenvector normalisation (EIGRL / EIGR NORM), upper case.
+    pub eig_norm: Option<String>,
+    /// `SOL` of the executive section.
+    pub sol: Option<String>,
+    /// Units the deck states (PARAM UNITSYS or a Simcenter banner).
+    pub units: Option<UnitSystem>,
+}
+
+impl Deck {
+    /// PARAM,WTMASS, when given.
+    pub fn wtmass(&self) -> Option<f64> {
+        self.params
+            .get("WTMASS")
+            .and_then(|v| parse_real(v.as_bytes()))
+    }
+
+    /// PARAM,GRDPNT, when given.
+    pub fn grdpnt(&self) -> Option<i64> {
+        self.params
+            .get("GRDPNT")
+            .and_then(|v| parse_int(v.as_bytes()))
+    }
+
+    /// Grids clamped in all six DOFs by SPC/SPC1 (of the case-control set when
+    /// known) or by their GRID PS field, sorted.
+    pub fn clamped_grids(&self) -> Vec<u32> {
+        let mut comps: HashMap<u32, [bool; 6]> = HashMap::new();
+        let mut add = |g: u32, c: &str| {
+            let e = comps.entry(g).or_default();
+            for ch in c.chars() {
+                if let Some(d) = ch.to_digit(10) {
+                    if (1..=6).contains(&d) {
+                        e[d as usize - 1] = true;
+                    }
+                }
+            }
+        };
+        for (sid, g, c) in &self.spcs {
+            if self.spc_case.is_none_or(|s| s == *sid) {
+                add(*g, c);
+            }
+        }
+        for (g, c) in &self.permanent_spc {
+            add(*g, c);
+        }
+        let mut out: Vec<u32> = comps
+            .into_iter()
+            .filter(|(_, c)| c.iter().all(|x| *x))
+            .map(|(g, _)| g)
+            .collect();
+        out.sort_unstable();
+        out
+    }
+}
+
+/// One card: its name, fields 2.. (index 0 = NASTRAN field 2), file and line.
+struct Card {
+    name: String,
+    fields: Vec<String>,
+    file: usize,
+    line: usize,
+}
+
+struct Reader {
+    deck: Deck,
+    cards: Vec<Card>,
+    depth: usize,
+}
+
+/// Read a deck and everything it INCLUDEs.
+pub fn read_bdf(path: &Path) -> Result<Deck> {
+    let mut r = Reader {
+        deck: Deck {
+            path: path.to_path_buf(),
+            ..Default::default()
+        },
+        cards: Vec::new(),
+        depth: 0,
+    };
+    r.read_file(path, true)?;
+    let cards = std::mem::take(&mut r.cards);
+    for c in &cards {
+        r.card(c)?;
+    }
+    Ok(r.deck)
+}
+
+fn latin1(b: &[u8]) -> String {
+    b.iter().map(|&c| c as char).collect()
+}
+
+/// Expand tabs to 8-column stops.
+fn expand_tabs(s: &str) -> String {
+    if !s.contains('\t') {
+        return s.to_string();
+    }
+    let mut out = String::with_capacity(s.len() + 16);
+    for ch in s.chars() {
+        if ch == '\t' {
+            let n = 8 - out.chars().count() % 8;
+            out.extend(std::iter::repeat_n(' ', n));
+        } else {
+            out.push(ch);
+        }
+    }
+    out
+}
+
+fn fixed(s: &str, a: usize, b: usize) -> String {
+    let chars: Vec<char> = s.chars().collect();
+    if a >= chars.len() {
+        return String::new();
+    }
+    chars[a..b.min(chars.len())]
+        .iter()
+        .collect::<String>()
+        .trim()
+        .to_string()
+}
+
+impl Reader {
+    fn read_file(&mut self, path: &Path, main: bool) -> Result<()> {
+        if self.depth > 20 {
+            return Err(Error::parse(
+                path,
+                "INCLUDE",
+                "INCLUDE nesting deeper than 20 (a file includes itself?)",
+            ));
+        }
+        let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+        let file = self.deck.files.len();
+        self.deck.files.push(path.to_path_buf());
+        let dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
+        let text = latin1(&bytes);
+        let has_begin = main
+            && text.lines().any(|l| {
+                l.trim_start()
+                    .to_ascii_uppercase()
+                    .starts_with("BEGIN BULK")
+            });
+        let mut in_bulk = !has_begin;
+        let mut cur: Option<Card> = None;
+        let mut large = false;
+        for (ln0, raw) in text.lines().enumerate() {
+            let line_no = ln0 + 1;
+            let raw = raw.trim_end_matches(['\r', '\n']);
+            // Units from a Simcenter banner: `$*  ... LENGTH : mm`.
+            if raw.starts_with('$') {
+                self.banner_units(raw);
+                continue;
+            }
+            let line = match raw.find('$') {
+                Some(i) => &raw[..i],
+                None => raw,
+            };
+            let line = expand_tabs(line);
+            if line.trim().is_empty() {
+                continue;
+            }
+            let up = line.trim_start().to_ascii_uppercase();
+            if !in_bulk {
+                if up.starts_with("BEGIN BULK") {
+                    in_bulk = true;
+                } else if let Some(rest) = up.strip_prefix("SOL ") {
+                    self.deck.sol.get_or_insert_with(|| rest.trim().to_string());
+                } else if up.starts_with("SPC") && up.contains('=') && !up.starts_with("SPCF") {
+                    if let Some(v) = up.split('=').nth(1).and_then(|v| v.trim().parse().ok()) {
+                        self.deck.spc_case = Some(v);
+                    }
+                }
+                continue;
+            }
+            if up.starts_with("ENDDATA") {
+                break;
+            }
+            if up.starts_with("INCLUDE") {
+                if let Some(c) = cur.take() {
+                    self.cards.push(c);
+                }
+                let arg = line.trim_start()[7..]
+                    .trim()
+                    .trim_matches(['\'', '"'])
+                    .trim()
+                    .to_string();
+                if arg.is_empty() {
+                    return Err(Error::parse(
+                        path,
+                        format!("line {line_no}"),
+                        "INCLUDE without a file name",
+                    ));
+                }
+                let p = dir.join(&arg);
+                self.depth += 1;
+                let r = self.read_file(&p, false);
+                self.depth -= 1;
+                r?;
+                continue;
+            }
+            let first = line.chars().next().unwrap_or(' ');
+            let is_cont = matches!(first, '+' | '*' | ',' | ' ');
+            if is_cont {
+                let Some(c) = cur.as_mut() else {
+                    // A continuation of a card we did not start (or stray text): skip.
+                    continue;
+                };
+                let fields = if line.contains(',') {
+                    free_fields(&line).1
+                } else if first == '*' || large {
+                    if first == '*' {
+                        (0..4)
+                            .map(|k| fixed(&line, 8 + 16 * k, 24 + 16 * k))
+                            .collect()
+                    } else {
+                        (0..8)
+                            .map(|k| fixed(&line, 8 + 8 * k, 16 + 8 * k))
+                            .collect()
+                    }
+                } else {
+                    (0..8)
+                        .map(|k| fixed(&line, 8 + 8 * k, 16 + 8 * k))
+                        .collect()
+                };
+                c.fields.extend(fields);
+                continue;
+            }
+            if let Some(c) = cur.take() {
+                self.cards.push(c);
+            }
+            let (name, fields) = if line.contains(',') {
+                let (n, f) = free_fields(&line);
+                large = n.ends_with('*');
+                (n, f)
+            } else {
+                let n = fixed(&line, 0, 8).to_ascii_uppercase();
+                large = n.ends_with('*');
+                let f = if large {
+                    (0..4)
+                        .map(|k| fixed(&line, 8 + 16 * k, 24 + 16 * k))
+                        .collect()
+                } else {
+                    (0..8)
+                        .map(|k| fixed(&line, 8 + 8 * k, 16 + 8 * k))
+                        .collect()
+                };
+                (n, f)
+            };
+            cur = Some(Card {
+                name: name.trim_end_matches('*').to_string(),
+                fields,
+                file,
+                line: line_no,
+            });
+        }
+        if let Some(c) = cur.take() {
+            self.cards.push(c);
+        }
+        Ok(())
+    }
+
+    fn banner_units(&mut self, raw: &str) {
+        let up = raw.to_ascii_uppercase();
+        let Some(i) = up.find("... ") else { return };
+        let rest = &up[i + 4..];
+        let Some((key, val)) = rest.split_once(':') else {
+            return;
+        };
+        let word = val.split_whitespace().next().unwrap_or("");
+        let u = self.deck.units.get_or_insert(UnitSystem::SI);
+        match key.trim() {
+            "LENGTH" => {
+                if let Ok(l) = word.parse::<LengthUnit>() {
+                    u.length = l;
+                }
+            }
+            "MASS" => {
+                if let Ok(m) = word.parse::<MassUnit>() {
+                    u.mass = m;
+                }
+            }
+            _ => {}
+        }
+    }
+
+    fn err(&self, c: &Card, msg: impl Into<String>) -> Error {
+        let path = self.deck.files.get(c.file).cloned().unwrap_or_default();
+        Error::parse(path, format!("line {} ({} card)", c.line, c.name), msg)
+    }
+
+    fn field<'c>(&self, c: &'c Card, i: usize) -> &'c str {
+        c.fields.get(i).map_or("", |s| s.as_str())
+    }
+
+    fn int(&self, c: &Card, i: usize, default: Option<i64>) -> Result<i64> {
+        let f = self.field(c, i);
+        if f.is_empty() {
+            return default.ok_or_else(|| {
+                self.err(c, format!("field {} is blank, expected an integer", i + 2))
+            });
+        }
+        parse_int(f.as_bytes())
+            .ok_or_else(|| self.err(c, format!("field {} is `{f}`, expected an integer", i + 2)))
+    }
+
+    fn uint(&self, c: &Card, i: usize, default: Option<u32>) -> Result<u32> {
+        let v = self.int(c, i, default.map(i64::from))?;
+        u32::try_from(v).map_err(|_| {
+            self.err(
+                c,
+                format!("field {} is {v}, expected a non-negative id", i + 2),
+            )
+        })
+    }
+
+    fn real(&self, c: &Card, i: usize, default: Option<f64>) -> Result<f64> {
+        let f = self.field(c, i);
+        if f.is_empty() {
+            return default
+                .ok_or_else(|| self.err(c, format!("field {} is blank, expected a real", i + 2)));
+        }
+        match parse_real(f.as_bytes()) {
+            Some(v) if v.is_finite() => Ok(v),
+            _ => Err(self.err(
+                c,
+                format!("field {} is `{f}`, expected a finite real", i + 2),
+            )),
+        }
+    }
+
+    fn card(&mut self, c: &Card) -> Result<()> {
+        match c.name.as_str() {
+            "GRID" => {
+                let id = self.uint(c, 0, None)?;
+                let (dcp, dcd, dps) = self.grdset();
+                let cp = self.uint(c, 1, Some(dcp))?;
+                let x = [
+                    self.real(c, 2, Some(0.0))?,
+                    self.real(c, 3, Some(0.0))?,
+                    self.real(c, 4, Some(0.0))?,
+                ];
+                let cd_raw = self.int(c, 5, Some(i64::from(dcd)))?;
+                let cd = u32::try_from(cd_raw).unwrap_or(0); // CD = -1: fluid grid
+                let ps = self.field(c, 6).to_string();
+                let ps = if ps.is_empty() { dps } else { ps };
+                if !ps.is_empty() {
+                    self.deck.permanent_spc.push((id, ps));
+                }
+                if self.deck.grids.insert(id, GridCard { cp, x, cd }).is_some() {
+                    return Err(self.err(c, format!("grid {id} is defined twice")));
+                }
+            }
+            "GRDSET" => {
+                self.deck
+                    .params
+                    .insert("__GRDSET_CP".into(), self.field(c, 1).to_string());
+                self.deck
+                    .params
+                    .insert("__GRDSET_CD".into(), self.field(c, 5).to_string());
+                self.deck
+                    .params
+                    .insert("__GRDSET_PS".into(), self.field(c, 6).to_string());
+            }
+            "CORD2R" | "CORD2C" | "CORD2S" => {
+                let kind = kind_of(&c.name);
+                let cid = self.uint(c, 0, None)?;
+                let rid = self.uint(c, 1, Some(0))?;
+                let mut abc = [[0.0; 3]; 3];
+                for (p, row) in abc.iter_mut().enumerate() {
+                    for (q, v) in row.iter_mut().enumerate() {
+                        *v = self.real(c, 2 + 3 * p + q, Some(0.0))?;
+                    }
+                }
+                self.coord(
+                    c,
+                    CoordCard {
+                        cid,
+                        kind,
+                        def: CoordDef::Points { rid, abc },
+                    },
+                )?;
+            }
+            "CORD1R" | "CORD1C" | "CORD1S" => {
+                let kind = kind_of(&c.name);
+                for k in 0..2 {
+                    let o = 4 * k;
+                    if self.field(c, o).is_empty() {
+                        continue;
+                    }
+                    let cid = self.uint(c, o, None)?;
+                    let g = [
+                        self.uint(c, o + 1, None)?,
+                        self.uint(c, o + 2, None)?,
+                        self.uint(c, o + 3, None)?,
+                    ];
+                    self.coord(
+                        c,
+                        CoordCard {
+                            cid,
+                            kind,
+                            def: CoordDef::Grids(g),
+                        },
+                    )?;
+                }
+            }
+            "CONM2" => {
+                let eid = self.uint(c, 0, None)?;
+                let grid = self.uint(c, 1, None)?;
+                let cid = self.int(c, 2, Some(0))?;
+                let mass = self.real(c, 3, Some(0.0))?;
+                let offset = [
+                    self.real(c, 4, Some(0.0))?,
+                    self.real(c, 5, Some(0.0))?,
+                    self.real(c, 6, Some(0.0))?,
+                ];
+                let mut inertia = [0.0; 6];
+                for (k, v) in inertia.iter_mut().enumerate() {
+                    *v = self.real(c, 8 + k, Some(0.0))?;
+                }
+                self.deck.conm2.push(Conm2 {
+                    eid,
+                    grid,
+                    cid,
+                    mass,
+                    offset,
+                    inertia,
+                });
+            }
+            "CONM1" => {
+                // Lower triangle M11, M21, M22, M31, ... M66 in fields 4..24.
+                let eid = self.uint(c, 0, None)?;
+                let grid = self.uint(c, 1, None)?;
+                let cid = self.int(c, 2, Some(0))?;
+                let mut m = [[0.0; 6]; 6];
+                let mut k = 3;
+                for i in 0..6 {
+                    for j in 0..=i {
+                        let v = self.real(c, k, Some(0.0))?;
+                        m[i][j] = v;
+                        m[j][i] = v;
+                        k += 1;
+                    }
+                }
+                let mass = m[0][0];
+                let iso = (m[1][1] - mass).abs() <= 1e-9 * mass.abs()
+                    && (m[2][2] - mass).abs() <= 1e-9 * mass.abs();
+                let coupled = (0..3).any(|i| (3..6).any(|j| m[i][j] != 0.0))
+                    || m[1][0] != 0.0
+                    || m[2][0] != 0.0
+                    || m[2][1] != 0.0;
+                if !iso || coupled {
+                    self.deck.conm1_coupled += 1;
+                }
+                self.deck.conm2.push(Conm2 {
+                    eid,
+                    grid,
+                    cid,
+                    mass,
+                    offset: [0.0; 3],
+                    inertia: [m[3][3], -m[4][3], m[4][4], -m[5][3], -m[5][4], m[5][5]],
+                });
+            }
+            "PARAM" => {
+                let name = self.field(c, 0).to_ascii_uppercase();
+                let val = self.field(c, 1).to_ascii_uppercase();
+                if name == "WTMASS" {
+                    let w = self.real(c, 1, None)?;
+                    if !(w > 0.0) {
+                        return Err(self.err(c, format!("PARAM,WTMASS is {w}, expected > 0")));
+                    }
+                }
+                if name == "UNITSYS" {
+                    if let Some(u) = unitsys(&val) {
+                        self.deck.units = Some(u);
+                    }
+                }
+                self.deck.params.insert(name, val);
+            }
+            "SPC" => {
+                let sid = self.uint(c, 0, None)?;
+                for k in 0..2 {
+                    let o = 1 + 3 * k;
+                    if self.field(c, o).is_empty() {
+                        continue;
+                    }
+                    let g = self.uint(c, o, None)?;
+                    self.deck
+                        .spcs
+                        .push((sid, g, self.field(c, o + 1).to_string()));
+                }
+            }
+            "SPC1" => {
+                let sid = self.uint(c, 0, None)?;
+                let comps = self.field(c, 1).to_string();
+                let rest: Vec<&str> = c
+                    .fields
+                    .iter()
+                    .skip(2)
+                    .map(|s| s.as_str())
+                    .filter(|s| !s.is_empty())
+                    .collect();
+                if rest.len() == 3 && rest[1].eq_ignore_ascii_case("THRU") {
+                    let a = parse_int(rest[0].as_bytes())
+                        .ok_or_else(|| self.err(c, "SPC1 THRU: expected grid ids"))?;
+                    let b = parse_int(rest[2].as_bytes())
+                        .ok_or_else(|| self.err(c, "SPC1 THRU: expected grid ids"))?;
+                    if b < a || b - a > 10_000_000 || a < 0 {
+                        return Err(self.err(c, format!("SPC1 {a} THRU {b}: bad range")));
+                    }
+                    for g in a..=b {
+                        self.deck.spcs.push((sid, g as u32, comps.clone()));
+                    }
+                } else {
+                    for s in rest {
+                        let g = parse_int(s.as_bytes())
+                            .and_then(|g| u32::try_from(g).ok())
+                            .ok_or_else(|| {
+                                self.err(c, format!("SPC1 grid `{s}` is not a grid id"))
+                            })?;
+                        self.deck.spcs.push((sid, g, comps.clone()));
+                    }
+                }
+            }
+            "EIGRL" => {
+                let n = self.field(c, 7).to_ascii_uppercase();
+                self.deck.eig_norm = Some(if n.is_empty() { "MASS".into() } else { n });
+            }
+            "EIGR" => {
+                let n = self.field(c, 8).to_ascii_uppercase();
+                self.deck.eig_norm = Some(if n.is_empty() { "MASS".into() } else { n });
+            }
+            _ => {}
+        }
+        Ok(())
+    }
+
+    fn grdset(&self) -> (u32, u32, String) {
+        let g = |k: &str| self.deck.params.get(k).cloned().unwrap_or_default();
+        let cp = parse_int(g("__GRDSET_CP").as_bytes())
+            .and_then(|v| u32::try_from(v).ok())
+            .unwrap_or(0);
+        let cd = parse_int(g("__GRDSET_CD").as_bytes())
+            .and_then(|v| u32::try_from(v).ok())
+            .unwrap_or(0);
+        (cp, cd, g("__GRDSET_PS"))
+    }
+
+    fn coord(&mut self, c: &Card, card: CoordCard) -> Result<()> {
+        if card.cid == 0 {
+            return Err(self.err(
+                c,
+                "coordinate system 0 is the basic system and cannot be redefined",
+            ));
+        }
+        let cid = card.cid;
+        if self.deck.coords.insert(cid, card).is_some() {
+            return Err(self.err(c, format!("coordinate system {cid} is defined twice")));
+        }
+        Ok(())
+    }
+}
+
+fn kind_of(name: &str) -> CoordKind {
+    match name.as_bytes().last() {
+        Some(b'C') => CoordKind::Cylindrical,
+        Some(b'S') => CoordKind::Spherical,
+        _ => CoordKind::Rectangular,
+    }
+}
+
+/// NX `PARAM,UNITSYS` values (force-length; the mass unit follows).
+fn unitsys(v: &str) -> Option<UnitSystem> {
+    let (l, m) = match v {
+        "MN-MM" => (LengthUnit::Millimetre, MassUnit::Kilogram),
+        "N-MM" => (LengthUnit::Millimetre, MassUnit::Tonne),
+        "N-M" => (LengthUnit::Metre, MassUnit::Kilogram),
+        "LBF-IN" => (LengthUnit::Inch, MassUnit::Slinch),
+        "LBF-FT" => (LengthUnit::Foot, MassUnit::Slug),
+        _ => return None,
+    };
+    Some(UnitSystem {
+        length: l,
+        mass: m,
+        wtmass: 1.0,
+    })
+}
+
+/// Free-field line: (name or continuation marker, data fields padded to 8 per line).
+fn free_fields(line: &str) -> (String, Vec<String>) {
+    let parts: Vec<String> = line.split(',').map(|s| s.trim().to_string()).collect();
+    let name = parts
+        .first()
+        .cloned()
+        .unwrap_or_default()
+        .to_ascii_uppercase();
+    let mut out = Vec::new();
+    let data = &parts[1..];
+    // 8 data fields per physical line; a 9th is a continuation marker.
+    for (k, chunk) in data.chunks(9).enumerate() {
+        let _ = k;
+        let mut f: Vec<String> = chunk.iter().take(8).cloned().collect();
+        f.resize(8, String::new());
+        out.extend(f);
+    }
+    if out.is_empty() {
+        out.resize(8, String::new());
+    }
+    (name, out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn deck(text: &str) -> Result<Deck> {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("t.bdf");
+        std::fs::write(&p, text).unwrap();
+        read_bdf(&p)
+    }
+
+    #[test]
+    fn glued_small_field() {
+        let d = deck("CONM2          7       3       05.000000\nGRID    110             27.11325+5.     0.\n").unwrap();
+        assert_eq!(d.conm2[0].mass, 5.0);
+        assert_eq!(d.conm2[0].grid, 3);
+        let g = d.grids[&110];
+        assert_eq!(g.x, [27.11325, 5.0, 0.0]);
+    }
+
+    #[test]
+    fn large_field_and_free_field() {
+        let d = deck(
+            "GRID*                  1               00.0000000000E+001.0000000000E+02+\n*       2.0000000000E+00               0\ngrid,12,,0.,1.5-3,.5+2\nSPC1,1,123456,12,,,,,,\n",
+        )
+        .unwrap();
+        assert_eq!(d.grids[&1].x, [0.0, 100.0, 2.0]);
+        assert_eq!(d.grids[&12].x, [0.0, 1.5e-3, 50.0]);
+        assert_eq!(d.clamped_grids(), vec![12]);
+    }
+
+    #[test]
+    fn nan_field_is_an_error() {
+        let e = deck("GRID           1       0     NaN     0.0     0.0       0\n").unwrap_err();
+        let s = e.to_string();
+        assert!(s.contains("line 1") && s.contains("field 4"), "{s}");
+    }
+}

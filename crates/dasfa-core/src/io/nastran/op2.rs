@@ -1,0 +1,665 @@
+//! OUTPUT2 (.op2) reader (FORMATS.md section g): Fortran sequential records,
+//! little- or big-endian, 32- or 64-bit words. Reads LAMA, OUGV1 / OUG1 /
+//! BOUGV1 / OPHIG / BOPHIG eigenvectors, OGPWG, PVT0 (WTMASS, GRDPNT), GEOM1
+//! (GRID, CORD2x, CORD1x) and GEOM2 (CONM2); every other table is skipped
+//! record by record (one streaming pass, memory bounded by the largest record).
+
+use std::collections::HashMap;
+use std::io::{BufReader, Read};
+use std::path::Path;
+
+use nalgebra::Matrix6;
+
+use super::bdf::{Conm2, Deck};
+use super::coord::{CoordCard, CoordDef, CoordKind, GridCard};
+use super::lines::{read_exact_or_eof, Progress};
+use super::results::{
+    push_vector, EigenvalueRow, Eigenvector, Format, GridPointWeight, NastranResults, PointKind,
+};
+use crate::error::{Error, Result};
+
+struct Op2<'p> {
+    r: BufReader<std::fs::File>,
+    le: bool,
+    /// Word size in bytes (4 or 8).
+    w: usize,
+    pos: u64,
+    total: u64,
+    last_report: u64,
+    progress: Option<Progress<'p>>,
+    path: std::path::PathBuf,
+    nrec: u64,
+}
+
+impl Op2<'_> {
+    fn err(&self, msg: impl Into<String>) -> Error {
+        Error::parse(
+            &self.path,
+            format!("record {} (byte {})", self.nrec, self.pos),
+            msg,
+        )
+    }
+
+    fn u32_of(&self, b: [u8; 4]) -> u32 {
+        if self.le {
+            u32::from_le_bytes(b)
+        } else {
+            u32::from_be_bytes(b)
+        }
+    }
+
+    /// Read one Fortran record into `buf`; `false` at a clean end of file.
+    fn record(&mut self, buf: &mut Vec<u8>) -> Result<bool> {
+        let mut l = [0u8; 4];
+        let ok = read_exact_or_eof(&mut self.r, &mut l).map_err(|e| Error::io(&self.path, e))?;
+        if !ok {
+            return Ok(false);
+        }
+        let n = self.u32_of(l) as usize;
+        if n as u64 > self.total.saturating_sub(self.pos) {
+            return Err(self.err(format!(
+                "record length {n} runs past the end of the file (truncated or not an op2)"
+            )));
+        }
+        buf.resize(n, 0);
+        self.r
+            .read_exact(buf)
+            .map_err(|_| self.err("file ends inside a record (truncated)"))?;
+        let mut l2 = [0u8; 4];
+        self.r
+            .read_exact(&mut l2)
+            .map_err(|_| self.err("file ends inside a record (truncated)"))?;
+        if l2 != l {
+            return Err(self.err(format!(
+                "record length words differ ({} then {})",
+                n,
+                self.u32_of(l2)
+            )));
+        }
+        self.pos += n as u64 + 8;
+        self.nrec += 1;
+        if self.pos - self.last_report > (16 << 20) {
+            self.last_report = self.pos;
+            if let Some(p) = self.progress.as_mut() {
+                p(self.pos, self.total);
+            }
+        }
+        Ok(true)
+    }
+
+    fn int(&self, b: &[u8], i: usize) -> Option<i64> {
+        let o = i * self.w;
+        let s = b.get(o..o + self.w)?;
+        Some(match (self.w, self.le) {
+            (4, true) => i64::from(i32::from_le_bytes(s.try_into().ok()?)),
+            (4, false) => i64::from(i32::from_be_bytes(s.try_into().ok()?)),
+            (_, true) => i64::from_le_bytes(s.try_into().ok()?),
+            (_, false) => i64::from_be_bytes(s.try_into().ok()?),
+        })
+    }
+
+    fn real(&self, b: &[u8], i: usize) -> Option<f64> {
+        let o = i * self.w;
+        let s = b.get(o..o + self.w)?;
+        Some(match (self.w, self.le) {
+            (4, true) => f64::from(f32::from_le_bytes(s.try_into().ok()?)),
+            (4, false) => f64::from(f32::from_be_bytes(s.try_into().ok()?)),
+            (_, true) => f64::from_le_bytes(s.try_into().ok()?),
+            (_, false) => f64::from_be_bytes(s.try_into().ok()?),
+        })
+    }
+
+    /// A float64 stored in two 4-byte words of a 32-bit file (NX GRID record).
+    fn real64_at(&self, b: &[u8], byte: usize) -> Option<f64> {
+        let s: [u8; 8] = b.get(byte..byte + 8)?.try_into().ok()?;
+        Some(if self.le {
+            f64::from_le_bytes(s)
+        } else {
+            f64::from_be_bytes(s)
+        })
+    }
+
+    fn marker(&mut self, buf: &mut Vec<u8>) -> Result<i64> {
+        if !self.record(buf)? {
+            return Err(self.err("file ends where a marker was expected (truncated)"));
+        }
+        if buf.len() != self.w {
+            return Err(self.err(format!(
+                "expected a {}-byte marker record, found {} bytes",
+                self.w,
+                buf.len()
+            )));
+        }
+        self.int(buf, 0).ok_or_else(|| self.err("bad marker"))
+    }
+
+    fn words(&self, b: &[u8]) -> usize {
+        b.len() / self.w
+    }
+}
+
+fn name_of(b: &[u8]) -> String {
+    let s: Vec<u8> = if b.len() >= 16
+        && b[4..8].iter().all(|c| *c == b' ')
+        && b[8..12].iter().any(|c| *c != b' ')
+    {
+        [&b[0..4], &b[8..12]].concat()
+    } else {
+        b.iter().take(8).copied().collect()
+    };
+    String::from_utf8_lossy(&s)
+        .trim()
+        .trim_end_matches('\0')
+        .trim()
+        .to_string()
+}
+
+const OUG_NAMES: [&str; 6] = ["OUGV1", "OUG1", "BOUGV1", "OPHIG", "BOPHIG", "OUGV2"];
+
+/// Read an op2 file.
+pub fn read_op2(path: &Path, progress: Option<Progress<'_>>) -> Result<NastranResults> {
+    let f = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
+    let total = f.metadata().map(|m| m.len()).unwrap_or(0);
+    let mut r = BufReader::with_capacity(1 << 20, f);
+    let mut first = [0u8; 4];
+    if !read_exact_or_eof(&mut r, &mut first).map_err(|e| Error::io(path, e))? {
+        return Err(Error::parse(path, "byte 0", "empty file"));
+    }
+    let le_v = u32::from_le_bytes(first);
+    let be_v = u32::from_be_bytes(first);
+    let (le, w) = match (le_v, be_v) {
+        (4, _) | (8, _) => (true, le_v as usize),
+        (_, 4) | (_, 8) => (false, be_v as usize),
+        _ => {
+            return Err(Error::parse(
+                path,
+                "byte 0",
+                "not an OUTPUT2 file: the first word is not a 4- or 8-byte record length (write it with PARAM,POST,-1 or -2)",
+            ))
+        }
+    };
+    // Re-open to read from byte 0 with the record reader.
+    drop(r);
+    let f = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
+    let mut op = Op2 {
+        r: BufReader::with_capacity(1 << 20, f),
+        le,
+        w,
+        pos: 0,
+        total,
+        last_report: 0,
+        progress,
+        path: path.to_path_buf(),
+        nrec: 0,
+    };
+    let mut res = NastranResults::new(path.to_path_buf(), Format::Op2);
+    if w == 8 {
+        res.notes.push("64-bit op2".into());
+    }
+    if !le {
+        res.notes.push("big-endian op2".into());
+    }
+    let mut geo = Deck {
+        path: path.to_path_buf(),
+        ..Default::default()
+    };
+    let mut have_geo = false;
+    let mut buf = Vec::new();
+    let mut aux = Vec::new();
+    // Optional file header: [3] date [7] 'NASTRAN FORT TAPE ID CODE - ' [2] label [-1] [0].
+    let m = op.marker(&mut buf)?;
+    let mut pending_name: Option<Vec<u8>> = None;
+    if m == 3 {
+        op.record(&mut buf)?;
+        if let (Some(mo), Some(d), Some(y)) = (op.int(&buf, 0), op.int(&buf, 1), op.int(&buf, 2)) {
+            let y = if y < 100 { 2000 + y } else { 1900 + y };
+            res.date = Some(format!("{y:04}-{mo:02}-{d:02}"));
+        }
+        let _ = op.marker(&mut buf)?; // 7
+        op.record(&mut buf)?;
+        let _ = op.marker(&mut buf)?; // 2
+        op.record(&mut buf)?;
+        let label = String::from_utf8_lossy(&buf)
+            .split_whitespace()
+            .collect::<Vec<_>>()
+            .join("");
+        res.solver = Some(match label.as_str() {
+            "XXXXXXXX" => "MSC Nastran".to_string(),
+            l if l.starts_with("NX") => format!("NX/Simcenter Nastran {}", &l[2..]),
+            l => l.to_string(),
+        });
+        let _ = op.marker(&mut buf)?; // -1
+        let _ = op.marker(&mut buf)?; // 0
+    } else if m == 2 {
+        let mut nb = Vec::new();
+        op.record(&mut nb)?;
+        pending_name = Some(nb);
+    } else {
+        return Err(op.err(format!(
+            "expected the file header marker 3 or a table-name marker 2, found {m}"
+        )));
+    }
+    loop {
+        let name_bytes = match pending_name.take() {
+            Some(n) => n,
+            None => {
+                if !op.record(&mut buf)? {
+                    break; // end of file after the last table
+                }
+                if buf.len() != w {
+                    return Err(op.err("expected a table-name marker"));
+                }
+                let m = op.int(&buf, 0).unwrap_or(0);
+                if m == 0 {
+                    break;
+                }
+                let mut nb = Vec::new();
+                if !op.record(&mut nb)? {
+                    return Err(op.err("file ends after a table-name marker (truncated)"));
+                }
+                nb
+            }
+        };
+        let name = name_of(&name_bytes);
+        res.saw(&name);
+        let _ = op.marker(&mut buf)?; // -1
+        let _ = op.marker(&mut buf)?; // 7
+        op.record(&mut aux)?; // trailer
+        let _ = op.marker(&mut buf)?; // -2
+        let kind = if name == "LAMA" {
+            1
+        } else if OUG_NAMES.contains(&name.as_str()) {
+            2
+        } else if name == "OGPWG" {
+            3
+        } else if name.starts_with("GEOM1") {
+            4
+        } else if name.starts_with("GEOM2") {
+            5
+        } else if name.starts_with("GEOM4") {
+            7
+        } else if name == "PVT0" {
+            6
+        } else {
+            0
+        };
+        if name.starts_with("BOUGV1") || name.starts_with("BOPHIG") || name == "OPHIG" {
+            res.vectors_in_basic = true;
+        }
+        let mut s = 0usize; // subtable number (0 = the subtable-name record)
+        let mut header: Vec<u8> = Vec::new();
+        loop {
+            let _one = op.marker(&mut buf)?;
+            let _zero = op.marker(&mut buf)?;
+            let n = op.marker(&mut buf)?;
+            if n == 0 {
+                break;
+            }
+            if n < 0 {
+                // An empty subtable (a matrix column without strings): `n` is the next index marker.
+                s += 1;
+                continue;
+            }
+            // The logical record, possibly split into several Fortran records.
+            let mut data = Vec::new();
+            let next = loop {
+                op.record(&mut aux)?;
+                if kind != 0 || s == 0 {
+                    data.extend_from_slice(&aux);
+                }
+                let m = op.marker(&mut buf)?;
+                if m <= 0 {
+                    break m;
+                }
+            };
+            let _ = next;
+            match kind {
+                1 | 2 | 3 if s % 2 == 1 => header = std::mem::take(&mut data),
+                1 if s > 0 => lama(&op, &header, &data, &mut res)?,
+                2 if s > 0 => oug(&op, &name, &header, &data, &mut res)?,
+                3 if s > 0 => ogpwg(&op, &header, &data, &mut res)?,
+                4 if s > 0 => {
+                    have_geo = true;
+                    geom1(&op, &data, &mut geo)?
+                }
+                5 if s > 0 => {
+                    have_geo = true;
+                    geom2(&op, &data, &mut geo)?
+                }
+                6 => pvt0(&op, &data, &mut geo),
+                7 if s > 0 => geom4(&op, &data, &mut geo),
+                _ => {}
+            }
+            s += 1;
+        }
+    }
+    if let Some(p) = op.progress.as_mut() {
+        p(total, total);
+    }
+    if have_geo || !geo.params.is_empty() {
+        res.geometry = Some(geo);
+    }
+    Ok(res)
+}
+
+fn lama(op: &Op2, h: &[u8], d: &[u8], res: &mut NastranResults) -> Result<()> {
+    let nw = op.int(h, 9).unwrap_or(7).max(7) as usize;
+    let sub = op.int(h, 3).unwrap_or(1);
+    let _ = sub;
+    let n = op.words(d) / nw;
+    let sc = res.subcase_mut(1);
+    for k in 0..n {
+        let b = k * nw;
+        let (Some(mode), Some(order)) = (op.int(d, b), op.int(d, b + 1)) else {
+            break;
+        };
+        let g = |i| op.real(d, b + i).unwrap_or(f64::NAN);
+        sc.eigenvalues.push(EigenvalueRow {
+            mode: u32::try_from(mode).map_err(|_| op.err(format!("LAMA: mode number {mode}")))?,
+            order: u32::try_from(order).unwrap_or(0),
+            eigenvalue: g(2),
+            radians: g(3),
+            cycles: g(4),
+            generalized_mass: g(5),
+            generalized_stiffness: g(6),
+        });
+    }
+    Ok(())
+}
+
+fn oug(op: &Op2, name: &str, h: &[u8], d: &[u8], res: &mut NastranResults) -> Result<()> {
+    if op.words(h) < 10 {
+        return Err(op.err(format!(
+            "{name}: header record has {} words, expected 146",
+            op.words(h)
+        )));
+    }
+    let approach = op.int(h, 0).unwrap_or(0);
+    let table = op.int(h, 1).unwrap_or(0) % 1000;
+    if approach / 10 != 2 || table != 7 {
+        return Ok(()); // not a real eigenvector (static, transient, ...)
+    }
+    let subcase = u32::try_from(op.int(h, 3).unwrap_or(1)).unwrap_or(1);
+    let mode = op.int(h, 4).unwrap_or(0);
+    let mode = u32::try_from(mode).map_err(|_| op.err(format!("{name}: mode number {mode}")))?;
+    let eig = op.real(h, 5);
+    let fmt = op.int(h, 8).unwrap_or(1);
+    let nw = op.int(h, 9).unwrap_or(8);
+    if fmt != 1 || nw != 8 {
+        return Err(op.err(format!(
+            "{name}: format code {fmt}, {nw} words per point; expected real output (1, 8)"
+        )));
+    }
+    let n = op.words(d) / 8;
+    if op.words(d) % 8 != 0 {
+        return Err(op.err(format!(
+            "{name}: data record of {} words is not a multiple of 8",
+            op.words(d)
+        )));
+    }
+    let mut v = Eigenvector {
+        mode,
+        eigenvalue: eig,
+        ..Default::default()
+    };
+    v.ids.reserve(n);
+    v.values.reserve(n);
+    v.kinds.reserve(n);
+    for k in 0..n {
+        let b = k * 8;
+        let idf = op.int(d, b).unwrap_or(0);
+        let id =
+            u32::try_from(idf / 10).map_err(|_| op.err(format!("{name}: point field {idf}")))?;
+        let kind = match op.int(d, b + 1).unwrap_or(0) {
+            1 => PointKind::Grid,
+            2 => PointKind::Scalar,
+            t => PointKind::Other(u8::try_from(t).unwrap_or(255)),
+        };
+        let mut vals = [0.0; 6];
+        for (i, x) in vals.iter_mut().enumerate() {
+            *x = op.real(d, b + 2 + i).unwrap_or(f64::NAN);
+        }
+        v.ids.push(id);
+        v.kinds.push(kind);
+        v.values.push(vals);
+    }
+    push_vector(res.subcase_mut(subcase), v);
+    Ok(())
+}
+
+fn ogpwg(op: &Op2, h: &[u8], d: &[u8], res: &mut NastranResults) -> Result<()> {
+    if op.words(d) < 36 {
+        return Err(op.err(format!(
+            "OGPWG data record has {} words, expected 78",
+            op.words(d)
+        )));
+    }
+    let reference = op.int(h, 2).unwrap_or(0);
+    let mo = Matrix6::from_fn(|i, j| op.real(d, 6 * i + j).unwrap_or(f64::NAN));
+    res.gpwg = Some(GridPointWeight {
+        reference_grid: u32::try_from(reference).unwrap_or(0),
+        mo,
+    });
+    Ok(())
+}
+
+fn geom1(op: &Op2, d: &[u8], geo: &mut Deck) -> Result<()> {
+    let nw = op.words(d);
+    if nw < 3 {
+        return Ok(());
+    }
+    let key = (
+        op.int(d, 0).unwrap_or(0),
+        op.int(d, 1).unwrap_or(0),
+        op.int(d, 2).unwrap_or(0),
+    );
+    let body = 3;
+    let uid = |x: Option<i64>| x.and_then(|v| u32::try_from(v).ok()).unwrap_or(0);
+    match key {
+        (4501, 45, 1) => {
+            for k in 0..(nw - body) / 8 {
+                let b = body + 8 * k;
+                let id = uid(op.int(d, b));
+                let x = [
+                    op.real(d, b + 2).unwrap_or(0.0),
+                    op.real(d, b + 3).unwrap_or(0.0),
+                    op.real(d, b + 4).unwrap_or(0.0),
+                ];
+                let cd = op.int(d, b + 5).unwrap_or(0);
+                geo.grids.insert(
+                    id,
+                    GridCard {
+                        cp: uid(op.int(d, b + 1)),
+                        x,
+                        cd: u32::try_from(cd).unwrap_or(0),
+                    },
+                );
+            }
+        }
+        (4501, 45, 1120001) if op.w == 4 => {
+            for k in 0..(nw - body) / 11 {
+                let b = body + 11 * k;
+                let id = uid(op.int(d, b));
+                let x0 = (b + 2) * 4;
+                let x = [
+                    op.real64_at(d, x0).unwrap_or(0.0),
+                    op.real64_at(d, x0 + 8).unwrap_or(0.0),
+                    op.real64_at(d, x0 + 16).unwrap_or(0.0),
+                ];
+                let cd = op.int(d, b + 8).unwrap_or(0);
+                geo.grids.insert(
+                    id,
+                    GridCard {
+                        cp: uid(op.int(d, b + 1)),
+                        x,
+                        cd: u32::try_from(cd).unwrap_or(0),
+                    },
+                );
+            }
+        }
+        (2101, 21, 8) | (2001, 20, 9) | (2201, 22, 10) => {
+            for k in 0..(nw - body) / 13 {
+                let b = body + 13 * k;
+                let kind = match op.int(d, b + 1) {
+                    Some(2) => CoordKind::Cylindrical,
+                    Some(3) => CoordKind::Spherical,
+                    _ => CoordKind::Rectangular,
+                };
+                let mut abc = [[0.0; 3]; 3];
+                for (p, row) in abc.iter_mut().enumerate() {
+                    for (q, x) in row.iter_mut().enumerate() {
+                        *x = op.real(d, b + 4 + 3 * p + q).unwrap_or(0.0);
+                    }
+                }
+                let cid = uid(op.int(d, b));
+                geo.coords.insert(
+                    cid,
+                    CoordCard {
+                        cid,
+                        kind,
+                        def: CoordDef::Points {
+                            rid: uid(op.int(d, b + 3)),
+                            abc,
+                        },
+                    },
+                );
+            }
+        }
+        (1801, 18, 5) | (1701, 17, 6) | (1901, 19, 7) => {
+            for k in 0..(nw - body) / 6 {
+                let b = body + 6 * k;
+                let kind = match op.int(d, b + 1) {
+                    Some(2) => CoordKind::Cylindrical,
+                    Some(3) => CoordKind::Spherical,
+                    _ => CoordKind::Rectangular,
+                };
+                let cid = uid(op.int(d, b));
+                let g = [
+                    uid(op.int(d, b + 3)),
+                    uid(op.int(d, b + 4)),
+                    uid(op.int(d, b + 5)),
+                ];
+                geo.coords.insert(
+                    cid,
+                    CoordCard {
+                        cid,
+                        kind,
+                        def: CoordDef::Grids(g),
+                    },
+                );
+            }
+        }
+        _ => {}
+    }
+    Ok(())
+}
+
+fn geom2(op: &Op2, d: &[u8], geo: &mut Deck) -> Result<()> {
+    let nw = op.words(d);
+    if nw < 3 {
+        return Ok(());
+    }
+    let key = (
+        op.int(d, 0).unwrap_or(0),
+        op.int(d, 1).unwrap_or(0),
+        op.int(d, 2).unwrap_or(0),
+    );
+    if key == (1501, 15, 64) {
+        for k in 0..(nw - 3) / 13 {
+            let b = 3 + 13 * k;
+            let r = |i| op.real(d, b + i).unwrap_or(0.0);
+            geo.conm2.push(Conm2 {
+                eid: op
+                    .int(d, b)
+                    .and_then(|v| u32::try_from(v).ok())
+                    .unwrap_or(0),
+                grid: op
+                    .int(d, b + 1)
+                    .and_then(|v| u32::try_from(v).ok())
+                    .unwrap_or(0),
+                cid: op.int(d, b + 2).unwrap_or(0),
+                mass: r(3),
+                offset: [r(4), r(5), r(6)],
+                inertia: [r(7), r(8), r(9), r(10), r(11), r(12)],
+            });
+        }
+    }
+    Ok(())
+}
+
+/// GEOM4: SPC (5501, 55, 16: SID, G, C, D) and SPC1 (5481, 58, 12: SID, C,
+/// G1 ... -1), for the clamped grids.
+fn geom4(op: &Op2, d: &[u8], geo: &mut Deck) {
+    let nw = op.words(d);
+    if nw < 3 {
+        return;
+    }
+    let key = (
+        op.int(d, 0).unwrap_or(0),
+        op.int(d, 1).unwrap_or(0),
+        op.int(d, 2).unwrap_or(0),
+    );
+    let u = |x: i64| u32::try_from(x).unwrap_or(0);
+    match key {
+        (5501, 55, 16) => {
+            for k in 0..(nw - 3) / 4 {
+                let b = 3 + 4 * k;
+                let (sid, g, c) = (
+                    op.int(d, b).unwrap_or(0),
+                    op.int(d, b + 1).unwrap_or(0),
+                    op.int(d, b + 2).unwrap_or(0),
+                );
+                geo.spcs.push((u(sid), u(g), c.to_string()));
+            }
+        }
+        (5481, 58, 12) => {
+            let mut i = 3;
+            while i + 2 < nw {
+                let sid = op.int(d, i).unwrap_or(0);
+                let c = op.int(d, i + 1).unwrap_or(0);
+                i += 2;
+                while i < nw {
+                    let g = op.int(d, i).unwrap_or(-1);
+                    i += 1;
+                    if g < 0 {
+                        break;
+                    }
+                    geo.spcs.push((u(sid), u(g), c.to_string()));
+                }
+            }
+        }
+        _ => {}
+    }
+}
+
+/// PVT0: PARAM name/value pairs; dasfa needs WTMASS (real) and GRDPNT (integer).
+fn pvt0(op: &Op2, d: &[u8], geo: &mut Deck) {
+    let want: HashMap<&[u8], bool> = [(&b"WTMASS  "[..], true), (&b"GRDPNT  "[..], false)]
+        .into_iter()
+        .collect();
+    for (key, is_real) in want {
+        let step = if op.w == 8 { 16 } else { 8 };
+        let mut i = 0;
+        while i + step <= d.len() {
+            let name = if op.w == 8 {
+                [&d[i..i + 4], &d[i + 8..i + 12]].concat()
+            } else {
+                d[i..i + 8].to_vec()
+            };
+            if name == key {
+                let wi = (i + step) / op.w + 1; // after the type word (1 int, 2 real)
+                let v = if is_real {
+                    op.real(d, wi).map(|x| format!("{x:e}"))
+                } else {
+                    op.int(d, wi).map(|x| x.to_string())
+                };
+                if let Some(v) = v {
+                    let k = String::from_utf8_lossy(key).trim().to_string();
+                    geo.params.insert(k, v);
+                }
+                break;
+            }
+            i += op.w;
+        }
+    }
+}
