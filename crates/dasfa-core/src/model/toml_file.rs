@@ -142,6 +142,19 @@ fn fixed() -> Spanned<String> {
     Spanned::new(0..0, "fixed".to_string())
 }
 
+/// `units` inside an inline `modal = {...}` table (read from a `toml::Value`,
+/// which carries no spans).
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct UnitsPlain {
+    #[serde(default)]
+    length: Option<String>,
+    #[serde(default)]
+    mass: Option<String>,
+    #[serde(default)]
+    wtmass: Option<f64>,
+}
+
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 struct ModalTable {
@@ -150,8 +163,9 @@ struct ModalTable {
     bdf: Option<String>,
     #[serde(default)]
     subcase: Option<u32>,
+    // A plain table: `Spanned` fields cannot be deserialized from a `toml::Value`.
     #[serde(default)]
-    units: Option<UnitsSec>,
+    units: Option<toml::Table>,
 }
 
 #[derive(Deserialize)]
@@ -524,7 +538,19 @@ fn load_component(ctx: &Ctx, key: &str, v: &Spanned<toml::Value>) -> Result<Moda
                 bdf: mt.bdf.map(|b| ctx.dir.join(b)),
                 subcase: mt.subcase,
                 units: match &mt.units {
-                    Some(u) => Some(units_of(ctx, u, &format!("{key}.units"))?),
+                    Some(t) => {
+                        let u: UnitsPlain = toml::Value::Table(t.clone()).try_into().map_err(
+                            |e: toml::de::Error| {
+                                ctx.err(format!("{key}.units"), &span, e.message().to_string())
+                            },
+                        )?;
+                        let u = UnitsSec {
+                            length: u.length.map(|l| Spanned::new(span.clone(), l)),
+                            mass: u.mass.map(|m| Spanned::new(span.clone(), m)),
+                            wtmass: u.wtmass,
+                        };
+                        Some(units_of(ctx, &u, &format!("{key}.units"))?)
+                    }
                     None => Some(ctx.units),
                 },
             }
