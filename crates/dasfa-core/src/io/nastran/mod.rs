@@ -197,7 +197,7 @@ pub fn to_modal(res: &NastranResults, deck: Option<&Deck>, src: &ModalSource) ->
     }
     let mut notes: Vec<String> = res.notes.clone();
     // The eigenvalue table may be in another subcase slot (op2 LAMA carries no subcase).
-    let table: Vec<EigenvalueRow> = if !sc.eigenvalues.is_empty() {
+    let mut table: Vec<EigenvalueRow> = if !sc.eigenvalues.is_empty() {
         sc.eigenvalues.clone()
     } else if res.subcases.len() == 1 || res.format == Format::Op2 {
         res.subcases
@@ -207,6 +207,25 @@ pub fn to_modal(res: &NastranResults, deck: Option<&Deck>, src: &ModalSource) ->
     } else {
         Vec::new()
     };
+    // No table in a pch / POST -1 op2: the f06 of the same run (same stem) has it.
+    if table.is_empty() && res.format != Format::F06 {
+        if let Some(sib) = find_sibling_f06(path) {
+            let f = f06::read_f06(&sib, None)?;
+            let one = f.subcases.len() == 1;
+            table = f
+                .subcases
+                .iter()
+                .filter(|s| s.id == sc.id || one)
+                .flat_map(|s| s.eigenvalues.iter().copied())
+                .collect();
+            if !table.is_empty() {
+                notes.push(format!(
+                    "frequencies and generalized masses taken from the REAL EIGENVALUES table of {}",
+                    sib.display()
+                ));
+            }
+        }
+    }
     // 2. Nodes: the grid points of the first mode; every mode must list the same.
     let mut vectors: Vec<&Eigenvector> = sc.vectors.iter().collect();
     vectors.sort_by_key(|v| v.mode);
@@ -363,33 +382,6 @@ pub fn to_modal(res: &NastranResults, deck: Option<&Deck>, src: &ModalSource) ->
     let norm = deck.eig_norm.clone();
     let gm: Vec<f64> = if gms.iter().all(Option::is_some) {
         gms.iter().map(|g| g.unwrap_or(1.0)).collect()
-    } else if let Some(sib) = (res.format != Format::F06)
-        .then(|| find_sibling_f06(path))
-        .flatten()
-    {
-        let f = f06::read_f06(&sib, None)?;
-        let rows: HashMap<u32, f64> = f
-            .subcases
-            .iter()
-            .filter(|s| s.id == sc.id || f.subcases.len() == 1)
-            .flat_map(|s| s.eigenvalues.iter().map(|r| (r.mode, r.generalized_mass)))
-            .collect();
-        let mut out = Vec::with_capacity(n);
-        for (k, m) in mode_ids.iter().enumerate() {
-            match (gms[k], rows.get(m)) {
-                (Some(g), _) => out.push(g),
-                (None, Some(g)) => out.push(*g),
-                (None, None) => {
-                    return Err(missing(
-                        path,
-                        &format!("the generalized mass of mode {m}"),
-                        "a REAL EIGENVALUES table (f06) or LAMA (op2, PARAM,POST,-2)",
-                    ))
-                }
-            }
-        }
-        notes.push(format!("generalized masses taken from {}", sib.display()));
-        out
     } else if norm.as_deref().is_none_or(|s| s == "MASS") {
         notes.push(format!(
             "no eigenvalue table: generalized masses taken as 1 (EIGRL/EIGR NORM={} in {deck_name})",

@@ -1,0 +1,741 @@
+//! NASTRAN ingestion against the real solver files in `tests/data/nastran/`
+//! (copied from `../shared/fixtures/nastran/`): the numbers compared here
+//! were read from the files by hand (printed eigenvalue tables, printed
+//! eigenvector rows rotated by hand from the deck's CORD2R), not produced by
+//! dasfa.
+#![allow(non_snake_case)]
+
+use std::path::{Path, PathBuf};
+
+use dasfa_core::io::nastran::{self, bdf::read_bdf, check_invariants, coord::Resolver};
+use dasfa_core::io::{read_modal, ModalSource};
+use dasfa_core::modal::{GridId, ModalData};
+use dasfa_core::units::{LengthUnit, MassUnit, UnitSystem};
+use dasfa_core::Error;
+use nalgebra::Vector3;
+
+fn fx(p: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("data/nastran")
+        .join(p)
+}
+
+const MM_T: UnitSystem = UnitSystem {
+    length: LengthUnit::Millimetre,
+    mass: MassUnit::Tonne,
+    wtmass: 1.0,
+};
+
+fn src(p: &str, units: Option<UnitSystem>) -> ModalSource {
+    ModalSource {
+        path: fx(p),
+        bdf: None,
+        subcase: None,
+        units,
+    }
+}
+
+fn read(p: &str, units: Option<UnitSystem>) -> ModalData {
+    read_modal(&src(p, units)).unwrap_or_else(|e| panic!("{p}: {e}"))
+}
+
+fn node(d: &ModalData, g: u32) -> usize {
+    d.node_index(GridId(g))
+        .unwrap_or_else(|| panic!("grid {g} missing"))
+}
+
+/// Max |a - b| over two shape arrays, allowing a sign flip per mode.
+fn shape_diff(a: &ModalData, b: &ModalData) -> f64 {
+    let (sa, sb) = (a.shapes.as_ref().unwrap(), b.shapes.as_ref().unwrap());
+    assert_eq!((sa.n_modes(), sa.n_nodes()), (sb.n_modes(), sb.n_nodes()));
+    assert_eq!(a.node_ids, b.node_ids);
+    let mut worst: f64 = 0.0;
+    for k in 0..sa.n_modes() {
+        let (x, y) = (sa.mode(k), sb.mode(k));
+        let d1 = x
+            .iter()
+            .zip(y)
+            .map(|(p, q)| (p - q).abs())
+            .fold(0.0, f64::max);
+        let d2 = x
+            .iter()
+            .zip(y)
+            .map(|(p, q)| (p + q).abs())
+            .fold(0.0, f64::max);
+        worst = worst.max(d1.min(d2));
+    }
+    worst
+}
+
+fn max_abs(d: &ModalData) -> f64 {
+    d.shapes
+        .as_ref()
+        .unwrap()
+        .as_slice()
+        .iter()
+        .fold(0.0, |m, x| m.max(x.abs()))
+}
+
+fn close(a: f64, b: f64, rel: f64) -> bool {
+    (a - b).abs() <= rel * b.abs().max(1e-300)
+}
+
+// ---------------------------------------------------------------- MYSTRAN
+
+#[test]
+fn mystran_f06_frequencies_equal_the_eigenvalue_table() {
+    let d = read("mystran_antenna_boom_mm_t/antenna_boom.F06", Some(MM_T));
+    assert_eq!(d.n_modes(), 48);
+    // REAL EIGENVALUES, CYCLES column
+    for (k, f) in [3.206207, 4.055567, 21.34650, 24.03639, 30.40390]
+        .iter()
+        .enumerate()
+    {
+        assert_eq!(d.frequencies_hz[k], *f, "mode {}", k + 1);
+    }
+    assert_eq!(d.frequencies_hz[47], 2.576087E+04);
+    assert_eq!(d.clamped, vec![GridId(301)]);
+}
+
+#[test]
+fn mystran_eigenvectors_rotated_from_cd_10_to_basic_and_si() {
+    // CORD2R 10: A = (500,-300,200), B = (500,-300,1200), C = (1100,500,200):
+    // x = (0.6, 0.8, 0), y = (-0.8, 0.6, 0), z = (0, 0, 1) (by hand).
+    let d = read("mystran_antenna_boom_mm_t/antenna_boom.F06", Some(MM_T));
+    let j = node(&d, 309);
+    // grid 309 at x = 2000 mm along CORD2R 10's x: basic (1700, 1300, 200) mm
+    assert!(
+        (d.positions[j] - Vector3::new(1.7, 1.3, 0.2)).norm() < 1e-12,
+        "{}",
+        d.positions[j]
+    );
+    let s = d.shapes.as_ref().unwrap();
+    let t = 1.0 / 1000f64.sqrt(); // 1/sqrt(t) -> 1/sqrt(kg)
+    let r = t / 1e-3; // rad / (sqrt(t) mm) -> rad / (sqrt(kg) m)
+                      // mode 1, printed row: 309 10 0.0 0.0 1.755461E+01 7.851331E-17 -1.281851E-02 0.0
+    let v = s.at(0, j);
+    assert!(close(v[2], 1.755461e1 * t, 1e-12));
+    let R2 = -1.281851e-2;
+    let R1 = 7.851331e-17;
+    assert!(close(v[3], (0.6 * R1 - 0.8 * R2) * r, 1e-9), "{v:?}");
+    assert!(close(v[4], (0.8 * R1 + 0.6 * R2) * r, 1e-9), "{v:?}");
+    // mode 2, punch row: 309 G -7.698715E-13 1.755461E+01 0.0 / -CONT- 0 0 1.281851E-02
+    let v = s.at(1, j);
+    let (T1, T2) = (-7.698715e-13, 1.755461e1);
+    assert!(close(v[0], (0.6 * T1 - 0.8 * T2) * t, 1e-9), "{v:?}");
+    assert!(close(v[1], (0.8 * T1 + 0.6 * T2) * t, 1e-9), "{v:?}");
+    assert!(close(v[5], 1.281851e-2 * r, 1e-12));
+}
+
+#[test]
+fn mystran_f06_and_pch_give_the_same_arrays() {
+    let a = read("mystran_antenna_boom_mm_t/antenna_boom.F06", Some(MM_T));
+    let b = read("mystran_antenna_boom_mm_t/antenna_boom.PCH", Some(MM_T));
+    assert_eq!(a.node_ids, b.node_ids);
+    assert_eq!(a.positions, b.positions);
+    // f06 prints 7 digits; pch frequencies come from its 8-digit eigenvalues
+    for (x, y) in a.frequencies_hz.iter().zip(&b.frequencies_hz) {
+        assert!(close(*x, *y, 1e-6), "{x} {y}");
+    }
+    assert!(shape_diff(&a, &b) <= 1e-6 * max_abs(&a));
+    assert_eq!(a.masses, b.masses);
+}
+
+#[test]
+fn mystran_norm_max_renormalised_equals_the_norm_mass_run() {
+    let mass = read("mystran_antenna_boom_mm_t/antenna_boom.F06", Some(MM_T));
+    for f in [
+        "mystran_antenna_boom_mm_t/antenna_boom_max.F06",
+        "mystran_antenna_boom_mm_t/antenna_boom_max.PCH",
+    ] {
+        let max = read(f, Some(MM_T));
+        assert!(
+            max.notes.iter().any(|n| n.contains("renormalised")),
+            "{f}: {:?}",
+            max.notes
+        );
+        let m10 = mass.select_modes(&(0..10).collect::<Vec<_>>());
+        // independent runs agree to the printed precision (7 digits, and the
+        // generalized mass 3.245022E-03 has 7 digits)
+        let d = shape_diff(&m10, &max);
+        assert!(d <= 2e-6 * max_abs(&m10), "{f}: {d}");
+    }
+}
+
+#[test]
+fn mystran_gpwg_mass_equals_conm2_and_both_invariant_routes_agree() {
+    let d = read("mystran_antenna_boom_mm_t/antenna_boom.F06", Some(MM_T));
+    let rm = d.rigid_mass.as_ref().expect("GPWG");
+    let lumped: f64 = d.masses.as_ref().unwrap().iter().sum();
+    // Total mass = 7.000000E-03 t in the f06; the CONM2 masses sum to 7e-3 t
+    assert!(close(rm.matrix[(0, 0)], 7.0, 1e-12));
+    assert!(close(lumped, 7.0, 1e-12));
+    // reference point is grid 301 = CORD2R 10 origin (500, -300, 200) mm
+    assert!((rm.reference_point - Vector3::new(0.5, -0.3, 0.2)).norm() < 1e-12);
+    let c = check_invariants(&d, &rm.reference_point)
+        .unwrap()
+        .expect("both routes");
+    for q in &c.discrepancies {
+        // 7 printed digits
+        assert!(
+            q.relative < 2e-6,
+            "{} differs by {:e}",
+            q.quantity,
+            q.relative
+        );
+    }
+    // MYSTRAN's printed factor for mode 1 T3 is -6.867648E-02 sqrt(t) mm^0: the
+    // lumped L_z is +0.0686765 sqrt(t) (the sign convention the reader corrects).
+    let L = &c.lumped.L;
+    assert!(
+        close(L[(2, 0)], 6.867648e-2 * 1000f64.sqrt(), 1e-6),
+        "{}",
+        L[(2, 0)]
+    );
+}
+
+// ---------------------------------------------------------------- MSC beam
+
+#[test]
+fn beam_modes_f06_and_both_op2_agree_and_match_the_print() {
+    let f = read("pynastran_beam_modes_msc2005/beam_modes.f06", None);
+    for o in [
+        "pynastran_beam_modes_msc2005/beam_modes_m1.op2",
+        "pynastran_beam_modes_msc2005/beam_modes_m2.op2",
+    ] {
+        // the op2 carries its own geometry (GEOM1/GEOM2/GEOM4)
+        let b = read_modal(&ModalSource {
+            bdf: Some(fx("pynastran_beam_modes_msc2005/beam_modes.dat")),
+            ..src(o, None)
+        })
+        .unwrap();
+        assert_eq!(f.node_ids, b.node_ids);
+        for (x, y) in f.frequencies_hz.iter().zip(&b.frequencies_hz) {
+            assert!(close(*x, *y, 1e-6), "{x} {y}");
+        }
+        assert!(shape_diff(&f, &b) <= 1e-6 * max_abs(&f), "{o}");
+        let g = read(o, None);
+        assert_eq!(g.clamped, vec![GridId(1)], "{o}: SPC from GEOM4");
+        assert!(shape_diff(&f, &g) <= 1e-6 * max_abs(&f), "{o}");
+    }
+    assert_eq!(f.frequencies_hz[0], 4.566603E+02);
+    assert_eq!(f.frequencies_hz[9], 1.111158E+04);
+    // mode 1 grid 11: T2 1.491852E-01, T3 1.000000E+00, R2 -1.388265E-01, NORM=MAX
+    // with generalized mass 8.719168E-03 (all basic: CD = 0)
+    let s = 1.0 / 8.719168e-3f64.sqrt();
+    let v = f.shapes.as_ref().unwrap().at(0, node(&f, 11));
+    assert!(
+        close(v[1], 1.491852e-1 * s, 1e-12)
+            && close(v[2], s, 1e-12)
+            && close(v[4], -1.388265e-1 * s, 1e-12),
+        "{v:?}"
+    );
+    assert_eq!(f.clamped, vec![GridId(1)]);
+    // GPWG: 2.610514E-02 about the origin; the one CONM2 holds 2.59E-03: the
+    // rest is the bars' structural mass
+    let rm = f.rigid_mass.as_ref().unwrap();
+    assert_eq!(rm.matrix[(0, 0)], 2.610514e-2);
+    assert_eq!(rm.matrix[(1, 5)], 1.434757e-1);
+    assert_eq!(f.masses.as_ref().unwrap().iter().sum::<f64>(), 2.59e-3);
+}
+
+#[test]
+fn beam_modes_pch_without_eigenvectors_is_a_missing_table() {
+    let e = read_modal(&src("pynastran_beam_modes_msc2005/beam_modes.pch", None)).unwrap_err();
+    match e {
+        Error::MissingTable { request, path, .. } => {
+            assert!(request.contains("DISP(PUNCH)"), "{request}");
+            assert!(path.ends_with("beam_modes.pch"));
+        }
+        e => panic!("{e}"),
+    }
+}
+
+// ---------------------------------------------------------------- CoFE (MSC 2013)
+
+#[test]
+fn tenbar_pch_and_op2_agree_with_generalized_masses_from_the_f06() {
+    // NORM=MAX and no LAMA in the op2: the generalized masses come from modes.f06
+    let bdf = Some(fx("cofe_tenbar_msc2013/Modes.dat"));
+    let p = read_modal(&ModalSource {
+        bdf: bdf.clone(),
+        ..src("cofe_tenbar_msc2013/modes.pch", None)
+    })
+    .unwrap();
+    let o = read_modal(&ModalSource {
+        bdf,
+        ..src("cofe_tenbar_msc2013/modes.op2", None)
+    })
+    .unwrap();
+    assert_eq!(p.n_modes(), 8);
+    assert!(
+        p.notes
+            .iter()
+            .any(|n| n.contains("generalized masses taken from the REAL EIGENVALUES")),
+        "{:?}",
+        p.notes
+    );
+    assert!(shape_diff(&p, &o) <= 1e-6 * max_abs(&p));
+    // f06 table mode 1: CYCLES 8.949500E+00; generalized mass 1.085627E+01
+    assert_eq!(p.frequencies_hz[0], 8.9495);
+    // mode 3 grid 1 punch: 6.783732E-01 0 -2.737710E-01 (MAX), renormalised
+    let f = read_f06_table("cofe_tenbar_msc2013/modes.f06");
+    let gm3 = f[2].generalized_mass;
+    let v = p.shapes.as_ref().unwrap().at(2, node(&p, 1));
+    assert!(close(v[0], 6.783732e-1 / gm3.sqrt(), 1e-12), "{v:?}");
+    assert!(close(v[2], -2.737710e-1 / gm3.sqrt(), 1e-12), "{v:?}");
+    assert_eq!(p.clamped, vec![GridId(5), GridId(6)]);
+}
+
+fn read_f06_table(p: &str) -> Vec<nastran::EigenvalueRow> {
+    let r = nastran::f06::read_f06(&fx(p), None).unwrap();
+    r.subcases[0].eigenvalues.clone()
+}
+
+#[test]
+fn tenbar_f06_without_eigenvectors_names_the_request() {
+    let e = read_modal(&src("cofe_tenbar_msc2013/modes.f06", None)).unwrap_err();
+    let s = e.to_string();
+    assert!(
+        matches!(e, Error::MissingTable { .. })
+            && s.contains("DISP(PRINT)=ALL")
+            && s.contains("modes.f06"),
+        "{s}"
+    );
+    // its GPWG: mass 20.71 (FORMATS.md c)
+    let r = nastran::f06::read_f06(&fx("cofe_tenbar_msc2013/modes.f06"), None).unwrap();
+    assert!(close(r.gpwg.unwrap().mo[(0, 0)], 2.071197e1, 1e-6));
+}
+
+#[test]
+fn svanberg_msc2013_pch_and_op2_agree() {
+    let bdf = Some(fx("cofe_svanberg_beam/msc2013/Modes.dat"));
+    let p = nastran::load(
+        &ModalSource {
+            bdf: bdf.clone(),
+            ..src("cofe_svanberg_beam/msc2013/modes.pch", None)
+        },
+        None,
+    )
+    .unwrap();
+    let o = nastran::load(
+        &ModalSource {
+            bdf: bdf.clone(),
+            ..src("cofe_svanberg_beam/msc2013/modes.op2", None)
+        },
+        None,
+    )
+    .unwrap();
+    let s = ModalSource {
+        bdf,
+        ..src("cofe_svanberg_beam/msc2013/modes.pch", None)
+    };
+    let a = nastran::to_modal(&p.0, p.1.as_ref(), &s).unwrap();
+    let b = nastran::to_modal(&o.0, o.1.as_ref(), &s).unwrap();
+    assert_eq!(a.n_modes(), 10);
+    assert!(shape_diff(&a, &b) <= 1e-6 * max_abs(&a));
+    // non-zero rotations on the -CONT- lines (CBEAM)
+    assert!(a
+        .shapes
+        .as_ref()
+        .unwrap()
+        .as_slice()
+        .chunks(6)
+        .any(|c| c[3..].iter().any(|x| x.abs() > 1e-3)));
+}
+
+// ---------------------------------------------------------------- NX
+
+#[test]
+fn satk_op2_with_large_field_deck_in_mm_kg() {
+    let d = read("pynastran_satk_nx2022/pn_mwe_s-solution_1.op2", None);
+    assert!(
+        d.notes.iter().any(|n| n.contains("deck units mm/kg/s")),
+        "{:?}",
+        d.notes
+    );
+    // LAMA: 89.5607 Hz twice, 1044.76 Hz (float32)
+    assert!(
+        close(d.frequencies_hz[0], 89.5607, 1e-5) && close(d.frequencies_hz[2], 1044.76, 1e-5),
+        "{:?}",
+        d.frequencies_hz
+    );
+    // CONM2 7 at grid 3, 5 kg (glued field `05.000000`); grid 3 at x = 100 mm
+    let j = node(&d, 3);
+    assert!(close(d.masses.as_ref().unwrap()[j], 5.0, 1e-12));
+    assert!((d.positions[j] - Vector3::new(0.1, 0.0, 0.0)).norm() < 1e-12);
+    assert_eq!(d.mode_ids, vec![1, 2, 3]);
+}
+
+#[test]
+fn gpsc_cylindrical_cp_and_wtmass_from_pvt0() {
+    let d = read("pynastran_gpsc_spacecraft_nx8/gpsc1.op2", None);
+    // FORMATS.md f.4: grid 3 (CP = CORD2C 20) is at basic (12.758, 12.7583, 62.777)
+    // per the solver's own BGPDT (inches; no units given -> taken as SI)
+    let j = node(&d, 3);
+    assert!(
+        (d.positions[j] - Vector3::new(12.758, 12.7583, 62.777)).norm() < 2e-3,
+        "{}",
+        d.positions[j]
+    );
+    assert!(
+        d.notes.iter().any(|n| n.contains("WTMASS")),
+        "{:?}",
+        d.notes
+    );
+    // 3 CONM2 (200, 425, 250) x WTMASS 0.00259
+    let m: f64 = d.masses.as_ref().unwrap().iter().sum();
+    assert!(close(m, 875.0 * 0.00259, 1e-6), "{m}");
+    assert_eq!(d.n_modes(), 17);
+}
+
+// ---------------------------------------------------------------- decks
+
+#[test]
+fn cbus129_lower_case_free_field_cord1r() {
+    let deck = read_bdf(&fx("pynastran_bdf_decks/cbus129.bdf")).unwrap();
+    assert_eq!(deck.coords.len(), 3);
+    let mut r = Resolver::new(&deck.coords, &deck.grids);
+    // cord1r,1,1,4,2: origin grid 1 (0,0,0), z toward grid 4 (0,0,1), x-z plane through grid 2 (1,0,0)
+    let f = r.frame(1).unwrap();
+    assert!((f.T - nalgebra::Matrix3::identity()).abs().max() < 1e-15);
+    // cord1r,2,1,4,3: x toward grid 3 = (0,1,0)
+    let f = r.frame(2).unwrap();
+    assert!((f.T.column(0) - Vector3::y()).norm() < 1e-15);
+}
+
+#[test]
+fn bdf_beside_the_results_is_found_by_stem_case_insensitively() {
+    let dir = tempfile::tempdir().unwrap();
+    for (from, to) in [
+        ("mystran_antenna_boom_mm_t/antenna_boom.PCH", "boom.PCH"),
+        ("mystran_antenna_boom_mm_t/antenna_boom.bdf", "BOOM.BDF"),
+    ] {
+        std::fs::copy(fx(from), dir.path().join(to)).unwrap();
+    }
+    let d = read_modal(&ModalSource {
+        path: dir.path().join("boom.PCH"),
+        units: Some(MM_T),
+        ..Default::default()
+    })
+    .unwrap();
+    assert_eq!(d.n_nodes(), 9);
+}
+
+// ---------------------------------------------------------------- model.toml
+
+#[test]
+fn model_toml_nastran_source_works_like_the_open_format() {
+    let dir = tempfile::tempdir().unwrap();
+    for f in ["antenna_boom.F06", "antenna_boom.bdf"] {
+        std::fs::copy(
+            fx(&format!("mystran_antenna_boom_mm_t/{f}")),
+            dir.path().join(f),
+        )
+        .unwrap();
+    }
+    let d = read("mystran_antenna_boom_mm_t/antenna_boom.F06", Some(MM_T));
+    dasfa_core::io::open::write_open(&d, &dir.path().join("boom.json"), false).unwrap();
+    let model = |modal: &str| {
+        format!(
+            "[model]\nname = \"t\"\nunits = {{ length = \"m\", mass = \"kg\" }}\nhinge_rotation = false\nreference = \"center_of_mass\"\n\n[core]\nmass = 100.0\ncenter_of_mass = [0.0, 0.0, 0.0]\ninertia = [[10.0, 0.0, 0.0], [0.0, 10.0, 0.0], [0.0, 0.0, 10.0]]\n\n[[appendage]]\nname = \"boom\"\nmodal = {modal}\nclamp_grid = 301\nattach = {{ core = [0.5, 0.0, 0.0] }}\norientation = {{ euler_deg = [0.0, 0.0, 0.0], sequence = \"ZYX\" }}\nhinge = {{ axis = [1.0, 0.0, 0.0], kind = \"fixed\", angle_deg = 0.0 }}\n"
+        )
+    };
+    let load = |m: &str| {
+        let p = dir.path().join("model.toml");
+        std::fs::write(&p, model(m)).unwrap();
+        dasfa_core::model::load_model(&p).unwrap_or_else(|e| panic!("{m}: {e}"))
+    };
+    let a = load("{ path = \"antenna_boom.F06\", bdf = \"antenna_boom.bdf\", subcase = 1, units = { length = \"mm\", mass = \"t\" } }");
+    let b = load("\"boom.json\"");
+    let (x, y) = (
+        &a.spacecraft.appendages[0].data,
+        &b.spacecraft.appendages[0].data,
+    );
+    assert_eq!(x.frequencies_hz, y.frequencies_hz);
+    assert_eq!(x.node_ids, y.node_ids);
+    assert!(shape_diff(x, y) <= 1e-15);
+    // and the plain string form, with the deck found by stem, in the model's units
+    let p = dir.path().join("model.toml");
+    std::fs::write(
+        &p,
+        model("\"antenna_boom.F06\"")
+            .replace(
+                "length = \"m\", mass = \"kg\"",
+                "length = \"mm\", mass = \"t\"",
+            )
+            .replace("mass = 100.0", "mass = 0.1")
+            .replace("[0.5, 0.0, 0.0]", "[500.0, 0.0, 0.0]")
+            .replace(
+                "10.0, 0.0, 0.0], [0.0, 10.0, 0.0], [0.0, 0.0, 10.0",
+                "1e7, 0.0, 0.0], [0.0, 1e7, 0.0], [0.0, 0.0, 1e7",
+            ),
+    )
+    .unwrap();
+    let c = dasfa_core::model::load_model(&p).unwrap();
+    let z = &c.spacecraft.appendages[0].data;
+    assert_eq!(z.frequencies_hz, y.frequencies_hz);
+    assert!(shape_diff(z, y) <= 1e-15);
+}
+
+// ---------------------------------------------------------------- hostile input
+
+fn copy_to(dir: &Path, from: &str, to: &str) -> PathBuf {
+    let p = dir.join(to);
+    std::fs::copy(fx(from), &p).unwrap();
+    p
+}
+
+fn edit(p: &Path, f: impl FnOnce(Vec<u8>) -> Vec<u8>) {
+    let b = std::fs::read(p).unwrap();
+    std::fs::write(p, f(b)).unwrap();
+}
+
+fn replace(b: Vec<u8>, from: &str, to: &str) -> Vec<u8> {
+    let s: String = b.iter().map(|&c| c as char).collect();
+    assert!(s.contains(from), "fixture lacks `{from}`");
+    s.replacen(from, to, 1).chars().map(|c| c as u8).collect()
+}
+
+fn expect_err(s: &ModalSource, want: &[&str]) {
+    match read_modal(s) {
+        Ok(_) => panic!("{}: accepted", s.path.display()),
+        Err(e) => {
+            let m = e.to_string();
+            for w in want {
+                assert!(m.contains(w), "error `{m}` lacks `{w}`");
+            }
+        }
+    }
+}
+
+#[test]
+fn hostile_truncated_files_are_clear_errors() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    copy_to(d, "mystran_antenna_boom_mm_t/antenna_boom.bdf", "t.bdf");
+    // f06 cut inside the last eigenvector block
+    let f = copy_to(d, "mystran_antenna_boom_mm_t/antenna_boom.F06", "t.F06");
+    edit(&f, |b| {
+        let s: String = b.iter().map(|&c| c as char).collect();
+        let i = s.rfind("OUTPUT FOR EIGENVECTOR").unwrap();
+        b[..i + 900].to_vec()
+    });
+    expect_err(
+        &ModalSource {
+            path: f,
+            ..Default::default()
+        },
+        &["t.F06", "line", "expected 6"],
+    );
+    // pch cut after a G line
+    let p = copy_to(d, "mystran_antenna_boom_mm_t/antenna_boom.PCH", "t.PCH");
+    edit(&p, |b| {
+        let s: String = b.iter().map(|&c| c as char).collect();
+        let i = s.rfind("-CONT-").unwrap();
+        b[..i].to_vec()
+    });
+    expect_err(
+        &ModalSource {
+            path: p,
+            ..Default::default()
+        },
+        &["t.PCH", "-CONT-"],
+    );
+    // op2 cut in the middle
+    let o = copy_to(d, "pynastran_beam_modes_msc2005/beam_modes_m1.op2", "t.op2");
+    edit(&o, |b| b[..b.len() / 2].to_vec());
+    expect_err(
+        &ModalSource {
+            path: o.clone(),
+            ..Default::default()
+        },
+        &["t.op2", "truncated"],
+    );
+    // not an op2 at all
+    std::fs::write(&o, b"hello world").unwrap();
+    expect_err(
+        &ModalSource {
+            path: o,
+            ..Default::default()
+        },
+        &["t.op2", "OUTPUT2"],
+    );
+}
+
+#[test]
+fn hostile_wrong_columns_and_nan_name_the_line() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    copy_to(d, "mystran_antenna_boom_mm_t/antenna_boom.bdf", "t.bdf");
+    let f = copy_to(d, "mystran_antenna_boom_mm_t/antenna_boom.F06", "t.F06");
+    edit(&f, |b| {
+        replace(
+            b,
+            "  1.755461E+01  7.851331E-17 -1.281851E-02  0.0",
+            "  1.755461E+01  7.851331E-17 -1.281851E-02",
+        )
+    });
+    expect_err(
+        &ModalSource {
+            path: f.clone(),
+            ..Default::default()
+        },
+        &["t.F06", "line", "5 values, expected 6"],
+    );
+    let f = copy_to(d, "mystran_antenna_boom_mm_t/antenna_boom.F06", "t.F06");
+    edit(&f, |b| replace(b, "1.755461E+01", "NaN         "));
+    expect_err(
+        &ModalSource {
+            path: f,
+            ..Default::default()
+        },
+        &["t.F06", "line", "`NaN` is not a finite number"],
+    );
+    let p = copy_to(d, "mystran_antenna_boom_mm_t/antenna_boom.PCH", "t.PCH");
+    edit(&p, |b| {
+        replace(b, "      4.147548E-01", "  4.147548E-01 1.0")
+    });
+    expect_err(
+        &ModalSource {
+            path: p,
+            ..Default::default()
+        },
+        &["t.PCH", "line 17", "more than 3 values"],
+    );
+    // bdf with a NaN coordinate
+    let f = copy_to(d, "mystran_antenna_boom_mm_t/antenna_boom.F06", "t.F06");
+    edit(&d.join("t.bdf"), |b| {
+        replace(
+            b,
+            "GRID         309      10   2000.",
+            "GRID         309      10     NaN",
+        )
+    });
+    expect_err(
+        &ModalSource {
+            path: f,
+            ..Default::default()
+        },
+        &["t.bdf", "GRID", "expected a finite real"],
+    );
+}
+
+#[test]
+fn hostile_grid_missing_from_bdf_and_self_referencing_system() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let f = copy_to(d, "mystran_antenna_boom_mm_t/antenna_boom.F06", "t.F06");
+    let b = copy_to(d, "mystran_antenna_boom_mm_t/antenna_boom.bdf", "t.bdf");
+    edit(&b, |x| {
+        replace(
+            x,
+            "GRID         305      10   1000.      0.      0.      10\n",
+            "",
+        )
+    });
+    expect_err(
+        &ModalSource {
+            path: f.clone(),
+            ..Default::default()
+        },
+        &["t.bdf", "grid 305", "not in this deck"],
+    );
+    let b = copy_to(d, "mystran_antenna_boom_mm_t/antenna_boom.bdf", "t.bdf");
+    edit(&b, |x| {
+        replace(x, "CORD2R        10       0", "CORD2R        10      10")
+    });
+    expect_err(
+        &ModalSource {
+            path: f,
+            ..Default::default()
+        },
+        &["t.bdf", "references itself"],
+    );
+}
+
+#[test]
+fn subcase_that_does_not_exist_is_named() {
+    let s = ModalSource {
+        subcase: Some(7),
+        ..src("mystran_antenna_boom_mm_t/antenna_boom.F06", Some(MM_T))
+    };
+    expect_err(&s, &["no subcase 7", "[1]"]);
+}
+
+// ---------------------------------------------------------------- proptest
+
+mod mutation {
+    use super::*;
+    use proptest::prelude::*;
+
+    /// Parse mutated bytes with the reader of `ext`; it must return, not panic.
+    fn survive(orig: &[u8], ext: &str, edits: &[(usize, u8)], cut: usize) {
+        let dir = tempfile::tempdir().unwrap();
+        let mut b = orig.to_vec();
+        for (i, v) in edits {
+            let n = b.len();
+            if n > 0 {
+                b[i % n] = *v;
+            }
+        }
+        b.truncate(b.len() - cut % (b.len().max(1)));
+        let p = dir.path().join(format!("m.{ext}"));
+        std::fs::write(&p, &b).unwrap();
+        let _ = match ext {
+            "bdf" => nastran::bdf::read_bdf(&p).map(|_| ()),
+            _ => nastran::read_results(&p, None).map(|_| ()),
+        };
+    }
+
+    fn cases() -> u32 {
+        std::env::var("DASFA_FUZZ_CASES")
+            .ok()
+            .and_then(|v| v.parse().ok())
+            .unwrap_or(64)
+    }
+
+    macro_rules! fuzz {
+        ($name:ident, $file:expr, $ext:expr) => {
+            proptest! {
+                #![proptest_config(ProptestConfig { cases: cases(), ..ProptestConfig::default() })]
+                #[test]
+                fn $name(edits in proptest::collection::vec((any::<usize>(), any::<u8>()), 0..24), cut in any::<usize>()) {
+                    let orig = std::fs::read(fx($file)).unwrap();
+                    survive(&orig, $ext, &edits, cut);
+                }
+            }
+        };
+    }
+
+    fuzz!(
+        f06_mutations_never_panic,
+        "mystran_antenna_boom_mm_t/antenna_boom_max.F06",
+        "f06"
+    );
+    fuzz!(
+        f06_msc_mutations_never_panic,
+        "pynastran_beam_modes_msc2005/beam_modes.f06",
+        "f06"
+    );
+    fuzz!(
+        pch_mutations_never_panic,
+        "cofe_tenbar_msc2013/modes.pch",
+        "pch"
+    );
+    fuzz!(
+        op2_mutations_never_panic,
+        "pynastran_beam_modes_msc2005/beam_modes_m1.op2",
+        "op2"
+    );
+    fuzz!(
+        op2_nx_mutations_never_panic,
+        "pynastran_satk_nx2022/pn_mwe_s-solution_1.op2",
+        "op2"
+    );
+    fuzz!(
+        bdf_mutations_never_panic,
+        "pynastran_satk_nx2022/pn_mwe_s-solution_1.dat",
+        "bdf"
+    );
+}
