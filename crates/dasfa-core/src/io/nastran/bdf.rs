@@ -485,6 +485,7 @@ impl Reader {
                 let cid = self.int(c, 2, Some(0))?;
                 let mut m = [[0.0; 6]; 6];
                 let mut k = 3;
+                #[allow(clippy::needless_range_loop)]
                 for i in 0..6 {
                     for j in 0..=i {
                         let v = self.real(c, k, Some(0.0))?;
@@ -517,7 +518,7 @@ impl Reader {
                 let val = self.field(c, 1).to_ascii_uppercase();
                 if name == "WTMASS" {
                     let w = self.real(c, 1, None)?;
-                    if !(w > 0.0) {
+                    if w.is_nan() || w <= 0.0 {
                         return Err(self.err(c, format!("PARAM,WTMASS is {w}, expected > 0")));
                     }
                 }

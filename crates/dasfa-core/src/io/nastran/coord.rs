@@ -137,12 +137,12 @@ pub fn frame_from_points(
     c: Vector3<f64>,
 ) -> Result<Frame, String> {
     let kz = b - a;
-    if !(kz.norm() > 0.0) || !kz.iter().all(|x| x.is_finite()) {
+    if kz.norm().is_nan() || kz.norm() <= 0.0 || !kz.iter().all(|x| x.is_finite()) {
         return Err("points A and B coincide (no z axis)".into());
     }
     let k = kz.normalize();
     let jv = k.cross(&(c - a));
-    if !(jv.norm() > 1e-12 * kz.norm().max((c - a).norm())) {
+    if jv.norm().is_nan() || jv.norm() <= 1e-12 * kz.norm().max((c - a).norm()) {
         return Err("point C lies on the z axis through A and B (no x-z plane)".into());
     }
     let j = jv.normalize();

@@ -76,11 +76,9 @@ impl F06<'_> {
 
     fn finish(&mut self, state: State) {
         match state {
-            State::Vector(v) => {
-                if !v.ids.is_empty() {
-                    let sc = self.subcase;
-                    push_vector(self.res.subcase_mut(sc), v);
-                }
+            State::Vector(v) if !v.ids.is_empty() => {
+                let sc = self.subcase;
+                push_vector(self.res.subcase_mut(sc), v);
             }
             State::Gpwg {
                 reference, rows, ..
@@ -90,11 +88,9 @@ impl F06<'_> {
                     mo: Matrix6::from_fn(|i, j| rows[i][j]),
                 });
             }
-            State::Part(t) => {
-                if !t.modes.is_empty() {
-                    let sc = self.subcase;
-                    self.res.subcase_mut(sc).participation = Some(t);
-                }
+            State::Part(t) if !t.modes.is_empty() => {
+                let sc = self.subcase;
+                self.res.subcase_mut(sc).participation = Some(t);
             }
             _ => {}
         }

@@ -314,7 +314,7 @@ pub fn read_op2(path: &Path, progress: Option<Progress<'_>>) -> Result<NastranRe
             };
             let _ = next;
             match kind {
-                1 | 2 | 3 if s % 2 == 1 => header = std::mem::take(&mut data),
+                1..=3 if s % 2 == 1 => header = std::mem::take(&mut data),
                 1 if s > 0 => lama(&op, &header, &data, &mut res)?,
                 2 if s > 0 => oug(&op, &name, &header, &data, &mut res)?,
                 3 if s > 0 => ogpwg(&op, &header, &data, &mut res)?,
