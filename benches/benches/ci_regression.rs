@@ -1,0 +1,64 @@
+//! CI regression bench: instruction counts (callgrind via gungraun) of a
+//! fixed, seeded, single-threaded assembly. Run it through
+//! `benches/ci_regression.sh`, which compares the counts with the committed
+//! baseline `benches/baseline/ci_regression.json` and fails on a rise.
+use std::hint::black_box;
+
+use dasfa_benches::{assemble, synthetic_component, synthetic_spacecraft, SpacecraftSize};
+use dasfa_core::modal::ModalData;
+use dasfa_core::model::Spacecraft;
+use gungraun::{library_benchmark, library_benchmark_group, main};
+use nalgebra::Vector3;
+
+/// One rayon thread, and it is this one: the parallel loops then run inline
+/// on the benchmarked thread, so callgrind counts all of their work (a pool
+/// thread's work would fall outside the measured function) and the count does
+/// not depend on how the work was split.
+fn single_thread() {
+    // An error means the pool exists already (a second setup in this process).
+    let _ = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .use_current_thread()
+        .build_global();
+}
+
+/// The fixed CI case: body 600 nodes x 20 modes, 3 appendages of 300 nodes x
+/// 12 modes, seed 2026.
+pub const CI_SIZE: SpacecraftSize = SpacecraftSize {
+    body_nodes: 600,
+    body_modes: 20,
+    n_appendages: 3,
+    appendage_nodes: 300,
+    appendage_modes: 12,
+};
+
+fn spacecraft() -> Spacecraft {
+    single_thread();
+    synthetic_spacecraft(CI_SIZE, 2026)
+}
+
+fn component() -> ModalData {
+    single_thread();
+    synthetic_component("c", 2_000, 30, 50.0, 5.0, true, 2026)
+}
+
+// Full assembly: invariants of every component, M, K, D, coefficients.
+#[library_benchmark]
+#[bench::ci_case(spacecraft())]
+fn assembly(sc: Spacecraft) -> (usize, f64) {
+    black_box(assemble(&sc))
+}
+
+// The hot loop alone: invariants of one 2000-node x 30-mode component.
+#[library_benchmark]
+#[bench::ci_case(component())]
+fn invariants(data: ModalData) -> f64 {
+    let inv = data
+        .invariants_lumped(&Vector3::zeros())
+        .expect("invariants");
+    black_box(inv.L.sum() + inv.H.sum())
+}
+
+library_benchmark_group!(name = ci; benchmarks = assembly, invariants);
+
+main!(library_benchmark_groups = ci);
