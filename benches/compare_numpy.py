@@ -87,10 +87,10 @@ def numpy_LH_gm(pos, m, shapes, ri=None):
     """L, H and the generalised masses (one more pass over the shapes)."""
     L, H = numpy_LH(pos, m, shapes, ri)
     t = shapes[:, :, :3]
-    gm = np.einsum("kjd,kjd,j->k", t, t, m)
+    gm = np.einsum("kjd,kjd->kj", t, t) @ m
     if ri is not None:
         w = shapes[:, :, 3:]
-        gm += np.einsum("kja,jab,kjb->k", w, ri, w)
+        gm += np.einsum("kja,kja->k", w, np.einsum("jab,kjb->kja", ri, w))
     return L, H, gm
 
 
@@ -129,7 +129,8 @@ def blas_info() -> str:
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--bin", type=Path, default=None, help="invariants_npy binary (default: target/release)")
-    ap.add_argument("--reps", type=int, default=15, help="timed repeats per size and side (best is reported)")
+    ap.add_argument("--reps", type=int, default=5, help="timed repeats per round, size and side")
+    ap.add_argument("--rounds", type=int, default=3, help="rounds of dasfa and numpy in turn (best time is reported)")
     ap.add_argument("--seed", type=int, default=42)
     ap.add_argument("--no-rotary", action="store_true", help="components without rotary inertias")
     ap.add_argument("--sizes", default=None, help="comma list NODESxMODES (default: the README's sizes)")
@@ -146,10 +147,11 @@ def main() -> int:
     print(f"numpy {np.__version__}; BLAS: {blas_info()}")
     print(f"OPENBLAS_CORETYPE={os.environ.get('OPENBLAS_CORETYPE', '(unset)')} "
           f"OPENBLAS_L2_SIZE={os.environ.get('OPENBLAS_L2_SIZE', '(unset)')}; rotary inertia: {rotary}; "
-          f"best of {args.reps}")
-    hdr = f"{'nodes x modes':>14} {'dasfa nm/s':>11} {'numpy L,H':>11} {'numpy +gm':>11} {'dasfa/np':>9} {'dasfa/np+gm':>11} {'max rel err':>11}"
+          f"best of {args.rounds} x {args.reps}")
+    hdr = f"{'nodes x modes':>14} {'dasfa nm/s':>11} {'(before)':>11} {'numpy L,H':>11} {'numpy +gm':>11} {'dasfa/np':>9} {'dasfa/np+gm':>11} {'max rel err':>11}"
     print(hdr)
-    pts_d, pts_n = [], []
+    pts_d, pts_n, pts_b = [], [], []
+    before_diff = 0.0
     ok = True
     with tempfile.TemporaryDirectory(prefix="dasfa-cmp-") as tmp:
         for n, k in sizes:
@@ -158,12 +160,19 @@ def main() -> int:
             run_dir.mkdir()
             for name, arr in d.items():
                 np.save(run_dir / f"{name}.npy", arr)
-            out = subprocess.run([str(exe), str(run_dir), str(args.reps)], check=True, capture_output=True, text=True)
-            res = json.loads(out.stdout.strip().splitlines()[-1])
-            t_d = min(res["times_s"])
             ri = d.get("rotary_inertia")
-            t_n = min(best_times(lambda: numpy_LH(d["positions"], d["masses"], d["shapes"], ri), args.reps))
-            t_g = min(best_times(lambda: numpy_LH_gm(d["positions"], d["masses"], d["shapes"], ri), args.reps))
+            t_d, t_b, t_n, t_g = [], [], [], []
+            # Rounds of dasfa and numpy batches in turn: a load burst on the
+            # (shared) machine hits both sides alike; the best time is kept.
+            for _ in range(args.rounds):
+                out = subprocess.run([str(exe), str(run_dir), str(args.reps)], check=True, capture_output=True, text=True)
+                res = json.loads(out.stdout.strip().splitlines()[-1])
+                t_d += res["times_s"]
+                t_b += res["times_before_s"]
+                before_diff = max(before_diff, res["before_max_rel_diff"])
+                t_n += best_times(lambda: numpy_LH(d["positions"], d["masses"], d["shapes"], ri), args.reps)
+                t_g += best_times(lambda: numpy_LH_gm(d["positions"], d["masses"], d["shapes"], ri), args.reps)
+            t_d, t_b, t_n, t_g = min(t_d), min(t_b), min(t_n), min(t_g)
             L, H, gm = numpy_LH_gm(d["positions"], d["masses"], d["shapes"], ri)
             Ld = np.load(run_dir / "L_dasfa.npy")
             Hd = np.load(run_dir / "H_dasfa.npy")
@@ -177,10 +186,13 @@ def main() -> int:
             nm = n * k
             pts_d.append((nm, t_d))
             pts_n.append((nm, t_n))
-            print(f"{n:>7} x {k:<4} {nm / t_d:11.3e} {nm / t_n:11.3e} {nm / t_g:11.3e} "
+            pts_b.append((nm, t_b))
+            print(f"{n:>7} x {k:<4} {nm / t_d:11.3e} {nm / t_b:11.3e} {nm / t_n:11.3e} {nm / t_g:11.3e} "
                   f"{t_n / t_d:9.2f} {t_g / t_d:11.2f} {err:11.1e}")
     print(f"(ratios > 1: dasfa faster; dasfa runs {res['threads']} rayon threads)")
-    for name, pts in (("dasfa", pts_d), ("numpy L,H", pts_n)):
+    print(f"(before): dasfa's participation pass before the node-blocked kernel, same run; "
+          f"max difference from now {before_diff:.1e} relative")
+    for name, pts in (("dasfa", pts_d), ("(before)", pts_b), ("numpy L,H", pts_n)):
         a, b, r = fit(pts)
         print(f"fit {name:>9}: t = {a * 1e6:8.1f} us + nodes*modes / {1 / b:.3e} per s  (max rel residual {r:.0%})")
     if not ok:

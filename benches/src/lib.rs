@@ -9,6 +9,8 @@
 //! `.npy` files), never on data that depends on the clock or the machine.
 #![allow(non_snake_case)]
 
+pub mod before;
+
 use dasfa_core::assembly::Assembler;
 use dasfa_core::modal::{GridId, ModalData, ModeShapes};
 use dasfa_core::model::{

@@ -5,10 +5,16 @@
 //! `masses.npy` (N, kg), `shapes.npy` (K, N, 6), optionally
 //! `rotary_inertia.npy` (N, 3, 3, kg m^2). The reference point is the origin.
 //! Writes `L_dasfa.npy`, `H_dasfa.npy` (3, K) and `gm_dasfa.npy` (K) into
-//! `DIR` and prints one JSON line: `{"n_nodes", "n_modes", "times_s": [...]}`.
+//! `DIR` and prints one JSON line: `{"n_nodes", "n_modes", "threads", "times_s": [...],
+//! "times_before_s": [...], "before_max_rel_diff"}`, where "before" is the
+//! participation pass as it was before the node-blocked kernel, timed in the
+//! same run, interleaved.
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
+use std::hint::black_box;
 use std::time::Instant;
+
+use dasfa_benches::before::participation_before;
 
 use dasfa_core::io::npy::{read_npy, write_npy};
 use dasfa_core::modal::{GridId, ModalData, ModeShapes};
@@ -87,12 +93,42 @@ fn run() -> Result<(), String> {
     data.validate().map_err(|e| e.to_string())?;
     let origin = Vector3::zeros();
     let mut times = Vec::with_capacity(reps);
+    let mut times_before = Vec::with_capacity(reps);
     let mut inv = data.invariants_lumped(&origin).map_err(|e| e.to_string())?; // warm-up
+    let mut before = participation_before(&data, &origin);
+    // Interleaved, so that a load burst on the machine hits both alike.
     for _ in 0..reps {
         let t0 = Instant::now();
-        inv = std::hint::black_box(data.invariants_lumped(std::hint::black_box(&origin)))
-            .map_err(|e| e.to_string())?;
+        inv = black_box(data.invariants_lumped(black_box(&origin))).map_err(|e| e.to_string())?;
         times.push(t0.elapsed().as_secs_f64());
+        let t0 = Instant::now();
+        before = black_box(participation_before(black_box(&data), black_box(&origin)));
+        times_before.push(t0.elapsed().as_secs_f64());
+    }
+    // The kernel before the optimisation must give the same numbers (to
+    // rounding): difference relative to the largest entry of each row.
+    let row = |kk: usize| {
+        [
+            inv.L[(0, kk)],
+            inv.L[(1, kk)],
+            inv.L[(2, kk)],
+            inv.H[(0, kk)],
+            inv.H[(1, kk)],
+            inv.H[(2, kk)],
+            inv.generalized_mass[kk],
+        ]
+    };
+    let mut scale = [f64::MIN_POSITIVE; 7];
+    for kk in 0..k {
+        for (s, v) in scale.iter_mut().zip(row(kk)) {
+            *s = s.max(v.abs());
+        }
+    }
+    let mut before_err: f64 = 0.0;
+    for (kk, c) in before.iter().enumerate() {
+        for ((a, b), s) in c.iter().zip(row(kk)).zip(scale) {
+            before_err = before_err.max((a - b).abs() / s);
+        }
     }
     // nalgebra is column-major: a (3, K) C-order array is the transpose's data.
     let c_order = |m: &nalgebra::Matrix3xX<f64>| m.transpose().as_slice().to_vec();
@@ -100,13 +136,14 @@ fn run() -> Result<(), String> {
     write_npy(&dir.join("H_dasfa.npy"), &[3, k], &c_order(&inv.H)).map_err(|e| e.to_string())?;
     write_npy(&dir.join("gm_dasfa.npy"), &[k], &inv.generalized_mass).map_err(|e| e.to_string())?;
     println!(
-        "{{\"n_nodes\": {n}, \"n_modes\": {k}, \"threads\": {}, \"times_s\": [{}]}}",
+        "{{\"n_nodes\": {n}, \"n_modes\": {k}, \"threads\": {}, \"times_s\": [{}], \"times_before_s\": [{}], \"before_max_rel_diff\": {before_err:e}}}",
         rayon::current_num_threads(),
-        times
-            .iter()
-            .map(|t| format!("{t:.9e}"))
-            .collect::<Vec<_>>()
-            .join(", ")
+        list(&times),
+        list(&times_before),
     );
     Ok(())
+}
+
+fn list(t: &[f64]) -> String {
+    t.iter().map(|t| format!("{t:.9e}")).collect::<Vec<_>>().join(", ")
 }

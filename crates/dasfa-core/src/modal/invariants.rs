@@ -158,35 +158,52 @@ impl ModalData {
             ));
         };
         let nn = self.n_nodes();
-        let clamped: std::collections::HashSet<GridId> = self.clamped.iter().copied().collect();
+        let rot_len = self.rotary_inertia.as_ref().map_or(nn, |r| r.len());
+        if shapes.n_nodes() != nn || masses.len() != nn || self.positions.len() != nn || rot_len != nn {
+            return Err(Error::invalid(
+                self.name.clone(),
+                format!(
+                    "{nn} nodes but {} positions, {} masses, {rot_len} rotary inertias and mode shapes of {} nodes",
+                    self.positions.len(),
+                    masses.len(),
+                    shapes.n_nodes()
+                ),
+            ));
+        }
+        // Sorted, searched by bisection: no hashing (and no random hash seed,
+        // so the instruction count of this pass is the same on every run).
+        let mut clamped: Vec<GridId> = self.clamped.clone();
+        clamped.sort_unstable();
         let mut m = 0.0;
         let mut s = Vector3::zeros();
         let mut J = Matrix3::zeros();
         let mut m_free = 0.0;
         let mut J_free = Matrix3::zeros();
-        let mut mrho = Vec::with_capacity(nn);
+        let mut weights = Vec::with_capacity(nn);
         for j in 0..nn {
             let rho = self.positions[j] - reference_point;
             let mj = masses[j];
             let mut Jj = mj * (rho.dot(&rho) * Matrix3::identity() - rho * rho.transpose());
+            let mut w = NodeWeights {
+                m: mj,
+                mrho: [mj * rho.x, mj * rho.y, mj * rho.z],
+                J: [0.0; 9],
+            };
             if let Some(ri) = &self.rotary_inertia {
                 Jj += ri[j];
+                w.J.copy_from_slice(ri[j].as_slice());
             }
             m += mj;
             s += mj * rho;
             J += Jj;
-            if !clamped.contains(&self.node_ids[j]) {
+            if clamped.binary_search(&self.node_ids[j]).is_err() {
                 m_free += mj;
                 J_free += Jj;
             }
-            mrho.push([mj * rho.x, mj * rho.y, mj * rho.z]);
+            weights.push(w);
         }
-        let rot = self.rotary_inertia.as_deref();
         let n = shapes.n_modes();
-        let cols: Vec<[f64; 7]> = (0..n)
-            .into_par_iter()
-            .map(|k| mode_participation(shapes.mode(k), masses, &mrho, rot))
-            .collect();
+        let cols = participation(shapes, &weights, self.rotary_inertia.is_some());
         let mut L = Matrix3xX::zeros(n);
         let mut H = Matrix3xX::zeros(n);
         let mut generalized_mass = Vec::with_capacity(n);
@@ -277,38 +294,246 @@ impl ModalData {
     }
 }
 
-/// One mode's `[L (3), H (3), generalised mass]` from the lumped masses:
-/// the hot loop of assembly, one pass over `n_nodes * 6` values.
-#[inline]
-fn mode_participation(
-    mode: &[f64],
-    masses: &[f64],
-    mrho: &[[f64; 3]],
-    rot: Option<&[Matrix3<f64>]>,
-) -> [f64; 7] {
-    let (mut lx, mut ly, mut lz) = (0.0, 0.0, 0.0);
-    let (mut hx, mut hy, mut hz) = (0.0, 0.0, 0.0);
-    let mut gm = 0.0;
-    for ((v, &mj), r) in mode.chunks_exact(6).zip(masses).zip(mrho) {
-        let (tx, ty, tz) = (v[0], v[1], v[2]);
-        lx += mj * tx;
-        ly += mj * ty;
-        lz += mj * tz;
-        // (m rho) x t
-        hx += r[1] * tz - r[2] * ty;
-        hy += r[2] * tx - r[0] * tz;
-        hz += r[0] * ty - r[1] * tx;
-        gm += mj * (tx * tx + ty * ty + tz * tz);
+/// What the participation pass needs of node `j`: `m_j`, `m_j rho_j` and the
+/// rotary inertia `J_j` (column-major, zero when absent).
+#[derive(Debug, Clone, Copy)]
+struct NodeWeights {
+    m: f64,
+    mrho: [f64; 3],
+    J: [f64; 9],
+}
+
+/// Nodes per block of the participation pass: a block's weights (104 bytes a
+/// node, 13 KiB) stay in L1 while the block's slice of every mode streams past.
+const NODE_BLOCK: usize = 128;
+
+/// Modes summed side by side (SIMD lanes: each lane is one mode, so the
+/// weights of a node are loaded once for all of them).
+const LANES: usize = 4;
+
+/// Per mode `[L (3), H (3), generalised mass]` from the lumped masses: the hot
+/// loop of assembly, one pass over the `n_modes * n_nodes * 6` shape values.
+///
+/// Rayon splits the modes into contiguous ranges; each range is walked node
+/// block by node block, [`LANES`] modes at a time per block, so the nodal
+/// weights come from L1 rather than once per mode from memory, and the
+/// translations and rotations are used in the same pass. Every mode's sums
+/// run over the nodes in order, whatever the thread count, block size or lane
+/// grouping, so the result depends on none of them.
+fn participation(shapes: &super::ModeShapes, weights: &[NodeWeights], rotary: bool) -> Vec<[f64; 7]> {
+    let n = shapes.n_modes();
+    let nn = shapes.n_nodes();
+    let mut cols = vec![[0.0; 7]; n];
+    if n == 0 || nn == 0 {
+        return cols;
     }
-    if let Some(rot) = rot {
-        for (v, Jj) in mode.chunks_exact(6).zip(rot) {
-            let w = Vector3::new(v[3], v[4], v[5]);
-            let h = Jj * w;
-            hx += h.x;
-            hy += h.y;
-            hz += h.z;
-            gm += w.dot(&h);
+    // A few ranges per thread for load balance, a multiple of LANES modes each.
+    let per = n.div_ceil(4 * rayon::current_num_threads()).next_multiple_of(LANES);
+    cols.par_chunks_mut(per).enumerate().for_each(|(c, out)| {
+        let k0 = c * per;
+        let mut acc = vec![[0.0; 10]; out.len()];
+        for (b, w) in weights.chunks(NODE_BLOCK).enumerate() {
+            let nodes = b * NODE_BLOCK * 6..(b * NODE_BLOCK + w.len()) * 6;
+            let slice = |i: usize| &shapes.mode(k0 + i)[nodes.clone()];
+            let mut groups = acc.chunks_exact_mut(LANES);
+            let mut i = 0;
+            for a in &mut groups {
+                let v = [slice(i), slice(i + 1), slice(i + 2), slice(i + 3)];
+                if rotary {
+                    lane_sums::<true, LANES>(v, w, a);
+                } else {
+                    lane_sums::<false, LANES>(v, w, a);
+                }
+                i += LANES;
+            }
+            for a in groups.into_remainder() {
+                if rotary {
+                    lane_sums::<true, 1>([slice(i)], w, std::slice::from_mut(a));
+                } else {
+                    lane_sums::<false, 1>([slice(i)], w, std::slice::from_mut(a));
+                }
+                i += 1;
+            }
+        }
+        for (o, a) in out.iter_mut().zip(&acc) {
+            // translational and rotational parts of H
+            *o = [a[0], a[1], a[2], a[3] + a[7], a[4] + a[8], a[5] + a[9], a[6]];
+        }
+    });
+    cols
+}
+
+/// Add one node block of `NL` modes (`v[l]`: mode `l`'s DOFs of the block's
+/// nodes) to `acc[l] = [L (3), H_t (3), gm, H_r (3)]`, `H_t` the `(m rho) x t`
+/// part and `H_r` the `J w` part of `H`.
+#[inline(always)]
+fn lane_sums<const ROT: bool, const NL: usize>(v: [&[f64]; NL], w: &[NodeWeights], acc: &mut [[f64; 10]]) {
+    // a[term][lane], so that each operation below is one across the lanes
+    let mut a = [[0.0f64; NL]; 10];
+    for (i, t) in a.iter_mut().enumerate() {
+        for (l, x) in t.iter_mut().enumerate() {
+            *x = acc[l][i];
         }
     }
-    [lx, ly, lz, hx, hy, hz, gm]
+    // Node rows of each mode, cut to the block's length so that the indexing
+    // below needs no bounds checks.
+    let rows: [&[[f64; 6]]; NL] = std::array::from_fn(|l| {
+        let r = v[l].as_chunks::<6>().0;
+        &r[..w.len().min(r.len())]
+    });
+    let nj = rows.iter().map(|r| r.len()).min().unwrap_or(0).min(w.len());
+    for j in 0..nj {
+        let w = &w[j];
+        let d = |c: usize| -> [f64; NL] { std::array::from_fn(|l| rows[l][j][c]) };
+        let (tx, ty, tz) = (d(0), d(1), d(2));
+        let mj = w.m;
+        let r = &w.mrho;
+        for l in 0..NL {
+            a[0][l] += mj * tx[l];
+            a[1][l] += mj * ty[l];
+            a[2][l] += mj * tz[l];
+            // (m rho) x t
+            a[3][l] += r[1] * tz[l] - r[2] * ty[l];
+            a[4][l] += r[2] * tx[l] - r[0] * tz[l];
+            a[5][l] += r[0] * ty[l] - r[1] * tx[l];
+            a[6][l] += mj * (tx[l] * tx[l] + ty[l] * ty[l] + tz[l] * tz[l]);
+        }
+        if ROT {
+            let (ax, ay, az) = (d(3), d(4), d(5));
+            let J = &w.J;
+            for l in 0..NL {
+                let jx = J[0] * ax[l] + J[3] * ay[l] + J[6] * az[l];
+                let jy = J[1] * ax[l] + J[4] * ay[l] + J[7] * az[l];
+                let jz = J[2] * ax[l] + J[5] * ay[l] + J[8] * az[l];
+                a[7][l] += jx;
+                a[8][l] += jy;
+                a[9][l] += jz;
+                a[6][l] += ax[l] * jx + ay[l] * jy + az[l] * jz;
+            }
+        }
+    }
+    for (i, t) in a.iter().enumerate() {
+        for (l, x) in t.iter().enumerate() {
+            acc[l][i] = *x;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::modal::ModeShapes;
+
+    /// A component with `nn` nodes and `n` modes, pseudo-random (fixed LCG),
+    /// with full symmetric positive rotary inertias when `rotary`.
+    fn component(nn: usize, n: usize, rotary: bool) -> ModalData {
+        let mut x: u64 = 12345;
+        let mut rnd = move || {
+            x = x.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (x >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        let positions = (0..nn).map(|_| Vector3::new(rnd(), rnd(), rnd()) * 4.0).collect();
+        let masses = (0..nn).map(|_| 1.0 + rnd()).collect();
+        let rotary_inertia = rotary.then(|| {
+            (0..nn)
+                .map(|_| {
+                    let a = Matrix3::from_fn(|_, _| rnd());
+                    a * a.transpose() + Matrix3::identity() * 0.1
+                })
+                .collect()
+        });
+        let data = (0..n * nn * 6).map(|_| rnd()).collect();
+        ModalData {
+            name: "test".into(),
+            node_ids: (1..=nn as u32).map(GridId).collect(),
+            positions,
+            masses: Some(masses),
+            rotary_inertia,
+            clamped: vec![GridId(3), GridId(1)],
+            frequencies_hz: (0..n).map(|k| 1.0 + k as f64).collect(),
+            shapes: Some(ModeShapes::new(n, nn, data).unwrap()),
+            ..ModalData::default()
+        }
+    }
+
+    /// The definitions (THEORY.md section 2), mode by mode with nalgebra:
+    /// `L = sum m t`, `H = sum m rho x t + J w`, `gm = sum m t.t + w.J w`.
+    fn naive(d: &ModalData, p: &Vector3<f64>) -> Vec<[f64; 7]> {
+        let s = d.shapes.as_ref().unwrap();
+        let m = d.masses.as_ref().unwrap();
+        (0..s.n_modes())
+            .map(|k| {
+                let (mut L, mut H, mut gm) = (Vector3::zeros(), Vector3::zeros(), 0.0);
+                for j in 0..s.n_nodes() {
+                    let v = s.at(k, j);
+                    let t = Vector3::new(v[0], v[1], v[2]);
+                    let w = Vector3::new(v[3], v[4], v[5]);
+                    let rho = d.positions[j] - p;
+                    L += m[j] * t;
+                    H += m[j] * rho.cross(&t);
+                    gm += m[j] * t.dot(&t);
+                    if let Some(ri) = &d.rotary_inertia {
+                        H += ri[j] * w;
+                        gm += w.dot(&(ri[j] * w));
+                    }
+                }
+                [L.x, L.y, L.z, H.x, H.y, H.z, gm]
+            })
+            .collect()
+    }
+
+    #[test]
+    fn blocked_participation_matches_the_definition() {
+        // sizes off every multiple of the block (128 nodes), the lane count (4
+        // modes) and the thread split, with and without rotary inertia
+        for &(nn, n) in &[(1, 1), (7, 3), (300, 11), (129, 4), (257, 9)] {
+            for rotary in [false, true] {
+                let d = component(nn, n, rotary);
+                let p = Vector3::new(0.3, -0.2, 0.1);
+                let inv = d.invariants_lumped(&p).unwrap();
+                let want = naive(&d, &p);
+                let scale = want.iter().flatten().fold(0.0f64, |a, x| a.max(x.abs()));
+                for (k, w) in want.iter().enumerate() {
+                    let got = [inv.L[(0, k)], inv.L[(1, k)], inv.L[(2, k)], inv.H[(0, k)], inv.H[(1, k)], inv.H[(2, k)], inv.generalized_mass[k]];
+                    for (g, w) in got.iter().zip(w) {
+                        assert!((g - w).abs() <= 1e-13 * scale, "{nn}x{n} rotary={rotary} mode {k}: {g} vs {w}");
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn one_node_analytical() {
+        // m = 2 kg at rho = (1, 2, 3) m, t = (0.1, 0.2, -0.3), w = (0.5, 0, 0),
+        // J = diag(1, 2, 3): L = m t, H = m rho x t + J w, gm = m |t|^2 + w.J w.
+        let d = ModalData {
+            name: "one".into(),
+            node_ids: vec![GridId(1)],
+            positions: vec![Vector3::new(1.0, 2.0, 3.0)],
+            masses: Some(vec![2.0]),
+            rotary_inertia: Some(vec![Matrix3::from_diagonal(&Vector3::new(1.0, 2.0, 3.0))]),
+            frequencies_hz: vec![1.0],
+            shapes: Some(ModeShapes::new(1, 1, vec![0.1, 0.2, -0.3, 0.5, 0.0, 0.0]).unwrap()),
+            ..ModalData::default()
+        };
+        let inv = d.invariants_lumped(&Vector3::zeros()).unwrap();
+        // rho x t = (2*-0.3 - 3*0.2, 3*0.1 - 1*-0.3, 1*0.2 - 2*0.1) = (-1.2, 0.6, 0)
+        let L = [0.2, 0.4, -0.6];
+        let H = [2.0 * -1.2 + 0.5, 2.0 * 0.6, 0.0];
+        for a in 0..3 {
+            assert!((inv.L[(a, 0)] - L[a]).abs() < 1e-15);
+            assert!((inv.H[(a, 0)] - H[a]).abs() < 1e-15);
+        }
+        assert!((inv.generalized_mass[0] - (2.0 * 0.14 + 0.25)).abs() < 1e-15);
+        assert_eq!(inv.m_free, 2.0);
+    }
+
+    #[test]
+    fn mismatched_shapes_are_an_error_not_a_panic() {
+        let mut d = component(10, 2, true);
+        d.shapes = Some(ModeShapes::zeros(2, 9));
+        let e = d.invariants_lumped(&Vector3::zeros()).unwrap_err();
+        assert!(e.to_string().contains("9 nodes"), "{e}");
+    }
 }
