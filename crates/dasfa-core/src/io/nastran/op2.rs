@@ -391,7 +391,7 @@ fn oug(op: &Op2, name: &str, h: &[u8], d: &[u8], res: &mut NastranResults) -> Re
         )));
     }
     let n = op.words(d) / 8;
-    if op.words(d) % 8 != 0 {
+    if !op.words(d).is_multiple_of(8) {
         return Err(op.err(format!(
             "{name}: data record of {} words is not a multiple of 8",
             op.words(d)
