@@ -663,3 +663,154 @@ fn pvt0(op: &Op2, d: &[u8], geo: &mut Deck) {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A minimal op2 (header, LAMA, OUGV1 with 2 grids x 2 modes) in any
+    /// byte order and word size, written the way FORMATS.md g describes.
+    fn synth(le: bool, w: usize) -> Vec<u8> {
+        let mut out = Vec::new();
+        let len = |n: usize| {
+            if le {
+                (n as u32).to_le_bytes()
+            } else {
+                (n as u32).to_be_bytes()
+            }
+        };
+        let int = |v: i64| -> Vec<u8> {
+            match (w, le) {
+                (4, true) => (v as i32).to_le_bytes().to_vec(),
+                (4, false) => (v as i32).to_be_bytes().to_vec(),
+                (_, true) => v.to_le_bytes().to_vec(),
+                (_, false) => v.to_be_bytes().to_vec(),
+            }
+        };
+        let real = |v: f64| -> Vec<u8> {
+            match (w, le) {
+                (4, true) => (v as f32).to_le_bytes().to_vec(),
+                (4, false) => (v as f32).to_be_bytes().to_vec(),
+                (_, true) => v.to_le_bytes().to_vec(),
+                (_, false) => v.to_be_bytes().to_vec(),
+            }
+        };
+        let mut rec = |b: &[u8]| {
+            out.extend_from_slice(&len(b.len()));
+            out.extend_from_slice(b);
+            out.extend_from_slice(&len(b.len()));
+        };
+        let name = |s: &str| -> Vec<u8> {
+            let mut b = format!("{s:<8}").into_bytes();
+            if w == 8 {
+                b.extend_from_slice(b"        ");
+            }
+            b
+        };
+        let header = |approach: i64, table: i64, mode: i64, eig: f64, nw: i64| -> Vec<u8> {
+            let mut h = Vec::new();
+            for i in 0..146 {
+                h.extend(match i {
+                    0 => int(approach),
+                    1 => int(table),
+                    3 => int(1),
+                    4 => int(mode),
+                    5 => real(eig),
+                    8 => int(1),
+                    9 => int(nw),
+                    _ => int(0),
+                });
+            }
+            h
+        };
+        let mut recs: Vec<Vec<u8>> = Vec::new();
+        recs.push(int(3));
+        recs.push([int(12), int(12), int(26)].concat());
+        recs.push(int(7));
+        recs.push(b"NASTRAN FORT TAPE ID CODE - ".to_vec());
+        recs.push(int(2));
+        recs.push(b"XXXXXXXX".to_vec());
+        recs.push(int(-1));
+        recs.push(int(0));
+        let table = |recs: &mut Vec<Vec<u8>>, n: &str, parts: Vec<Vec<u8>>| {
+            recs.push(int(2));
+            recs.push(name(n));
+            recs.push(int(-1));
+            recs.push(int(7));
+            recs.push((0..7).flat_map(|_| int(0)).collect());
+            recs.push(int(-2));
+            recs.push(int(1));
+            recs.push(int(0));
+            let sub = name(n);
+            recs.push(int((sub.len() / w) as i64));
+            recs.push(sub);
+            let mut k = -3;
+            for p in parts {
+                recs.push(int(k));
+                recs.push(int(1));
+                recs.push(int(0));
+                recs.push(int((p.len() / w) as i64));
+                recs.push(p);
+                k -= 1;
+            }
+            recs.push(int(k));
+            recs.push(int(1));
+            recs.push(int(0));
+            recs.push(int(0));
+        };
+        let eig = [39.478416, 631.65466];
+        let lama: Vec<u8> = (0..2)
+            .flat_map(|k| {
+                let l = eig[k];
+                [
+                    int(k as i64 + 1),
+                    int(k as i64 + 1),
+                    real(l),
+                    real(l.sqrt()),
+                    real(l.sqrt() / 6.283185307179586),
+                    real(1.0),
+                    real(l),
+                ]
+                .concat()
+            })
+            .collect();
+        table(&mut recs, "LAMA", vec![header(21, 6, 0, 0.0, 7), lama]);
+        let mut parts = Vec::new();
+        for k in 0..2 {
+            parts.push(header(21, 7, k + 1, eig[k as usize], 8));
+            let mut d = Vec::new();
+            for g in 1..=2i64 {
+                d.extend(int(g * 10 + 1));
+                d.extend(int(1));
+                for c in 0..6 {
+                    d.extend(real((k * 100 + g * 10 + c) as f64 * 0.5));
+                }
+            }
+            parts.push(d);
+        }
+        table(&mut recs, "OUGV1", parts);
+        recs.push(int(0));
+        for r in recs {
+            rec(&r);
+        }
+        out
+    }
+
+    #[test]
+    fn both_byte_orders_and_word_sizes() {
+        let dir = tempfile::tempdir().unwrap();
+        for (le, w) in [(true, 4), (false, 4), (true, 8), (false, 8)] {
+            let p = dir.path().join(format!("s_{le}_{w}.op2"));
+            std::fs::write(&p, synth(le, w)).unwrap();
+            let r = read_op2(&p, None).unwrap_or_else(|e| panic!("le={le} w={w}: {e}"));
+            let sc = &r.subcases[0];
+            assert_eq!(sc.eigenvalues.len(), 2, "le={le} w={w}");
+            assert!((sc.eigenvalues[1].eigenvalue - 631.65466).abs() < 1e-3);
+            assert_eq!(sc.vectors.len(), 2);
+            assert_eq!(sc.vectors[1].ids, vec![1, 2]);
+            // mode 2, grid 2, component R3: (1*100 + 2*10 + 5) * 0.5
+            assert_eq!(sc.vectors[1].values[1][5], 62.5, "le={le} w={w}");
+            assert_eq!(r.tables, vec!["LAMA".to_string(), "OUGV1".to_string()]);
+        }
+    }
+}
