@@ -10,7 +10,9 @@ in one run. Prints MB/s, peak RSS and the ratios.
 The files go to /tmp (never committed): big.f06 (~1.1 GB), big.pch (~1.6 GB),
 big.op2 (~0.3 GB) at the default size. Needs numpy and pyNastran
 (`pip install pyNastran`). Each reader runs in its own process so that its
-peak resident set is its own; the best of --repeat runs is reported.
+peak resident set is its own; the run with the least CPU time of --repeat runs is reported,
+with both CPU-time and wall-clock throughput (on a loaded machine the wall
+clock mostly measures waiting for a core).
 """
 import argparse
 import json
@@ -26,17 +28,17 @@ CHILD_PYNASTRAN = textwrap.dedent("""
     import resource, sys, time
     t = time.perf_counter()
     from pyNastran.op2.op2 import read_op2
-    t0 = time.perf_counter()
+    t0 = time.perf_counter(); c0 = time.process_time()
     m = read_op2(sys.argv[1], debug=None, build_dataframe=False)
     e = m.eigenvectors[1].data
     dt = time.perf_counter() - t0
-    print(dt, resource.getrusage(resource.RUSAGE_SELF).ru_maxrss, e.shape[0])
+    print(dt, resource.getrusage(resource.RUSAGE_SELF).ru_maxrss, e.shape[0], time.process_time() - c0)
 """)
 
 CHILD_NUMPY_PCH = textwrap.dedent("""
     import resource, sys, time
     import numpy as np
-    t0 = time.perf_counter()
+    t0 = time.perf_counter(); c0 = time.process_time()
     raw = np.fromfile(sys.argv[1], dtype=np.uint8)
     a = raw.reshape(-1, 81)                       # 80 columns + LF
     data = a[a[:, 0] != ord('$')]
@@ -47,7 +49,7 @@ CHILD_NUMPY_PCH = textwrap.dedent("""
     v = np.hstack([t, r])
     nmodes = int((a[:, 0:12].copy().view('S12').ravel() == b'$EIGENVALUE ').sum())
     dt = time.perf_counter() - t0
-    print(dt, resource.getrusage(resource.RUSAGE_SELF).ru_maxrss, nmodes)
+    print(dt, resource.getrusage(resource.RUSAGE_SELF).ru_maxrss, nmodes, time.process_time() - c0)
 """)
 
 
@@ -58,7 +60,7 @@ def run(cmd):
 
 def best(fn, repeat):
     runs = [fn() for _ in range(repeat)]
-    return min(runs, key=lambda r: r[0])
+    return min(runs, key=lambda r: r[2])
 
 
 def main():
@@ -82,40 +84,40 @@ def main():
         size = os.path.getsize(f)
 
         def dasfa():
-            b, s, rss, n = run([args.bin, "parse", f])
+            b, s, rss, n, cpu = run([args.bin, "parse", f])
             assert int(n) == args.modes, (ext, n)
-            return float(s), int(rss)
+            return float(s), int(rss), float(cpu)
 
-        s, rss = best(dasfa, args.repeat)
-        res["dasfa " + ext] = (size, s, rss)
+        res["dasfa " + ext] = (size, *best(dasfa, args.repeat))
     f = os.path.join(d, "big.op2")
 
     def pyn():
-        s, rss, n = run([sys.executable, "-c", CHILD_PYNASTRAN, f])
+        s, rss, n, cpu = run([sys.executable, "-c", CHILD_PYNASTRAN, f])
         assert int(n) == args.modes
-        return float(s), int(rss)
+        return float(s), int(rss), float(cpu)
 
     res["pyNastran read_op2"] = (os.path.getsize(f), *best(pyn, args.repeat))
     f = os.path.join(d, "big.pch")
 
     def npch():
-        s, rss, n = run([sys.executable, "-c", CHILD_NUMPY_PCH, f])
+        s, rss, n, cpu = run([sys.executable, "-c", CHILD_NUMPY_PCH, f])
         assert int(n) == args.modes
-        return float(s), int(rss)
+        return float(s), int(rss), float(cpu)
 
     res["numpy fixed-column pch"] = (os.path.getsize(f), *best(npch, args.repeat))
     kept = args.grids * args.modes * 6 * 8 / 2**20
     print(f"\n{args.grids} grids x {args.modes} modes (the eigenvectors kept: {kept:.0f} MiB as float64)")
-    print(f"{'reader':28s} {'file MB':>9s} {'s':>8s} {'MB/s':>8s} {'peak MiB':>9s}")
-    for k, (size, s, rss) in res.items():
-        print(f"{k:28s} {size/1e6:9.1f} {s:8.3f} {size/1e6/s:8.1f} {rss/1024:9.1f}")
-    mbs = {k: v[0] / 1e6 / v[1] for k, v in res.items()}
-    print("\nratios (dasfa / peer):")
+    print("(CPU = user + system time of the reader: the fair figure on a shared, loaded machine; wall includes waiting)")
+    print(f"{'reader':28s} {'file MB':>9s} {'wall s':>8s} {'CPU s':>8s} {'MB/s CPU':>9s} {'MB/s wall':>9s} {'peak MiB':>9s}")
+    for k, (size, s, rss, cpu) in res.items():
+        print(f"{k:28s} {size/1e6:9.1f} {s:8.3f} {cpu:8.3f} {size/1e6/cpu:9.1f} {size/1e6/s:9.1f} {rss/1024:9.1f}")
+    mbs = {k: v[0] / 1e6 / v[3] for k, v in res.items()}
+    print("\nratios (dasfa / peer, CPU-time throughput; memory = peak RSS):")
     print(f"  op2 speed  dasfa / pyNastran: {mbs['dasfa op2'] / mbs['pyNastran read_op2']:.2f}x")
     print(f"  op2 memory dasfa / pyNastran: {res['dasfa op2'][2] / res['pyNastran read_op2'][2]:.2f}")
     print(f"  pch speed  dasfa / numpy:     {mbs['dasfa pch'] / mbs['numpy fixed-column pch']:.2f}x")
     print(f"  pch memory dasfa / numpy:     {res['dasfa pch'][2] / res['numpy fixed-column pch'][2]:.2f}")
-    print(json.dumps({k: {"bytes": v[0], "seconds": v[1], "peak_rss_kib": v[2]} for k, v in res.items()}))
+    print(json.dumps({k: {"bytes": v[0], "seconds": v[1], "peak_rss_kib": v[2], "cpu_seconds": v[3]} for k, v in res.items()}))
     if not args.keep:
         for ext in ["f06", "pch", "op2", "bdf"]:
             try:

@@ -3,7 +3,7 @@
 //! `nastran_bench gen DIR N_GRIDS N_MODES` writes `big.f06`, `big.pch`,
 //! `big.op2` (32-bit little-endian, split records) and `big.bdf` with the
 //! same synthetic eigenvectors; `nastran_bench parse FILE [BDF]` reads one
-//! with dasfa and prints `bytes seconds peak_rss_kib` (and builds the
+//! with dasfa and prints `bytes seconds peak_rss_kib n_modes cpu_seconds` (and builds the
 //! ModalData when BDF is given).
 
 use std::io::{BufWriter, Write};
@@ -22,6 +22,7 @@ fn main() {
             a[4].parse().unwrap_or(10),
         ),
         Some("parse") if a.len() >= 3 => parse(Path::new(&a[2]), a.get(3).map(Path::new)),
+        Some("dump") if a.len() == 3 => dump(Path::new(&a[2])),
         _ => {
             eprintln!("usage: nastran_bench gen DIR N_GRIDS N_MODES | parse FILE [BDF]");
             std::process::exit(2)
@@ -31,6 +32,43 @@ fn main() {
         eprintln!("{e}");
         std::process::exit(1);
     }
+}
+
+/// Print grid id, CD, basic position and the basic translations of mode 1
+/// (one line per grid), for one-off checks of the CD -> basic rotation.
+fn dump(file: &Path) -> Result<(), Box<dyn std::error::Error>> {
+    let src = ModalSource {
+        path: file.to_path_buf(),
+        ..Default::default()
+    };
+    let (res, deck) = nastran::load(&src, None)?;
+    let d = nastran::to_modal(&res, deck.as_ref(), &src)?;
+    let deck = deck.ok_or("no geometry")?;
+    let s = d.shapes.as_ref().ok_or("no shapes")?;
+    for (j, g) in d.node_ids.iter().enumerate() {
+        let p = d.positions[j];
+        let v = s.at(0, j);
+        let cd = deck.grids.get(&g.0).map_or(0, |c| c.cd);
+        println!(
+            "{} {cd} {} {} {} {} {} {}",
+            g.0, p.x, p.y, p.z, v[0], v[1], v[2]
+        );
+    }
+    Ok(())
+}
+
+/// User + system CPU time of this process, s (from /proc/self/stat, 100 Hz ticks).
+fn cpu_seconds() -> f64 {
+    std::fs::read_to_string("/proc/self/stat")
+        .ok()
+        .and_then(|s| {
+            let rest = &s[s.rfind(')')? + 2..];
+            let f: Vec<&str> = rest.split_whitespace().collect();
+            let u: f64 = f.get(11)?.parse().ok()?;
+            let k: f64 = f.get(12)?.parse().ok()?;
+            Some((u + k) / 100.0)
+        })
+        .unwrap_or(0.0)
 }
 
 fn peak_rss_kib() -> u64 {
@@ -60,7 +98,7 @@ fn parse(file: &Path, bdf: Option<&Path>) -> Result<(), Box<dyn std::error::Erro
         assert_eq!(d.n_modes(), n);
     }
     let s = t.elapsed().as_secs_f64();
-    println!("{bytes} {s:.6} {} {n}", peak_rss_kib());
+    println!("{bytes} {s:.6} {} {n} {:.3}", peak_rss_kib(), cpu_seconds());
     Ok(())
 }
 

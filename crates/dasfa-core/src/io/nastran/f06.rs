@@ -308,7 +308,7 @@ impl F06<'_> {
                 self.res.solver =
                     Some(String::from_utf8_lossy(trim(&line[start..end])).to_string());
                 // the date: the text before the solver, after the title
-                let pre = String::from_utf8_lossy(&line[1..start]).to_string();
+                let pre = String::from_utf8_lossy(line.get(1..start).unwrap_or(&[])).to_string();
                 let words: Vec<&str> = pre.split_whitespace().collect();
                 if words.len() >= 3 {
                     self.res.date = Some(words[words.len() - 3..].join(" "));

@@ -49,10 +49,10 @@ pub fn parse_real(s: &[u8]) -> Option<f64> {
                 }
                 mant = mant * 10 + u64::from(c - b'0');
                 if seen_point {
-                    frac_digits += 1;
+                    frac_digits = frac_digits.saturating_add(1);
                 }
             } else if !seen_point {
-                dropped += 1;
+                dropped = dropped.saturating_add(1);
             }
         } else if c == b'.' && !seen_point {
             seen_point = true;
@@ -94,7 +94,7 @@ pub fn parse_real(s: &[u8]) -> Option<f64> {
         }
         exp = if eneg { -e } else { e };
     }
-    let e10 = exp - frac_digits + dropped;
+    let e10 = exp.saturating_sub(frac_digits).saturating_add(dropped);
     let v = if mant == 0 {
         0.0
     } else if mant < (1u64 << 53) && (-22..=22).contains(&e10) {
