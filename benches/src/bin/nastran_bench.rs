@@ -147,6 +147,7 @@ fn value(rng: &mut Lcg) -> f64 {
     }
 }
 
+#[allow(clippy::needless_range_loop)]
 fn gen(dir: &Path, ng: usize, nm: usize) -> Result<(), Box<dyn std::error::Error>> {
     std::fs::create_dir_all(dir)?;
     let freqs: Vec<f64> = (0..nm).map(|k| 1.0 + 3.0 * k as f64).collect();

@@ -670,6 +670,7 @@ mod tests {
 
     /// A minimal op2 (header, LAMA, OUGV1 with 2 grids x 2 modes) in any
     /// byte order and word size, written the way FORMATS.md g describes.
+    #[allow(clippy::vec_init_then_push)]
     fn synth(le: bool, w: usize) -> Vec<u8> {
         let mut out = Vec::new();
         let len = |n: usize| {
@@ -767,7 +768,7 @@ mod tests {
                     int(k as i64 + 1),
                     real(l),
                     real(l.sqrt()),
-                    real(l.sqrt() / 6.283185307179586),
+                    real(l.sqrt() / std::f64::consts::TAU),
                     real(1.0),
                     real(l),
                 ]
