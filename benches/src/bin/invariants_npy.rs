@@ -9,9 +9,9 @@
 //! "times_before_s": [...], "before_max_rel_diff"}`, where "before" is the
 //! participation pass as it was before the node-blocked kernel, timed in the
 //! same run, interleaved.
+use std::hint::black_box;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
-use std::hint::black_box;
 use std::time::Instant;
 
 use dasfa_benches::before::participation_before;
@@ -69,7 +69,7 @@ fn run() -> Result<(), String> {
         Some(
             r.data
                 .chunks_exact(9)
-                .map(|c| Matrix3::from_row_slice(c))
+                .map(Matrix3::from_row_slice)
                 .collect::<Vec<_>>(),
         )
     } else {
@@ -145,5 +145,8 @@ fn run() -> Result<(), String> {
 }
 
 fn list(t: &[f64]) -> String {
-    t.iter().map(|t| format!("{t:.9e}")).collect::<Vec<_>>().join(", ")
+    t.iter()
+        .map(|t| format!("{t:.9e}"))
+        .collect::<Vec<_>>()
+        .join(", ")
 }

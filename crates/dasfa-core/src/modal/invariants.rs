@@ -159,7 +159,11 @@ impl ModalData {
         };
         let nn = self.n_nodes();
         let rot_len = self.rotary_inertia.as_ref().map_or(nn, |r| r.len());
-        if shapes.n_nodes() != nn || masses.len() != nn || self.positions.len() != nn || rot_len != nn {
+        if shapes.n_nodes() != nn
+            || masses.len() != nn
+            || self.positions.len() != nn
+            || rot_len != nn
+        {
             return Err(Error::invalid(
                 self.name.clone(),
                 format!(
@@ -320,7 +324,11 @@ const LANES: usize = 4;
 /// translations and rotations are used in the same pass. Every mode's sums
 /// run over the nodes in order, whatever the thread count, block size or lane
 /// grouping, so the result depends on none of them.
-fn participation(shapes: &super::ModeShapes, weights: &[NodeWeights], rotary: bool) -> Vec<[f64; 7]> {
+fn participation(
+    shapes: &super::ModeShapes,
+    weights: &[NodeWeights],
+    rotary: bool,
+) -> Vec<[f64; 7]> {
     let n = shapes.n_modes();
     let nn = shapes.n_nodes();
     let mut cols = vec![[0.0; 7]; n];
@@ -328,7 +336,9 @@ fn participation(shapes: &super::ModeShapes, weights: &[NodeWeights], rotary: bo
         return cols;
     }
     // A few ranges per thread for load balance, a multiple of LANES modes each.
-    let per = n.div_ceil(4 * rayon::current_num_threads()).next_multiple_of(LANES);
+    let per = n
+        .div_ceil(4 * rayon::current_num_threads())
+        .next_multiple_of(LANES);
     cols.par_chunks_mut(per).enumerate().for_each(|(c, out)| {
         let k0 = c * per;
         let mut acc = vec![[0.0; 10]; out.len()];
@@ -357,7 +367,15 @@ fn participation(shapes: &super::ModeShapes, weights: &[NodeWeights], rotary: bo
         }
         for (o, a) in out.iter_mut().zip(&acc) {
             // translational and rotational parts of H
-            *o = [a[0], a[1], a[2], a[3] + a[7], a[4] + a[8], a[5] + a[9], a[6]];
+            *o = [
+                a[0],
+                a[1],
+                a[2],
+                a[3] + a[7],
+                a[4] + a[8],
+                a[5] + a[9],
+                a[6],
+            ];
         }
     });
     cols
@@ -367,7 +385,11 @@ fn participation(shapes: &super::ModeShapes, weights: &[NodeWeights], rotary: bo
 /// nodes) to `acc[l] = [L (3), H_t (3), gm, H_r (3)]`, `H_t` the `(m rho) x t`
 /// part and `H_r` the `J w` part of `H`.
 #[inline(always)]
-fn lane_sums<const ROT: bool, const NL: usize>(v: [&[f64]; NL], w: &[NodeWeights], acc: &mut [[f64; 10]]) {
+fn lane_sums<const ROT: bool, const NL: usize>(
+    v: [&[f64]; NL],
+    w: &[NodeWeights],
+    acc: &mut [[f64; 10]],
+) {
     // a[term][lane], so that each operation below is one across the lanes
     let mut a = [[0.0f64; NL]; 10];
     for (i, t) in a.iter_mut().enumerate() {
@@ -375,16 +397,13 @@ fn lane_sums<const ROT: bool, const NL: usize>(v: [&[f64]; NL], w: &[NodeWeights
             *x = acc[l][i];
         }
     }
-    // Node rows of each mode, cut to the block's length so that the indexing
-    // below needs no bounds checks.
-    let rows: [&[[f64; 6]]; NL] = std::array::from_fn(|l| {
-        let r = v[l].as_chunks::<6>().0;
-        &r[..w.len().min(r.len())]
-    });
-    let nj = rows.iter().map(|r| r.len()).min().unwrap_or(0).min(w.len());
-    for j in 0..nj {
-        let w = &w[j];
-        let d = |c: usize| -> [f64; NL] { std::array::from_fn(|l| rows[l][j][c]) };
+    // Each mode's DOFs cut to the block's length, so that the row slicing
+    // below needs no bounds checks the compiler cannot remove.
+    let nj = v.iter().map(|v| v.len() / 6).min().unwrap_or(0).min(w.len());
+    let rows: [&[f64]; NL] = std::array::from_fn(|l| &v[l][..6 * nj]);
+    for (j, w) in w[..nj].iter().enumerate() {
+        let r: [&[f64]; NL] = std::array::from_fn(|l| &rows[l][6 * j..6 * j + 6]);
+        let d = |c: usize| -> [f64; NL] { std::array::from_fn(|l| r[l][c]) };
         let (tx, ty, tz) = (d(0), d(1), d(2));
         let mj = w.m;
         let r = &w.mrho;
@@ -429,10 +448,14 @@ mod tests {
     fn component(nn: usize, n: usize, rotary: bool) -> ModalData {
         let mut x: u64 = 12345;
         let mut rnd = move || {
-            x = x.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            x = x
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
             (x >> 11) as f64 / (1u64 << 53) as f64 - 0.5
         };
-        let positions = (0..nn).map(|_| Vector3::new(rnd(), rnd(), rnd()) * 4.0).collect();
+        let positions = (0..nn)
+            .map(|_| Vector3::new(rnd(), rnd(), rnd()) * 4.0)
+            .collect();
         let masses = (0..nn).map(|_| 1.0 + rnd()).collect();
         let rotary_inertia = rotary.then(|| {
             (0..nn)
@@ -494,9 +517,20 @@ mod tests {
                 let want = naive(&d, &p);
                 let scale = want.iter().flatten().fold(0.0f64, |a, x| a.max(x.abs()));
                 for (k, w) in want.iter().enumerate() {
-                    let got = [inv.L[(0, k)], inv.L[(1, k)], inv.L[(2, k)], inv.H[(0, k)], inv.H[(1, k)], inv.H[(2, k)], inv.generalized_mass[k]];
+                    let got = [
+                        inv.L[(0, k)],
+                        inv.L[(1, k)],
+                        inv.L[(2, k)],
+                        inv.H[(0, k)],
+                        inv.H[(1, k)],
+                        inv.H[(2, k)],
+                        inv.generalized_mass[k],
+                    ];
                     for (g, w) in got.iter().zip(w) {
-                        assert!((g - w).abs() <= 1e-13 * scale, "{nn}x{n} rotary={rotary} mode {k}: {g} vs {w}");
+                        assert!(
+                            (g - w).abs() <= 1e-13 * scale,
+                            "{nn}x{n} rotary={rotary} mode {k}: {g} vs {w}"
+                        );
                     }
                 }
             }
