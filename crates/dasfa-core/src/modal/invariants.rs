@@ -399,7 +399,12 @@ fn lane_sums<const ROT: bool, const NL: usize>(
     }
     // Each mode's DOFs cut to the block's length, so that the row slicing
     // below needs no bounds checks the compiler cannot remove.
-    let nj = v.iter().map(|v| v.len() / 6).min().unwrap_or(0).min(w.len());
+    let nj = v
+        .iter()
+        .map(|v| v.len() / 6)
+        .min()
+        .unwrap_or(0)
+        .min(w.len());
     let rows: [&[f64]; NL] = std::array::from_fn(|l| &v[l][..6 * nj]);
     for (j, w) in w[..nj].iter().enumerate() {
         let r: [&[f64]; NL] = std::array::from_fn(|l| &rows[l][6 * j..6 * j + 6]);
