@@ -397,16 +397,18 @@ fn lane_sums<const ROT: bool, const NL: usize>(
             *x = acc[l][i];
         }
     }
-    // Node rows of each mode, cut to the block's length so that the indexing
-    // below needs no bounds checks.
-    let rows: [&[[f64; 6]]; NL] = std::array::from_fn(|l| {
-        let r = v[l].as_chunks::<6>().0;
-        &r[..w.len().min(r.len())]
-    });
-    let nj = rows.iter().map(|r| r.len()).min().unwrap_or(0).min(w.len());
-    for j in 0..nj {
-        let w = &w[j];
-        let d = |c: usize| -> [f64; NL] { std::array::from_fn(|l| rows[l][j][c]) };
+    // Each mode's DOFs cut to the block's length, so that the row slicing
+    // below needs no bounds checks the compiler cannot remove.
+    let nj = v
+        .iter()
+        .map(|v| v.len() / 6)
+        .min()
+        .unwrap_or(0)
+        .min(w.len());
+    let rows: [&[f64]; NL] = std::array::from_fn(|l| &v[l][..6 * nj]);
+    for (j, w) in w[..nj].iter().enumerate() {
+        let r: [&[f64]; NL] = std::array::from_fn(|l| &rows[l][6 * j..6 * j + 6]);
+        let d = |c: usize| -> [f64; NL] { std::array::from_fn(|l| r[l][c]) };
         let (tx, ty, tz) = (d(0), d(1), d(2));
         let mj = w.m;
         let r = &w.mrho;
