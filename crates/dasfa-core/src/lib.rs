@@ -26,6 +26,7 @@ pub mod linalg;
 pub mod linear;
 pub mod modal;
 pub mod model;
+pub mod reduction;
 pub mod report;
 pub mod units;
 

@@ -1,4 +1,19 @@
 //! Component-level mode selection (THEORY.md section 6, component level).
+//!
+//! Criteria combine by union: modes below `max_frequency_hz`, modes within
+//! `near_tolerance` (relative) of a `keep_near_hz` frequency, an explicit
+//! `list` of mode ids, the first `count` modes, and inertia completeness.
+//!
+//! Inertia completeness (REDUCTION.md section 5): per axis `a`, the
+//! effective-mass fraction of mode `k` about the clamp is `L_ak^2 / m_free`
+//! (translation) or `H_ak^2 / J_free,aa` (rotation); the fractions of all the
+//! modes of the discretised model add up to 1 on every axis. The criterion
+//! keeps, on each axis, modes in decreasing order of their effective mass on
+//! that axis until the target is reached (counting what the other criteria
+//! already keep), then drops again, smallest first, any mode it added that
+//! no axis needs: the result reaches every target and no added mode can be
+//! removed. When even all the extracted modes fall short, the error names the
+//! axis and the fraction they give.
 
 use nalgebra::Vector3;
 
@@ -14,13 +29,17 @@ pub struct ModeCriterion {
     pub keep_near_hz: Vec<f64>,
     /// Relative half-width of the `keep_near_hz` bands (default 0.1).
     pub near_tolerance: Option<f64>,
-    /// Inertia-completeness targets (translation, rotation), fractions per axis.
+    /// Inertia-completeness targets (translation, rotation), fractions per axis
+    /// (0 = no target on that kind of axis).
     pub completeness: Option<(f64, f64)>,
     /// Explicit 1-based mode ids to keep.
     pub list: Option<Vec<u32>>,
     /// Keep the first `count` modes.
     pub count: Option<usize>,
 }
+
+/// Axis names in the order of the effective-mass fractions.
+pub const AXES: [&str; 6] = ["x translation", "y translation", "z translation", "x rotation", "y rotation", "z rotation"];
 
 impl ModeCriterion {
     /// True when no criterion is set (all modes kept).
@@ -58,14 +77,23 @@ impl ModeCriterion {
     }
 }
 
+/// Per-mode effective-mass fractions about `reference`, and whether each axis
+/// has mass / inertia to represent.
+fn fractions(data: &ModalData, reference: &Vector3<f64>) -> Result<(Vec<[f64; 6]>, [bool; 6]), String> {
+    let inv = data.invariants(reference).map_err(|e| e.to_string())?;
+    let comp = inv.completeness();
+    let mut has = [false; 6];
+    let scale = inv.J_free.trace().abs().max(f64::MIN_POSITIVE);
+    for (a, h) in has.iter_mut().enumerate() {
+        *h = if a < 3 { inv.m_free > 0.0 } else { inv.J_free[(a - 3, a - 3)] > 1e-12 * scale };
+    }
+    Ok((comp.mode_fractions, has))
+}
+
 /// Choose modes of `data` by `crit`; `reference` is the clamp point that
 /// completeness is measured about. Returns the kept 0-based indices (ascending)
 /// or a message saying why the criterion cannot be met.
-pub fn select_modes(
-    data: &ModalData,
-    crit: &ModeCriterion,
-    reference: &Vector3<f64>,
-) -> Result<Vec<usize>, String> {
+pub fn select_modes(data: &ModalData, crit: &ModeCriterion, reference: &Vector3<f64>) -> Result<Vec<usize>, String> {
     let n = data.n_modes();
     if crit.is_all() {
         return Ok((0..n).collect());
@@ -110,49 +138,53 @@ pub fn select_modes(
         keep.iter_mut().take(c).for_each(|x| *x = true);
     }
     if let Some((tt, tr)) = crit.completeness {
-        let inv = data.invariants(reference).map_err(|e| e.to_string())?;
-        let comp = inv.completeness();
-        let names = [
-            "x translation",
-            "y translation",
-            "z translation",
-            "x rotation",
-            "y rotation",
-            "z rotation",
-        ];
-        for axis in 0..6 {
-            let target = if axis < 3 { tt } else { tr };
-            let total: f64 = comp.mode_fractions.iter().map(|f| f[axis]).sum();
-            let full_ref = if axis < 3 {
-                inv.m_free
-            } else {
-                inv.J_free[(axis - 3, axis - 3)]
-            };
-            if full_ref <= 0.0 {
-                continue; // no mass / inertia on this axis: nothing to represent
+        let (frac, has) = fractions(data, reference)?;
+        let target = |a: usize| if a < 3 { tt } else { tr };
+        let sum = |keep: &[bool], a: usize| -> f64 { (0..n).filter(|&k| keep[k]).map(|k| frac[k][a]).sum() };
+        let all = vec![true; n];
+        for a in 0..6 {
+            if !has[a] || target(a) <= 0.0 {
+                continue;
             }
-            if total + 1e-12 < target {
+            let total = sum(&all, a);
+            if total + 1e-12 < target(a) {
                 return Err(format!(
-                    "inertia completeness {target} cannot be reached on the {} axis: all {n} modes give {total:.4}; extract more modes in the FE run",
-                    names[axis]
+                    "inertia completeness {} cannot be reached on the {} axis: all {n} modes give {total:.4}; extract more modes in the FE run",
+                    target(a),
+                    AXES[a]
                 ));
             }
+        }
+        let fixed = keep.clone();
+        for a in 0..6 {
+            if !has[a] || target(a) <= 0.0 {
+                continue;
+            }
             let mut order: Vec<usize> = (0..n).collect();
-            order.sort_by(|&a, &b| {
-                comp.mode_fractions[b][axis].total_cmp(&comp.mode_fractions[a][axis])
-            });
-            let mut acc: f64 = (0..n)
-                .filter(|&k| keep[k])
-                .map(|k| comp.mode_fractions[k][axis])
-                .sum();
+            order.sort_by(|&x, &y| frac[y][a].total_cmp(&frac[x][a]));
+            let mut acc = sum(&keep, a);
             for k in order {
-                if acc + 1e-12 >= target {
+                if acc + 1e-12 >= target(a) {
                     break;
                 }
                 if !keep[k] {
                     keep[k] = true;
-                    acc += comp.mode_fractions[k][axis];
+                    acc += frac[k][a];
                 }
+            }
+        }
+        // prune: drop added modes (smallest largest-fraction first) no axis needs
+        let mut added: Vec<usize> = (0..n).filter(|&k| keep[k] && !fixed[k]).collect();
+        added.sort_by(|&x, &y| {
+            let mx = frac[x].iter().fold(0.0f64, |m, v| m.max(*v));
+            let my = frac[y].iter().fold(0.0f64, |m, v| m.max(*v));
+            mx.total_cmp(&my)
+        });
+        for k in added {
+            keep[k] = false;
+            let ok = (0..6).all(|a| !has[a] || target(a) <= 0.0 || sum(&keep, a) + 1e-12 >= target(a));
+            if !ok {
+                keep[k] = true;
             }
         }
     }
@@ -167,15 +199,33 @@ pub fn select_modes(
     Ok(kept)
 }
 
-/// The report of a selection.
-pub fn selection_report(data: &ModalData, kept: &[usize], crit: &ModeCriterion) -> ModeSelection {
+/// The report of a selection: kept and dropped modes with their frequencies
+/// and effective-mass fractions about `reference`, and the completeness reached.
+pub fn selection_report(data: &ModalData, kept: &[usize], crit: &ModeCriterion, reference: &Vector3<f64>) -> ModeSelection {
     let n = data.n_modes();
     let id = |k: usize| data.mode_ids.get(k).copied().unwrap_or(k as u32 + 1);
     let dropped: Vec<usize> = (0..n).filter(|k| !kept.contains(k)).collect();
+    let frac = fractions(data, reference).ok().map(|f| f.0);
+    let sum = |f: &[[f64; 6]], ks: &[usize]| {
+        let mut s = [0.0; 6];
+        for &k in ks {
+            for a in 0..6 {
+                s[a] += f[k][a];
+            }
+        }
+        s
+    };
+    let all: Vec<usize> = (0..n).collect();
     ModeSelection {
         criterion: crit.describe(),
         kept: kept.iter().map(|&k| id(k)).collect(),
         dropped: dropped.iter().map(|&k| id(k)).collect(),
         dropped_frequencies_hz: dropped.iter().map(|&k| data.frequencies_hz[k]).collect(),
+        kept_frequencies_hz: kept.iter().map(|&k| data.frequencies_hz[k]).collect(),
+        kept_effective_mass_fraction: frac.as_ref().map(|f| kept.iter().map(|&k| f[k]).collect()).unwrap_or_default(),
+        dropped_effective_mass_fraction: frac.as_ref().map(|f| dropped.iter().map(|&k| f[k]).collect()).unwrap_or_default(),
+        completeness_target: crit.completeness.map(|(t, r)| [t, r]),
+        completeness_reached: frac.as_ref().map(|f| sum(f, kept)),
+        completeness_all_modes: frac.as_ref().map(|f| sum(f, &all)),
     }
 }

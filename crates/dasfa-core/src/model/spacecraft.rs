@@ -130,6 +130,19 @@ pub struct ModeSelection {
     pub dropped: Vec<u32>,
     /// Frequencies of the dropped modes, Hz.
     pub dropped_frequencies_hz: Vec<f64>,
+    /// Frequencies of the kept modes, Hz.
+    pub kept_frequencies_hz: Vec<f64>,
+    /// Effective-mass fractions of each kept mode about the clamp
+    /// (`Tx, Ty, Tz, Rx, Ry, Rz`); empty when the invariants are unavailable.
+    pub kept_effective_mass_fraction: Vec<[f64; 6]>,
+    /// Effective-mass fractions of each dropped mode.
+    pub dropped_effective_mass_fraction: Vec<[f64; 6]>,
+    /// Completeness targets `[translation, rotation]`, when the criterion has them.
+    pub completeness_target: Option<[f64; 2]>,
+    /// Completeness reached by the kept modes, per axis `Tx..Rz`.
+    pub completeness_reached: Option<[f64; 6]>,
+    /// Completeness of all the modes the FE run extracted, per axis `Tx..Rz`.
+    pub completeness_all_modes: Option<[f64; 6]>,
 }
 
 /// A whole spacecraft: core, optional flexible body, appendages.

@@ -615,8 +615,13 @@ fn criterion(ctx: &Ctx, key: &str, v: Option<&Spanned<toml::Value>>) -> Result<M
                             ));
                         }
                     }
-                    let g = |k: &str| t.get(k).and_then(num).unwrap_or(0.0);
-                    (g("translation"), g("rotation"))
+                    let g = |k: &str| -> Result<f64> {
+                        match t.get(k) {
+                            None => Ok(0.0),
+                            Some(v) => num(v).ok_or_else(|| ctx.err(format!("{key}.completeness.{k}"), &span, "expected a fraction in (0, 1]")),
+                        }
+                    };
+                    (g("translation")?, g("rotation")?)
                 }
                 _ => {
                     return Err(ctx.err(
@@ -644,6 +649,9 @@ fn criterion(ctx: &Ctx, key: &str, v: Option<&Spanned<toml::Value>>) -> Result<M
                 format!("is {f}, expected > 0 Hz"),
             ));
         }
+    }
+    if let Some(f) = ms.keep_near_hz.iter().find(|f| !(f.is_finite() && **f > 0.0)) {
+        return Err(ctx.err(format!("{key}.keep_near_hz"), &span, format!("contains {f}, expected frequencies > 0 Hz")));
     }
     if let Some(t) = ms.near_tolerance {
         if !(t.is_finite() && t > 0.0) {
@@ -674,7 +682,7 @@ fn apply_selection(
 ) -> Result<(ModalData, ModeSelection)> {
     let span = v.map(|s| s.span()).unwrap_or(0..0);
     let kept = select_modes(&data, crit, reference).map_err(|m| ctx.err(key, &span, m))?;
-    let report = selection_report(&data, &kept, crit);
+    let report = selection_report(&data, &kept, crit, reference);
     if kept.len() == data.n_modes() {
         return Ok((data, report));
     }

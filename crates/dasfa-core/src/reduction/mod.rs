@@ -1,0 +1,389 @@
+//! Model reduction (THEORY.md section 6, REDUCTION.md).
+//!
+//! Component level (before assembly) lives in [`crate::model`]
+//! (`modes = {...}` per component). System level, here, works on a linear
+//! model split exactly into rigid-body modes (always kept) and elastic modes
+//! ([`modal::modal_system`]), with four methods ([`Method`]):
+//!
+//! - `modal_cost` (Skelton): each mode's share of the output energy
+//!   `V = tr(C P C^T)`, from the exact controllability Gramian `P`;
+//! - `balanced`: exact square-root balanced truncation of the elastic part,
+//!   bound `|G - G_r|_inf <= 2 sum_(k>r) sigma_k`;
+//! - `modal_balanced`: the O(n) diagonal Gramians of lightly damped modes,
+//!   `gamma_i = |b_i| |C_i|_F / (4 zeta_i omega_i)`;
+//! - `subsystem_balanced`: modes grouped by frequency closeness, each group
+//!   balanced exactly, Hankel values ranked across groups.
+//!
+//! The cut never splits a mode's pair of states; `residualize` keeps the
+//! elastic static gain (singular perturbation for the balanced methods, static
+//! correction for the modal ones). Every reduction comes with a
+//! [`ReductionReport`]: the value of every state with the cut marked, the
+//! bound, and the error measured from frequency responses.
+#![allow(non_snake_case)]
+
+pub mod builder;
+mod gramian;
+mod methods;
+pub mod modal;
+mod response;
+mod spec;
+
+pub use methods::{BAND_LIMIT, CLUSTER_CAP, KAPPA_TOL};
+pub use modal::{modal_system, ModalSystem};
+pub use response::{frequency_grid, MeasuredError, PairError};
+pub use spec::parse_spec;
+
+use std::fmt::Write as _;
+
+use nalgebra::DMatrix;
+use serde::Serialize;
+use serde_json::{json, Value};
+
+use crate::error::Result;
+use crate::linear::StateSpace;
+
+/// A system-level reduction method (model.toml `[reduction] method`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Method {
+    /// Modal cost (Skelton): rank modes by their share of the output energy.
+    ModalCost,
+    /// Exact square-root balanced truncation of the elastic part.
+    Balanced,
+    /// Approximate (diagonal-Gramian) balancing of lightly damped modes, O(n).
+    ModalBalanced,
+    /// Exact balancing of groups of close modes, ranked across groups.
+    SubsystemBalanced,
+}
+
+impl Method {
+    /// All methods, in the order of the comparison table.
+    pub const ALL: [Method; 4] = [Method::ModalCost, Method::Balanced, Method::ModalBalanced, Method::SubsystemBalanced];
+
+    /// The model.toml spelling.
+    pub fn name(self) -> &'static str {
+        match self {
+            Method::ModalCost => "modal_cost",
+            Method::Balanced => "balanced",
+            Method::ModalBalanced => "modal_balanced",
+            Method::SubsystemBalanced => "subsystem_balanced",
+        }
+    }
+
+    /// Parse the model.toml spelling.
+    pub fn from_name(s: &str) -> Option<Method> {
+        Method::ALL.into_iter().find(|m| m.name() == s)
+    }
+}
+
+/// Where to cut.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Cut {
+    /// Total order of the reduced model (states, the rigid-body ones included),
+    /// rounded up to keep mode pairs whole.
+    Order(usize),
+    /// Keep mode pairs whose leading value (Hankel value, approximate Hankel
+    /// value or modal cost) exceeds `tolerance` times the largest.
+    Tolerance(f64),
+}
+
+/// A validated `[reduction]` table.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ReductionSpec {
+    /// The method.
+    pub method: Method,
+    /// Order or tolerance.
+    pub cut: Cut,
+    /// `subsystem_balanced`: link neighbouring modes whose relative frequency
+    /// gap `(w_j - w_i) / w_i` is at most this; `None`: link when
+    /// `w_j - w_i <= KAPPA_TOL (zeta_i w_i + zeta_j w_j)`.
+    pub cluster_tolerance: Option<f64>,
+    /// Keep the elastic static gain.
+    pub residualize: bool,
+}
+
+/// One elastic state in the ranking.
+#[derive(Debug, Clone, Serialize)]
+pub struct StateValue {
+    /// Hankel singular value, approximate Hankel value, or modal cost (per state).
+    pub value: f64,
+    /// Kept by the cut.
+    pub kept: bool,
+    /// The elastic mode (1-based, ascending frequency) that dominates the state.
+    pub mode: Option<usize>,
+    /// That mode's frequency, Hz.
+    pub frequency_hz: Option<f64>,
+    /// The cluster (1-based), for `subsystem_balanced`.
+    pub cluster: Option<usize>,
+}
+
+/// One group of `subsystem_balanced`.
+#[derive(Debug, Clone, Serialize)]
+pub struct ClusterInfo {
+    /// Elastic modes (1-based).
+    pub modes: Vec<usize>,
+    /// Lowest frequency, Hz.
+    pub f_min_hz: f64,
+    /// Highest frequency, Hz.
+    pub f_max_hz: f64,
+    /// Balanced states kept from it.
+    pub states_kept: usize,
+    /// Larger than [`CLUSTER_CAP`]: balanced exactly as one band.
+    pub over_cap: bool,
+}
+
+/// What a reduction did and what it cost.
+#[derive(Debug, Clone, Serialize)]
+pub struct ReductionReport {
+    /// The method.
+    pub method: Method,
+    /// What the values are: `hankel_singular_value`,
+    /// `approximate_hankel_singular_value` or `modal_cost`.
+    pub value_kind: &'static str,
+    /// Order asked for, if any.
+    pub order_requested: Option<usize>,
+    /// Tolerance asked for, if any.
+    pub tolerance: Option<f64>,
+    /// Static correction applied.
+    pub residualize: bool,
+    /// States of the full model.
+    pub n_full_states: usize,
+    /// Rigid-body states (2 per rigid mode), always kept.
+    pub n_rigid_states: usize,
+    /// States of the reduced model.
+    pub order: usize,
+    /// The rigid-body modes (dominant coordinate of each).
+    pub rigid_modes: Vec<String>,
+    /// Every elastic state, ranked (descending value), cut marked by `kept`.
+    pub states: Vec<StateValue>,
+    /// Elastic states kept (the cut is after this many in `states`).
+    pub cut_after: usize,
+    /// Bound on the H-infinity error: `2 sum` of discarded Hankel values.
+    pub error_bound: Option<f64>,
+    /// `rigorous` (exact Hankel values), `estimate` (approximate ones) or `none`.
+    pub bound_kind: &'static str,
+    /// Largest relative Lyapunov residual of the Gramians used.
+    pub lyapunov_residual: Option<f64>,
+    /// The groups of `subsystem_balanced`.
+    pub clusters: Vec<ClusterInfo>,
+    /// Measured error.
+    pub measured: Option<MeasuredError>,
+    /// Wall time of the reduction (without the error measurement), s.
+    pub seconds: f64,
+    /// Remarks (rounding of the order, ignored couplings, ...).
+    pub notes: Vec<String>,
+}
+
+/// A reduced model and its report.
+#[derive(Debug, Clone)]
+pub struct Reduction {
+    /// The reduced model: rigid-body states `[eta_r; eta_r']` first, then the
+    /// reduced elastic states.
+    pub model: StateSpace,
+    /// The report.
+    pub report: ReductionReport,
+    flex: modal::Realization,
+}
+
+impl Reduction {
+    /// Measure the error against `sys` (on `[f_min, f_max]` Hz, or the default
+    /// grid 0.01 Hz to 10x the highest kept mode) and store it in the report.
+    pub fn measure(&mut self, sys: &ModalSystem, grid: Option<(f64, f64)>) -> Result<&MeasuredError> {
+        let m = response::measure(sys, &self.flex, grid)?;
+        Ok(self.report.measured.insert(m))
+    }
+
+    /// `sigma_max` of `G(jw) - G_r(jw)` at `w` rad/s (tests).
+    pub fn error_at(&self, sys: &ModalSystem, w: f64) -> Result<f64> {
+        let full = response::flex_response(sys, w)?;
+        let red = response::realization_response(&self.flex, w);
+        let d = &full - &red;
+        Ok(d.singular_values().map(|v| v.into_iter().fold(0.0, f64::max)).unwrap_or(f64::NAN))
+    }
+
+    /// The Hankel values (or approximate values / costs) in ranked order.
+    pub fn values(&self) -> Vec<f64> {
+        self.report.states.iter().map(|s| s.value).collect()
+    }
+}
+
+/// Reduce `sys` as `spec` says (no error measurement; see [`Reduction::measure`]).
+pub fn reduce(sys: &ModalSystem, spec: &ReductionSpec) -> Result<Reduction> {
+    let t0 = std::time::Instant::now();
+    let fr = methods::run(sys, spec)?;
+    let seconds = t0.elapsed().as_secs_f64();
+    let nr = sys.n_rigid;
+    let (p, m) = (sys.n_outputs(), sys.n_inputs());
+    let k = fr.realization.A.nrows();
+    let n = 2 * nr + k;
+    let mut A = DMatrix::zeros(n, n);
+    let mut B = DMatrix::zeros(n, m);
+    let mut C = DMatrix::zeros(p, n);
+    let mut D = DMatrix::from_fn(p, m, |i, j| sys.d[(i, j)] + fr.realization.D[(i, j)]);
+    for i in 0..nr {
+        A[(i, nr + i)] = 1.0;
+        for u in 0..m {
+            B[(nr + i, u)] = sys.rigid_b[(i, u)];
+        }
+        for y in 0..p {
+            C[(y, i)] = sys.rigid_cq[(y, i)];
+            C[(y, nr + i)] = sys.rigid_cv[(y, i)];
+        }
+    }
+    let o = 2 * nr;
+    for i in 0..k {
+        for j in 0..k {
+            A[(o + i, o + j)] = fr.realization.A[(i, j)];
+        }
+        for u in 0..m {
+            B[(o + i, u)] = fr.realization.B[(i, u)];
+        }
+        for y in 0..p {
+            C[(y, o + i)] = fr.realization.C[(y, i)];
+        }
+    }
+    for x in D.iter_mut() {
+        if x.abs() < f64::MIN_POSITIVE {
+            *x = 0.0;
+        }
+    }
+    let mut state_names: Vec<String> = sys.rigid_names.iter().map(|s| format!("q:{s}")).collect();
+    state_names.extend(sys.rigid_names.iter().map(|s| format!("qdot:{s}")));
+    state_names.extend(fr.state_names);
+    let (order_requested, tolerance) = match spec.cut {
+        Cut::Order(o) => (Some(o), None),
+        Cut::Tolerance(t) => (None, Some(t)),
+    };
+    let cut_after = fr.states.iter().filter(|s| s.kept).count();
+    let report = ReductionReport {
+        method: spec.method,
+        value_kind: match spec.method {
+            Method::ModalCost => "modal_cost",
+            Method::ModalBalanced => "approximate_hankel_singular_value",
+            _ => "hankel_singular_value",
+        },
+        order_requested,
+        tolerance,
+        residualize: spec.residualize,
+        n_full_states: 2 * (nr + sys.n_flex()),
+        n_rigid_states: 2 * nr,
+        order: n,
+        rigid_modes: sys.rigid_names.clone(),
+        states: fr.states,
+        cut_after,
+        error_bound: fr.error_bound,
+        bound_kind: fr.bound_kind,
+        lyapunov_residual: fr.lyapunov_residual,
+        clusters: fr.clusters,
+        measured: None,
+        seconds,
+        notes: fr.notes,
+    };
+    Ok(Reduction {
+        model: StateSpace {
+            A,
+            B,
+            C,
+            D,
+            input_names: sys.input_names.clone(),
+            output_names: sys.output_names.clone(),
+            state_names,
+        },
+        report,
+        flex: fr.realization,
+    })
+}
+
+/// The model.json `reduction` value: the report and the reduced matrices.
+pub fn reduction_json(r: &Reduction) -> Value {
+    let mut v = serde_json::to_value(&r.report).unwrap_or(Value::Null);
+    if let Value::Object(o) = &mut v {
+        o.insert(
+            "reduced_model".into(),
+            json!({
+                "A": crate::report::mat(&r.model.A),
+                "B": crate::report::mat(&r.model.B),
+                "C": crate::report::mat(&r.model.C),
+                "D": crate::report::mat(&r.model.D),
+                "state_names": r.model.state_names,
+                "input_names": r.model.input_names,
+                "output_names": r.model.output_names,
+            }),
+        );
+    }
+    v
+}
+
+fn opt(x: Option<f64>) -> String {
+    x.map(|v| format!("{v:.3e}")).unwrap_or_else(|| "-".into())
+}
+
+/// The readable report (what `dasfa build` and `dasfa reduce` print).
+pub fn format_report(r: &ReductionReport) -> String {
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "reduction `{}`: {} -> {} states ({} rigid-body, always kept){}",
+        r.method.name(),
+        r.n_full_states,
+        r.order,
+        r.n_rigid_states,
+        if r.residualize { ", residualized" } else { "" }
+    );
+    let _ = writeln!(s, "   rank  {:<34}  mode  freq [Hz]  cluster", r.value_kind);
+    for (k, st) in r.states.iter().enumerate() {
+        if k == r.cut_after {
+            let _ = writeln!(s, "   ----- cut: {} elastic states kept, {} dropped -----", r.cut_after, r.states.len() - r.cut_after);
+        }
+        if k >= r.cut_after + 10 && k + 1 < r.states.len() {
+            let _ = writeln!(s, "   ... {} more dropped", r.states.len() - k);
+            break;
+        }
+        let _ = writeln!(
+            s,
+            "   {:>4}  {:<34.6e}  {:>4}  {:>9}  {}",
+            k + 1,
+            st.value,
+            st.mode.map(|m| m.to_string()).unwrap_or_default(),
+            st.frequency_hz.map(|f| format!("{f:.4}")).unwrap_or_default(),
+            st.cluster.map(|c| c.to_string()).unwrap_or_default()
+        );
+    }
+    if r.cut_after == r.states.len() {
+        let _ = writeln!(s, "   ----- cut: all {} elastic states kept -----", r.cut_after);
+    }
+    let _ = writeln!(s, "   error bound (H-infinity, {}): {}", r.bound_kind, opt(r.error_bound));
+    if let Some(res) = r.lyapunov_residual {
+        let _ = writeln!(s, "   Lyapunov residual (relative): {res:.2e}");
+    }
+    if !r.clusters.is_empty() {
+        let _ = writeln!(s, "   {} clusters, largest {} modes", r.clusters.len(), r.clusters.iter().map(|c| c.modes.len()).max().unwrap_or(0));
+    }
+    if let Some(m) = &r.measured {
+        let _ = writeln!(
+            s,
+            "   measured on {} points, {:.3} to {:.3} Hz: H-infinity error {:.3e} at {:.4} Hz (elastic part peak {:.3e}); static-gain error {:.3e}",
+            m.n_points, m.f_min_hz, m.f_max_hz, m.hinf_error, m.hinf_at_hz, m.hinf_flex, m.dc_gain_error
+        );
+        let _ = writeln!(s, "   {:<16} {:<16} {:>14} {:>11} {:>12} {:>12}", "input", "output", "max rel. err", "at [Hz]", "max abs err", "DC-gain err");
+        for p in &m.pairs {
+            let _ = writeln!(
+                s,
+                "   {:<16} {:<16} {:>14} {:>11.4} {:>12.3e} {:>12}",
+                p.input,
+                p.output,
+                opt(p.max_relative_error),
+                p.at_hz,
+                p.max_abs_error,
+                opt(p.dc_gain_error)
+            );
+        }
+    }
+    for n in &r.notes {
+        let _ = writeln!(s, "   note: {n}");
+    }
+    s
+}
+
+#[cfg(test)]
+mod tests;

@@ -1,0 +1,151 @@
+//! The `[reduction]` table of model.toml.
+
+use std::path::Path;
+
+use super::{Cut, Method, ReductionSpec};
+use crate::error::{Error, Result};
+
+const KEYS: [&str; 5] = ["method", "order", "tolerance", "cluster_tolerance", "residualize"];
+
+/// 1-based line of `key` inside the `[reduction]` table of `text` (0 when not found).
+fn line_of(text: &str, key: &str) -> usize {
+    let mut inside = false;
+    for (i, l) in text.lines().enumerate() {
+        let t = l.trim();
+        if t.starts_with('[') {
+            inside = t.trim_start_matches('[').trim_end_matches(']').trim() == "reduction";
+            if inside && key.is_empty() {
+                return i + 1;
+            }
+            continue;
+        }
+        if inside && t.split(['=', ' ']).next() == Some(key) {
+            return i + 1;
+        }
+    }
+    0
+}
+
+/// Validate the `[reduction]` table of the model file `path` (the file is
+/// re-read only to name lines in messages).
+pub fn parse_spec(table: &toml::Table, path: &Path) -> Result<ReductionSpec> {
+    let text = std::fs::read_to_string(path).unwrap_or_default();
+    let err = |key: &str, msg: String| Error::Model {
+        path: path.to_path_buf(),
+        key: if key.is_empty() { "reduction".into() } else { format!("reduction.{key}") },
+        line: line_of(&text, key),
+        message: msg,
+    };
+    for k in table.keys() {
+        if !KEYS.contains(&k.as_str()) {
+            return Err(err(k, format!("unknown key; expected one of {}", KEYS.join(", "))));
+        }
+    }
+    let method = match table.get("method") {
+        None => return Err(err("", "missing `method`: \"modal_cost\", \"balanced\", \"modal_balanced\" or \"subsystem_balanced\"".into())),
+        Some(toml::Value::String(s)) => Method::from_name(s).ok_or_else(|| {
+            err(
+                "method",
+                format!("`{s}`: expected \"modal_cost\", \"balanced\", \"modal_balanced\" or \"subsystem_balanced\""),
+            )
+        })?,
+        Some(v) => return Err(err("method", format!("expected a string, found {}", v.type_str()))),
+    };
+    let cut = match (table.get("order"), table.get("tolerance")) {
+        (Some(_), Some(_)) => return Err(err("tolerance", "give `order` or `tolerance`, not both".into())),
+        (None, None) => return Err(err("", "give `order = N` (states of the reduced model) or `tolerance = 1e-3` (relative Hankel value)".into())),
+        (Some(toml::Value::Integer(n)), None) => {
+            if *n < 0 {
+                return Err(err("order", format!("is {n}, expected a number of states >= 0")));
+            }
+            Cut::Order(*n as usize)
+        }
+        (Some(v), None) => return Err(err("order", format!("expected an integer number of states, found {}", v.type_str()))),
+        (None, Some(v)) => {
+            let t = match v {
+                toml::Value::Float(f) => *f,
+                toml::Value::Integer(i) => *i as f64,
+                _ => return Err(err("tolerance", format!("expected a number, found {}", v.type_str()))),
+            };
+            if !(t.is_finite() && t > 0.0 && t < 1.0) {
+                return Err(err("tolerance", format!("is {t}, expected a relative value in (0, 1)")));
+            }
+            Cut::Tolerance(t)
+        }
+    };
+    let cluster_tolerance = match table.get("cluster_tolerance") {
+        None => None,
+        Some(v) => {
+            if method != Method::SubsystemBalanced {
+                return Err(err("cluster_tolerance", format!("is used only by method = \"subsystem_balanced\" (method is \"{}\")", method.name())));
+            }
+            let t = match v {
+                toml::Value::Float(f) => *f,
+                toml::Value::Integer(i) => *i as f64,
+                _ => return Err(err("cluster_tolerance", format!("expected a number, found {}", v.type_str()))),
+            };
+            if !(t.is_finite() && t >= 0.0) {
+                return Err(err("cluster_tolerance", format!("is {t}, expected a relative frequency gap >= 0 (e.g. 0.02)")));
+            }
+            Some(t)
+        }
+    };
+    let residualize = match table.get("residualize") {
+        None => false,
+        Some(toml::Value::Boolean(b)) => *b,
+        Some(v) => return Err(err("residualize", format!("expected true or false, found {}", v.type_str()))),
+    };
+    Ok(ReductionSpec {
+        method,
+        cut,
+        cluster_tolerance,
+        residualize,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn parse(s: &str) -> Result<ReductionSpec> {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("model.toml");
+        let text = format!("[model]\nname = \"x\"\n\n[reduction]\n{s}\n");
+        std::fs::write(&p, &text).unwrap();
+        let doc: toml::Table = toml::from_str(&text).unwrap();
+        let t = doc["reduction"].as_table().unwrap().clone();
+        parse_spec(&t, &p)
+    }
+
+    #[test]
+    fn valid_tables() {
+        let s = parse("method = \"balanced\"\norder = 20\nresidualize = true").unwrap();
+        assert_eq!(s.method, Method::Balanced);
+        assert_eq!(s.cut, Cut::Order(20));
+        assert!(s.residualize);
+        let s = parse("method = \"subsystem_balanced\"\ntolerance = 1e-3\ncluster_tolerance = 0.02").unwrap();
+        assert_eq!(s.cut, Cut::Tolerance(1e-3));
+        assert_eq!(s.cluster_tolerance, Some(0.02));
+    }
+
+    #[test]
+    fn errors_name_key_and_line() {
+        let msg = |s: &str| parse(s).unwrap_err().to_string();
+        let e = msg("method = \"balanced\"\norder = 20\nordr = 3");
+        assert!(e.contains("reduction.ordr") && e.contains("line 7") && e.contains("unknown key"), "{e}");
+        let e = msg("method = \"balance\"\norder = 20");
+        assert!(e.contains("reduction.method") && e.contains("line 5") && e.contains("`balance`"), "{e}");
+        let e = msg("method = \"balanced\"");
+        assert!(e.contains("order = N"), "{e}");
+        let e = msg("method = \"balanced\"\norder = 2\ntolerance = 0.1");
+        assert!(e.contains("not both"), "{e}");
+        let e = msg("method = \"balanced\"\ntolerance = 2.0");
+        assert!(e.contains("reduction.tolerance") && e.contains("(0, 1)"), "{e}");
+        let e = msg("method = \"balanced\"\norder = 4.5");
+        assert!(e.contains("reduction.order") && e.contains("integer"), "{e}");
+        let e = msg("method = \"balanced\"\norder = 4\ncluster_tolerance = 0.02");
+        assert!(e.contains("subsystem_balanced"), "{e}");
+        let e = msg("method = \"balanced\"\norder = 4\nresidualize = \"yes\"");
+        assert!(e.contains("reduction.residualize") && e.contains("true or false"), "{e}");
+    }
+}
