@@ -3,3 +3,4 @@
 mod assembly;
 mod hub_beam;
 mod model_toml;
+mod reduction;

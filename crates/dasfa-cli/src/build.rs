@@ -6,7 +6,8 @@ use clap::Args;
 use dasfa_core::assembly::{hinge_rotation_effect, system_modes, Assembler};
 use dasfa_core::io::write_atomic;
 use dasfa_core::model::load_model;
-use dasfa_core::report::model_json;
+use dasfa_core::reduction::{format_report, parse_spec, reduce_assembled, reduction_json};
+use dasfa_core::report::{insert_reduction, model_json};
 
 use crate::summary::print_summary;
 use crate::CliError;
@@ -15,7 +16,8 @@ pub const LONG_ABOUT: &str = "\
 Assemble the hybrid-coordinate model described by MODEL (a model.toml) and
 write OUT/model.json: mass, stiffness and damping matrices with their DOF
 names, the paper's named coupling coefficients per appendage, component and
-system modes, effective masses and completeness. A readable summary is
+system modes, effective masses and completeness, and, when MODEL has a
+[reduction] table, the reduced model with its report. A readable summary is
 printed. Nothing is written when the run fails.
 
 Example:
@@ -67,12 +69,24 @@ pub fn run(args: &BuildArgs) -> Result<(), CliError> {
     let kinds: Vec<_> = sc.appendages.iter().map(|a| a.hinge.kind).collect();
     let modes = system_modes(&model, &kinds)?;
     let effect = hinge_rotation_effect(&asm, &model, &modes, &kinds)?;
-    let json = model_json(&asm, &model, &modes, effect.as_ref());
+    let mut json = model_json(&asm, &model, &modes, effect.as_ref());
+    let reduction = match &doc.reduction {
+        None => None,
+        Some(t) => {
+            let spec = parse_spec(t, &doc.path)?;
+            let (_, red) = reduce_assembled(&model, &kinds, &spec)?;
+            insert_reduction(&mut json, reduction_json(&red));
+            Some(red)
+        }
+    };
     let text = serde_json::to_string_pretty(&json).map_err(|e| usage(e.to_string()))?;
     let path = args.out.join("model.json");
     write_atomic(&path, |w| w.write_all(text.as_bytes()))?;
     if !args.quiet {
         print_summary(&asm, &model, &modes, effect.as_ref());
+        if let Some(r) = &reduction {
+            print!("{}", format_report(&r.report));
+        }
         println!("wrote {}", path.display());
     }
     Ok(())

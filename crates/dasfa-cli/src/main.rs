@@ -5,6 +5,7 @@
 //! (the message says which file, line and key); 2 bad command-line usage.
 
 mod build;
+mod reduce;
 mod summary;
 
 use std::process::ExitCode;
@@ -35,12 +36,16 @@ enum Command {
     /// Assemble the system model described by a model.toml and write OUT/model.json.
     #[command(long_about = build::LONG_ABOUT)]
     Build(build::BuildArgs),
+    /// Try system-level reduction methods on a model and compare them side by side.
+    #[command(long_about = reduce::LONG_ABOUT)]
+    Reduce(reduce::ReduceArgs),
 }
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Build(args) => build::run(&args),
+        Command::Reduce(args) => reduce::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -202,3 +202,11 @@ pub fn model_json(
         "coefficients": Value::Object(system_coeffs),
     })
 }
+
+/// Add the system-level reduction (report and reduced matrices, see
+/// [`crate::reduction::reduction_json`]) to a model.json document as `reduction`.
+pub fn insert_reduction(doc: &mut Value, reduction: Value) {
+    if let Value::Object(o) = doc {
+        o.insert("reduction".into(), reduction);
+    }
+}

@@ -294,6 +294,21 @@ pub fn reduce(sys: &ModalSystem, spec: &ReductionSpec) -> Result<Reduction> {
     })
 }
 
+/// Reduce an assembled model on the default channels (torque at `O` in,
+/// attitude and rate out; [`builder::default_channels`]) and measure the
+/// error on the default grid. Returns the modal system too (for comparisons).
+pub fn reduce_assembled(
+    model: &crate::assembly::SystemModel,
+    hinge_kinds: &[crate::model::HingeKind],
+    spec: &ReductionSpec,
+) -> Result<(ModalSystem, Reduction)> {
+    let som = builder::default_channels(model, hinge_kinds)?;
+    let sys = modal_system(&som)?;
+    let mut red = reduce(&sys, spec)?;
+    red.measure(&sys, None)?;
+    Ok((sys, red))
+}
+
 /// The model.json `reduction` value: the report and the reduced matrices.
 pub fn reduction_json(r: &Reduction) -> Value {
     let mut v = serde_json::to_value(&r.report).unwrap_or(Value::Null);

@@ -1,0 +1,202 @@
+//! Reduction end to end: component completeness on FE-model modes (all
+//! modes -> 1, targets reached or a clear error), system-level methods on
+//! an assembled spacecraft (bounds, static gain, model.json), and the
+//! dense-frequency model where cluster balancing beats the O(n) formula.
+#![allow(non_snake_case)]
+
+use dasfa_core::assembly::Assembler;
+use dasfa_core::model::{select_modes, selection_report, ModeCriterion};
+use dasfa_core::reduction::{
+    builder, modal_system, reduce, reduce_assembled, reduction_json, Cut, Method, ModalSystem, ReductionSpec,
+};
+use dasfa_tests::spacecraft::{array_fe, composite_spacecraft};
+use nalgebra::{DMatrix, Vector3};
+
+fn spec(method: Method, cut: Cut, residualize: bool) -> ReductionSpec {
+    ReductionSpec {
+        method,
+        cut,
+        cluster_tolerance: None,
+        residualize,
+    }
+}
+
+#[test]
+fn completeness_of_all_modes_is_one() {
+    // THEORY.md section 7 item 1, on a lumped-mass FE beam with all its modes.
+    let data = array_fe(3.0, 8, 2.0).clamped_modes("array", &[0]);
+    let crit = ModeCriterion::default();
+    let kept = select_modes(&data, &crit, &Vector3::zeros()).unwrap();
+    assert_eq!(kept.len(), data.n_modes());
+    let rep = selection_report(&data, &kept, &crit, &Vector3::zeros());
+    let all = rep.completeness_all_modes.unwrap();
+    for (a, c) in all.iter().enumerate() {
+        assert!((c - 1.0).abs() < 1e-10, "axis {a}: completeness of all modes {c}");
+    }
+    assert_eq!(rep.kept_effective_mass_fraction.len(), data.n_modes());
+}
+
+#[test]
+fn completeness_targets_are_reached_with_an_irreducible_set() {
+    let data = array_fe(3.0, 8, 2.0).clamped_modes("array", &[0]);
+    let n = data.n_modes();
+    for (t, r) in [(0.9, 0.9), (0.95, 0.90), (0.99, 0.95)] {
+        let crit = ModeCriterion {
+            completeness: Some((t, r)),
+            ..Default::default()
+        };
+        let kept = select_modes(&data, &crit, &Vector3::zeros()).unwrap();
+        let rep = selection_report(&data, &kept, &crit, &Vector3::zeros());
+        let reached = rep.completeness_reached.unwrap();
+        let frac = rep.kept_effective_mass_fraction.clone();
+        let target = |a: usize| if a < 3 { t } else { r };
+        for a in 0..6 {
+            assert!(reached[a] >= target(a) - 1e-12, "axis {a}: {} < {}", reached[a], target(a));
+        }
+        // no kept mode can be dropped
+        for (i, f) in frac.iter().enumerate() {
+            let fails = (0..6).any(|a| reached[a] - f[a] < target(a) - 1e-12);
+            assert!(fails, "mode {} is not needed for ({t}, {r})", kept[i] + 1);
+        }
+        // and no axis alone needs more than we keep
+        let all = selection_report(&data, &(0..n).collect::<Vec<_>>(), &ModeCriterion::default(), &Vector3::zeros());
+        for a in 0..6 {
+            let mut v: Vec<f64> = all.kept_effective_mass_fraction.iter().map(|f| f[a]).collect();
+            v.sort_by(|x, y| y.total_cmp(x));
+            let (mut acc, mut need) = (0.0, 0);
+            while acc < target(a) - 1e-12 {
+                acc += v[need];
+                need += 1;
+            }
+            assert!(kept.len() >= need);
+        }
+        eprintln!("completeness ({t}, {r}): {} of {n} modes, reached {:.4?}", kept.len(), reached);
+    }
+}
+
+#[test]
+fn unreachable_completeness_names_the_axis() {
+    let data = array_fe(3.0, 8, 2.0).clamped_modes("array", &[0]);
+    let few = data.select_modes(&[0, 1, 2]);
+    let crit = ModeCriterion {
+        completeness: Some((0.99, 0.0)),
+        ..Default::default()
+    };
+    let e = select_modes(&few, &crit, &Vector3::zeros()).unwrap_err();
+    assert!(e.contains("translation axis") && e.contains("all 3 modes give") && e.contains("extract more modes"), "{e}");
+}
+
+fn damped_spacecraft(zeta: f64) -> dasfa_core::model::Spacecraft {
+    let mut sc = composite_spacecraft(true).spacecraft;
+    if let Some(b) = &mut sc.body {
+        b.damping = vec![zeta; b.damping.len()];
+    }
+    for a in &mut sc.appendages {
+        a.damping = vec![zeta; a.damping.len()];
+    }
+    sc
+}
+
+#[test]
+fn assembled_spacecraft_all_methods() {
+    let sc = damped_spacecraft(0.005);
+    let asm = Assembler::new(&sc).unwrap();
+    let model = asm.assemble().unwrap();
+    let kinds: Vec<_> = sc.appendages.iter().map(|a| a.hinge.kind).collect();
+    let som = builder::default_channels(&model, &kinds).unwrap();
+    assert_eq!(som.n_rigid, 3);
+    let sys = modal_system(&som).unwrap();
+    for method in Method::ALL {
+        for residualize in [false, true] {
+            let s = spec(method, Cut::Order(6 + 20), residualize);
+            let (_, red) = reduce_assembled(&model, &kinds, &s).unwrap();
+            let m = red.report.measured.as_ref().unwrap();
+            assert_eq!(red.model.n_states(), 26);
+            if red.report.bound_kind == "rigorous" && sys.coupling.is_none() {
+                assert!(m.hinf_error <= red.report.error_bound.unwrap() * (1.0 + 1e-9));
+            }
+            if residualize {
+                assert!(m.dc_gain_error < 1e-7, "{method:?}: static-gain error {:e}", m.dc_gain_error);
+            }
+            // relative error per pair exists for the 3 x 6 channels that are not identically zero
+            assert_eq!(m.pairs.len(), 18);
+            let json = reduction_json(&red);
+            assert_eq!(json["reduced_model"]["A"].as_array().unwrap().len(), 26);
+            assert_eq!(json["states"].as_array().unwrap().len(), red.report.n_full_states - 6);
+            eprintln!(
+                "{:<20} res {residualize:<5} bound {:>10.3e} measured {:.3e} max rel {:.3e} dc {:.2e}",
+                method.name(),
+                red.report.error_bound.unwrap_or(f64::NAN),
+                m.hinf_error,
+                m.pairs.iter().filter_map(|p| p.max_relative_error).fold(0.0, f64::max),
+                m.dc_gain_error
+            );
+        }
+    }
+    // the exact balanced bound holds on the model with its (non-proportional) damping
+    let (_, red) = reduce_assembled(&model, &kinds, &spec(Method::Balanced, Cut::Order(16), false)).unwrap();
+    let m = red.report.measured.as_ref().unwrap();
+    assert!(m.hinf_error <= red.report.error_bound.unwrap());
+    assert!(red.report.lyapunov_residual.unwrap() < 1e-12);
+}
+
+/// Pairs of modes 0.5 % apart, damping 0.002, pairs 12-25 % apart, 2x2 MIMO.
+fn dense_model() -> ModalSystem {
+    let mut x = 0x9e3779b97f4a7c15u64;
+    let mut rnd = move || {
+        x ^= x << 13;
+        x ^= x >> 7;
+        x ^= x << 17;
+        (x >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+    };
+    let mut omega = Vec::new();
+    let mut f = 1.0;
+    for _ in 0..12 {
+        omega.push(2.0 * std::f64::consts::PI * f);
+        omega.push(2.0 * std::f64::consts::PI * f * 1.005);
+        f *= 1.12 + 0.13 * (0.5 + 0.5 * rnd());
+    }
+    let n = omega.len();
+    let zeta = vec![0.002; n];
+    let b = DMatrix::from_fn(n, 2, |_, _| rnd());
+    let cq = DMatrix::from_fn(2, n, |_, _| 10.0 * rnd());
+    let cv = DMatrix::from_fn(2, n, |_, _| rnd());
+    ModalSystem::from_modes(omega, zeta, b, cq, cv).unwrap()
+}
+
+#[test]
+fn dense_frequencies_cluster_balancing_is_closer_to_exact_than_modal_balancing() {
+    let sys = dense_model();
+    let r = 16;
+    let exact = reduce(&sys, &spec(Method::Balanced, Cut::Order(r), false)).unwrap();
+    let mut cs = spec(Method::SubsystemBalanced, Cut::Order(r), false);
+    cs.cluster_tolerance = Some(0.02);
+    let cluster = reduce(&sys, &cs).unwrap();
+    let modal = reduce(&sys, &spec(Method::ModalBalanced, Cut::Order(r), false)).unwrap();
+    assert_eq!(cluster.report.clusters.len(), 12, "one cluster per pair");
+    let top = 20;
+    let hsv_err = |v: &[f64]| -> f64 {
+        let e = exact.values();
+        (0..top).map(|k| (v[k] - e[k]).abs() / e[k]).fold(0.0, f64::max)
+    };
+    let e_cluster = hsv_err(&cluster.values());
+    let e_modal = hsv_err(&modal.values());
+    let mut h = Vec::new();
+    for red in [&exact, &cluster, &modal] {
+        let mut red = red.clone();
+        let m = red.measure(&sys, None).unwrap();
+        h.push(m.hinf_error);
+    }
+    eprintln!(
+        "dense model ({} modes, pairs 0.5 % apart, zeta 0.002), r = {r}: largest Hankel-value error over the top {top}: subsystem_balanced {:.3e}, modal_balanced {:.3e}; H-infinity error: balanced {:.4e}, subsystem_balanced {:.4e}, modal_balanced {:.4e}",
+        sys.n_flex(),
+        e_cluster,
+        e_modal,
+        h[0],
+        h[1],
+        h[2]
+    );
+    assert!(e_cluster < 0.05 && e_modal > 10.0 * e_cluster, "cluster {e_cluster:e}, modal {e_modal:e}");
+    assert!((h[1] - h[0]).abs() < (h[2] - h[0]).abs(), "H-infinity errors {h:?}");
+    assert!(h[1] <= cluster.report.error_bound.unwrap() && h[0] <= exact.report.error_bound.unwrap());
+}
