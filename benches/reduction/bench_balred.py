@@ -91,7 +91,7 @@ def main():
         else:
             check = ""
         ratios = "  ".join(f"{m}: {t_balred / res[m]['seconds']:.1f}x" for m in METHODS)
-        print(f"{n:>6} {t_balred:>11.3f} " + " ".join(f"{res[m]['seconds']:>22.4f}" for m in METHODS) + "   " + ratios)
+        print(f"{n:>6} {t_balred:>11.3f} " + " ".join(f"{res[m]['seconds']:>22.3e}" for m in METHODS) + "   " + ratios)
         if check:
             print(check)
         sys.stdout.flush()

@@ -2,12 +2,13 @@
 //! modes -> 1, targets reached or a clear error), system-level methods on
 //! an assembled spacecraft (bounds, static gain, model.json), and the
 //! dense-frequency model where cluster balancing beats the O(n) formula.
-#![allow(non_snake_case)]
+#![allow(non_snake_case, clippy::needless_range_loop)]
 
 use dasfa_core::assembly::Assembler;
 use dasfa_core::model::{select_modes, selection_report, ModeCriterion};
 use dasfa_core::reduction::{
-    builder, modal_system, reduce, reduce_assembled, reduction_json, Cut, Method, ModalSystem, ReductionSpec,
+    builder, modal_system, reduce, reduce_assembled, reduction_json, Cut, Method, ModalSystem,
+    ReductionSpec,
 };
 use dasfa_tests::spacecraft::{array_fe, composite_spacecraft};
 use nalgebra::{DMatrix, Vector3};
@@ -31,7 +32,10 @@ fn completeness_of_all_modes_is_one() {
     let rep = selection_report(&data, &kept, &crit, &Vector3::zeros());
     let all = rep.completeness_all_modes.unwrap();
     for (a, c) in all.iter().enumerate() {
-        assert!((c - 1.0).abs() < 1e-10, "axis {a}: completeness of all modes {c}");
+        assert!(
+            (c - 1.0).abs() < 1e-10,
+            "axis {a}: completeness of all modes {c}"
+        );
     }
     assert_eq!(rep.kept_effective_mass_fraction.len(), data.n_modes());
 }
@@ -51,7 +55,12 @@ fn completeness_targets_are_reached_with_an_irreducible_set() {
         let frac = rep.kept_effective_mass_fraction.clone();
         let target = |a: usize| if a < 3 { t } else { r };
         for a in 0..6 {
-            assert!(reached[a] >= target(a) - 1e-12, "axis {a}: {} < {}", reached[a], target(a));
+            assert!(
+                reached[a] >= target(a) - 1e-12,
+                "axis {a}: {} < {}",
+                reached[a],
+                target(a)
+            );
         }
         // no kept mode can be dropped
         for (i, f) in frac.iter().enumerate() {
@@ -59,9 +68,18 @@ fn completeness_targets_are_reached_with_an_irreducible_set() {
             assert!(fails, "mode {} is not needed for ({t}, {r})", kept[i] + 1);
         }
         // and no axis alone needs more than we keep
-        let all = selection_report(&data, &(0..n).collect::<Vec<_>>(), &ModeCriterion::default(), &Vector3::zeros());
+        let all = selection_report(
+            &data,
+            &(0..n).collect::<Vec<_>>(),
+            &ModeCriterion::default(),
+            &Vector3::zeros(),
+        );
         for a in 0..6 {
-            let mut v: Vec<f64> = all.kept_effective_mass_fraction.iter().map(|f| f[a]).collect();
+            let mut v: Vec<f64> = all
+                .kept_effective_mass_fraction
+                .iter()
+                .map(|f| f[a])
+                .collect();
             v.sort_by(|x, y| y.total_cmp(x));
             let (mut acc, mut need) = (0.0, 0);
             while acc < target(a) - 1e-12 {
@@ -70,7 +88,11 @@ fn completeness_targets_are_reached_with_an_irreducible_set() {
             }
             assert!(kept.len() >= need);
         }
-        eprintln!("completeness ({t}, {r}): {} of {n} modes, reached {:.4?}", kept.len(), reached);
+        eprintln!(
+            "completeness ({t}, {r}): {} of {n} modes, reached {:.4?}",
+            kept.len(),
+            reached
+        );
     }
 }
 
@@ -83,7 +105,12 @@ fn unreachable_completeness_names_the_axis() {
         ..Default::default()
     };
     let e = select_modes(&few, &crit, &Vector3::zeros()).unwrap_err();
-    assert!(e.contains("translation axis") && e.contains("all 3 modes give") && e.contains("extract more modes"), "{e}");
+    assert!(
+        e.contains("translation axis")
+            && e.contains("all 3 modes give")
+            && e.contains("extract more modes"),
+        "{e}"
+    );
 }
 
 fn damped_spacecraft(zeta: f64) -> dasfa_core::model::Spacecraft {
@@ -116,13 +143,20 @@ fn assembled_spacecraft_all_methods() {
                 assert!(m.hinf_error <= red.report.error_bound.unwrap() * (1.0 + 1e-9));
             }
             if residualize {
-                assert!(m.dc_gain_error < 1e-7, "{method:?}: static-gain error {:e}", m.dc_gain_error);
+                assert!(
+                    m.dc_gain_error < 1e-7,
+                    "{method:?}: static-gain error {:e}",
+                    m.dc_gain_error
+                );
             }
             // relative error per pair exists for the 3 x 6 channels that are not identically zero
             assert_eq!(m.pairs.len(), 18);
             let json = reduction_json(&red);
             assert_eq!(json["reduced_model"]["A"].as_array().unwrap().len(), 26);
-            assert_eq!(json["states"].as_array().unwrap().len(), red.report.n_full_states - 6);
+            assert_eq!(
+                json["states"].as_array().unwrap().len(),
+                red.report.n_full_states - 6
+            );
             eprintln!(
                 "{:<20} res {residualize:<5} bound {:>10.3e} measured {:.3e} max rel {:.3e} dc {:.2e}",
                 method.name(),
@@ -134,7 +168,12 @@ fn assembled_spacecraft_all_methods() {
         }
     }
     // the exact balanced bound holds on the model with its (non-proportional) damping
-    let (_, red) = reduce_assembled(&model, &kinds, &spec(Method::Balanced, Cut::Order(16), false)).unwrap();
+    let (_, red) = reduce_assembled(
+        &model,
+        &kinds,
+        &spec(Method::Balanced, Cut::Order(16), false),
+    )
+    .unwrap();
     let m = red.report.measured.as_ref().unwrap();
     assert!(m.hinf_error <= red.report.error_bound.unwrap());
     assert!(red.report.lyapunov_residual.unwrap() < 1e-12);
@@ -177,7 +216,9 @@ fn dense_frequencies_cluster_balancing_is_closer_to_exact_than_modal_balancing()
     let top = 20;
     let hsv_err = |v: &[f64]| -> f64 {
         let e = exact.values();
-        (0..top).map(|k| (v[k] - e[k]).abs() / e[k]).fold(0.0, f64::max)
+        (0..top)
+            .map(|k| (v[k] - e[k]).abs() / e[k])
+            .fold(0.0, f64::max)
     };
     let e_cluster = hsv_err(&cluster.values());
     let e_modal = hsv_err(&modal.values());
@@ -196,7 +237,15 @@ fn dense_frequencies_cluster_balancing_is_closer_to_exact_than_modal_balancing()
         h[1],
         h[2]
     );
-    assert!(e_cluster < 0.05 && e_modal > 10.0 * e_cluster, "cluster {e_cluster:e}, modal {e_modal:e}");
-    assert!((h[1] - h[0]).abs() < (h[2] - h[0]).abs(), "H-infinity errors {h:?}");
-    assert!(h[1] <= cluster.report.error_bound.unwrap() && h[0] <= exact.report.error_bound.unwrap());
+    assert!(
+        e_cluster < 0.05 && e_modal > 10.0 * e_cluster,
+        "cluster {e_cluster:e}, modal {e_modal:e}"
+    );
+    assert!(
+        (h[1] - h[0]).abs() < (h[2] - h[0]).abs(),
+        "H-infinity errors {h:?}"
+    );
+    assert!(
+        h[1] <= cluster.report.error_bound.unwrap() && h[0] <= exact.report.error_bound.unwrap()
+    );
 }

@@ -16,14 +16,24 @@ fn mat(v: &Value) -> DMatrix<f64> {
         .as_array()
         .expect("matrix rows")
         .iter()
-        .map(|r| r.as_array().expect("row").iter().map(|x| x.as_f64().expect("number")).collect())
+        .map(|r| {
+            r.as_array()
+                .expect("row")
+                .iter()
+                .map(|x| x.as_f64().expect("number"))
+                .collect()
+        })
         .collect();
     let (n, m) = (rows.len(), rows.first().map_or(0, |r| r.len()));
     DMatrix::from_fn(n, m, |i, j| rows[i][j])
 }
 
 fn vec(v: &Value) -> Vec<f64> {
-    v.as_array().expect("array").iter().map(|x| x.as_f64().expect("number")).collect()
+    v.as_array()
+        .expect("array")
+        .iter()
+        .map(|x| x.as_f64().expect("number"))
+        .collect()
 }
 
 fn main() {
@@ -36,7 +46,14 @@ fn main() {
     let doc: Value = serde_json::from_str(&text).expect("JSON");
     let order: usize = a[2].parse().expect("order");
     let reps: usize = a[3].parse().expect("reps");
-    let sys = ModalSystem::from_modes(vec(&doc["omega"]), vec(&doc["zeta"]), mat(&doc["b"]), mat(&doc["cq"]), mat(&doc["cv"])).expect("modal system");
+    let sys = ModalSystem::from_modes(
+        vec(&doc["omega"]),
+        vec(&doc["zeta"]),
+        mat(&doc["b"]),
+        mat(&doc["cq"]),
+        mat(&doc["cv"]),
+    )
+    .expect("modal system");
     for name in a[4].split(',') {
         let method = Method::from_name(name).expect("method name");
         let spec = ReductionSpec {
@@ -53,6 +70,9 @@ fn main() {
             best = best.min(t.elapsed().as_secs_f64());
             values = r.values().into_iter().take(order).collect();
         }
-        println!("{}", serde_json::json!({"method": name, "seconds": best, "values": values}));
+        println!(
+            "{}",
+            serde_json::json!({"method": name, "seconds": best, "values": values})
+        );
     }
 }

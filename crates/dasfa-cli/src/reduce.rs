@@ -5,7 +5,9 @@ use std::path::PathBuf;
 use clap::Args;
 use dasfa_core::assembly::Assembler;
 use dasfa_core::model::load_model;
-use dasfa_core::reduction::{builder, format_report, modal_system, parse_spec, reduce, Cut, Method, Reduction, ReductionSpec};
+use dasfa_core::reduction::{
+    builder, format_report, modal_system, parse_spec, reduce, Cut, Method, Reduction, ReductionSpec,
+};
 
 use crate::CliError;
 
@@ -59,13 +61,19 @@ pub fn run(args: &ReduceArgs) -> Result<(), CliError> {
         (Some(o), _) => Cut::Order(o),
         (None, Some(t)) => {
             if !(t.is_finite() && t > 0.0 && t < 1.0) {
-                return Err(usage(format!("--tolerance {t}: expected a relative value in (0, 1)")));
+                return Err(usage(format!(
+                    "--tolerance {t}: expected a relative value in (0, 1)"
+                )));
             }
             Cut::Tolerance(t)
         }
         (None, None) => match &from_file {
             Some(s) => s.cut,
-            None => return Err(usage("give --order N or --tolerance X (the model has no [reduction] table)".into())),
+            None => {
+                return Err(usage(
+                    "give --order N or --tolerance X (the model has no [reduction] table)".into(),
+                ))
+            }
         },
     };
     let methods: Vec<Method> = if args.method.is_empty() {
@@ -95,11 +103,15 @@ pub fn run(args: &ReduceArgs) -> Result<(), CliError> {
             method: m,
             cut,
             cluster_tolerance: if m == Method::SubsystemBalanced {
-                args.cluster_tolerance.or(from_file.as_ref().and_then(|s| s.cluster_tolerance))
+                args.cluster_tolerance
+                    .or(from_file.as_ref().and_then(|s| s.cluster_tolerance))
             } else {
                 None
             },
-            residualize: args.residualize || from_file.as_ref().is_some_and(|s| s.residualize && args.order.is_none() && args.tolerance.is_none()),
+            residualize: args.residualize
+                || from_file.as_ref().is_some_and(|s| {
+                    s.residualize && args.order.is_none() && args.tolerance.is_none()
+                }),
         };
         let r = reduce(&sys, &spec).and_then(|mut r| {
             r.measure(&sys, None)?;
@@ -126,21 +138,58 @@ pub fn run(args: &ReduceArgs) -> Result<(), CliError> {
     let rows: [(&str, Row); 8] = [
         ("order", |r| r.report.order.to_string()),
         ("error bound", |r| match r.report.error_bound {
-            Some(b) => format!("{b:.3e}{}", if r.report.bound_kind == "estimate" { " (est)" } else { "" }),
+            Some(b) => format!(
+                "{b:.3e}{}",
+                if r.report.bound_kind == "estimate" {
+                    " (est)"
+                } else {
+                    ""
+                }
+            ),
             None => "-".into(),
         }),
-        ("measured H-inf error", |r| r.report.measured.as_ref().map(|m| format!("{:.3e}", m.hinf_error)).unwrap_or_default()),
-        ("  at [Hz]", |r| r.report.measured.as_ref().map(|m| format!("{:.4}", m.hinf_at_hz)).unwrap_or_default()),
+        ("measured H-inf error", |r| {
+            r.report
+                .measured
+                .as_ref()
+                .map(|m| format!("{:.3e}", m.hinf_error))
+                .unwrap_or_default()
+        }),
+        ("  at [Hz]", |r| {
+            r.report
+                .measured
+                .as_ref()
+                .map(|m| format!("{:.4}", m.hinf_at_hz))
+                .unwrap_or_default()
+        }),
         ("max rel. error (pairs)", |r| {
             r.report
                 .measured
                 .as_ref()
-                .map(|m| format!("{:.3e}", m.pairs.iter().filter_map(|p| p.max_relative_error).fold(0.0, f64::max)))
+                .map(|m| {
+                    format!(
+                        "{:.3e}",
+                        m.pairs
+                            .iter()
+                            .filter_map(|p| p.max_relative_error)
+                            .fold(0.0, f64::max)
+                    )
+                })
                 .unwrap_or_default()
         }),
-        ("static-gain error", |r| r.report.measured.as_ref().map(|m| format!("{:.3e}", m.dc_gain_error)).unwrap_or_default()),
+        ("static-gain error", |r| {
+            r.report
+                .measured
+                .as_ref()
+                .map(|m| format!("{:.3e}", m.dc_gain_error))
+                .unwrap_or_default()
+        }),
         ("largest dropped value", |r| {
-            r.report.states.get(r.report.cut_after).map(|s| format!("{:.3e}", s.value)).unwrap_or_else(|| "-".into())
+            r.report
+                .states
+                .get(r.report.cut_after)
+                .map(|s| format!("{:.3e}", s.value))
+                .unwrap_or_else(|| "-".into())
         }),
         ("time [ms]", |r| format!("{:.2}", 1e3 * r.report.seconds)),
     ];

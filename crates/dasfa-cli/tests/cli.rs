@@ -119,3 +119,71 @@ fn help_shows_an_example() {
     let o = dasfa().arg("frobnicate").output().unwrap();
     assert_eq!(o.status.code(), Some(2));
 }
+
+fn copy_dir(src: &Path, dst: &Path) {
+    for e in std::fs::read_dir(src).unwrap() {
+        let e = e.unwrap();
+        if e.file_type().unwrap().is_file() {
+            std::fs::copy(e.path(), dst.join(e.file_name())).unwrap();
+        }
+    }
+}
+
+#[test]
+fn build_applies_reduction_and_reduce_compares_methods() {
+    let dir = tempfile::tempdir().unwrap();
+    copy_dir(&examples().join("dasfa2"), dir.path());
+    let model = dir.path().join("model.toml");
+    let mut text = std::fs::read_to_string(&model).unwrap();
+    text.push_str("\n[reduction]\nmethod = \"balanced\"\norder = 26\nresidualize = true\n");
+    std::fs::write(&model, &text).unwrap();
+    let out = dir.path().join("out");
+    let o = dasfa()
+        .arg("build")
+        .arg(&model)
+        .arg("-o")
+        .arg(&out)
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(
+        stdout.contains("reduction `balanced`") && stdout.contains("cut:"),
+        "{stdout}"
+    );
+    let j: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("model.json")).unwrap()).unwrap();
+    let r = &j["reduction"];
+    assert_eq!(r["order"], 26);
+    assert!(r["error_bound"].as_f64().unwrap() >= r["measured"]["hinf_error"].as_f64().unwrap());
+    assert_eq!(r["reduced_model"]["A"].as_array().unwrap().len(), 26);
+    let o = dasfa()
+        .arg("reduce")
+        .arg(&model)
+        .args(["--order", "20"])
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    for m in [
+        "modal_cost",
+        "balanced",
+        "modal_balanced",
+        "subsystem_balanced",
+        "measured H-inf error",
+    ] {
+        assert!(stdout.contains(m), "{m} missing in\n{stdout}");
+    }
+    // a bad key is an error naming it
+    std::fs::write(&model, text.replace("order = 26", "ordr = 26")).unwrap();
+    let o = dasfa()
+        .arg("build")
+        .arg(&model)
+        .arg("-o")
+        .arg(&out)
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(stderr.contains("reduction.ordr"), "{stderr}");
+}

@@ -39,7 +39,14 @@ pub struct ModeCriterion {
 }
 
 /// Axis names in the order of the effective-mass fractions.
-pub const AXES: [&str; 6] = ["x translation", "y translation", "z translation", "x rotation", "y rotation", "z rotation"];
+pub const AXES: [&str; 6] = [
+    "x translation",
+    "y translation",
+    "z translation",
+    "x rotation",
+    "y rotation",
+    "z rotation",
+];
 
 impl ModeCriterion {
     /// True when no criterion is set (all modes kept).
@@ -79,13 +86,20 @@ impl ModeCriterion {
 
 /// Per-mode effective-mass fractions about `reference`, and whether each axis
 /// has mass / inertia to represent.
-fn fractions(data: &ModalData, reference: &Vector3<f64>) -> Result<(Vec<[f64; 6]>, [bool; 6]), String> {
+fn fractions(
+    data: &ModalData,
+    reference: &Vector3<f64>,
+) -> Result<(Vec<[f64; 6]>, [bool; 6]), String> {
     let inv = data.invariants(reference).map_err(|e| e.to_string())?;
     let comp = inv.completeness();
     let mut has = [false; 6];
     let scale = inv.J_free.trace().abs().max(f64::MIN_POSITIVE);
     for (a, h) in has.iter_mut().enumerate() {
-        *h = if a < 3 { inv.m_free > 0.0 } else { inv.J_free[(a - 3, a - 3)] > 1e-12 * scale };
+        *h = if a < 3 {
+            inv.m_free > 0.0
+        } else {
+            inv.J_free[(a - 3, a - 3)] > 1e-12 * scale
+        };
     }
     Ok((comp.mode_fractions, has))
 }
@@ -93,7 +107,11 @@ fn fractions(data: &ModalData, reference: &Vector3<f64>) -> Result<(Vec<[f64; 6]
 /// Choose modes of `data` by `crit`; `reference` is the clamp point that
 /// completeness is measured about. Returns the kept 0-based indices (ascending)
 /// or a message saying why the criterion cannot be met.
-pub fn select_modes(data: &ModalData, crit: &ModeCriterion, reference: &Vector3<f64>) -> Result<Vec<usize>, String> {
+pub fn select_modes(
+    data: &ModalData,
+    crit: &ModeCriterion,
+    reference: &Vector3<f64>,
+) -> Result<Vec<usize>, String> {
     let n = data.n_modes();
     if crit.is_all() {
         return Ok((0..n).collect());
@@ -140,7 +158,9 @@ pub fn select_modes(data: &ModalData, crit: &ModeCriterion, reference: &Vector3<
     if let Some((tt, tr)) = crit.completeness {
         let (frac, has) = fractions(data, reference)?;
         let target = |a: usize| if a < 3 { tt } else { tr };
-        let sum = |keep: &[bool], a: usize| -> f64 { (0..n).filter(|&k| keep[k]).map(|k| frac[k][a]).sum() };
+        let sum = |keep: &[bool], a: usize| -> f64 {
+            (0..n).filter(|&k| keep[k]).map(|k| frac[k][a]).sum()
+        };
         let all = vec![true; n];
         for a in 0..6 {
             if !has[a] || target(a) <= 0.0 {
@@ -182,7 +202,8 @@ pub fn select_modes(data: &ModalData, crit: &ModeCriterion, reference: &Vector3<
         });
         for k in added {
             keep[k] = false;
-            let ok = (0..6).all(|a| !has[a] || target(a) <= 0.0 || sum(&keep, a) + 1e-12 >= target(a));
+            let ok =
+                (0..6).all(|a| !has[a] || target(a) <= 0.0 || sum(&keep, a) + 1e-12 >= target(a));
             if !ok {
                 keep[k] = true;
             }
@@ -201,7 +222,12 @@ pub fn select_modes(data: &ModalData, crit: &ModeCriterion, reference: &Vector3<
 
 /// The report of a selection: kept and dropped modes with their frequencies
 /// and effective-mass fractions about `reference`, and the completeness reached.
-pub fn selection_report(data: &ModalData, kept: &[usize], crit: &ModeCriterion, reference: &Vector3<f64>) -> ModeSelection {
+pub fn selection_report(
+    data: &ModalData,
+    kept: &[usize],
+    crit: &ModeCriterion,
+    reference: &Vector3<f64>,
+) -> ModeSelection {
     let n = data.n_modes();
     let id = |k: usize| data.mode_ids.get(k).copied().unwrap_or(k as u32 + 1);
     let dropped: Vec<usize> = (0..n).filter(|k| !kept.contains(k)).collect();
@@ -222,8 +248,14 @@ pub fn selection_report(data: &ModalData, kept: &[usize], crit: &ModeCriterion, 
         dropped: dropped.iter().map(|&k| id(k)).collect(),
         dropped_frequencies_hz: dropped.iter().map(|&k| data.frequencies_hz[k]).collect(),
         kept_frequencies_hz: kept.iter().map(|&k| data.frequencies_hz[k]).collect(),
-        kept_effective_mass_fraction: frac.as_ref().map(|f| kept.iter().map(|&k| f[k]).collect()).unwrap_or_default(),
-        dropped_effective_mass_fraction: frac.as_ref().map(|f| dropped.iter().map(|&k| f[k]).collect()).unwrap_or_default(),
+        kept_effective_mass_fraction: frac
+            .as_ref()
+            .map(|f| kept.iter().map(|&k| f[k]).collect())
+            .unwrap_or_default(),
+        dropped_effective_mass_fraction: frac
+            .as_ref()
+            .map(|f| dropped.iter().map(|&k| f[k]).collect())
+            .unwrap_or_default(),
         completeness_target: crit.completeness.map(|(t, r)| [t, r]),
         completeness_reached: frac.as_ref().map(|f| sum(f, kept)),
         completeness_all_modes: frac.as_ref().map(|f| sum(f, &all)),

@@ -618,7 +618,13 @@ fn criterion(ctx: &Ctx, key: &str, v: Option<&Spanned<toml::Value>>) -> Result<M
                     let g = |k: &str| -> Result<f64> {
                         match t.get(k) {
                             None => Ok(0.0),
-                            Some(v) => num(v).ok_or_else(|| ctx.err(format!("{key}.completeness.{k}"), &span, "expected a fraction in (0, 1]")),
+                            Some(v) => num(v).ok_or_else(|| {
+                                ctx.err(
+                                    format!("{key}.completeness.{k}"),
+                                    &span,
+                                    "expected a fraction in (0, 1]",
+                                )
+                            }),
                         }
                     };
                     (g("translation")?, g("rotation")?)
@@ -650,8 +656,16 @@ fn criterion(ctx: &Ctx, key: &str, v: Option<&Spanned<toml::Value>>) -> Result<M
             ));
         }
     }
-    if let Some(f) = ms.keep_near_hz.iter().find(|f| !(f.is_finite() && **f > 0.0)) {
-        return Err(ctx.err(format!("{key}.keep_near_hz"), &span, format!("contains {f}, expected frequencies > 0 Hz")));
+    if let Some(f) = ms
+        .keep_near_hz
+        .iter()
+        .find(|f| !(f.is_finite() && **f > 0.0))
+    {
+        return Err(ctx.err(
+            format!("{key}.keep_near_hz"),
+            &span,
+            format!("contains {f}, expected frequencies > 0 Hz"),
+        ));
     }
     if let Some(t) = ms.near_tolerance {
         if !(t.is_finite() && t > 0.0) {

@@ -19,13 +19,19 @@ use crate::model::HingeKind;
 
 /// The attitude-plus-modes model with torque at `O` in and attitude and rate
 /// out (see the module docs). `hinge_kinds` has one entry per appendage.
-pub fn default_channels(model: &SystemModel, hinge_kinds: &[HingeKind]) -> Result<SecondOrderModel> {
+pub fn default_channels(
+    model: &SystemModel,
+    hinge_kinds: &[HingeKind],
+) -> Result<SecondOrderModel> {
     let n = model.layout.n;
     let M = &model.mass_matrix;
     let K = &model.stiffness_matrix;
     let D = &model.damping_matrix;
     if M.nrows() != n || K.nrows() != n || D.nrows() != n || n < 6 {
-        return Err(Error::invalid(&model.name, format!("system matrices do not match the {n} DOFs of the layout")));
+        return Err(Error::invalid(
+            &model.name,
+            format!("system matrices do not match the {n} DOFs of the layout"),
+        ));
     }
     let mut held = vec![false; n];
     for (i, h) in model.layout.hinge.iter().enumerate() {
@@ -35,19 +41,28 @@ pub fn default_channels(model: &SystemModel, hinge_kinds: &[HingeKind]) -> Resul
     }
     // Coordinates, rigid ones first: attitude, spring-less free hinges, then the rest.
     let mut order: Vec<usize> = (3..6).collect();
-    let hinges: Vec<usize> = model.layout.hinge.iter().flatten().copied().filter(|d| !held[*d]).collect();
+    let hinges: Vec<usize> = model
+        .layout
+        .hinge
+        .iter()
+        .flatten()
+        .copied()
+        .filter(|d| !held[*d])
+        .collect();
     order.extend(hinges.iter().copied().filter(|&d| K[(d, d)] == 0.0));
     let n_rigid = order.len();
     order.extend(hinges.iter().copied().filter(|&d| K[(d, d)] != 0.0));
     order.extend((6..n).filter(|d| !held[*d] && !hinges.contains(d)));
     let nq = order.len();
-    let sub = |A: &DMatrix<f64>, r: &[usize], c: &[usize]| DMatrix::from_fn(r.len(), c.len(), |i, j| A[(r[i], c[j])]);
+    let sub = |A: &DMatrix<f64>, r: &[usize], c: &[usize]| {
+        DMatrix::from_fn(r.len(), c.len(), |i, j| A[(r[i], c[j])])
+    };
     let v = [0usize, 1, 2];
     let Mvv = sub(M, &v, &v);
     let Mvq = sub(M, &v, &order);
-    let Mvv_inv = Mvv
-        .try_inverse()
-        .ok_or_else(|| Error::numerical("linear model", "the translational mass block is singular"))?;
+    let Mvv_inv = Mvv.try_inverse().ok_or_else(|| {
+        Error::numerical("linear model", "the translational mass block is singular")
+    })?;
     let Mq = sub(M, &order, &order) - Mvq.transpose() * Mvv_inv * &Mvq;
     let Mq = (&Mq + Mq.transpose()) * 0.5;
     let Kq = sub(K, &order, &order);
@@ -58,7 +73,11 @@ pub fn default_channels(model: &SystemModel, hinge_kinds: &[HingeKind]) -> Resul
             3 => "phi_x".to_string(),
             4 => "phi_y".to_string(),
             5 => "phi_z".to_string(),
-            _ => model.dof_names.get(d).cloned().unwrap_or_else(|| format!("q{d}")),
+            _ => model
+                .dof_names
+                .get(d)
+                .cloned()
+                .unwrap_or_else(|| format!("q{d}")),
         })
         .collect();
     let mut B_u = DMatrix::zeros(nq, 3);

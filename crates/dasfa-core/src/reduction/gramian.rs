@@ -24,7 +24,12 @@ use crate::error::{Error, Result};
 
 /// Solve the 2x2 Sylvester equation `E X + X F + G = 0` (4x4 Kronecker form,
 /// Gaussian elimination with partial pivoting). Returns `None` when singular.
-pub(crate) fn sylvester2(E: &[[f64; 2]; 2], F: &[[f64; 2]; 2], G: &[[f64; 2]; 2]) -> Option<[[f64; 2]; 2]> {
+#[allow(clippy::needless_range_loop)]
+pub(crate) fn sylvester2(
+    E: &[[f64; 2]; 2],
+    F: &[[f64; 2]; 2],
+    G: &[[f64; 2]; 2],
+) -> Option<[[f64; 2]; 2]> {
     // vec column-major: x = [X00, X10, X01, X11]; (I (x) E + F^T (x) I) x = -vec G
     let mut K = [[0.0f64; 5]; 4];
     for c in 0..2 {
@@ -83,8 +88,16 @@ pub(crate) fn gramians_modal(sys: &ModalSystem, modes: &[usize]) -> Result<(Mat<
             let wj = sys.omega[j];
             let bb: f64 = (0..m).map(|u| sys.b[(i, u)] * sys.b[(j, u)]).sum();
             let G = [[0.0, 0.0], [0.0, bb]];
-            let X = sylvester2(&Ai, &tr(Aj), &G)
-                .ok_or_else(|| Error::numerical("controllability Gramian", format!("modes {} and {} give a singular Sylvester equation", i + 1, j + 1)))?;
+            let X = sylvester2(&Ai, &tr(Aj), &G).ok_or_else(|| {
+                Error::numerical(
+                    "controllability Gramian",
+                    format!(
+                        "modes {} and {} give a singular Sylvester equation",
+                        i + 1,
+                        j + 1
+                    ),
+                )
+            })?;
             // C_i^T C_j with C_i = [cq_i / w_i, cv_i]
             let mut H = [[0.0f64; 2]; 2];
             for y in 0..p {
@@ -96,8 +109,16 @@ pub(crate) fn gramians_modal(sys: &ModalSystem, modes: &[usize]) -> Result<(Mat<
                     }
                 }
             }
-            let Y = sylvester2(&tr(Ai), &Aj, &H)
-                .ok_or_else(|| Error::numerical("observability Gramian", format!("modes {} and {} give a singular Sylvester equation", i + 1, j + 1)))?;
+            let Y = sylvester2(&tr(Ai), &Aj, &H).ok_or_else(|| {
+                Error::numerical(
+                    "observability Gramian",
+                    format!(
+                        "modes {} and {} give a singular Sylvester equation",
+                        i + 1,
+                        j + 1
+                    ),
+                )
+            })?;
             for r in 0..2 {
                 for s in 0..2 {
                     P[(2 * a + r, 2 * c + s)] = X[r][s];
@@ -117,16 +138,21 @@ pub(crate) fn gramians_dense(sys: &Realization) -> Result<(Mat<f64>, Mat<f64>)> 
     if n == 0 {
         return Ok((Mat::zeros(0, 0), Mat::zeros(0, 0)));
     }
-    let evd = sys
-        .A
-        .eigen()
-        .map_err(|e| Error::numerical("Lyapunov equation", format!("eigen-solution did not converge ({e:?})")))?;
+    let evd = sys.A.eigen().map_err(|e| {
+        Error::numerical(
+            "Lyapunov equation",
+            format!("eigen-solution did not converge ({e:?})"),
+        )
+    })?;
     let V = evd.U().to_owned();
     let lam: Vec<c64> = (0..n).map(|i| evd.S()[i]).collect();
     if let Some(l) = lam.iter().find(|l| l.re >= 0.0) {
         return Err(Error::numerical(
             "Lyapunov equation",
-            format!("the elastic part has a pole at {:.4e} + {:.4e} i, not in the open left half plane", l.re, l.im),
+            format!(
+                "the elastic part has a pole at {:.4e} + {:.4e} i, not in the open left half plane",
+                l.re, l.im
+            ),
         ));
     }
     let lu = V.partial_piv_lu();
@@ -189,9 +215,13 @@ pub(crate) fn factor(P: &Mat<f64>) -> Result<Mat<f64>> {
         .map_err(|e| Error::numerical("Gramian factor", format!("{e:?}")))?;
     let s = evd.S();
     let lmax = (0..n).map(|i| s[i]).fold(0.0, f64::max);
-    let keep: Vec<usize> = (0..n).filter(|&i| s[i] > (n as f64) * f64::EPSILON * lmax).collect();
+    let keep: Vec<usize> = (0..n)
+        .filter(|&i| s[i] > (n as f64) * f64::EPSILON * lmax)
+        .collect();
     let U = evd.U();
-    Ok(Mat::from_fn(n, keep.len(), |i, c| U[(i, keep[c])] * s[keep[c]].sqrt()))
+    Ok(Mat::from_fn(n, keep.len(), |i, c| {
+        U[(i, keep[c])] * s[keep[c]].sqrt()
+    }))
 }
 
 /// The square-root balancing of a stable realization: Hankel values and the
@@ -224,9 +254,12 @@ pub(crate) fn balance(sys: &Realization, P: &Mat<f64>, Q: &Mat<f64>) -> Result<B
     let (hs, U, V) = if M.nrows() == 0 || M.ncols() == 0 {
         (vec![], Mat::zeros(M.nrows(), 0), Mat::zeros(M.ncols(), 0))
     } else {
-        let svd = M
-            .thin_svd()
-            .map_err(|e| Error::numerical("Hankel singular values", format!("SVD did not converge ({e:?})")))?;
+        let svd = M.thin_svd().map_err(|e| {
+            Error::numerical(
+                "Hankel singular values",
+                format!("SVD did not converge ({e:?})"),
+            )
+        })?;
         let k = svd.S().dim();
         let mut idx: Vec<usize> = (0..k).collect();
         let sv: Vec<f64> = (0..k).map(|i| svd.S()[i]).collect();
@@ -255,8 +288,12 @@ impl Balancing {
     fn projections(&self, range: std::ops::Range<usize>) -> (Mat<f64>, Mat<f64>) {
         let k = range.len();
         let s: Vec<f64> = range.clone().map(|i| 1.0 / self.hsv[i].sqrt()).collect();
-        let U1 = Mat::from_fn(self.U.nrows(), k, |i, c| self.U[(i, range.start + c)] * s[c]);
-        let V1 = Mat::from_fn(self.V.nrows(), k, |i, c| self.V[(i, range.start + c)] * s[c]);
+        let U1 = Mat::from_fn(self.U.nrows(), k, |i, c| {
+            self.U[(i, range.start + c)] * s[c]
+        });
+        let V1 = Mat::from_fn(self.V.nrows(), k, |i, c| {
+            self.V[(i, range.start + c)] * s[c]
+        });
         let TL = U1.transpose() * self.R.transpose();
         let TR = &self.S * V1;
         (TL, TR)
@@ -296,7 +333,12 @@ impl Balancing {
         };
         // residualise over states with sigma above 1e-10 sigma_1 (the rest add < n 1e-10 sigma_1)
         let smax = self.hsv.first().copied().unwrap_or(0.0);
-        let r2 = self.hsv.iter().take(self.rank).filter(|&&s| s > 1e-10 * smax).count();
+        let r2 = self
+            .hsv
+            .iter()
+            .take(self.rank)
+            .filter(|&&s| s > 1e-10 * smax)
+            .count();
         if residualize && r2 > r {
             let (TL2, TR2) = self.projections(r..r2);
             let A12 = &TL * (&sys.A * &TR2);
@@ -308,7 +350,10 @@ impl Balancing {
             let X_A = lu.solve(&A21); // A22^-1 A21
             let X_B = lu.solve(&B2); // A22^-1 B2
             if !(X_A.norm_l2().is_finite() && X_B.norm_l2().is_finite()) {
-                return Err(Error::numerical("residualisation", "the discarded balanced block A22 is singular"));
+                return Err(Error::numerical(
+                    "residualisation",
+                    "the discarded balanced block A22 is singular",
+                ));
             }
             out.A = &out.A - &A12 * &X_A;
             out.B = &out.B - &A12 * &X_B;

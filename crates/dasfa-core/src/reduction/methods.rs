@@ -10,11 +10,12 @@ use super::modal::{ModalSystem, Realization};
 use super::{Cut, Method, ReductionSpec, StateValue};
 use crate::error::{Error, Result};
 
-/// Largest cluster balanced as one group in `subsystem_balanced`, modes.
+/// Largest group balanced as one in `subsystem_balanced`, modes. A band of
+/// linked modes above it (single linkage can chain most of a dense spectrum)
+/// is split at its widest relative frequency gaps into groups of at most
+/// this size, so the cost stays O(n CLUSTER_CAP^2); the interaction across
+/// such a split is ignored and the report says how many bands were split.
 pub const CLUSTER_CAP: usize = 40;
-/// Largest over-cap band balanced exactly as one group (the fallback); bands
-/// above it are split at their widest frequency gaps.
-pub const BAND_LIMIT: usize = 400;
 /// Default coupling criterion of `subsystem_balanced` without
 /// `cluster_tolerance`: link neighbours with `|w_i - w_j| <= KAPPA_TOL (z_i w_i + z_j w_j)`.
 pub const KAPPA_TOL: f64 = 10.0;
@@ -34,7 +35,12 @@ pub(crate) struct FlexReduction {
 /// Number of elastic mode pairs to keep: from the order (total states, the
 /// rigid ones included) or the tolerance on the leading value of each pair
 /// relative to the largest. `pair_values` descending.
-fn pairs_to_keep(spec: &ReductionSpec, n_rigid_states: usize, pair_values: &[f64], notes: &mut Vec<String>) -> Result<usize> {
+fn pairs_to_keep(
+    spec: &ReductionSpec,
+    n_rigid_states: usize,
+    pair_values: &[f64],
+    notes: &mut Vec<String>,
+) -> Result<usize> {
     let np = pair_values.len();
     match spec.cut {
         Cut::Order(order) => {
@@ -47,10 +53,16 @@ fn pairs_to_keep(spec: &ReductionSpec, n_rigid_states: usize, pair_values: &[f64
             let flex = order - n_rigid_states;
             let mut k = flex.div_ceil(2);
             if flex % 2 == 1 {
-                notes.push(format!("order {order} rounded up to {} so that no mode's pair of states is split", order + 1));
+                notes.push(format!(
+                    "order {order} rounded up to {} so that no mode's pair of states is split",
+                    order + 1
+                ));
             }
             if k > np {
-                notes.push(format!("order {order} exceeds the {} states of the model; all kept", n_rigid_states + 2 * np));
+                notes.push(format!(
+                    "order {order} exceeds the {} states of the model; all kept",
+                    n_rigid_states + 2 * np
+                ));
                 k = np;
             }
             Ok(k)
@@ -123,11 +135,19 @@ pub(crate) fn balanced(sys: &ModalSystem, spec: &ReductionSpec) -> Result<FlexRe
 /// Modal truncation of the modes `keep` (ascending), each scaled by its
 /// approximate balancing factor `(w_o / w_c)^(1/4)`; with `residualize`, the
 /// discarded modes' static gain `c_q Omega^-2 b` becomes feedthrough.
-fn modal_truncation(sys: &ModalSystem, keep: &[usize], residualize: bool) -> (Realization, Vec<String>) {
+fn modal_truncation(
+    sys: &ModalSystem,
+    keep: &[usize],
+    residualize: bool,
+) -> (Realization, Vec<String>) {
     let mut real = sys.realization(keep);
     for (a, &i) in keep.iter().enumerate() {
         let (wc, wo) = approx_gramians(sys, i);
-        let s = if wc > 0.0 && wo > 0.0 { (wo / wc).powf(0.25) } else { 1.0 };
+        let s = if wc > 0.0 && wo > 0.0 {
+            (wo / wc).powf(0.25)
+        } else {
+            1.0
+        };
         if s.is_finite() && s > 0.0 {
             for st in [2 * a, 2 * a + 1] {
                 for u in 0..real.B.ncols() {
@@ -235,8 +255,14 @@ pub(crate) fn modal_cost(sys: &ModalSystem, spec: &ReductionSpec) -> Result<Flex
         gramians_dense(&real)?.0
     };
     let CP = &real.C * &P; // p x 2n
-    let state_cost = |s: usize| -> f64 { (0..real.C.nrows()).map(|y| real.C[(y, s)] * CP[(y, s)]).sum() };
-    let cost: Vec<[f64; 2]> = (0..n).map(|i| [state_cost(2 * i), state_cost(2 * i + 1)]).collect();
+    let state_cost = |s: usize| -> f64 {
+        (0..real.C.nrows())
+            .map(|y| real.C[(y, s)] * CP[(y, s)])
+            .sum()
+    };
+    let cost: Vec<[f64; 2]> = (0..n)
+        .map(|i| [state_cost(2 * i), state_cost(2 * i + 1)])
+        .collect();
     let total: Vec<f64> = cost.iter().map(|c| c[0] + c[1]).collect();
     let mut order: Vec<usize> = (0..n).collect();
     order.sort_by(|&a, &b| total[b].total_cmp(&total[a]));
@@ -249,9 +275,7 @@ pub(crate) fn modal_cost(sys: &ModalSystem, spec: &ReductionSpec) -> Result<Flex
     let states = order
         .iter()
         .enumerate()
-        .flat_map(|(rank, &i)| {
-            (0..2).map(move |h| (rank, i, h))
-        })
+        .flat_map(|(rank, &i)| (0..2).map(move |h| (rank, i, h)))
         .map(|(rank, i, h)| StateValue {
             value: cost[i][h],
             kept: rank < kp,
@@ -279,7 +303,7 @@ pub(crate) fn modal_cost(sys: &ModalSystem, spec: &ReductionSpec) -> Result<Flex
 }
 
 /// Groups of modes (ascending frequency) for `subsystem_balanced`.
-pub(crate) fn clusters(sys: &ModalSystem, tol: Option<f64>) -> (Vec<Vec<usize>>, usize) {
+pub(crate) fn clusters(sys: &ModalSystem, tol: Option<f64>) -> (Vec<(Vec<usize>, bool)>, usize) {
     let n = sys.n_flex();
     let mut groups: Vec<Vec<usize>> = Vec::new();
     for i in 0..n {
@@ -295,27 +319,34 @@ pub(crate) fn clusters(sys: &ModalSystem, tol: Option<f64>) -> (Vec<Vec<usize>>,
             _ => groups.push(vec![i]),
         }
     }
-    // bands above BAND_LIMIT: split at the widest relative gaps
+    // bands above CLUSTER_CAP: split at the widest relative gaps
     let mut out = Vec::new();
     let mut split = 0;
-    let mut stack: Vec<Vec<usize>> = groups.into_iter().rev().collect();
-    while let Some(g) = stack.pop() {
-        if g.len() <= BAND_LIMIT {
-            out.push(g);
+    for band in groups {
+        if band.len() <= CLUSTER_CAP {
+            out.push((band, false));
             continue;
         }
         split += 1;
-        let cut = (1..g.len())
-            .max_by(|&a, &b| {
-                let ga = sys.omega[g[a]] / sys.omega[g[a - 1]];
-                let gb = sys.omega[g[b]] / sys.omega[g[b - 1]];
-                ga.total_cmp(&gb)
-            })
-            .unwrap_or(g.len() / 2);
-        let (lo, hi) = g.split_at(cut);
-        stack.push(hi.to_vec());
-        stack.push(lo.to_vec());
+        let mut stack = vec![band];
+        while let Some(g) = stack.pop() {
+            if g.len() <= CLUSTER_CAP {
+                out.push((g, true));
+                continue;
+            }
+            let cut = (1..g.len())
+                .max_by(|&a, &b| {
+                    let ga = sys.omega[g[a]] / sys.omega[g[a - 1]];
+                    let gb = sys.omega[g[b]] / sys.omega[g[b - 1]];
+                    ga.total_cmp(&gb)
+                })
+                .unwrap_or(g.len() / 2);
+            let (lo, hi) = g.split_at(cut);
+            stack.push(hi.to_vec());
+            stack.push(lo.to_vec());
+        }
     }
+    out.sort_by_key(|(g, _)| g[0]);
     (out, split)
 }
 
@@ -324,6 +355,8 @@ pub(crate) fn clusters(sys: &ModalSystem, tol: Option<f64>) -> (Vec<Vec<usize>>,
 pub(crate) fn subsystem_balanced(sys: &ModalSystem, spec: &ReductionSpec) -> Result<FlexReduction> {
     sys.check_stable()?;
     let (groups, split) = clusters(sys, spec.cluster_tolerance);
+    let from_split: Vec<bool> = groups.iter().map(|g| g.1).collect();
+    let groups: Vec<Vec<usize>> = groups.into_iter().map(|g| g.0).collect();
     let mut bals = Vec::with_capacity(groups.len());
     let mut resid = 0.0f64;
     for g in &groups {
@@ -374,18 +407,14 @@ pub(crate) fn subsystem_balanced(sys: &ModalSystem, spec: &ReductionSpec) -> Res
             f_min_hz: freq_hz(sys, g[0]),
             f_max_hz: freq_hz(sys, *g.last().unwrap_or(&g[0])),
             states_kept: r,
-            over_cap: g.len() > CLUSTER_CAP,
+            split_from_band: from_split[c],
         });
     }
     states.sort_by(|a, b| b.value.total_cmp(&a.value));
-    let over = infos.iter().filter(|c| c.over_cap).count();
-    if over > 0 {
-        notes.push(format!(
-            "{over} band(s) exceed the cluster cap of {CLUSTER_CAP} modes and were balanced exactly as one band (fallback to full balancing of the band)"
-        ));
-    }
     if split > 0 {
-        notes.push(format!("{split} band(s) above {BAND_LIMIT} modes were split at their widest frequency gaps"));
+        notes.push(format!(
+            "{split} band(s) of linked modes exceeded the cluster cap of {CLUSTER_CAP} modes and were split at their widest frequency gaps; the interaction across a split is ignored"
+        ));
     }
     let group_of = {
         let mut g = vec![0; sys.n_flex()];

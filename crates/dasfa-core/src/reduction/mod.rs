@@ -28,7 +28,7 @@ pub mod modal;
 mod response;
 mod spec;
 
-pub use methods::{BAND_LIMIT, CLUSTER_CAP, KAPPA_TOL};
+pub use methods::{CLUSTER_CAP, KAPPA_TOL};
 pub use modal::{modal_system, ModalSystem};
 pub use response::{frequency_grid, MeasuredError, PairError};
 pub use spec::parse_spec;
@@ -58,7 +58,12 @@ pub enum Method {
 
 impl Method {
     /// All methods, in the order of the comparison table.
-    pub const ALL: [Method; 4] = [Method::ModalCost, Method::Balanced, Method::ModalBalanced, Method::SubsystemBalanced];
+    pub const ALL: [Method; 4] = [
+        Method::ModalCost,
+        Method::Balanced,
+        Method::ModalBalanced,
+        Method::SubsystemBalanced,
+    ];
 
     /// The model.toml spelling.
     pub fn name(self) -> &'static str {
@@ -128,8 +133,9 @@ pub struct ClusterInfo {
     pub f_max_hz: f64,
     /// Balanced states kept from it.
     pub states_kept: usize,
-    /// Larger than [`CLUSTER_CAP`]: balanced exactly as one band.
-    pub over_cap: bool,
+    /// A piece of a band of linked modes larger than [`CLUSTER_CAP`], split at
+    /// its widest gaps.
+    pub split_from_band: bool,
 }
 
 /// What a reduction did and what it cost.
@@ -188,7 +194,11 @@ pub struct Reduction {
 impl Reduction {
     /// Measure the error against `sys` (on `[f_min, f_max]` Hz, or the default
     /// grid 0.01 Hz to 10x the highest kept mode) and store it in the report.
-    pub fn measure(&mut self, sys: &ModalSystem, grid: Option<(f64, f64)>) -> Result<&MeasuredError> {
+    pub fn measure(
+        &mut self,
+        sys: &ModalSystem,
+        grid: Option<(f64, f64)>,
+    ) -> Result<&MeasuredError> {
         let m = response::measure(sys, &self.flex, grid)?;
         Ok(self.report.measured.insert(m))
     }
@@ -198,7 +208,9 @@ impl Reduction {
         let full = response::flex_response(sys, w)?;
         let red = response::realization_response(&self.flex, w);
         let d = &full - &red;
-        Ok(d.singular_values().map(|v| v.into_iter().fold(0.0, f64::max)).unwrap_or(f64::NAN))
+        Ok(d.singular_values()
+            .map(|v| v.into_iter().fold(0.0, f64::max))
+            .unwrap_or(f64::NAN))
     }
 
     /// The Hankel values (or approximate values / costs) in ranked order.
@@ -348,7 +360,12 @@ pub fn format_report(r: &ReductionReport) -> String {
     let _ = writeln!(s, "   rank  {:<34}  mode  freq [Hz]  cluster", r.value_kind);
     for (k, st) in r.states.iter().enumerate() {
         if k == r.cut_after {
-            let _ = writeln!(s, "   ----- cut: {} elastic states kept, {} dropped -----", r.cut_after, r.states.len() - r.cut_after);
+            let _ = writeln!(
+                s,
+                "   ----- cut: {} elastic states kept, {} dropped -----",
+                r.cut_after,
+                r.states.len() - r.cut_after
+            );
         }
         if k >= r.cut_after + 10 && k + 1 < r.states.len() {
             let _ = writeln!(s, "   ... {} more dropped", r.states.len() - k);
@@ -360,19 +377,35 @@ pub fn format_report(r: &ReductionReport) -> String {
             k + 1,
             st.value,
             st.mode.map(|m| m.to_string()).unwrap_or_default(),
-            st.frequency_hz.map(|f| format!("{f:.4}")).unwrap_or_default(),
+            st.frequency_hz
+                .map(|f| format!("{f:.4}"))
+                .unwrap_or_default(),
             st.cluster.map(|c| c.to_string()).unwrap_or_default()
         );
     }
     if r.cut_after == r.states.len() {
-        let _ = writeln!(s, "   ----- cut: all {} elastic states kept -----", r.cut_after);
+        let _ = writeln!(
+            s,
+            "   ----- cut: all {} elastic states kept -----",
+            r.cut_after
+        );
     }
-    let _ = writeln!(s, "   error bound (H-infinity, {}): {}", r.bound_kind, opt(r.error_bound));
+    let _ = writeln!(
+        s,
+        "   error bound (H-infinity, {}): {}",
+        r.bound_kind,
+        opt(r.error_bound)
+    );
     if let Some(res) = r.lyapunov_residual {
         let _ = writeln!(s, "   Lyapunov residual (relative): {res:.2e}");
     }
     if !r.clusters.is_empty() {
-        let _ = writeln!(s, "   {} clusters, largest {} modes", r.clusters.len(), r.clusters.iter().map(|c| c.modes.len()).max().unwrap_or(0));
+        let _ = writeln!(
+            s,
+            "   {} clusters, largest {} modes",
+            r.clusters.len(),
+            r.clusters.iter().map(|c| c.modes.len()).max().unwrap_or(0)
+        );
     }
     if let Some(m) = &r.measured {
         let _ = writeln!(
@@ -380,16 +413,27 @@ pub fn format_report(r: &ReductionReport) -> String {
             "   measured on {} points, {:.3} to {:.3} Hz: H-infinity error {:.3e} at {:.4} Hz (elastic part peak {:.3e}); static-gain error {:.3e}",
             m.n_points, m.f_min_hz, m.f_max_hz, m.hinf_error, m.hinf_at_hz, m.hinf_flex, m.dc_gain_error
         );
-        let _ = writeln!(s, "   {:<16} {:<16} {:>14} {:>11} {:>12} {:>12}", "input", "output", "max rel. err", "at [Hz]", "max abs err", "DC-gain err");
+        let _ = writeln!(
+            s,
+            "   {:<16} {:<16} {:>14} {:>11} {:>12} {:>12} {:>12}",
+            "input",
+            "output",
+            "max rel. err",
+            "at [Hz]",
+            "max abs err",
+            "err / peak",
+            "DC-gain err"
+        );
         for p in &m.pairs {
             let _ = writeln!(
                 s,
-                "   {:<16} {:<16} {:>14} {:>11.4} {:>12.3e} {:>12}",
+                "   {:<16} {:<16} {:>14} {:>11.4} {:>12.3e} {:>12} {:>12}",
                 p.input,
                 p.output,
                 opt(p.max_relative_error),
                 p.at_hz,
                 p.max_abs_error,
+                opt(p.peak_relative_error),
                 opt(p.dc_gain_error)
             );
         }

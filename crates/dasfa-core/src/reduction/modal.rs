@@ -70,14 +70,23 @@ impl ModalSystem {
     /// A purely elastic system already in modal form: frequencies `omega`
     /// (rad/s), damping ratios `zeta`, inputs `b` (n_f x m), displacement and
     /// velocity outputs `cq`, `cv` (p x n_f). Channels are named `u1..`, `y1..`.
-    pub fn from_modes(omega: Vec<f64>, zeta: Vec<f64>, b: DMatrix<f64>, cq: DMatrix<f64>, cv: DMatrix<f64>) -> Result<ModalSystem> {
+    pub fn from_modes(
+        omega: Vec<f64>,
+        zeta: Vec<f64>,
+        b: DMatrix<f64>,
+        cq: DMatrix<f64>,
+        cv: DMatrix<f64>,
+    ) -> Result<ModalSystem> {
         let n = omega.len();
         let (m, p) = (b.ncols(), cq.nrows());
         if zeta.len() != n || b.nrows() != n || cq.ncols() != n || cv.shape() != (p, n) {
             return Err(Error::invalid("modal system", format!("{n} frequencies need {n} damping ratios, b with {n} rows, cq and cv with {n} columns")));
         }
         if let Some(w) = omega.iter().find(|w| !(w.is_finite() && **w > 0.0)) {
-            return Err(Error::invalid("modal system", format!("frequency {w} rad/s: expected > 0")));
+            return Err(Error::invalid(
+                "modal system",
+                format!("frequency {w} rad/s: expected > 0"),
+            ));
         }
         Ok(ModalSystem {
             n_rigid: 0,
@@ -114,7 +123,10 @@ impl ModalSystem {
 
     /// Elastic frequencies, Hz.
     pub fn frequencies_hz(&self) -> Vec<f64> {
-        self.omega.iter().map(|w| w / (2.0 * std::f64::consts::PI)).collect()
+        self.omega
+            .iter()
+            .map(|w| w / (2.0 * std::f64::consts::PI))
+            .collect()
     }
 
     /// Modal damping `Z_ij` between elastic modes `i` and `j`, 1/s.
@@ -235,19 +247,31 @@ pub fn modal_system(model: &SecondOrderModel) -> Result<ModalSystem> {
     if model.M.ncols() != n || model.K.shape() != (n, n) || model.D.shape() != (n, n) {
         return bad(format!("M, K and D must be {n} x {n}"));
     }
-    if model.B_u.nrows() != n || model.C_q.ncols() != n || model.C_v.shape() != (p, n) || model.C_a.shape() != (p, n) {
+    if model.B_u.nrows() != n
+        || model.C_q.ncols() != n
+        || model.C_v.shape() != (p, n)
+        || model.C_a.shape() != (p, n)
+    {
         return bad(format!("B_u must be {n} x m and C_q, C_v, C_a p x {n}"));
     }
     if nr > n {
         return bad(format!("n_rigid = {nr} exceeds the {n} coordinates"));
     }
-    let all_finite = [&model.M, &model.K, &model.D, &model.B_u, &model.C_q, &model.C_v, &model.C_a]
-        .iter()
-        .all(|x| x.iter().all(|v| v.is_finite()));
+    let all_finite = [
+        &model.M, &model.K, &model.D, &model.B_u, &model.C_q, &model.C_v, &model.C_a,
+    ]
+    .iter()
+    .all(|x| x.iter().all(|v| v.is_finite()));
     if !all_finite {
         return bad("the model has non-finite entries".into());
     }
-    let name = |i: usize| model.dof_names.get(i).cloned().unwrap_or_else(|| format!("q{i}"));
+    let name = |i: usize| {
+        model
+            .dof_names
+            .get(i)
+            .cloned()
+            .unwrap_or_else(|| format!("q{i}"))
+    };
     for (what, X) in [("stiffness", &model.K), ("damping", &model.D)] {
         let scale = X.amax();
         for i in 0..nr {
@@ -266,7 +290,9 @@ pub fn modal_system(model: &SecondOrderModel) -> Result<ModalSystem> {
     let ne = n - nr;
     let r: Vec<usize> = (0..nr).collect();
     let e: Vec<usize> = (nr..n).collect();
-    let sub = |A: &DMatrix<f64>, ri: &[usize], ci: &[usize]| DMatrix::from_fn(ri.len(), ci.len(), |i, j| A[(ri[i], ci[j])]);
+    let sub = |A: &DMatrix<f64>, ri: &[usize], ci: &[usize]| {
+        DMatrix::from_fn(ri.len(), ci.len(), |i, j| A[(ri[i], ci[j])])
+    };
     let Mrr = sub(&model.M, &r, &r);
     let Mre = sub(&model.M, &r, &e);
     let Mee = sub(&model.M, &e, &e);
@@ -275,16 +301,20 @@ pub fn modal_system(model: &SecondOrderModel) -> Result<ModalSystem> {
     // Rigid modes Phi_r = [L^-T; 0] with M_rr = L L^T; elastic modes from the
     // Schur complement, Phi_f = [-M_rr^-1 M_re X; X].
     let (Phi_r, G, Ms) = if nr > 0 {
-        let chol = Mrr
-            .clone()
-            .cholesky()
-            .ok_or_else(|| Error::numerical("modal form", "the rigid-body mass block is not positive definite"))?;
+        let chol = Mrr.clone().cholesky().ok_or_else(|| {
+            Error::numerical(
+                "modal form",
+                "the rigid-body mass block is not positive definite",
+            )
+        })?;
         let Linv = chol
             .l()
             .try_inverse()
             .ok_or_else(|| Error::numerical("modal form", "singular rigid-body mass block"))?;
         let mut Phi_r = DMatrix::zeros(n, nr);
-        Phi_r.view_mut((0, 0), (nr, nr)).copy_from(&Linv.transpose());
+        Phi_r
+            .view_mut((0, 0), (nr, nr))
+            .copy_from(&Linv.transpose());
         let G = chol.solve(&Mre);
         let Ms = &Mee - Mre.transpose() * &G;
         (Phi_r, G, (&Ms + Ms.transpose()) * 0.5)
@@ -294,10 +324,12 @@ pub fn modal_system(model: &SecondOrderModel) -> Result<ModalSystem> {
     // Fast path: already modal (M_s = I, K_ee diagonal).
     let modal_already = {
         let kmax = Kee.amax();
-        (0..ne).all(|i| (0..ne).all(|j| {
-            let mi = if i == j { 1.0 } else { 0.0 };
-            (Ms[(i, j)] - mi).abs() <= 1e-14 && (i == j || Kee[(i, j)].abs() <= 1e-14 * kmax)
-        }))
+        (0..ne).all(|i| {
+            (0..ne).all(|j| {
+                let mi = if i == j { 1.0 } else { 0.0 };
+                (Ms[(i, j)] - mi).abs() <= 1e-14 && (i == j || Kee[(i, j)].abs() <= 1e-14 * kmax)
+            })
+        })
     };
     let (lam, X) = if modal_already {
         let mut idx: Vec<usize> = (0..ne).collect();
@@ -312,7 +344,11 @@ pub fn modal_system(model: &SecondOrderModel) -> Result<ModalSystem> {
         (ge.eigenvalues, ge.vectors)
     };
     let lmax = lam.iter().fold(0.0f64, |a, x| a.max(x.abs()));
-    if let Some((k, l)) = lam.iter().enumerate().find(|(_, l)| **l <= 1e-12 * lmax.max(f64::MIN_POSITIVE)) {
+    if let Some((k, l)) = lam
+        .iter()
+        .enumerate()
+        .find(|(_, l)| **l <= 1e-12 * lmax.max(f64::MIN_POSITIVE))
+    {
         return bad(format!(
             "elastic mode {} has eigenvalue {l:.3e} (no stiffness): a zero-stiffness direction must be counted in n_rigid",
             k + 1

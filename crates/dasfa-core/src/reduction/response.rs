@@ -25,6 +25,9 @@ pub struct PairError {
     pub at_hz: f64,
     /// `max_f |G_ij - G_r,ij|` (output unit per input unit).
     pub max_abs_error: f64,
+    /// `max_f |G_ij - G_r,ij| / max_f |G_ij|`: the error relative to the
+    /// channel's peak (pointwise relative errors are large near anti-resonances).
+    pub peak_relative_error: Option<f64>,
     /// Static-gain error of the elastic part, `|dG_ij(0)| / |G_flex,ij(0)|`
     /// (`None` when the elastic static gain of the pair is zero).
     pub dc_gain_error: Option<f64>,
@@ -70,16 +73,22 @@ impl<'a> Full<'a> {
         let all: Vec<usize> = (0..sys.n_flex()).collect();
         let real = sys.realization(&all);
         let n = real.A.nrows();
-        let evd = real
-            .A
-            .eigen()
-            .map_err(|e| Error::numerical("frequency response", format!("eigen-solution did not converge ({e:?})")))?;
+        let evd = real.A.eigen().map_err(|e| {
+            Error::numerical(
+                "frequency response",
+                format!("eigen-solution did not converge ({e:?})"),
+            )
+        })?;
         let V = evd.U().to_owned();
         let lam = (0..n).map(|i| evd.S()[i]).collect();
         let Bc = Mat::<c64>::from_fn(n, real.B.ncols(), |i, j| c64::new(real.B[(i, j)], 0.0));
         let Cc = Mat::<c64>::from_fn(real.C.nrows(), n, |i, j| c64::new(real.C[(i, j)], 0.0));
         let VB = V.partial_piv_lu().solve(&Bc);
-        Ok(Full::Eigen { CV: &Cc * &V, VB, lam })
+        Ok(Full::Eigen {
+            CV: &Cc * &V,
+            VB,
+            lam,
+        })
     }
 
     fn eval(&self, w: f64, p: usize, m: usize) -> Mat<c64> {
@@ -178,8 +187,15 @@ fn reduced_pole_freqs(r: &Realization) -> Vec<f64> {
 pub fn frequency_grid(f_min: f64, f_max: f64, extra_hz: &[f64]) -> Vec<f64> {
     let decades = (f_max / f_min).log10().max(0.0);
     let n = ((decades * 50.0).ceil() as usize).max(2);
-    let mut f: Vec<f64> = (0..=n).map(|k| f_min * 10f64.powf(decades * k as f64 / n as f64)).collect();
-    f.extend(extra_hz.iter().copied().filter(|x| *x >= f_min && *x <= f_max));
+    let mut f: Vec<f64> = (0..=n)
+        .map(|k| f_min * 10f64.powf(decades * k as f64 / n as f64))
+        .collect();
+    f.extend(
+        extra_hz
+            .iter()
+            .copied()
+            .filter(|x| *x >= f_min && *x <= f_max),
+    );
     f.sort_by(|a, b| a.total_cmp(b));
     f.dedup_by(|a, b| (*a - *b).abs() <= 1e-12 * b.abs());
     f
@@ -188,15 +204,14 @@ pub fn frequency_grid(f_min: f64, f_max: f64, extra_hz: &[f64]) -> Vec<f64> {
 /// Measure the error of the reduced elastic realization `red` against `sys`
 /// on the default grid (0.01 Hz to 10x the highest kept mode), or on
 /// `[f_min, f_max]` Hz when given.
-pub(crate) fn measure(sys: &ModalSystem, red: &Realization, grid: Option<(f64, f64)>) -> Result<MeasuredError> {
+pub(crate) fn measure(
+    sys: &ModalSystem,
+    red: &Realization,
+    grid: Option<(f64, f64)>,
+) -> Result<MeasuredError> {
     let (p, m) = (sys.n_outputs(), sys.n_inputs());
     let kept_w = reduced_pole_freqs(red);
-    let f_top = kept_w
-        .iter()
-        .copied()
-        .fold(f64::NAN, f64::max)
-        .max(0.0)
-        / TWO_PI;
+    let f_top = kept_w.iter().copied().fold(f64::NAN, f64::max).max(0.0) / TWO_PI;
     let f_top = if f_top > 0.0 {
         f_top
     } else {
@@ -261,11 +276,28 @@ pub(crate) fn measure(sys: &ModalSystem, red: &Realization, grid: Option<(f64, f
             num += d * d;
             den += dc_full[(y, u)].powi(2);
             pairs.push(PairError {
-                input: sys.input_names.get(u).cloned().unwrap_or_else(|| format!("u{u}")),
-                output: sys.output_names.get(y).cloned().unwrap_or_else(|| format!("y{y}")),
-                max_relative_error: if rel[k].0.is_nan() { None } else { Some(rel[k].0) },
+                input: sys
+                    .input_names
+                    .get(u)
+                    .cloned()
+                    .unwrap_or_else(|| format!("u{u}")),
+                output: sys
+                    .output_names
+                    .get(y)
+                    .cloned()
+                    .unwrap_or_else(|| format!("y{y}")),
+                max_relative_error: if rel[k].0.is_nan() {
+                    None
+                } else {
+                    Some(rel[k].0)
+                },
                 at_hz: rel[k].1,
                 max_abs_error: abs_err[k],
+                peak_relative_error: if gmax[k] > 0.0 {
+                    Some(abs_err[k] / gmax[k])
+                } else {
+                    None
+                },
                 dc_gain_error: if dc_full[(y, u)].abs() > 1e-12 * dc_max {
                     Some(d / dc_full[(y, u)].abs())
                 } else {
@@ -281,7 +313,11 @@ pub(crate) fn measure(sys: &ModalSystem, red: &Realization, grid: Option<(f64, f
         hinf_error: hinf.0,
         hinf_at_hz: hinf.1,
         hinf_flex: hflex,
-        dc_gain_error: if den > 0.0 { (num / den).sqrt() } else { num.sqrt() },
+        dc_gain_error: if den > 0.0 {
+            (num / den).sqrt()
+        } else {
+            num.sqrt()
+        },
         pairs,
     })
 }
@@ -296,7 +332,10 @@ pub(crate) fn dc_gain(r: &Realization) -> Result<nalgebra::DMatrix<f64>> {
     let X = r.A.partial_piv_lu().solve(&r.B);
     let CX = &r.C * &X;
     if !CX.norm_l2().is_finite() {
-        return Err(Error::numerical("static gain", "the reduced state matrix is singular"));
+        return Err(Error::numerical(
+            "static gain",
+            "the reduced state matrix is singular",
+        ));
     }
     for i in 0..p {
         for j in 0..m {

@@ -5,7 +5,13 @@ use std::path::Path;
 use super::{Cut, Method, ReductionSpec};
 use crate::error::{Error, Result};
 
-const KEYS: [&str; 5] = ["method", "order", "tolerance", "cluster_tolerance", "residualize"];
+const KEYS: [&str; 5] = [
+    "method",
+    "order",
+    "tolerance",
+    "cluster_tolerance",
+    "residualize",
+];
 
 /// 1-based line of `key` inside the `[reduction]` table of `text` (0 when not found).
 fn line_of(text: &str, key: &str) -> usize {
@@ -32,13 +38,20 @@ pub fn parse_spec(table: &toml::Table, path: &Path) -> Result<ReductionSpec> {
     let text = std::fs::read_to_string(path).unwrap_or_default();
     let err = |key: &str, msg: String| Error::Model {
         path: path.to_path_buf(),
-        key: if key.is_empty() { "reduction".into() } else { format!("reduction.{key}") },
+        key: if key.is_empty() {
+            "reduction".into()
+        } else {
+            format!("reduction.{key}")
+        },
         line: line_of(&text, key),
         message: msg,
     };
     for k in table.keys() {
         if !KEYS.contains(&k.as_str()) {
-            return Err(err(k, format!("unknown key; expected one of {}", KEYS.join(", "))));
+            return Err(err(
+                k,
+                format!("unknown key; expected one of {}", KEYS.join(", ")),
+            ));
         }
     }
     let method = match table.get("method") {
@@ -77,15 +90,29 @@ pub fn parse_spec(table: &toml::Table, path: &Path) -> Result<ReductionSpec> {
         None => None,
         Some(v) => {
             if method != Method::SubsystemBalanced {
-                return Err(err("cluster_tolerance", format!("is used only by method = \"subsystem_balanced\" (method is \"{}\")", method.name())));
+                return Err(err(
+                    "cluster_tolerance",
+                    format!(
+                        "is used only by method = \"subsystem_balanced\" (method is \"{}\")",
+                        method.name()
+                    ),
+                ));
             }
             let t = match v {
                 toml::Value::Float(f) => *f,
                 toml::Value::Integer(i) => *i as f64,
-                _ => return Err(err("cluster_tolerance", format!("expected a number, found {}", v.type_str()))),
+                _ => {
+                    return Err(err(
+                        "cluster_tolerance",
+                        format!("expected a number, found {}", v.type_str()),
+                    ))
+                }
             };
             if !(t.is_finite() && t >= 0.0) {
-                return Err(err("cluster_tolerance", format!("is {t}, expected a relative frequency gap >= 0 (e.g. 0.02)")));
+                return Err(err(
+                    "cluster_tolerance",
+                    format!("is {t}, expected a relative frequency gap >= 0 (e.g. 0.02)"),
+                ));
             }
             Some(t)
         }
@@ -93,7 +120,12 @@ pub fn parse_spec(table: &toml::Table, path: &Path) -> Result<ReductionSpec> {
     let residualize = match table.get("residualize") {
         None => false,
         Some(toml::Value::Boolean(b)) => *b,
-        Some(v) => return Err(err("residualize", format!("expected true or false, found {}", v.type_str()))),
+        Some(v) => {
+            return Err(err(
+                "residualize",
+                format!("expected true or false, found {}", v.type_str()),
+            ))
+        }
     };
     Ok(ReductionSpec {
         method,
@@ -123,7 +155,9 @@ mod tests {
         assert_eq!(s.method, Method::Balanced);
         assert_eq!(s.cut, Cut::Order(20));
         assert!(s.residualize);
-        let s = parse("method = \"subsystem_balanced\"\ntolerance = 1e-3\ncluster_tolerance = 0.02").unwrap();
+        let s =
+            parse("method = \"subsystem_balanced\"\ntolerance = 1e-3\ncluster_tolerance = 0.02")
+                .unwrap();
         assert_eq!(s.cut, Cut::Tolerance(1e-3));
         assert_eq!(s.cluster_tolerance, Some(0.02));
     }
@@ -132,20 +166,35 @@ mod tests {
     fn errors_name_key_and_line() {
         let msg = |s: &str| parse(s).unwrap_err().to_string();
         let e = msg("method = \"balanced\"\norder = 20\nordr = 3");
-        assert!(e.contains("reduction.ordr") && e.contains("line 7") && e.contains("unknown key"), "{e}");
+        assert!(
+            e.contains("reduction.ordr") && e.contains("line 7") && e.contains("unknown key"),
+            "{e}"
+        );
         let e = msg("method = \"balance\"\norder = 20");
-        assert!(e.contains("reduction.method") && e.contains("line 5") && e.contains("`balance`"), "{e}");
+        assert!(
+            e.contains("reduction.method") && e.contains("line 5") && e.contains("`balance`"),
+            "{e}"
+        );
         let e = msg("method = \"balanced\"");
         assert!(e.contains("order = N"), "{e}");
         let e = msg("method = \"balanced\"\norder = 2\ntolerance = 0.1");
         assert!(e.contains("not both"), "{e}");
         let e = msg("method = \"balanced\"\ntolerance = 2.0");
-        assert!(e.contains("reduction.tolerance") && e.contains("(0, 1)"), "{e}");
+        assert!(
+            e.contains("reduction.tolerance") && e.contains("(0, 1)"),
+            "{e}"
+        );
         let e = msg("method = \"balanced\"\norder = 4.5");
-        assert!(e.contains("reduction.order") && e.contains("integer"), "{e}");
+        assert!(
+            e.contains("reduction.order") && e.contains("integer"),
+            "{e}"
+        );
         let e = msg("method = \"balanced\"\norder = 4\ncluster_tolerance = 0.02");
         assert!(e.contains("subsystem_balanced"), "{e}");
         let e = msg("method = \"balanced\"\norder = 4\nresidualize = \"yes\"");
-        assert!(e.contains("reduction.residualize") && e.contains("true or false"), "{e}");
+        assert!(
+            e.contains("reduction.residualize") && e.contains("true or false"),
+            "{e}"
+        );
     }
 }

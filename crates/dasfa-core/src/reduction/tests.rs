@@ -21,9 +21,21 @@ impl Rng {
     }
 }
 
-fn random_modal(n: usize, m: usize, p: usize, seed: u64, f0: f64, spread: f64, zeta: f64) -> ModalSystem {
+fn random_modal(
+    n: usize,
+    m: usize,
+    p: usize,
+    seed: u64,
+    f0: f64,
+    spread: f64,
+    zeta: f64,
+) -> ModalSystem {
     let mut r = Rng(seed);
-    let mut omega: Vec<f64> = (0..n).map(|k| 2.0 * std::f64::consts::PI * f0 * (1.0 + spread * k as f64 * (1.0 + 0.3 * r.next()))).collect();
+    let mut omega: Vec<f64> = (0..n)
+        .map(|k| {
+            2.0 * std::f64::consts::PI * f0 * (1.0 + spread * k as f64 * (1.0 + 0.3 * r.next()))
+        })
+        .collect();
     omega.sort_by(|a, b| a.total_cmp(b));
     let zeta = (0..n).map(|_| zeta * (1.0 + 0.5 * r.next())).collect();
     let b = DMatrix::from_fn(n, m, |_, _| r.next());
@@ -59,7 +71,11 @@ fn hsv_from_gramians(P: &DMatrix<f64>, Q: &DMatrix<f64>) -> Vec<f64> {
     // sigma^2 = eig(P Q) = eig(L^T Q L), P = L L^T
     let L = P.clone().cholesky().unwrap().l();
     let Mx = L.transpose() * Q * &L;
-    let mut e: Vec<f64> = nalgebra::SymmetricEigen::new((&Mx + Mx.transpose()) * 0.5).eigenvalues.iter().map(|x| x.max(0.0).sqrt()).collect();
+    let mut e: Vec<f64> = nalgebra::SymmetricEigen::new((&Mx + Mx.transpose()) * 0.5)
+        .eigenvalues
+        .iter()
+        .map(|x| x.max(0.0).sqrt())
+        .collect();
     e.sort_by(|a, b| b.total_cmp(a));
     e
 }
@@ -92,7 +108,9 @@ fn controllability_blocks_match_closed_form() {
         for j in 0..6 {
             let (wi, wj, zi, zj) = (sys.omega[i], sys.omega[j], sys.zeta[i], sys.zeta[j]);
             let bb: f64 = (0..2).map(|u| sys.b[(i, u)] * sys.b[(j, u)]).sum();
-            let D = (wi * wi - wj * wj).powi(2) + 4.0 * zi * zj * wi * wj * (wi * wi + wj * wj) + 4.0 * (zi * zi + zj * zj) * wi * wi * wj * wj;
+            let D = (wi * wi - wj * wj).powi(2)
+                + 4.0 * zi * zj * wi * wj * (wi * wi + wj * wj)
+                + 4.0 * (zi * zi + zj * zj) * wi * wi * wj * wj;
             let W = [
                 [2.0 * (zi * wi + zj * wj), wi * wi - wj * wj],
                 [-(wi * wi - wj * wj), 2.0 * wi * wj * (zj * wi + zi * wj)],
@@ -102,7 +120,10 @@ fn controllability_blocks_match_closed_form() {
                 for c in 0..2 {
                     let want = bb / D * W[r][c] * s[r][c];
                     let got = P[(2 * i + r, 2 * j + c)];
-                    assert!((got - want).abs() <= 1e-12 * P.norm_max(), "P[{i},{j}][{r},{c}] = {got}, closed form {want}");
+                    assert!(
+                        (got - want).abs() <= 1e-12 * P.norm_max(),
+                        "P[{i},{j}][{r},{c}] = {got}, closed form {want}"
+                    );
                 }
             }
         }
@@ -113,7 +134,14 @@ fn controllability_blocks_match_closed_form() {
 fn single_mode_rate_output_closed_form() {
     // G(s) = c b s / (s^2 + 2 z w s + w^2): both Hankel values |b||c| / (4 z w).
     let (w, z, b, c) = (2.0 * std::f64::consts::PI * 3.0, 0.02, 1.7, 0.6);
-    let sys = ModalSystem::from_modes(vec![w], vec![z], DMatrix::from_element(1, 1, b), DMatrix::zeros(1, 1), DMatrix::from_element(1, 1, c)).unwrap();
+    let sys = ModalSystem::from_modes(
+        vec![w],
+        vec![z],
+        DMatrix::from_element(1, 1, b),
+        DMatrix::zeros(1, 1),
+        DMatrix::from_element(1, 1, c),
+    )
+    .unwrap();
     let red = reduce(&sys, &spec(Method::Balanced, Cut::Order(2))).unwrap();
     let want = b * c / (4.0 * z * w);
     for v in red.values() {
@@ -127,7 +155,13 @@ fn single_mode_rate_output_closed_form() {
 #[test]
 fn gramians_match_kronecker_solve_with_coupled_damping() {
     let mut sys = random_modal(4, 2, 3, 11, 0.8, 0.3, 0.02);
-    let mut Z = DMatrix::from_fn(4, 4, |i, j| if i == j { 2.0 * sys.zeta[i] * sys.omega[i] } else { 0.0 });
+    let mut Z = DMatrix::from_fn(4, 4, |i, j| {
+        if i == j {
+            2.0 * sys.zeta[i] * sys.omega[i]
+        } else {
+            0.0
+        }
+    });
     Z[(0, 1)] = 0.02;
     Z[(1, 0)] = 0.02;
     Z[(2, 3)] = -0.05;
@@ -141,7 +175,11 @@ fn gramians_match_kronecker_solve_with_coupled_damping() {
     let C = to_na(&real.C);
     let Pk = lyap_kron(&A, &(&B * B.transpose()));
     let Qk = lyap_kron(&A.transpose(), &(C.transpose() * &C));
-    assert!((to_na(&P) - &Pk).amax() < 1e-10 * Pk.amax(), "P differs by {:e}", (to_na(&P) - &Pk).amax());
+    assert!(
+        (to_na(&P) - &Pk).amax() < 1e-10 * Pk.amax(),
+        "P differs by {:e}",
+        (to_na(&P) - &Pk).amax()
+    );
     assert!((to_na(&Q) - &Qk).amax() < 1e-10 * Qk.amax());
     let want = hsv_from_gramians(&Pk, &Qk);
     let red = reduce(&sys, &spec(Method::Balanced, Cut::Order(4))).unwrap();
@@ -164,7 +202,13 @@ fn larger_model_lyapunov_residuals() {
     assert!((&P2 - &P).norm_max() < 1e-9 * P.norm_max());
     assert!((&Q2 - &Q).norm_max() < 1e-9 * Q.norm_max());
     let mut c = sys.clone();
-    let mut Z = DMatrix::from_fn(100, 100, |i, j| if i == j { 2.0 * sys.zeta[i] * sys.omega[i] } else { 0.0 });
+    let mut Z = DMatrix::from_fn(100, 100, |i, j| {
+        if i == j {
+            2.0 * sys.zeta[i] * sys.omega[i]
+        } else {
+            0.0
+        }
+    });
     let mut r = Rng(5);
     for i in 0..100 {
         for j in 0..i {
@@ -209,12 +253,21 @@ fn balanced_error_within_bound_and_above_next_value() {
             let bound = red.report.error_bound.unwrap();
             let e = hinf_on_dense_grid(&sys, &red);
             let next = red.values()[red.report.cut_after];
-            assert!(e <= bound * (1.0 + 1e-9), "r {r} res {residualize}: error {e:e} > bound {bound:e}");
-            assert!(e >= next * (1.0 - 1e-3), "r {r}: error {e:e} below sigma_r+1 {next:e}");
+            assert!(
+                e <= bound * (1.0 + 1e-9),
+                "r {r} res {residualize}: error {e:e} > bound {bound:e}"
+            );
+            assert!(
+                e >= next * (1.0 - 1e-3),
+                "r {r}: error {e:e} below sigma_r+1 {next:e}"
+            );
             if residualize {
                 let dc = response::dc_gain(&red.flex).unwrap();
                 let full = sys.flex_dc_gain();
-                assert!((dc - &full).amax() < 1e-8 * full.amax(), "static gain not kept");
+                assert!(
+                    (dc - &full).amax() < 1e-8 * full.amax(),
+                    "static gain not kept"
+                );
             }
         }
     }
@@ -236,7 +289,11 @@ fn subsystem_bound_holds_and_modal_methods_run() {
     let all: Vec<usize> = (0..40).collect();
     let real = sys.realization(&all);
     let (P, _) = gramians_modal(&sys, &all).unwrap();
-    let v = (&real.C * &P * real.C.transpose()).diagonal().column_vector().iter().sum::<f64>();
+    let v = (&real.C * &P * real.C.transpose())
+        .diagonal()
+        .column_vector()
+        .iter()
+        .sum::<f64>();
     let red = reduce(&sys, &spec(Method::ModalCost, Cut::Order(16))).unwrap();
     let s: f64 = red.values().iter().sum();
     assert!((s - v).abs() < 1e-10 * v.abs());
@@ -284,10 +341,24 @@ fn rigid_split_reproduces_physical_response() {
         let ss = &full.model;
         let n = ss.n_states();
         let Ai = DMatrix::from_fn(n, n, |i, j| if i == j { s } else { nalgebra::Complex::new(0.0, 0.0) } - nalgebra::Complex::new(ss.A[(i, j)], 0.0));
-        let x = Ai.lu().solve(&ss.B.map(|v| nalgebra::Complex::new(v, 0.0))).unwrap();
-        let y = ss.C.map(|v| nalgebra::Complex::new(v, 0.0)) * x + ss.D.map(|v| nalgebra::Complex::new(v, 0.0));
-        assert!((y[0] - g_att).norm() < 1e-9 * g_att.norm(), "w {w}: {} vs {}", y[0], g_att);
-        assert!((y[1] - g_rate).norm() < 1e-9 * g_rate.norm(), "w {w}: {} vs {}", y[1], g_rate);
+        let x = Ai
+            .lu()
+            .solve(&ss.B.map(|v| nalgebra::Complex::new(v, 0.0)))
+            .unwrap();
+        let y = ss.C.map(|v| nalgebra::Complex::new(v, 0.0)) * x
+            + ss.D.map(|v| nalgebra::Complex::new(v, 0.0));
+        assert!(
+            (y[0] - g_att).norm() < 1e-9 * g_att.norm(),
+            "w {w}: {} vs {}",
+            y[0],
+            g_att
+        );
+        assert!(
+            (y[1] - g_rate).norm() < 1e-9 * g_rate.norm(),
+            "w {w}: {} vs {}",
+            y[1],
+            g_rate
+        );
     }
     // a damped rigid coordinate is refused with a clear message
     let mut bad = som.clone();
@@ -298,8 +369,17 @@ fn rigid_split_reproduces_physical_response() {
 
 #[test]
 fn undamped_mode_is_a_clear_error() {
-    let sys = ModalSystem::from_modes(vec![1.0, 2.0], vec![0.01, 0.0], DMatrix::from_element(2, 1, 1.0), DMatrix::from_element(1, 2, 1.0), DMatrix::zeros(1, 2)).unwrap();
-    let e = reduce(&sys, &spec(Method::Balanced, Cut::Order(2))).unwrap_err().to_string();
+    let sys = ModalSystem::from_modes(
+        vec![1.0, 2.0],
+        vec![0.01, 0.0],
+        DMatrix::from_element(2, 1, 1.0),
+        DMatrix::from_element(1, 2, 1.0),
+        DMatrix::zeros(1, 2),
+    )
+    .unwrap();
+    let e = reduce(&sys, &spec(Method::Balanced, Cut::Order(2)))
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("elastic mode 2") && e.contains("damping"), "{e}");
 }
 
@@ -307,11 +387,14 @@ fn undamped_mode_is_a_clear_error() {
 fn order_rules() {
     let sys = random_modal(10, 1, 1, 2, 1.0, 0.3, 0.02);
     let red = reduce(&sys, &spec(Method::Balanced, Cut::Order(5))).unwrap();
-    assert_eq!(red.model.n_states(), 6, "odd order rounds up to keep the pair");
+    assert_eq!(
+        red.model.n_states(),
+        6,
+        "odd order rounds up to keep the pair"
+    );
     assert!(red.report.notes.iter().any(|n| n.contains("rounded up")));
     let red = reduce(&sys, &spec(Method::Balanced, Cut::Tolerance(1e-2))).unwrap();
     let v = red.values();
     let kept = red.report.cut_after;
     assert!(kept % 2 == 0 && v[kept - 2] > 1e-2 * v[0]);
 }
-
