@@ -6,6 +6,7 @@
 
 mod build;
 mod inspect;
+mod reduce;
 mod summary;
 
 use std::process::ExitCode;
@@ -39,6 +40,9 @@ enum Command {
     /// Show what a NASTRAN modal file holds and what a model still needs.
     #[command(long_about = inspect::LONG_ABOUT)]
     Inspect(inspect::InspectArgs),
+    /// Try system-level reduction methods on a model and compare them side by side.
+    #[command(long_about = reduce::LONG_ABOUT)]
+    Reduce(reduce::ReduceArgs),
 }
 
 fn main() -> ExitCode {
@@ -46,6 +50,7 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Build(args) => build::run(&args),
         Command::Inspect(args) => inspect::run(&args),
+        Command::Reduce(args) => reduce::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
