@@ -6,7 +6,7 @@ dasfa side (the `invariants_npy` bench binary: `ModalData::invariants_lumped`
 on the same files, read with `dasfa_core::io::npy`) and numpy compute L and H
 about the origin; the script checks that they agree to 1e-10 relative and
 prints the throughput (node-modes per second) of both and their ratio, then a
-least-squares fit `t = a + b * nodes * modes` of each side's times.
+least-squares fit `t ~ (nodes * modes)^p` of each side's times (p = 1: linear).
 
 numpy's best formulation, as a careful user would write it: L and H are one
 BLAS matrix product of the (modes, 6 * nodes) shape matrix with a
@@ -105,13 +105,15 @@ def best_times(f, reps: int) -> list[float]:
 
 
 def fit(points):
-    """Least squares t = a + b x; returns (a, b, max relative residual)."""
-    x = np.array([p[0] for p in points], float)
-    t = np.array([p[1] for p in points], float)
+    """Power law t = c * x^p by least squares in log-log; returns (p, max relative residual).
+
+    p = 1 is linear scaling in nodes x modes."""
+    x = np.log([p[0] for p in points])
+    t = np.log([p[1] for p in points])
     A = np.column_stack([np.ones_like(x), x])
-    (a, b), *_ = np.linalg.lstsq(A, t, rcond=None)
-    res = np.max(np.abs(A @ [a, b] - t) / t)
-    return a, b, res
+    (c, p), *_ = np.linalg.lstsq(A, t, rcond=None)
+    res = np.max(np.abs(np.exp(A @ [c, p] - t) - 1))
+    return p, res
 
 
 def blas_info() -> str:
@@ -193,8 +195,8 @@ def main() -> int:
     print(f"(before): dasfa's participation pass before the node-blocked kernel, same run; "
           f"max difference from now {before_diff:.1e} relative")
     for name, pts in (("dasfa", pts_d), ("(before)", pts_b), ("numpy L,H", pts_n)):
-        a, b, r = fit(pts)
-        print(f"fit {name:>9}: t = {a * 1e6:8.1f} us + nodes*modes / {1 / b:.3e} per s  (max rel residual {r:.0%})")
+        p, r = fit(pts)
+        print(f"fit {name:>9}: t ~ (nodes*modes)^{p:.3f}  (max rel residual {r:.0%})")
     if not ok:
         print("MISMATCH: dasfa and numpy disagree beyond 1e-10 relative", file=sys.stderr)
         return 1
