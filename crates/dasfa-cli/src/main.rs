@@ -5,6 +5,8 @@
 //! (the message says which file, line and key); 2 bad command-line usage.
 
 mod build;
+mod linearize;
+mod simulate;
 mod summary;
 
 use std::process::ExitCode;
@@ -35,12 +37,20 @@ enum Command {
     /// Assemble the system model described by a model.toml and write OUT/model.json.
     #[command(long_about = build::LONG_ABOUT)]
     Build(build::BuildArgs),
+    /// Linear state-space model at given hinge angles: OUT/linear.json, OUT/linear.mat, frequency responses.
+    #[command(long_about = linearize::LONG_ABOUT)]
+    Linearize(linearize::LinearizeArgs),
+    /// Nonlinear time simulation of a scenario, logged as MCAP.
+    #[command(long_about = simulate::LONG_ABOUT)]
+    Simulate(simulate::SimulateArgs),
 }
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Build(args) => build::run(&args),
+        Command::Linearize(args) => linearize::run(&args),
+        Command::Simulate(args) => simulate::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -27,6 +27,7 @@ pub mod linear;
 pub mod modal;
 pub mod model;
 pub mod report;
+pub mod sim;
 pub mod units;
 
 pub use error::{Error, Result};
