@@ -2,4 +2,5 @@
 
 mod assembly;
 mod hub_beam;
+mod linear;
 mod model_toml;
