@@ -3,4 +3,5 @@
 mod assembly;
 mod hub_beam;
 mod linear;
+mod sim;
 mod model_toml;
