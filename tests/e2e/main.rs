@@ -3,5 +3,5 @@
 mod assembly;
 mod hub_beam;
 mod linear;
-mod sim;
 mod model_toml;
+mod sim;
