@@ -319,7 +319,7 @@ pub fn to_modal(res: &NastranResults, deck: Option<&Deck>, src: &ModalSource) ->
                     format!("mode {}: grid {id} is not in mode {}", v.mode, v0.mode),
                 ));
             };
-            let x = v.values[p];
+            let x = v.value(p);
             if let Some(i) = x.iter().position(|a| !a.is_finite()) {
                 return Err(perr(
                     "eigenvectors",

@@ -109,6 +109,16 @@ impl Op2<'_> {
         })
     }
 
+    /// Word `i` as float32 (32-bit files).
+    fn real32(&self, b: &[u8], i: usize) -> Option<f32> {
+        let s: [u8; 4] = b.get(4 * i..4 * i + 4)?.try_into().ok()?;
+        Some(if self.le {
+            f32::from_le_bytes(s)
+        } else {
+            f32::from_be_bytes(s)
+        })
+    }
+
     /// A float64 stored in two 4-byte words of a 32-bit file (NX GRID record).
     fn real64_at(&self, b: &[u8], byte: usize) -> Option<f64> {
         let s: [u8; 8] = b.get(byte..byte + 8)?.try_into().ok()?;
@@ -403,7 +413,11 @@ fn oug(op: &Op2, name: &str, h: &[u8], d: &[u8], res: &mut NastranResults) -> Re
         ..Default::default()
     };
     v.ids.reserve(n);
-    v.values.reserve(n);
+    if op.w == 4 {
+        v.values32.reserve(n);
+    } else {
+        v.values.reserve(n);
+    }
     v.kinds.reserve(n);
     for k in 0..n {
         let b = k * 8;
@@ -415,13 +429,21 @@ fn oug(op: &Op2, name: &str, h: &[u8], d: &[u8], res: &mut NastranResults) -> Re
             2 => PointKind::Scalar,
             t => PointKind::Other(u8::try_from(t).unwrap_or(255)),
         };
-        let mut vals = [0.0; 6];
-        for (i, x) in vals.iter_mut().enumerate() {
-            *x = op.real(d, b + 2 + i).unwrap_or(f64::NAN);
+        if op.w == 4 {
+            let mut vals = [0f32; 6];
+            for (i, x) in vals.iter_mut().enumerate() {
+                *x = op.real32(d, b + 2 + i).unwrap_or(f32::NAN);
+            }
+            v.values32.push(vals);
+        } else {
+            let mut vals = [0.0; 6];
+            for (i, x) in vals.iter_mut().enumerate() {
+                *x = op.real(d, b + 2 + i).unwrap_or(f64::NAN);
+            }
+            v.values.push(vals);
         }
         v.ids.push(id);
         v.kinds.push(kind);
-        v.values.push(vals);
     }
     push_vector(res.subcase_mut(subcase), v);
     Ok(())
@@ -810,7 +832,7 @@ mod tests {
             assert_eq!(sc.vectors.len(), 2);
             assert_eq!(sc.vectors[1].ids, vec![1, 2]);
             // mode 2, grid 2, component R3: (1*100 + 2*10 + 5) * 0.5
-            assert_eq!(sc.vectors[1].values[1][5], 62.5, "le={le} w={w}");
+            assert_eq!(sc.vectors[1].value(1)[5], 62.5, "le={le} w={w}");
             assert_eq!(r.tables, vec!["LAMA".to_string(), "OUGV1".to_string()]);
         }
     }

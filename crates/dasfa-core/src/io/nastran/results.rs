@@ -61,9 +61,24 @@ pub struct Eigenvector {
     /// Point kinds.
     pub kinds: Vec<PointKind>,
     /// T1 T2 T3 R1 R2 R3 per point (a scalar point has its value in slot 0).
+    /// Empty when the values are single precision (see `values32`).
     pub values: Vec<[f64; 6]>,
+    /// The same, as stored by a 32-bit op2 (float32): kept in single
+    /// precision to halve the memory of large files. Read with [`Eigenvector::value`].
+    pub values32: Vec<[f32; 6]>,
     /// The CD system printed beside each point (MYSTRAN prints it), if any.
     pub cd: Option<Vec<u32>>,
+}
+
+impl Eigenvector {
+    /// The six values of point `p` (in file order), as f64.
+    pub fn value(&self, p: usize) -> [f64; 6] {
+        if self.values32.is_empty() {
+            self.values[p]
+        } else {
+            self.values32[p].map(f64::from)
+        }
+    }
 }
 
 /// GRID POINT WEIGHT GENERATOR output (OGPWG), input mass units (no WTMASS).
@@ -172,6 +187,7 @@ pub fn push_vector(sc: &mut Subcase, v: Eigenvector) {
             last.ids.extend(v.ids);
             last.kinds.extend(v.kinds);
             last.values.extend(v.values);
+            last.values32.extend(v.values32);
             match (&mut last.cd, v.cd) {
                 (Some(a), Some(b)) => a.extend(b),
                 (a, _) => *a = None,
