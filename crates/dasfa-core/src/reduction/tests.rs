@@ -398,3 +398,32 @@ fn order_rules() {
     let kept = red.report.cut_after;
     assert!(kept % 2 == 0 && v[kept - 2] > 1e-2 * v[0]);
 }
+
+#[test]
+fn clusters_respect_the_cap_and_one_cluster_is_exact_balancing() {
+    // heavy overlap: single linkage would chain everything
+    let sys = random_modal(300, 2, 2, 9, 1.0, 0.002, 0.02);
+    let (groups, split) = super::methods::clusters(&sys, None);
+    assert!(split >= 1);
+    let mut seen = vec![0; 300];
+    for (g, _) in &groups {
+        assert!(g.len() <= CLUSTER_CAP && !g.is_empty());
+        for &i in g {
+            seen[i] += 1;
+        }
+    }
+    assert!(
+        seen.iter().all(|&c| c == 1),
+        "every mode in exactly one group"
+    );
+    // all modes in one group (<= cap): subsystem balancing is exact balancing
+    let sys = random_modal(20, 2, 2, 4, 1.0, 0.05, 0.01);
+    let mut s = spec(Method::SubsystemBalanced, Cut::Order(12));
+    s.cluster_tolerance = Some(10.0);
+    let c = reduce(&sys, &s).unwrap();
+    assert_eq!(c.report.clusters.len(), 1);
+    let e = reduce(&sys, &spec(Method::Balanced, Cut::Order(12))).unwrap();
+    for (a, b) in c.values().iter().zip(e.values()).take(20) {
+        assert!((a - b).abs() <= 1e-10 * e.values()[0]);
+    }
+}
