@@ -1,0 +1,554 @@
+//! The nonlinear equations of motion (THEORY.md section 4) in a form whose
+//! cost is linear in the number of modes.
+//!
+//! The kinetic energy is `T = 1/2 |etadot|^2 + 1/2 xi^T Q(theta) xi`, where
+//! `xi = W^T nu` stacks the rigid/hinge velocities `rho = [v, omega, thetadot]`
+//! and a few fixed projections of the modal rates: `P_0 etadot_b` (the body's
+//! `[L_b; H_b]` about `O`), per body-mounted appendage `[U_i; Psi_i] etadot_b`
+//! (the body motion of its hinge frame), and per appendage `[L_i; H_i] etadot_ai`.
+//! `W` does not depend on the hinge angles; `Q` is small and is built in
+//! closed form from each component's 6x6 rigid mass and `C_i(theta_i)`. So
+//!
+//! ```text
+//! M(theta) = I + W Sigma W^T,   Sigma = Q - blockdiag(I_rho, 0)
+//! ```
+//!
+//! (a bordered identity) and `M x = b` is solved by the small system
+//! `(I + Sigma G) z = Sigma W^T b`, `x = b - W z`, with `G = W^T W`
+//! computed once: O(n r) per evaluation, `r` = rho plus 6 per projection,
+//! never a factorisation of an n x n matrix. `dM/dtheta_i = W (dQ/dtheta_i) W^T`
+//! likewise.
+#![allow(non_snake_case)]
+
+use nalgebra::{DMatrix, DVector, Matrix3, Matrix6, Matrix6xX, Vector3, Vector6};
+
+use crate::assembly::{Assembler, SystemModel};
+use crate::error::{Error, Result};
+use crate::frame::{rotation_about, skew};
+use crate::model::{HingeKind, Mount};
+
+/// Which equations to integrate.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Equations {
+    /// All terms of THEORY.md section 4: `dM/dtheta`, `omega~ p`, `v~ p`, `dT/dtheta`.
+    #[default]
+    Full,
+    /// The paper's form (P 11-15): `M nudot + D nu + K q = Q - [0; omega~ I_s omega; 0]`.
+    Paper,
+}
+
+#[derive(Debug, Clone)]
+struct AppDyn {
+    C0: Matrix3<f64>,
+    h: Vector3<f64>,
+    /// Gamma = [[I, -r~], [0, I]]
+    Gamma: Matrix6<f64>,
+    R_A: Matrix6<f64>,
+    hJh: f64,
+    /// nu (= xi) index of the hinge, if a DOF
+    hinge: Option<usize>,
+    kind: HingeKind,
+    /// fixed angle, rad (fixed hinges), and the spring's neutral angle
+    angle0: f64,
+    /// xi offset and [U; Psi] (6 x nb)
+    beta: Option<(usize, Matrix6xX<f64>)>,
+    /// xi offset, [L; H] (6 x na), start row of its modes in nu
+    alpha: Option<(usize, Matrix6xX<f64>, usize)>,
+}
+
+/// Precomputed structure of the equations of motion.
+#[derive(Debug, Clone)]
+pub struct Dynamics {
+    /// The assembled model at the initial angles (layout, names, `O`, placements).
+    pub model: SystemModel,
+    /// Equations.
+    pub equations: Equations,
+    n: usize,
+    m: usize,
+    k: usize,
+    R0: Matrix6<f64>,
+    p0: Option<(usize, Matrix6xX<f64>)>,
+    body_start: usize,
+    apps: Vec<AppDyn>,
+    G: DMatrix<f64>,
+    /// Diagonal stiffness, per nu index (hinge springs, Omega^2).
+    pub k_diag: DVector<f64>,
+    /// Diagonal damping, per nu index.
+    pub c_diag: DVector<f64>,
+}
+
+/// Everything one evaluation of the equations gives.
+#[derive(Debug, Clone)]
+pub struct Evaluation {
+    /// `nudot`.
+    pub nudot: DVector<f64>,
+    /// Generalised momentum `M nu` (`p` rows 0-2, `h` rows 3-5).
+    pub momentum: DVector<f64>,
+    /// Drive torque of each driven hinge, N m, in appendage order (0 for others).
+    pub drive_torque: Vec<f64>,
+    /// Kinetic energy `1/2 nu^T M nu`, J.
+    pub kinetic: f64,
+}
+
+fn rigid6(m: f64, s: &Vector3<f64>, J: &Matrix3<f64>) -> Matrix6<f64> {
+    let mut R = Matrix6::zeros();
+    R.fixed_view_mut::<3, 3>(0, 0).copy_from(&(m * Matrix3::identity()));
+    R.fixed_view_mut::<3, 3>(0, 3).copy_from(&(-skew(s)));
+    R.fixed_view_mut::<3, 3>(3, 0).copy_from(&skew(s));
+    R.fixed_view_mut::<3, 3>(3, 3).copy_from(J);
+    R
+}
+
+fn blockdiag(C: &Matrix3<f64>) -> Matrix6<f64> {
+    let mut X = Matrix6::zeros();
+    X.fixed_view_mut::<3, 3>(0, 0).copy_from(C);
+    X.fixed_view_mut::<3, 3>(3, 3).copy_from(C);
+    X
+}
+
+fn stack(a: &nalgebra::Matrix3xX<f64>, b: &nalgebra::Matrix3xX<f64>) -> Matrix6xX<f64> {
+    let n = a.ncols();
+    let mut P = Matrix6xX::zeros(n);
+    P.fixed_rows_mut::<3>(0).copy_from(a);
+    P.fixed_rows_mut::<3>(3).copy_from(b);
+    P
+}
+
+impl Dynamics {
+    /// Precompute from the assembler's invariants (no pass over mode shapes
+    /// beyond the hinge rows) and the model at the initial hinge angles,
+    /// whose reference point `O` stays fixed in B.
+    pub fn new(asm: &Assembler, model: &SystemModel, equations: Equations) -> Result<Dynamics> {
+        let sc = &asm.spacecraft;
+        let lay = &model.layout;
+        let n = lay.n;
+        let k = lay.hinge.iter().filter(|h| h.is_some()).count();
+        let m = 6 + k;
+        let nb = lay.body.len();
+        let O = model.reference_point;
+        // core + body about O
+        let c = &sc.core;
+        let d = c.center_of_mass - O;
+        let mut mass = c.mass;
+        let mut s = c.mass * d;
+        let mut J = c.inertia + c.mass * (d.dot(&d) * Matrix3::identity() - d * d.transpose());
+        let mut r = m;
+        let mut p0 = None;
+        if let Some(b) = &asm.body {
+            let bo = b.about(&O);
+            mass += bo.m;
+            s += bo.s;
+            J += bo.J;
+            if nb > 0 {
+                p0 = Some((r, stack(&bo.L, &bo.H)));
+                r += 6;
+            }
+        }
+        let R0 = rigid6(mass, &s, &J);
+        let mut apps = Vec::new();
+        for (i, (a, inv)) in sc.appendages.iter().zip(&asm.appendages).enumerate() {
+            let pl = &model.placements[i];
+            let mut Gamma = Matrix6::identity();
+            Gamma.fixed_view_mut::<3, 3>(0, 3).copy_from(&(-skew(&pl.r)));
+            let beta = if nb > 0 && matches!(a.mount, Mount::BodyGrid(_)) {
+                let o = r;
+                r += 6;
+                Some((o, stack(&pl.U, &pl.Psi)))
+            } else {
+                None
+            };
+            let na = inv.n_modes();
+            let alpha = if na > 0 {
+                let o = r;
+                r += 6;
+                Some((o, stack(&inv.L, &inv.H), lay.appendages[i].start))
+            } else {
+                None
+            };
+            apps.push(AppDyn {
+                C0: a.R_BA0,
+                h: a.hinge.axis.normalize(),
+                Gamma,
+                R_A: rigid6(inv.m, &inv.s, &inv.J),
+                hJh: (a.hinge.axis.normalize().transpose() * inv.J * a.hinge.axis.normalize())[(0, 0)],
+                hinge: lay.hinge[i],
+                kind: a.hinge.kind,
+                angle0: a.hinge.angle,
+                beta,
+                alpha,
+            });
+        }
+        let mut dy = Dynamics {
+            model: model.clone(),
+            equations,
+            n,
+            m,
+            k,
+            R0,
+            p0,
+            body_start: lay.body.start,
+            apps,
+            G: DMatrix::zeros(r, r),
+            k_diag: model.stiffness_matrix.diagonal(),
+            c_diag: model.damping_matrix.diagonal(),
+        };
+        // G = W^T W, column by column (once).
+        let mut G = DMatrix::zeros(r, r);
+        let mut e = DVector::zeros(r);
+        let mut col = DVector::zeros(n);
+        for j in 0..r {
+            e.fill(0.0);
+            e[j] = 1.0;
+            col.fill(0.0);
+            dy.apply_W(&e, &mut col);
+            let mut g = DVector::zeros(r);
+            dy.apply_Wt(&col, &mut g);
+            G.set_column(j, &g);
+        }
+        dy.G = (&G + G.transpose()) * 0.5;
+        if !dy.G.iter().all(|x| x.is_finite()) {
+            return Err(Error::numerical("simulation setup", "non-finite coupling terms"));
+        }
+        Ok(dy)
+    }
+
+    /// Number of generalised velocities `n`.
+    pub fn n(&self) -> usize {
+        self.n
+    }
+
+    /// Size of the small system `m + r` solved per evaluation.
+    pub fn small_size(&self) -> usize {
+        self.G.nrows()
+    }
+
+    /// Number of hinge DOFs.
+    pub fn n_hinge_dofs(&self) -> usize {
+        self.k
+    }
+
+    /// `xi = W^T nu`.
+    fn apply_Wt(&self, nu: &DVector<f64>, xi: &mut DVector<f64>) {
+        xi.fill(0.0);
+        for i in 0..self.m {
+            xi[i] = nu[i];
+        }
+        let nb = self.model.layout.body.len();
+        let eb = nu.rows(self.body_start, nb);
+        if let Some((o, P)) = &self.p0 {
+            xi.rows_mut(*o, 6).copy_from(&(P * eb));
+        }
+        for a in &self.apps {
+            if let Some((o, UP)) = &a.beta {
+                xi.rows_mut(*o, 6).copy_from(&(UP * eb));
+            }
+            if let Some((o, P, s)) = &a.alpha {
+                xi.rows_mut(*o, 6).copy_from(&(P * nu.rows(*s, P.ncols())));
+            }
+        }
+    }
+
+    /// `out += W z`.
+    fn apply_W(&self, z: &DVector<f64>, out: &mut DVector<f64>) {
+        for i in 0..self.m {
+            out[i] += z[i];
+        }
+        let nb = self.model.layout.body.len();
+        if let Some((o, P)) = &self.p0 {
+            let mut eb = out.rows_mut(self.body_start, nb);
+            eb.gemv_tr(1.0, P, &z.rows(*o, 6), 1.0);
+        }
+        for a in &self.apps {
+            if let Some((o, UP)) = &a.beta {
+                let mut eb = out.rows_mut(self.body_start, nb);
+                eb.gemv_tr(1.0, UP, &z.rows(*o, 6), 1.0);
+            }
+            if let Some((o, P, s)) = &a.alpha {
+                let mut ea = out.rows_mut(*s, P.ncols());
+                ea.gemv_tr(1.0, P, &z.rows(*o, 6), 1.0);
+            }
+        }
+    }
+
+    /// Appendage rotation `C_i = C_i0 Rot(h_i, theta_i)` for each appendage at `theta` (rad, one per appendage).
+    pub fn rotations(&self, theta: &[f64]) -> Vec<Matrix3<f64>> {
+        self.apps.iter().zip(theta).map(|(a, t)| a.C0 * rotation_about(&a.h, *t)).collect()
+    }
+
+    /// Add one appendage's blocks to `Q` (or, with `deriv`, to `dQ/dtheta_i`).
+    fn add_app(&self, Q: &mut DMatrix<f64>, a: &AppDyn, C: &Matrix3<f64>, deriv: bool) {
+        let Cb = blockdiag(C);
+        let Rb = Cb * a.R_A * Cb.transpose();
+        let Ch = C * a.h;
+        let mut eB = Vector6::zeros();
+        eB.fixed_rows_mut::<3>(3).copy_from(&Ch);
+        let (R, X) = if deriv {
+            let Hb = blockdiag(&skew(&Ch));
+            (Hb * Rb - Rb * Hb, Hb * Cb)
+        } else {
+            (Rb, Cb)
+        };
+        let Gt = a.Gamma.transpose();
+        let GR = Gt * R;
+        add6(Q, 0, 0, &(GR * a.Gamma));
+        if let Some(j) = a.hinge {
+            let v = GR * eB;
+            for i in 0..6 {
+                Q[(i, j)] += v[i];
+                Q[(j, i)] += v[i];
+            }
+            if !deriv {
+                Q[(j, j)] += a.hJh;
+            }
+        }
+        if let Some((b, _)) = &a.beta {
+            add6_sym(Q, 0, *b, &GR);
+            add6(Q, *b, *b, &R);
+            if let Some(j) = a.hinge {
+                let v = R.transpose() * eB;
+                for i in 0..6 {
+                    Q[(j, b + i)] += v[i];
+                    Q[(b + i, j)] += v[i];
+                }
+            }
+        }
+        if let Some((al, _, _)) = &a.alpha {
+            add6_sym(Q, 0, *al, &(Gt * X));
+            if let (Some(j), false) = (a.hinge, deriv) {
+                for i in 0..3 {
+                    Q[(j, al + 3 + i)] += a.h[i];
+                    Q[(al + 3 + i, j)] += a.h[i];
+                }
+            }
+            if let Some((b, _)) = &a.beta {
+                add6_sym(Q, *b, *al, &X);
+            }
+        }
+    }
+
+    /// `Q(theta)` ((m + r) square) at hinge angles `theta` (one per appendage).
+    pub fn q_matrix(&self, Cs: &[Matrix3<f64>]) -> DMatrix<f64> {
+        let r = self.G.nrows();
+        let mut Q = DMatrix::zeros(r, r);
+        add6(&mut Q, 0, 0, &self.R0);
+        if let Some((o, _)) = &self.p0 {
+            add6_sym(&mut Q, 0, *o, &Matrix6::identity());
+        }
+        for (a, C) in self.apps.iter().zip(Cs) {
+            self.add_app(&mut Q, a, C, false);
+        }
+        Q
+    }
+
+    /// The dense mass matrix `M = I + W Sigma W^T` (for tests and linear
+    /// checks; the simulation never forms it).
+    pub fn mass_matrix(&self, theta: &[f64]) -> DMatrix<f64> {
+        let Cs = self.rotations(theta);
+        let mut S = self.q_matrix(&Cs);
+        for i in 0..self.m {
+            S[(i, i)] -= 1.0;
+        }
+        let n = self.n;
+        let mut M = DMatrix::identity(n, n);
+        let r = S.nrows();
+        let mut col = DVector::zeros(n);
+        let mut xi = DVector::zeros(r);
+        for j in 0..n {
+            let mut e = DVector::zeros(n);
+            e[j] = 1.0;
+            self.apply_Wt(&e, &mut xi);
+            let z = &S * &xi;
+            col.fill(0.0);
+            self.apply_W(&z, &mut col);
+            for i in 0..n {
+                M[(i, j)] += col[i];
+            }
+        }
+        M
+    }
+
+    /// Hinge angle of each appendage from the DOF angles `pos_theta` (by nu
+    /// index) or its fixed angle.
+    pub fn angles(&self, theta_dof: impl Fn(usize) -> f64) -> Vec<f64> {
+        self.apps
+            .iter()
+            .map(|a| match a.hinge {
+                Some(j) => theta_dof(j),
+                None => a.angle0,
+            })
+            .collect()
+    }
+
+    /// Neutral angle of each appendage's hinge spring (its model angle), rad.
+    pub fn neutral_angle(&self, i: usize) -> f64 {
+        self.apps.get(i).map_or(0.0, |a| a.angle0)
+    }
+
+    /// Evaluate the equations: given the hinge angles (per appendage), the
+    /// elastic coordinates' restoring force already folded into `f`
+    /// (generalised forces per nu index, including `-K q - D nu` and inputs),
+    /// `nu`, and the accelerations of the driven hinges `(nu index, thetaddot)`,
+    /// return `nudot`, the momentum and the drive torques.
+    pub fn evaluate(&self, theta: &[f64], nu: &DVector<f64>, f: &DVector<f64>, driven: &[(usize, f64)]) -> Result<Evaluation> {
+        let n = self.n;
+        let m = self.m;
+        let r = self.G.nrows();
+        let Cs = self.rotations(theta);
+        let Q = self.q_matrix(&Cs);
+        let mut Sigma = Q.clone();
+        for i in 0..m {
+            Sigma[(i, i)] -= 1.0;
+        }
+        let mut xi = DVector::zeros(r);
+        self.apply_Wt(nu, &mut xi);
+        // momentum pi = nu + W Sigma xi
+        let mut pi = nu.clone();
+        self.apply_W(&(&Sigma * &xi), &mut pi);
+        let kinetic = 0.5 * nu.dot(&pi);
+        let mut f = f.clone();
+        let v = Vector3::new(nu[0], nu[1], nu[2]);
+        let w = Vector3::new(nu[3], nu[4], nu[5]);
+        let p = Vector3::new(pi[0], pi[1], pi[2]);
+        let h = Vector3::new(pi[3], pi[4], pi[5]);
+        match self.equations {
+            Equations::Full => {
+                let fv = w.cross(&p);
+                let fw = w.cross(&h) + v.cross(&p);
+                for i in 0..3 {
+                    f[i] -= fv[i];
+                    f[3 + i] -= fw[i];
+                }
+                // -Mdot nu + dT/dtheta
+                let mut mdot_xi = DVector::zeros(r);
+                for (i, a) in self.apps.iter().enumerate() {
+                    let Some(j) = a.hinge else { continue };
+                    let mut dQ = DMatrix::zeros(r, r);
+                    self.add_app(&mut dQ, a, &Cs[i], true);
+                    let dq_xi = &dQ * &xi;
+                    mdot_xi.axpy(nu[j], &dq_xi, 1.0);
+                    f[j] += 0.5 * xi.dot(&dq_xi);
+                }
+                let mut md = DVector::zeros(n);
+                self.apply_W(&mdot_xi, &mut md);
+                f -= md;
+            }
+            Equations::Paper => {
+                let Is = Q.fixed_view::<3, 3>(3, 3).into_owned();
+                let fw = w.cross(&(Is * w));
+                for i in 0..3 {
+                    f[3 + i] -= fw[i];
+                }
+            }
+        }
+        // known accelerations of driven hinges
+        let mut a_known = DVector::zeros(n);
+        for &(j, acc) in driven {
+            a_known[j] = acc;
+        }
+        let mut b = f.clone();
+        if !driven.is_empty() {
+            let ma = self.mul_M(&Sigma, &a_known);
+            b -= ma;
+            for &(j, _) in driven {
+                b[j] = 0.0;
+            }
+        }
+        // (I + Sigma G_u) z = Sigma W^T b
+        let mut Gu = self.G.clone();
+        for &(j, _) in driven {
+            Gu[(j, j)] -= 1.0;
+        }
+        let mut wtb = DVector::zeros(r);
+        self.apply_Wt(&b, &mut wtb);
+        let rhs = &Sigma * wtb;
+        let mut S = &Sigma * &Gu;
+        for i in 0..r {
+            S[(i, i)] += 1.0;
+        }
+        let z = solve_small(S, rhs).ok_or_else(|| Error::numerical("equations of motion", "the mass matrix became singular"))?;
+        let mut x = b;
+        self.apply_W(&(-z), &mut x);
+        for &(j, acc) in driven {
+            x[j] = acc;
+        }
+        let mut drive_torque = vec![0.0; self.apps.len()];
+        if !driven.is_empty() {
+            let mx = self.mul_M(&Sigma, &x);
+            for (i, a) in self.apps.iter().enumerate() {
+                if let (Some(j), HingeKind::Driven) = (a.hinge, a.kind) {
+                    drive_torque[i] = mx[j] - f[j];
+                }
+            }
+        }
+        Ok(Evaluation {
+            nudot: x,
+            momentum: pi,
+            drive_torque,
+            kinetic,
+        })
+    }
+
+    fn mul_M(&self, Sigma: &DMatrix<f64>, x: &DVector<f64>) -> DVector<f64> {
+        let mut xi = DVector::zeros(Sigma.nrows());
+        self.apply_Wt(x, &mut xi);
+        let mut out = x.clone();
+        self.apply_W(&(Sigma * xi), &mut out);
+        out
+    }
+}
+
+fn add6(Q: &mut DMatrix<f64>, r0: usize, c0: usize, B: &Matrix6<f64>) {
+    for i in 0..6 {
+        for j in 0..6 {
+            Q[(r0 + i, c0 + j)] += B[(i, j)];
+        }
+    }
+}
+
+/// `Q[r0.., c0..] += B` and the transpose block.
+fn add6_sym(Q: &mut DMatrix<f64>, r0: usize, c0: usize, B: &Matrix6<f64>) {
+    for i in 0..6 {
+        for j in 0..6 {
+            Q[(r0 + i, c0 + j)] += B[(i, j)];
+            Q[(c0 + j, r0 + i)] += B[(i, j)];
+        }
+    }
+}
+
+/// Gaussian elimination with partial pivoting on a small dense system.
+fn solve_small(mut A: DMatrix<f64>, mut b: DVector<f64>) -> Option<DVector<f64>> {
+    let n = A.nrows();
+    for c in 0..n {
+        let mut p = c;
+        for i in c + 1..n {
+            if A[(i, c)].abs() > A[(p, c)].abs() {
+                p = i;
+            }
+        }
+        if A[(p, c)] == 0.0 || !A[(p, c)].is_finite() {
+            return None;
+        }
+        if p != c {
+            A.swap_rows(p, c);
+            b.swap_rows(p, c);
+        }
+        let d = A[(c, c)];
+        for i in c + 1..n {
+            let l = A[(i, c)] / d;
+            if l != 0.0 {
+                for j in c..n {
+                    A[(i, j)] -= l * A[(c, j)];
+                }
+                b[i] -= l * b[c];
+            }
+        }
+    }
+    for c in (0..n).rev() {
+        let mut s = b[c];
+        for j in c + 1..n {
+            s -= A[(c, j)] * b[j];
+        }
+        b[c] = s / A[(c, c)];
+    }
+    Some(b)
+}
