@@ -7,6 +7,8 @@
 mod build;
 mod inspect;
 mod reduce;
+mod linearize;
+mod simulate;
 mod summary;
 
 use std::process::ExitCode;
@@ -43,6 +45,12 @@ enum Command {
     /// Try system-level reduction methods on a model and compare them side by side.
     #[command(long_about = reduce::LONG_ABOUT)]
     Reduce(reduce::ReduceArgs),
+    /// Linear state-space model at given hinge angles: OUT/linear.json, OUT/linear.mat, frequency responses.
+    #[command(long_about = linearize::LONG_ABOUT)]
+    Linearize(linearize::LinearizeArgs),
+    /// Nonlinear time simulation of a scenario, logged as MCAP.
+    #[command(long_about = simulate::LONG_ABOUT)]
+    Simulate(simulate::SimulateArgs),
 }
 
 fn main() -> ExitCode {
@@ -51,6 +59,8 @@ fn main() -> ExitCode {
         Command::Build(args) => build::run(&args),
         Command::Inspect(args) => inspect::run(&args),
         Command::Reduce(args) => reduce::run(&args),
+        Command::Linearize(args) => linearize::run(&args),
+        Command::Simulate(args) => simulate::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -28,6 +28,7 @@ pub mod modal;
 pub mod model;
 pub mod reduction;
 pub mod report;
+pub mod sim;
 pub mod units;
 
 pub use error::{Error, Result};

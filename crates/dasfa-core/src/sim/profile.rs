@@ -121,6 +121,19 @@ pub enum HingeProfile {
         /// Rate, rad/s.
         rate: f64,
     },
+    /// A smooth turn by `angle` rad: `theta = theta0 + angle (1 - cos(pi s)) / 2`,
+    /// `s = (t - start) / duration` clamped to [0, 1] (rate and acceleration
+    /// continuous at the start; the drive torque follows the acceleration).
+    Slew {
+        /// Angle at the start, rad.
+        theta0: f64,
+        /// Turn, rad.
+        angle: f64,
+        /// Start time, s.
+        start: f64,
+        /// Duration, s.
+        duration: f64,
+    },
     /// Piecewise-linear angle table (rad); the rate is piecewise constant and
     /// the acceleration zero between knots.
     Table {
@@ -139,6 +152,23 @@ impl HingeProfile {
             HingeProfile::Table { times, angles } => {
                 let (a, r) = table_at(times, angles, t);
                 (a, r, 0.0)
+            }
+            HingeProfile::Slew {
+                theta0,
+                angle,
+                start,
+                duration,
+            } => {
+                let pi = std::f64::consts::PI;
+                if t <= *start {
+                    return (*theta0, 0.0, 0.0);
+                }
+                if t >= start + duration {
+                    return (theta0 + angle, 0.0, 0.0);
+                }
+                let x = pi * (t - start) / duration;
+                let w = pi / duration;
+                (theta0 + angle * (1.0 - x.cos()) / 2.0, angle * w * x.sin() / 2.0, angle * w * w * x.cos() / 2.0)
             }
         }
     }

@@ -1,0 +1,130 @@
+//! `dasfa simulate`: nonlinear time simulation with an MCAP log.
+
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+
+use clap::Args;
+use dasfa_core::assembly::Assembler;
+use dasfa_core::model::load_model;
+use dasfa_core::sim::{input_hash, load_scenario, Equations, McapSink, Method, Simulation};
+
+use crate::CliError;
+
+pub const LONG_ABOUT: &str = "\
+Simulate the nonlinear equations of motion of MODEL under the scenario SIM
+(duration, integrator, initial state, input profiles, driven-hinge profiles, a
+quaternion PD attitude controller) and log the run as MCAP: one JSON channel per
+signal group with its JSON schema (open it in Foxglove), metadata with the model
+name, a hash of the inputs, units and the dasfa version. The log is complete
+also when the run stops on an error; the error is its last /status message.
+Keys are described in docs/simulation.md.
+
+Example:
+    dasfa simulate examples/dasfa2/model.toml --scenario examples/dasfa2/slew.toml -o run.mcap";
+
+#[derive(Args)]
+pub struct SimulateArgs {
+    /// The model description (model.toml).
+    pub model: PathBuf,
+    /// The scenario file.
+    #[arg(long)]
+    pub scenario: PathBuf,
+    /// The MCAP log to write.
+    #[arg(short, long, default_value = "run.mcap")]
+    pub out: PathBuf,
+    /// Override the scenario's equations: full | paper.
+    #[arg(long)]
+    pub equations: Option<String>,
+    /// No progress bar or summary.
+    #[arg(short, long)]
+    pub quiet: bool,
+}
+
+pub fn run(args: &SimulateArgs) -> Result<(), CliError> {
+    let doc = load_model(&args.model)?;
+    let mut scen = load_scenario(&args.scenario)?;
+    match args.equations.as_deref() {
+        None => {}
+        Some("full") => scen.equations = Equations::Full,
+        Some("paper") => scen.equations = Equations::Paper,
+        Some(x) => return Err(CliError(dasfa_core::Error::invalid("command line", format!("--equations `{x}`: expected full or paper")))),
+    }
+    let asm = Assembler::new(&doc.spacecraft)?;
+    let mut sim = Simulation::new(&asm, &scen)?;
+    // hash of model.toml, the scenario and every modal file they name
+    let mut parts: Vec<Vec<u8>> = Vec::new();
+    for p in [&args.model, &args.scenario] {
+        parts.push(std::fs::read(p).map_err(|e| dasfa_core::Error::io(p, e))?);
+    }
+    let sc = &doc.spacecraft;
+    for o in sc.body.iter().map(|b| &b.data.origin).chain(sc.appendages.iter().map(|a| &a.data.origin)) {
+        parts.push(o.as_bytes().to_vec());
+    }
+    let mut md = BTreeMap::new();
+    md.insert("model".to_string(), sc.name.clone());
+    md.insert("model_file".to_string(), args.model.display().to_string());
+    md.insert("scenario".to_string(), scen.name.clone());
+    md.insert("scenario_file".to_string(), args.scenario.display().to_string());
+    md.insert("input_hash_fnv1a64".to_string(), input_hash(parts.iter().map(|p| p.as_slice())));
+    md.insert("dasfa_version".to_string(), dasfa_core::VERSION.to_string());
+    md.insert(
+        "units".to_string(),
+        "SI: t s, angles rad (fields ending _deg in degrees, _deg_s in deg/s), rates rad/s, lengths m, velocities m/s (B), positions m (N), torques N m, energy J, momentum kg m/s, angular momentum kg m^2/s".to_string(),
+    );
+    md.insert("equations".to_string(), format!("{:?}", scen.equations).to_lowercase());
+    md.insert(
+        "integrator".to_string(),
+        match scen.method {
+            Method::Rk4 { step } => format!("rk4 step={step}"),
+            Method::Dopri5 { rtol, atol, .. } => format!("dopri5 rtol={rtol} atol={atol}"),
+        },
+    );
+    md.insert("duration_s".to_string(), scen.duration.to_string());
+    md.insert("max_frequency_hz".to_string(), sim.max_frequency_hz.to_string());
+    let mut sink = McapSink::create(&args.out, md)?;
+    let bar = if args.quiet {
+        indicatif::ProgressBar::hidden()
+    } else {
+        let b = indicatif::ProgressBar::new(1000);
+        b.set_style(
+            indicatif::ProgressStyle::with_template("{bar:40} {percent:>3}% t = {msg} s  [{elapsed_precise} < {eta_precise}]")
+                .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+        );
+        b
+    };
+    let start = std::time::Instant::now();
+    let result = sim.run(&mut sink, &mut |t, d| {
+        bar.set_position((1000.0 * t / d) as u64);
+        bar.set_message(format!("{t:.2}"));
+    });
+    bar.finish_and_clear();
+    let mut extra = BTreeMap::new();
+    extra.insert("wall_time_s".to_string(), format!("{:.3}", start.elapsed().as_secs_f64()));
+    match result {
+        Ok(stats) => {
+            extra.insert("rhs_evaluations".to_string(), stats.rhs_evaluations.to_string());
+            extra.insert("steps".to_string(), stats.steps.to_string());
+            extra.insert("rejected_steps".to_string(), stats.rejected.to_string());
+            sink.finish(None, extra)?;
+            if !args.quiet {
+                println!(
+                    "{}: {} s simulated in {:.2} s wall ({} steps, {} rejected, {} RHS evaluations)",
+                    scen.name,
+                    scen.duration,
+                    start.elapsed().as_secs_f64(),
+                    stats.steps,
+                    stats.rejected,
+                    stats.rhs_evaluations
+                );
+                println!("wrote {}", args.out.display());
+            }
+            Ok(())
+        }
+        Err(e) => {
+            let msg = e.to_string();
+            sink.finish(Some(&msg), extra)?;
+            eprintln!("the log up to the error is in {}", args.out.display());
+            Err(CliError(e))
+        }
+    }
+}
