@@ -2,6 +2,7 @@
 
 mod assembly;
 mod hub_beam;
+mod linear;
 mod model_toml;
 mod nastran;
 mod reduction;
