@@ -6,8 +6,8 @@
 //! small errors) and the torque about `O`, B components,
 //! `tau = sat(-K_p e - K_d (omega - omega_T,B))`, each axis clipped to the
 //! torque limit. A slew turns the target from `q_0` about a fixed axis by
-//! `angle (1 - cos(pi s)) / 2`, `s = (t - start) / duration` in [0, 1], so the
-//! commanded rate and torque start and end smoothly.
+//! `angle (s - sin(2 pi s) / (2 pi))`, `s = (t - start) / duration` in [0, 1]
+//! (a cycloid: commanded rate and acceleration start and end at zero).
 
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 
@@ -45,14 +45,9 @@ impl PdController {
         match &self.slew {
             None => (self.target, Vector3::zeros()),
             Some(s) => {
-                let x = if s.duration > 0.0 { ((t - s.start) / s.duration).clamp(0.0, 1.0) } else if t >= s.start { 1.0 } else { 0.0 };
-                let pi = std::f64::consts::PI;
-                let a = s.angle * (1.0 - (pi * x).cos()) / 2.0;
-                let rate = if s.duration > 0.0 && (0.0..1.0).contains(&x) && t >= s.start {
-                    s.angle * pi / (2.0 * s.duration) * (pi * x).sin()
-                } else {
-                    0.0
-                };
+                let (x, r, _) = super::profile::cycloid(t, s.start, s.duration);
+                let a = s.angle * x;
+                let rate = s.angle * r;
                 let ax = nalgebra::Unit::new_normalize(s.axis);
                 (self.target * UnitQuaternion::from_axis_angle(&ax, a), ax.into_inner() * rate)
             }

@@ -111,6 +111,21 @@ pub fn table_at(times: &[f64], values: &[f64], t: f64) -> (f64, f64) {
     (v0 + s * (t - t0), s)
 }
 
+/// The cycloidal ramp from 0 to 1 over `[start, start + duration]`:
+/// value, rate (1/s) and acceleration (1/s^2) at `t`; all continuous.
+pub fn cycloid(t: f64, start: f64, duration: f64) -> (f64, f64, f64) {
+    if duration <= 0.0 {
+        return (if t >= start { 1.0 } else { 0.0 }, 0.0, 0.0);
+    }
+    let s = ((t - start) / duration).clamp(0.0, 1.0);
+    let tp = 2.0 * std::f64::consts::PI;
+    (
+        s - (tp * s).sin() / tp,
+        (1.0 - (tp * s).cos()) / duration,
+        tp * (tp * s).sin() / (duration * duration),
+    )
+}
+
 /// A driven hinge's prescribed motion.
 #[derive(Debug, Clone, PartialEq)]
 pub enum HingeProfile {
@@ -121,9 +136,9 @@ pub enum HingeProfile {
         /// Rate, rad/s.
         rate: f64,
     },
-    /// A smooth turn by `angle` rad: `theta = theta0 + angle (1 - cos(pi s)) / 2`,
-    /// `s = (t - start) / duration` clamped to [0, 1] (rate and acceleration
-    /// continuous at the start; the drive torque follows the acceleration).
+    /// A smooth turn by `angle` rad along a cycloid:
+    /// `theta = theta0 + angle (s - sin(2 pi s) / (2 pi))`, `s = (t - start) / duration`
+    /// clamped to [0, 1]: rate and acceleration are continuous and zero at both ends.
     Slew {
         /// Angle at the start, rad.
         theta0: f64,
@@ -159,16 +174,8 @@ impl HingeProfile {
                 start,
                 duration,
             } => {
-                let pi = std::f64::consts::PI;
-                if t <= *start {
-                    return (*theta0, 0.0, 0.0);
-                }
-                if t >= start + duration {
-                    return (theta0 + angle, 0.0, 0.0);
-                }
-                let x = pi * (t - start) / duration;
-                let w = pi / duration;
-                (theta0 + angle * (1.0 - x.cos()) / 2.0, angle * w * x.sin() / 2.0, angle * w * w * x.cos() / 2.0)
+                let (a, r, acc) = cycloid(t, *start, *duration);
+                (theta0 + angle * a, angle * r, angle * acc)
             }
         }
     }

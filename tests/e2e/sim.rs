@@ -1,0 +1,432 @@
+//! Nonlinear simulation (THEORY.md section 4): conservation in the "full"
+//! form, agreement with the linear model for small inputs, a driven hinge
+//! against the analytical two-body solution, MCAP logs read back in Python.
+#![allow(non_snake_case)]
+
+use std::collections::BTreeMap;
+
+use dasfa_core::assembly::Assembler;
+use dasfa_core::linear::{InputSpec, LinearOptions, OutputSpec, SecondOrderModel, Translation};
+use dasfa_core::modal::{GridId, ModalData, ModeShapes};
+use dasfa_core::model::{Appendage, Hinge, HingeKind, ModeSelection, Mount, Reference, RigidCore, Spacecraft};
+use dasfa_core::sim::{integrate, Equations, HingeProfile, McapSink, Method, OdeSystem, Profile, Sample, Scenario, Simulation, Sink};
+use dasfa_tests::spacecraft::composite_spacecraft;
+use nalgebra::{DMatrix, DVector, Matrix3, UnitQuaternion, Vector3};
+
+/// The composite test spacecraft with the first `k` modes of each component,
+/// their frequencies replaced by `freq(component, mode)` (Hz) when given.
+fn reduced(k: usize, freq: Option<&dyn Fn(usize, usize) -> f64>) -> Spacecraft {
+    let mut sc = composite_spacecraft(true).spacecraft;
+    let keep: Vec<usize> = (0..k).collect();
+    if let Some(b) = &mut sc.body {
+        b.data = b.data.select_modes(&keep);
+        if let Some(f) = freq {
+            b.data.frequencies_hz = (0..k).map(|m| f(0, m)).collect();
+        }
+        b.damping = vec![0.0; k];
+    }
+    for (i, a) in sc.appendages.iter_mut().enumerate() {
+        a.data = a.data.select_modes(&keep);
+        if let Some(f) = freq {
+            a.data.frequencies_hz = (0..k).map(|m| f(i + 1, m)).collect();
+        }
+        a.damping = vec![0.0; k];
+    }
+    sc
+}
+
+fn rel(a: &[f64; 3], b: &[f64; 3]) -> f64 {
+    let d = ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt();
+    d / (b[0] * b[0] + b[1] * b[1] + b[2] * b[2]).sqrt()
+}
+
+struct Drift {
+    h: f64,
+    p: f64,
+    e: f64,
+    hinge_turn: f64,
+}
+
+fn drift(samples: &[Sample]) -> Drift {
+    let s0 = &samples[0];
+    let e0 = s0.kinetic + s0.potential;
+    let mut d = Drift { h: 0.0, p: 0.0, e: 0.0, hinge_turn: 0.0 };
+    for s in samples {
+        d.h = d.h.max(rel(&s.angular_momentum_n, &s0.angular_momentum_n));
+        d.p = d.p.max(rel(&s.momentum_n, &s0.momentum_n));
+        d.e = d.e.max(((s.kinetic + s.potential) - e0).abs() / e0);
+        d.hinge_turn = d.hinge_turn.max((s.hinges[0].1 - s0.hinges[0].1).abs());
+    }
+    d
+}
+
+fn conservation_case(eq: Equations, duration: f64, rtol: f64) -> (Drift, u64) {
+    let f = |c: usize, m: usize| 0.05 + 0.04 * c as f64 + 0.07 * m as f64;
+    let mut sc = reduced(2, Some(&f));
+    sc.appendages[0].hinge.kind = HingeKind::Free;
+    let asm = Assembler::new(&sc).unwrap();
+    let mut s = Scenario::new(duration);
+    s.equations = eq;
+    s.method = Method::Dopri5 {
+        rtol,
+        atol: rtol * 1e-3,
+        initial_step: 0.0,
+        max_step: 0.0,
+    };
+    s.log_interval = duration / 50.0;
+    s.initial.rate = Vector3::new(0.02, -0.035, 0.05);
+    s.initial.velocity = Vector3::new(0.1, -0.05, 0.02);
+    s.initial.position = Vector3::new(3.0, 1.0, -2.0);
+    s.initial.attitude = UnitQuaternion::from_euler_angles(0.3, -0.2, 0.5);
+    s.initial.hinge_rates.insert("array_py".into(), 0.08);
+    s.initial.modes.insert("array_py".into(), vec![0.02, -0.01]);
+    s.initial.modes.insert("module".into(), vec![0.01]);
+    s.initial.mode_rates.insert("antenna".into(), vec![0.0, 0.01]);
+    let mut sim = Simulation::new(&asm, &s).unwrap();
+    let mut out: Vec<Sample> = Vec::new();
+    let st = sim.run(&mut out, &mut |_, _| {}).unwrap();
+    (drift(&out), st.rhs_evaluations)
+}
+
+/// Torque-free, undamped, "full" form, a free hinge turning: angular momentum
+/// about the inertial origin, linear momentum and energy are conserved to
+/// 1e-9 relative over 1000 s with the adaptive integrator. The "paper" form
+/// on the same case is reported beside it.
+#[test]
+fn full_form_conserves_momentum_and_energy() {
+    let (d, n_rhs) = conservation_case(Equations::Full, 1000.0, 1e-12);
+    let (p, _) = conservation_case(Equations::Paper, 1000.0, 1e-10);
+    eprintln!(
+        "full form, 1000 s, rtol 1e-12: |dH_N|/|H_N| = {:.2e}, |dP_N|/|P_N| = {:.2e}, |dE|/E = {:.2e}, hinge turned {:.2} rad, {} RHS evaluations",
+        d.h, d.p, d.e, d.hinge_turn, n_rhs
+    );
+    eprintln!("paper form, same case: |dH_N|/|H_N| = {:.2e}, |dP_N|/|P_N| = {:.2e}, |dE|/E = {:.2e}", p.h, p.p, p.e);
+    assert!(d.hinge_turn > 1.0, "the hinge must turn: {}", d.hinge_turn);
+    assert!(d.h < 1e-9 && d.p < 1e-9 && d.e < 1e-9, "drift H {:.2e} P {:.2e} E {:.2e}", d.h, d.p, d.e);
+    assert!(p.h > 1e3 * d.h.max(1e-15) || p.e > 1e3 * d.e.max(1e-15), "the paper form should drift visibly");
+}
+
+/// Linear ODE xdot = A x + B u(t) for the check below.
+struct LinSys<'a> {
+    A: &'a DMatrix<f64>,
+    B: &'a DMatrix<f64>,
+    u: &'a dyn Fn(f64) -> DVector<f64>,
+}
+
+impl OdeSystem for LinSys<'_> {
+    fn rhs(&mut self, t: f64, y: &[f64], dy: &mut [f64]) -> dasfa_core::Result<()> {
+        let x = DVector::from_column_slice(y);
+        let d = self.A * x + self.B * (self.u)(t);
+        dy.copy_from_slice(d.as_slice());
+        Ok(())
+    }
+}
+
+/// Small inputs: the nonlinear response equals the linear model's
+/// (attitude, a gyro on the module, a free hinge, modal coordinates).
+#[test]
+fn small_inputs_match_the_linear_model() {
+    let mut sc = reduced(3, None);
+    sc.appendages[1].hinge.kind = HingeKind::Free;
+    sc.appendages[1].hinge.stiffness = 40.0;
+    let asm = Assembler::new(&sc).unwrap();
+    let model = asm.assemble().unwrap();
+    let inputs = ["torque_x", "torque_z", "force_y@array_py:108", "hinge_torque:array_my"];
+    let outputs = ["attitude", "rate@module:22", "hinge_angle:array_my", "modes:array_py"];
+    let opts = LinearOptions {
+        inputs: inputs.iter().map(|s| InputSpec::parse(s).unwrap()).collect(),
+        outputs: outputs.iter().map(|s| OutputSpec::parse(s).unwrap()).collect(),
+        translation: Translation::Eliminate,
+    };
+    let so = SecondOrderModel::from_system(&sc, &model, &opts).unwrap();
+    let ss = so.to_state_space().unwrap();
+    let amp = [2e-3, -1e-3, 5e-4, 1e-3];
+    let prof = |k: usize| Profile::Pulse {
+        value: amp[k],
+        start: 0.5 * k as f64,
+        duration: 2.0,
+    };
+    let duration = 12.0;
+    let mut s = Scenario::new(duration);
+    s.method = Method::Dopri5 {
+        rtol: 1e-10,
+        atol: 1e-14,
+        initial_step: 0.0,
+        max_step: 0.05,
+    };
+    s.log_interval = 0.25;
+    for (k, c) in inputs.iter().enumerate() {
+        s.inputs.push(dasfa_core::sim::InputProfile {
+            channel: c.to_string(),
+            profile: prof(k),
+        });
+    }
+    s.outputs = vec!["rate@module:22".into()];
+    let mut sim = Simulation::new(&asm, &s).unwrap();
+    let mut out: Vec<Sample> = Vec::new();
+    sim.run(&mut out, &mut |_, _| {}).unwrap();
+    // linear response
+    let u = |t: f64| DVector::from_fn(4, |k, _| prof(k).value(t));
+    let mut lin = LinSys { A: &ss.A, B: &ss.B, u: &u };
+    let mut ys: Vec<DVector<f64>> = Vec::new();
+    let x0 = vec![0.0; ss.n_states()];
+    integrate(
+        &mut lin,
+        Method::Dopri5 {
+            rtol: 1e-10,
+            atol: 1e-14,
+            initial_step: 0.0,
+            max_step: 0.05,
+        },
+        &x0,
+        0.0,
+        duration,
+        0.25,
+        &mut |t, x| {
+            let x = DVector::from_column_slice(x);
+            ys.push(&ss.C * x + &ss.D * u(t));
+            Ok(true)
+        },
+    )
+    .unwrap();
+    assert_eq!(ys.len(), out.len());
+    let idx = |name: &str| ss.output_names.iter().position(|x| x == name).unwrap();
+    let mut worst: BTreeMap<&str, (f64, f64)> = BTreeMap::new();
+    for (s, y) in out.iter().zip(&ys) {
+        let q = UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(s.quaternion[0], s.quaternion[1], s.quaternion[2], s.quaternion[3]));
+        let phi = q.scaled_axis();
+        let hinge = s.hinges[1].1 - sc.appendages[1].hinge.angle;
+        let gyro = s.nodes[0].1;
+        let eta = &s.modes.iter().find(|m| m.0 == "array_py").unwrap().1;
+        let pairs: Vec<(&str, f64, f64)> = vec![
+            ("attitude", phi.x, y[idx("attitude_x")]),
+            ("attitude", phi.y, y[idx("attitude_y")]),
+            ("attitude", phi.z, y[idx("attitude_z")]),
+            ("gyro", gyro[0], y[idx("rate_x@module:22")]),
+            ("gyro", gyro[2], y[idx("rate_z@module:22")]),
+            ("hinge", hinge, y[idx("hinge_angle:array_my")]),
+            ("eta", eta[0], y[idx(&model.dof_names[model.layout.appendages[0].start])]),
+        ];
+        for (name, a, b) in pairs {
+            let w = worst.entry(name).or_insert((0.0, 0.0));
+            w.0 = w.0.max((a - b).abs());
+            w.1 = w.1.max(b.abs());
+        }
+    }
+    for (name, (err, scale)) in &worst {
+        eprintln!("small inputs, {name}: max |nonlinear - linear| = {err:.3e} (signal {scale:.3e})");
+        assert!(*scale > 0.0);
+        assert!(err / scale < 2e-3, "{name}: {err:e} of {scale:e}");
+    }
+}
+
+/// A rigid appendage turned by its drive on a rigid core, all on one axis
+/// through both centres of mass: the drive torque is
+/// `J_a J_c / (J_a + J_c) thetaddot`, the body turns back at
+/// `omega = -J_a thetadot / (J_a + J_c)`, and the angular momentum stays zero.
+#[test]
+fn driven_hinge_torque_balances_the_body() {
+    let data = ModalData {
+        name: "paddle".into(),
+        origin: "test".into(),
+        node_ids: vec![GridId(1), GridId(2), GridId(3)],
+        positions: vec![Vector3::zeros(), Vector3::new(1.0, 0.0, 0.0), Vector3::new(-1.0, 0.0, 0.0)],
+        masses: Some(vec![0.0, 5.0, 5.0]),
+        clamped: vec![GridId(1)],
+        shapes: Some(ModeShapes::zeros(0, 3)),
+        ..Default::default()
+    };
+    let Jc = 70.0;
+    let sc = Spacecraft {
+        name: "two-body".into(),
+        hinge_rotation: true,
+        reference: Reference::Point(Vector3::zeros()),
+        core: RigidCore {
+            mass: 100.0,
+            center_of_mass: Vector3::zeros(),
+            inertia: Matrix3::from_diagonal(&Vector3::new(50.0, 60.0, Jc)),
+        },
+        body: None,
+        appendages: vec![Appendage {
+            name: "paddle".into(),
+            data,
+            clamp: GridId(1),
+            mount: Mount::Core(Vector3::zeros()),
+            R_BA0: Matrix3::identity(),
+            hinge: Hinge {
+                axis: Vector3::z(),
+                kind: HingeKind::Driven,
+                angle: 0.0,
+                stiffness: 0.0,
+                damping: 0.0,
+                rate: 0.0,
+            },
+            damping: vec![],
+            selection: ModeSelection::default(),
+        }],
+    };
+    let Ja = 10.0;
+    let asm = Assembler::new(&sc).unwrap();
+    let mut s = Scenario::new(12.0);
+    s.log_interval = 0.25;
+    s.method = Method::Rk4 { step: 0.01 };
+    let turn = 90f64.to_radians();
+    let prof = HingeProfile::Slew {
+        theta0: 0.0,
+        angle: turn,
+        start: 1.0,
+        duration: 10.0,
+    };
+    s.hinges.insert("paddle".into(), prof.clone());
+    let mut sim = Simulation::new(&asm, &s).unwrap();
+    let mut out: Vec<Sample> = Vec::new();
+    sim.run(&mut out, &mut |_, _| {}).unwrap();
+    let mut worst = (0.0f64, 0.0f64);
+    for smp in &out {
+        let (_, rate, acc) = prof.at(smp.t);
+        let tau = Ja * Jc / (Ja + Jc) * acc;
+        let w = -Ja * rate / (Ja + Jc);
+        worst.0 = worst.0.max((smp.hinges[0].3 - tau).abs());
+        worst.1 = worst.1.max((smp.omega[2] - w).abs());
+        let h = smp.angular_momentum_n;
+        assert!(h[0].abs() + h[1].abs() + h[2].abs() < 1e-10, "H_N = {h:?}");
+    }
+    let tau_max = Ja * Jc / (Ja + Jc) * turn * 2.0 * std::f64::consts::PI / 100.0;
+    eprintln!("driven hinge: max drive torque error {:.2e} N m (peak {tau_max:.3e}), max rate error {:.2e} rad/s", worst.0, worst.1);
+    assert!(worst.0 < 1e-9 * tau_max.max(1.0), "drive torque error {:e}", worst.0);
+    // RK4 with h = 0.01 s on a 10 s cycloid: quadrature error ~1e-12
+    assert!(worst.1 < 1e-9, "body rate error {:e}", worst.1);
+}
+
+/// RK4 with a step too long for the fastest mode is refused with a message
+/// naming the mode and the Nyquist limit.
+#[test]
+fn rk4_refuses_a_mode_above_nyquist() {
+    let sc = reduced(3, None);
+    let asm = Assembler::new(&sc).unwrap();
+    let mut s = Scenario::new(1.0);
+    s.method = Method::Rk4 { step: 0.5 };
+    let e = Simulation::new(&asm, &s).unwrap_err().to_string();
+    assert!(e.contains("Nyquist") && e.contains("Hz"), "{e}");
+}
+
+/// A sink that fails after `n` samples (to check that the log of a failed run is complete).
+struct FailAfter<'a> {
+    inner: &'a mut McapSink,
+    n: usize,
+}
+
+impl Sink for FailAfter<'_> {
+    fn sample(&mut self, s: &Sample) -> dasfa_core::Result<()> {
+        if self.n == 0 {
+            return Err(dasfa_core::Error::numerical("test", "stopped on purpose"));
+        }
+        self.n -= 1;
+        self.inner.sample(s)
+    }
+}
+
+/// The MCAP log read back with the `mcap` Python package: channels, JSON
+/// schemas, message counts, monotone time, metadata; also for a run that
+/// stopped on an error.
+#[test]
+fn mcap_log_reads_back_in_python() {
+    let ok = std::process::Command::new("python3")
+        .args(["-c", "import mcap.reader, jsonschema"])
+        .status()
+        .map(|s| s.success())
+        .unwrap_or(false);
+    let ok_basic = std::process::Command::new("python3")
+        .args(["-c", "import mcap.reader"])
+        .status()
+        .map(|s| s.success())
+        .unwrap_or(false);
+    if !ok_basic {
+        eprintln!("SKIPPED mcap_log_reads_back_in_python: the `mcap` Python package is not importable (pip install mcap)");
+        return;
+    }
+    let mut sc = reduced(2, None);
+    sc.appendages[0].hinge.kind = HingeKind::Driven;
+    sc.appendages[0].hinge.rate = 0.01;
+    let asm = Assembler::new(&sc).unwrap();
+    let mut s = Scenario::new(2.0);
+    s.log_interval = 0.1;
+    s.inputs.push(dasfa_core::sim::InputProfile {
+        channel: "torque_z".into(),
+        profile: Profile::Sine {
+            amplitude: 0.1,
+            frequency_hz: 0.5,
+            phase: 0.0,
+            offset: 0.0,
+            start: 0.0,
+        },
+    });
+    s.outputs = vec!["vel@array_py:108".into(), "acc@array_py:108".into()];
+    let dir = tempfile::tempdir().unwrap();
+    let run = |path: &std::path::Path, fail: Option<usize>| {
+        let mut sim = Simulation::new(&asm, &s).unwrap();
+        let mut md = BTreeMap::new();
+        md.insert("model".to_string(), sc.name.clone());
+        md.insert("dasfa_version".to_string(), dasfa_core::VERSION.to_string());
+        let mut sink = McapSink::create(path, md).unwrap();
+        let r = match fail {
+            None => sim.run(&mut sink, &mut |_, _| {}).map(|_| ()),
+            Some(n) => sim.run(&mut FailAfter { inner: &mut sink, n }, &mut |_, _| {}).map(|_| ()),
+        };
+        let msg = r.err().map(|e| e.to_string());
+        sink.finish(msg.as_deref(), BTreeMap::new()).unwrap();
+    };
+    let good = dir.path().join("good.mcap");
+    let bad = dir.path().join("bad.mcap");
+    run(&good, None);
+    run(&bad, Some(7));
+    let script = r#"
+import json, sys
+from mcap.reader import make_reader
+def read(path):
+    with open(path, "rb") as f:
+        r = make_reader(f)
+        summ = r.get_summary()
+        topics = {c.topic: c for c in summ.channels.values()}
+        schemas = {s.id: s for s in summ.schemas.values()}
+        counts, last, msgs = {}, {}, {}
+        for schema, channel, message in r.iter_messages():
+            t = channel.topic
+            counts[t] = counts.get(t, 0) + 1
+            assert message.log_time >= last.get(t, -1), (t, "time not monotone")
+            last[t] = message.log_time
+            d = json.loads(message.data)
+            assert abs(d["t"] * 1e9 - message.log_time) < 2, (t, d["t"])
+            sch = json.loads(schemas[channel.schema_id].data)
+            assert schemas[channel.schema_id].encoding == "jsonschema"
+            assert channel.message_encoding == "json"
+            for k in sch["required"]:
+                assert k in d, (t, k)
+            msgs.setdefault(t, []).append(d)
+        md = {m.name: m.metadata for m in r.iter_metadata()}
+        return topics, counts, msgs, md
+expected = ["/attitude", "/rates", "/hinges", "/modes", "/inputs", "/nodes", "/energy", "/status"]
+topics, counts, msgs, md = read(sys.argv[1])
+assert sorted(topics) == sorted(expected), sorted(topics)
+for t in expected[:-1]:
+    assert counts[t] == 21, (t, counts[t])
+assert counts["/status"] == 1 and msgs["/status"][0]["level"] == "ok"
+assert md["dasfa"]["model"] == "composite", md
+assert md["result"]["status"] == "ok"
+h = msgs["/hinges"][-1]["array_py"]
+assert h["kind"] == "driven" and abs(h["rate_deg_s"] - 0.5729577951308232) < 1e-9, h
+assert len(msgs["/nodes"][0]["vel@array_py:108"]) == 3
+topics, counts, msgs, md = read(sys.argv[2])
+assert counts["/attitude"] == 7, counts
+st = msgs["/status"][0]
+assert st["level"] == "error" and "stopped on purpose" in st["message"], st
+assert md["result"]["status"] == "error"
+print("ok")
+"#;
+    let _ = ok;
+    let out = std::process::Command::new("python3")
+        .args(["-c", script, good.to_str().unwrap(), bad.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "python: {}\n{}", String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
+}
