@@ -453,21 +453,45 @@ impl Dynamics {
                 b[j] = 0.0;
             }
         }
-        // (I + Sigma G_u) z = Sigma W^T b
-        let mut Gu = self.G.clone();
-        for &(j, _) in driven {
-            Gu[(j, j)] -= 1.0;
-        }
         let mut wtb = DVector::zeros(r);
         self.apply_Wt(&b, &mut wtb);
-        let rhs = &Sigma * wtb;
-        let mut S = &Sigma * &Gu;
-        for i in 0..r {
-            S[(i, i)] += 1.0;
+        let mut x;
+        if self.apps.iter().all(|a| a.beta.is_none()) {
+            // Sigma_gg = 0: the modal block of M is the identity; Schur
+            // complement on rho: (Q_rr - S_rg G_gg S_gr) x_r = b_r - S_rg W_e^T b_e,
+            // x_e = b_e - W_e S_gr x_r.
+            let rg = r - m;
+            let Srg = Sigma.view((0, m), (m, rg));
+            let Ggg = self.G.view((m, m), (rg, rg));
+            let mut S: DMatrix<f64> = Q.view((0, 0), (m, m)) - Srg * (Ggg * Srg.transpose());
+            let mut rhs: DVector<f64> = wtb.rows(0, m) - Srg * wtb.rows(m, rg);
+            for &(j, _) in driven {
+                S.row_mut(j).fill(0.0);
+                S.column_mut(j).fill(0.0);
+                S[(j, j)] = 1.0;
+                rhs[j] = 0.0;
+            }
+            let xr = solve_small(S, rhs).ok_or_else(|| Error::numerical("equations of motion", "the mass matrix became singular"))?;
+            let mut z = DVector::zeros(r);
+            z.rows_mut(m, rg).copy_from(&(Srg.transpose() * &xr));
+            x = b;
+            x.rows_mut(0, m).copy_from(&xr);
+            self.apply_W(&(-z), &mut x);
+        } else {
+            // general: (I + Sigma G_u) z = Sigma W^T b, x = b - W z
+            let mut Gu = self.G.clone();
+            for &(j, _) in driven {
+                Gu[(j, j)] -= 1.0;
+            }
+            let rhs = &Sigma * wtb;
+            let mut S = &Sigma * &Gu;
+            for i in 0..r {
+                S[(i, i)] += 1.0;
+            }
+            let z = solve_small(S, rhs).ok_or_else(|| Error::numerical("equations of motion", "the mass matrix became singular"))?;
+            x = b;
+            self.apply_W(&(-z), &mut x);
         }
-        let z = solve_small(S, rhs).ok_or_else(|| Error::numerical("equations of motion", "the mass matrix became singular"))?;
-        let mut x = b;
-        self.apply_W(&(-z), &mut x);
         for &(j, acc) in driven {
             x[j] = acc;
         }

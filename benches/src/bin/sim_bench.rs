@@ -1,0 +1,146 @@
+//! Simulation throughput at a given number of modes, for benches/sim/compare.py:
+//! right-hand-side evaluations per second and Dormand-Prince steps per second
+//! on a rigid core with two beam arrays on the core (one on a free hinge),
+//! and the model data the Python side needs to run the same equations.
+//!
+//! Usage: sim_bench MODES DUMP.json [DURATION_S] [RTOL]
+#![allow(non_snake_case)]
+
+use std::time::Instant;
+
+use dasfa_core::assembly::Assembler;
+use dasfa_core::model::{Appendage, Hinge, HingeKind, ModeSelection, Mount, Reference, Spacecraft};
+use dasfa_core::modal::GridId;
+use dasfa_core::sim::{integrate, Method, OdeSystem, Rhs, Scenario, Simulation};
+use dasfa_tests::spacecraft::{array_fe, core};
+use nalgebra::{Matrix3, Vector3};
+use serde_json::json;
+
+fn spacecraft(n_modes: usize) -> Spacecraft {
+    let half = [n_modes / 2, n_modes - n_modes / 2];
+    let mut apps = Vec::new();
+    for (i, &k) in half.iter().enumerate() {
+        let n_el = k.div_ceil(6).max(1);
+        let mut data = array_fe(3.0 - 0.5 * i as f64, n_el, 2.0).clamped_modes(&format!("array{i}"), &[0]);
+        data = data.select_modes(&(0..k).collect::<Vec<_>>());
+        // low frequencies (0.1 .. ~5 Hz) so both sides integrate the same span cheaply
+        data.frequencies_hz = (0..k).map(|m| 0.1 + 0.01 * m as f64 + 0.03 * i as f64).collect();
+        apps.push(Appendage {
+            name: format!("array{i}"),
+            data,
+            clamp: GridId(100),
+            mount: Mount::Core(Vector3::new(0.0, if i == 0 { 0.8 } else { -0.8 }, 0.3)),
+            R_BA0: if i == 0 {
+                Matrix3::new(0.0, -1.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0)
+            } else {
+                Matrix3::new(0.0, 1.0, 0.0, -1.0, 0.0, 0.0, 0.0, 0.0, 1.0)
+            },
+            hinge: Hinge {
+                axis: Vector3::x(),
+                kind: if i == 0 { HingeKind::Free } else { HingeKind::Fixed },
+                angle: 0.3,
+                stiffness: 0.0,
+                damping: 0.0,
+                rate: 0.0,
+            },
+            damping: vec![0.002; k],
+            selection: ModeSelection::default(),
+        });
+    }
+    Spacecraft {
+        name: format!("bench{n_modes}"),
+        hinge_rotation: true,
+        reference: Reference::Point(Vector3::zeros()),
+        core: core(),
+        body: None,
+        appendages: apps,
+    }
+}
+
+fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    if args.len() < 3 {
+        eprintln!("usage: sim_bench MODES DUMP.json [DURATION_S] [RTOL]");
+        std::process::exit(2);
+    }
+    let n_modes: usize = args[1].parse().expect("MODES");
+    let duration: f64 = args.get(3).map(|s| s.parse().expect("DURATION")).unwrap_or(20.0);
+    let rtol: f64 = args.get(4).map(|s| s.parse().expect("RTOL")).unwrap_or(1e-8);
+    let sc = spacecraft(n_modes);
+    let asm = Assembler::new(&sc).expect("assembler");
+    let mut scen = Scenario::new(duration);
+    scen.method = Method::Dopri5 {
+        rtol,
+        atol: rtol * 1e-2,
+        initial_step: 0.0,
+        max_step: 0.0,
+    };
+    scen.log_interval = duration;
+    scen.initial.rate = Vector3::new(0.01, -0.02, 0.03);
+    scen.initial.hinge_rates.insert("array0".into(), 0.05);
+    scen.initial.modes.insert("array0".into(), vec![0.01; 3.min(n_modes / 2)]);
+    scen.initial.modes.insert("array1".into(), vec![-0.01; 2.min(n_modes - n_modes / 2)]);
+    let sim = Simulation::new(&asm, &scen).expect("simulation");
+    let y0 = sim.initial_state().to_vec();
+    let mut rhs = Rhs { sim: &sim };
+    // RHS evaluations per second
+    let mut dy = vec![0.0; y0.len()];
+    let mut count = 0u64;
+    let t0 = Instant::now();
+    while t0.elapsed().as_secs_f64() < 1.0 {
+        for _ in 0..100 {
+            rhs.rhs(0.1, &y0, &mut dy).expect("rhs");
+        }
+        count += 100;
+    }
+    let rhs_per_s = count as f64 / t0.elapsed().as_secs_f64();
+    let dy0 = {
+        let mut d = vec![0.0; y0.len()];
+        rhs.rhs(0.1, &y0, &mut d).expect("rhs");
+        d
+    };
+    // a whole integration
+    let mut last = Vec::new();
+    let t1 = Instant::now();
+    let st = integrate(&mut rhs, scen.method, &y0, 0.0, duration, duration, &mut |_t, y| {
+        last = y.to_vec();
+        Ok(true)
+    })
+    .expect("integrate");
+    let wall = t1.elapsed().as_secs_f64();
+    let model = &sim.dynamics.model;
+    let apps: Vec<_> = asm
+        .appendages
+        .iter()
+        .zip(&sc.appendages)
+        .zip(&model.placements)
+        .map(|((inv, a), p)| {
+            json!({
+                "m": inv.m, "s": inv.s.as_slice(), "J": dasfa_core::report::mat(&nalgebra::DMatrix::from_column_slice(3, 3, inv.J.as_slice())),
+                "L": (0..3).map(|r| inv.L.row(r).iter().cloned().collect::<Vec<_>>()).collect::<Vec<_>>(),
+                "H": (0..3).map(|r| inv.H.row(r).iter().cloned().collect::<Vec<_>>()).collect::<Vec<_>>(),
+                "R_BA0": (0..3).map(|r| (0..3).map(|c| a.R_BA0[(r, c)]).collect::<Vec<_>>()).collect::<Vec<_>>(),
+                "h": a.hinge.axis.as_slice(), "r": p.r.as_slice(), "free": a.hinge.kind == HingeKind::Free,
+                "angle0": a.hinge.angle, "zeta": a.damping, "omega": inv.omega,
+            })
+        })
+        .collect();
+    let c = &sc.core;
+    let dump = json!({
+        "n_modes": n_modes,
+        "core": {"m": c.mass, "c": (c.center_of_mass - model.reference_point).as_slice(),
+                 "I": (0..3).map(|r| (0..3).map(|k| c.inertia[(r, k)]).collect::<Vec<_>>()).collect::<Vec<_>>()},
+        "appendages": apps,
+        "n": model.layout.n,
+        "y0": y0, "dy0": dy0, "duration": duration, "rtol": rtol, "atol": rtol * 1e-2,
+        "y_end": last,
+        "rust": {"rhs_per_s": rhs_per_s, "steps": st.steps, "rhs_evaluations": st.rhs_evaluations,
+                 "wall_s": wall, "steps_per_s": st.steps as f64 / wall, "small_system": sim.dynamics.small_size()},
+    });
+    std::fs::write(&args[2], serde_json::to_string(&dump).expect("json")).expect("write dump");
+    println!(
+        "{n_modes} modes: {rhs_per_s:.3e} RHS/s, {} steps in {wall:.3} s ({:.3e} steps/s)",
+        st.steps,
+        st.steps as f64 / wall
+    );
+}
