@@ -4,7 +4,10 @@
 #![allow(non_snake_case)]
 
 use dasfa_core::assembly::Assembler;
-use dasfa_core::linear::{frequency_response, write_mat, InputSpec, LinearOptions, MatValue, NodeRef, OutputSpec, SecondOrderModel, Translation};
+use dasfa_core::linear::{
+    frequency_response, write_mat, InputSpec, LinearOptions, MatValue, NodeRef, OutputSpec,
+    SecondOrderModel, Translation,
+};
 use dasfa_core::model::{HingeKind, Reference};
 use dasfa_core::sim::{Dynamics, Equations};
 use dasfa_tests::spacecraft::composite_spacecraft;
@@ -12,8 +15,14 @@ use nalgebra::{DMatrix, Matrix3};
 
 fn opts(inputs: &[&str], outputs: &[&str], t: Translation) -> LinearOptions {
     LinearOptions {
-        inputs: inputs.iter().map(|s| InputSpec::parse(s).unwrap()).collect(),
-        outputs: outputs.iter().map(|s| OutputSpec::parse(s).unwrap()).collect(),
+        inputs: inputs
+            .iter()
+            .map(|s| InputSpec::parse(s).unwrap())
+            .collect(),
+        outputs: outputs
+            .iter()
+            .map(|s| OutputSpec::parse(s).unwrap())
+            .collect(),
         translation: t,
     }
 }
@@ -27,16 +36,31 @@ fn eliminated_translation_keeps_the_free_free_frequencies() {
     let sc = &fs.spacecraft;
     let asm = Assembler::new(sc).unwrap();
     let model = asm.assemble().unwrap();
-    let so = SecondOrderModel::from_system(sc, &model, &opts(&["torque"], &["attitude"], Translation::Eliminate)).unwrap();
+    let so = SecondOrderModel::from_system(
+        sc,
+        &model,
+        &opts(&["torque"], &["attitude"], Translation::Eliminate),
+    )
+    .unwrap();
     let f = so.frequencies_hz().unwrap();
-    let reference: Vec<f64> = fs.reference_hz.iter().copied().filter(|x| *x > 1e-3).collect();
+    let reference: Vec<f64> = fs
+        .reference_hz
+        .iter()
+        .copied()
+        .filter(|x| *x > 1e-3)
+        .collect();
     let flex: Vec<f64> = f.iter().copied().filter(|x| *x > 1e-3).collect();
     assert_eq!(f.len() - flex.len(), 3, "three rigid rotations");
     for (a, b) in flex.iter().zip(&reference).take(20) {
         assert!((a - b).abs() <= 1e-6 * b, "{a} vs FE {b}");
     }
     // keeping translation adds three rigid coordinates and changes nothing else
-    let sk = SecondOrderModel::from_system(sc, &model, &opts(&["torque"], &["attitude"], Translation::Keep)).unwrap();
+    let sk = SecondOrderModel::from_system(
+        sc,
+        &model,
+        &opts(&["torque"], &["attitude"], Translation::Keep),
+    )
+    .unwrap();
     let fk = sk.frequencies_hz().unwrap();
     assert_eq!(fk.iter().filter(|x| **x < 1e-3).count(), 6);
     for (a, b) in fk.iter().filter(|x| **x > 1e-3).zip(&flex) {
@@ -92,12 +116,16 @@ fn node_jacobians_rebuild_the_mass_matrix() {
             for k in 0..3 {
                 W[(k, k)] = masses[j];
             }
-            W.view_mut((3, 3), (3, 3)).copy_from(&(R * rot[j] * R.transpose()));
+            W.view_mut((3, 3), (3, 3))
+                .copy_from(&(R * rot[j] * R.transpose()));
             M += J.transpose() * &W * &J;
         }
     }
     let err = (&M - &model.mass_matrix).amax() / model.mass_matrix.amax();
-    assert!(err < 1e-12, "node-sum M differs from assembled M by {err:e}");
+    assert!(
+        err < 1e-12,
+        "node-sum M differs from assembled M by {err:e}"
+    );
 }
 
 /// The simulation's bordered-identity mass matrix `I + W Sigma W^T` equals
@@ -130,11 +158,17 @@ fn rigid_low_frequency_gain_is_inverse_inertia() {
     let sc = &fs.spacecraft;
     let asm = Assembler::new(sc).unwrap();
     let model = asm.assemble().unwrap();
-    let so = SecondOrderModel::from_system(sc, &model, &opts(&["torque"], &["attitude"], Translation::Eliminate)).unwrap();
+    let so = SecondOrderModel::from_system(
+        sc,
+        &model,
+        &opts(&["torque"], &["attitude"], Translation::Eliminate),
+    )
+    .unwrap();
     // static inertia about the CoM: the omega-omega block of the translation-free rigid M
     let Ms = &model.mass_matrix;
     let m = model.total_mass;
-    let Ivv = Ms.view((3, 3), (3, 3)).into_owned() - Ms.view((3, 0), (3, 3)) * Ms.view((0, 3), (3, 3)) / m;
+    let Ivv = Ms.view((3, 3), (3, 3)).into_owned()
+        - Ms.view((3, 0), (3, 3)) * Ms.view((0, 3), (3, 3)) / m;
     let Iinv = Ivv.try_inverse().unwrap();
     let f = 1e-5; // far below the first mode
     let pairs: Vec<(usize, usize)> = (0..3).flat_map(|i| (0..3).map(move |o| (i, o))).collect();
@@ -144,7 +178,10 @@ fn rigid_low_frequency_gain_is_inverse_inertia() {
         let g = fr.gain[k][0];
         let expect = -Iinv[(o, i)] / (w * w);
         // the flexible modes add their static compliance, 1e-9 relative here
-        assert!((g.re - expect).abs() <= 1e-6 * Iinv.amax() / (w * w), "({i},{o}) {g} vs {expect}");
+        assert!(
+            (g.re - expect).abs() <= 1e-6 * Iinv.amax() / (w * w),
+            "({i},{o}) {g} vs {expect}"
+        );
     }
 }
 
@@ -179,7 +216,14 @@ fn mat_export_reads_back_in_scipy() {
         &model,
         &opts(
             &["torque", "hinge_torque:array_my", "force_z@array_py:108"],
-            &["attitude", "rate_z", "hinge_angle", "acc@array_py:108", "rate@module:22", "modes:antenna"],
+            &[
+                "attitude",
+                "rate_z",
+                "hinge_angle",
+                "acc@array_py:108",
+                "rate@module:22",
+                "modes:antenna",
+            ],
             Translation::Eliminate,
         ),
     )
@@ -197,12 +241,17 @@ fn mat_export_reads_back_in_scipy() {
             ("D", MatValue::Matrix(ss.D.clone())),
             ("input_names", MatValue::Strings(ss.input_names.clone())),
             ("output_names", MatValue::Strings(ss.output_names.clone())),
-            ("frequencies", MatValue::Matrix(DMatrix::from_column_slice(freqs.len(), 1, &freqs))),
+            (
+                "frequencies",
+                MatValue::Matrix(DMatrix::from_column_slice(freqs.len(), 1, &freqs)),
+            ),
         ],
     )
     .unwrap();
     let grid = [0.03, 0.7, 2.1, 9.0];
-    let pairs: Vec<(usize, usize)> = (0..ss.n_inputs()).flat_map(|i| (0..ss.n_outputs()).map(move |o| (i, o))).collect();
+    let pairs: Vec<(usize, usize)> = (0..ss.n_inputs())
+        .flat_map(|i| (0..ss.n_outputs()).map(move |o| (i, o)))
+        .collect();
     let fr = frequency_response(&so, &pairs, &grid).unwrap();
     let reference = serde_json::json!({
         "A": dasfa_core::report::mat(&ss.A), "B": dasfa_core::report::mat(&ss.B),
@@ -244,7 +293,12 @@ print("ok", worst)
         .args(["-c", script, mat.to_str().unwrap(), rj.to_str().unwrap()])
         .output()
         .unwrap();
-    assert!(out.status.success(), "python: {}\n{}", String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "python: {}\n{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
 }
 
 /// A gyro on the flexible module sees `omega + Psi etadot`: the rate output at

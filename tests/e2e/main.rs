@@ -3,7 +3,7 @@
 mod assembly;
 mod hub_beam;
 mod linear;
-mod sim;
 mod model_toml;
 mod nastran;
 mod reduction;
+mod sim;

@@ -8,8 +8,13 @@ use std::collections::BTreeMap;
 use dasfa_core::assembly::Assembler;
 use dasfa_core::linear::{InputSpec, LinearOptions, OutputSpec, SecondOrderModel, Translation};
 use dasfa_core::modal::{GridId, ModalData, ModeShapes};
-use dasfa_core::model::{Appendage, Hinge, HingeKind, ModeSelection, Mount, Reference, RigidCore, Spacecraft};
-use dasfa_core::sim::{integrate, Equations, HingeProfile, McapSink, Method, OdeSystem, Profile, Sample, Scenario, Simulation, Sink};
+use dasfa_core::model::{
+    Appendage, Hinge, HingeKind, ModeSelection, Mount, Reference, RigidCore, Spacecraft,
+};
+use dasfa_core::sim::{
+    integrate, Equations, HingeProfile, McapSink, Method, OdeSystem, Profile, Sample, Scenario,
+    Simulation, Sink,
+};
 use dasfa_tests::spacecraft::composite_spacecraft;
 use nalgebra::{DMatrix, DVector, Matrix3, UnitQuaternion, Vector3};
 
@@ -50,7 +55,12 @@ struct Drift {
 fn drift(samples: &[Sample]) -> Drift {
     let s0 = &samples[0];
     let e0 = s0.kinetic + s0.potential;
-    let mut d = Drift { h: 0.0, p: 0.0, e: 0.0, hinge_turn: 0.0 };
+    let mut d = Drift {
+        h: 0.0,
+        p: 0.0,
+        e: 0.0,
+        hinge_turn: 0.0,
+    };
     for s in samples {
         d.h = d.h.max(rel(&s.angular_momentum_n, &s0.angular_momentum_n));
         d.p = d.p.max(rel(&s.momentum_n, &s0.momentum_n));
@@ -81,7 +91,9 @@ fn conservation_case(eq: Equations, duration: f64, rtol: f64) -> (Drift, u64) {
     s.initial.hinge_rates.insert("array_py".into(), 0.08);
     s.initial.modes.insert("array_py".into(), vec![0.02, -0.01]);
     s.initial.modes.insert("module".into(), vec![0.01]);
-    s.initial.mode_rates.insert("antenna".into(), vec![0.0, 0.01]);
+    s.initial
+        .mode_rates
+        .insert("antenna".into(), vec![0.0, 0.01]);
     let mut sim = Simulation::new(&asm, &s).unwrap();
     let mut out: Vec<Sample> = Vec::new();
     let st = sim.run(&mut out, &mut |_, _| {}).unwrap();
@@ -100,10 +112,22 @@ fn full_form_conserves_momentum_and_energy() {
         "full form, 1000 s, rtol 1e-12: |dH_N|/|H_N| = {:.2e}, |dP_N|/|P_N| = {:.2e}, |dE|/E = {:.2e}, hinge turned {:.2} rad, {} RHS evaluations",
         d.h, d.p, d.e, d.hinge_turn, n_rhs
     );
-    eprintln!("paper form, same case: |dH_N|/|H_N| = {:.2e}, |dP_N|/|P_N| = {:.2e}, |dE|/E = {:.2e}", p.h, p.p, p.e);
+    eprintln!(
+        "paper form, same case: |dH_N|/|H_N| = {:.2e}, |dP_N|/|P_N| = {:.2e}, |dE|/E = {:.2e}",
+        p.h, p.p, p.e
+    );
     assert!(d.hinge_turn > 1.0, "the hinge must turn: {}", d.hinge_turn);
-    assert!(d.h < 1e-9 && d.p < 1e-9 && d.e < 1e-9, "drift H {:.2e} P {:.2e} E {:.2e}", d.h, d.p, d.e);
-    assert!(p.h > 1e3 * d.h.max(1e-15) || p.e > 1e3 * d.e.max(1e-15), "the paper form should drift visibly");
+    assert!(
+        d.h < 1e-9 && d.p < 1e-9 && d.e < 1e-9,
+        "drift H {:.2e} P {:.2e} E {:.2e}",
+        d.h,
+        d.p,
+        d.e
+    );
+    assert!(
+        p.h > 1e3 * d.h.max(1e-15) || p.e > 1e3 * d.e.max(1e-15),
+        "the paper form should drift visibly"
+    );
 }
 
 /// Linear ODE xdot = A x + B u(t) for the check below.
@@ -131,11 +155,27 @@ fn small_inputs_match_the_linear_model() {
     sc.appendages[1].hinge.stiffness = 40.0;
     let asm = Assembler::new(&sc).unwrap();
     let model = asm.assemble().unwrap();
-    let inputs = ["torque_x", "torque_z", "force_y@array_py:108", "hinge_torque:array_my"];
-    let outputs = ["attitude", "rate@module:22", "hinge_angle:array_my", "modes:array_py"];
+    let inputs = [
+        "torque_x",
+        "torque_z",
+        "force_y@array_py:108",
+        "hinge_torque:array_my",
+    ];
+    let outputs = [
+        "attitude",
+        "rate@module:22",
+        "hinge_angle:array_my",
+        "modes:array_py",
+    ];
     let opts = LinearOptions {
-        inputs: inputs.iter().map(|s| InputSpec::parse(s).unwrap()).collect(),
-        outputs: outputs.iter().map(|s| OutputSpec::parse(s).unwrap()).collect(),
+        inputs: inputs
+            .iter()
+            .map(|s| InputSpec::parse(s).unwrap())
+            .collect(),
+        outputs: outputs
+            .iter()
+            .map(|s| OutputSpec::parse(s).unwrap())
+            .collect(),
         translation: Translation::Eliminate,
     };
     let so = SecondOrderModel::from_system(&sc, &model, &opts).unwrap();
@@ -167,7 +207,11 @@ fn small_inputs_match_the_linear_model() {
     sim.run(&mut out, &mut |_, _| {}).unwrap();
     // linear response
     let u = |t: f64| DVector::from_fn(4, |k, _| prof(k).value(t));
-    let mut lin = LinSys { A: &ss.A, B: &ss.B, u: &u };
+    let mut lin = LinSys {
+        A: &ss.A,
+        B: &ss.B,
+        u: &u,
+    };
     let mut ys: Vec<DVector<f64>> = Vec::new();
     let x0 = vec![0.0; ss.n_states()];
     integrate(
@@ -193,7 +237,12 @@ fn small_inputs_match_the_linear_model() {
     let idx = |name: &str| ss.output_names.iter().position(|x| x == name).unwrap();
     let mut worst: BTreeMap<&str, (f64, f64)> = BTreeMap::new();
     for (s, y) in out.iter().zip(&ys) {
-        let q = UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(s.quaternion[0], s.quaternion[1], s.quaternion[2], s.quaternion[3]));
+        let q = UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
+            s.quaternion[0],
+            s.quaternion[1],
+            s.quaternion[2],
+            s.quaternion[3],
+        ));
         let phi = q.scaled_axis();
         let hinge = s.hinges[1].1 - sc.appendages[1].hinge.angle;
         let gyro = s.nodes[0].1;
@@ -205,7 +254,11 @@ fn small_inputs_match_the_linear_model() {
             ("gyro", gyro[0], y[idx("rate_x@module:22")]),
             ("gyro", gyro[2], y[idx("rate_z@module:22")]),
             ("hinge", hinge, y[idx("hinge_angle:array_my")]),
-            ("eta", eta[0], y[idx(&model.dof_names[model.layout.appendages[0].start])]),
+            (
+                "eta",
+                eta[0],
+                y[idx(&model.dof_names[model.layout.appendages[0].start])],
+            ),
         ];
         for (name, a, b) in pairs {
             let w = worst.entry(name).or_insert((0.0, 0.0));
@@ -214,7 +267,9 @@ fn small_inputs_match_the_linear_model() {
         }
     }
     for (name, (err, scale)) in &worst {
-        eprintln!("small inputs, {name}: max |nonlinear - linear| = {err:.3e} (signal {scale:.3e})");
+        eprintln!(
+            "small inputs, {name}: max |nonlinear - linear| = {err:.3e} (signal {scale:.3e})"
+        );
         assert!(*scale > 0.0);
         assert!(err / scale < 2e-3, "{name}: {err:e} of {scale:e}");
     }
@@ -230,7 +285,11 @@ fn driven_hinge_torque_balances_the_body() {
         name: "paddle".into(),
         origin: "test".into(),
         node_ids: vec![GridId(1), GridId(2), GridId(3)],
-        positions: vec![Vector3::zeros(), Vector3::new(1.0, 0.0, 0.0), Vector3::new(-1.0, 0.0, 0.0)],
+        positions: vec![
+            Vector3::zeros(),
+            Vector3::new(1.0, 0.0, 0.0),
+            Vector3::new(-1.0, 0.0, 0.0),
+        ],
         masses: Some(vec![0.0, 5.0, 5.0]),
         clamped: vec![GridId(1)],
         shapes: Some(ModeShapes::zeros(0, 3)),
@@ -293,7 +352,11 @@ fn driven_hinge_torque_balances_the_body() {
     }
     let tau_max = Ja * Jc / (Ja + Jc) * turn * 2.0 * std::f64::consts::PI / 100.0;
     eprintln!("driven hinge: max drive torque error {:.2e} N m (peak {tau_max:.3e}), max rate error {:.2e} rad/s", worst.0, worst.1);
-    assert!(worst.0 < 1e-9 * tau_max.max(1.0), "drive torque error {:e}", worst.0);
+    assert!(
+        worst.0 < 1e-9 * tau_max.max(1.0),
+        "drive torque error {:e}",
+        worst.0
+    );
     // RK4 with h = 0.01 s on a 10 s cycloid: quadrature error ~1e-12
     assert!(worst.1 < 1e-9, "body rate error {:e}", worst.1);
 }
@@ -371,7 +434,15 @@ fn mcap_log_reads_back_in_python() {
         let mut sink = McapSink::create(path, md).unwrap();
         let r = match fail {
             None => sim.run(&mut sink, &mut |_, _| {}).map(|_| ()),
-            Some(n) => sim.run(&mut FailAfter { inner: &mut sink, n }, &mut |_, _| {}).map(|_| ()),
+            Some(n) => sim
+                .run(
+                    &mut FailAfter {
+                        inner: &mut sink,
+                        n,
+                    },
+                    &mut |_, _| {},
+                )
+                .map(|_| ()),
         };
         let msg = r.err().map(|e| e.to_string());
         sink.finish(msg.as_deref(), BTreeMap::new()).unwrap();
@@ -428,5 +499,10 @@ print("ok")
         .args(["-c", script, good.to_str().unwrap(), bad.to_str().unwrap()])
         .output()
         .unwrap();
-    assert!(out.status.success(), "python: {}\n{}", String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "python: {}\n{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
 }

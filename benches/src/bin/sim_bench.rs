@@ -9,8 +9,8 @@
 use std::time::Instant;
 
 use dasfa_core::assembly::Assembler;
-use dasfa_core::model::{Appendage, Hinge, HingeKind, ModeSelection, Mount, Reference, Spacecraft};
 use dasfa_core::modal::GridId;
+use dasfa_core::model::{Appendage, Hinge, HingeKind, ModeSelection, Mount, Reference, Spacecraft};
 use dasfa_core::sim::{integrate, Method, OdeSystem, Rhs, Scenario, Simulation};
 use dasfa_tests::spacecraft::{array_fe, core};
 use nalgebra::{Matrix3, Vector3};
@@ -21,10 +21,13 @@ fn spacecraft(n_modes: usize) -> Spacecraft {
     let mut apps = Vec::new();
     for (i, &k) in half.iter().enumerate() {
         let n_el = k.div_ceil(6).max(1);
-        let mut data = array_fe(3.0 - 0.5 * i as f64, n_el, 2.0).clamped_modes(&format!("array{i}"), &[0]);
+        let mut data =
+            array_fe(3.0 - 0.5 * i as f64, n_el, 2.0).clamped_modes(&format!("array{i}"), &[0]);
         data = data.select_modes(&(0..k).collect::<Vec<_>>());
         // low frequencies (0.1 .. ~5 Hz) so both sides integrate the same span cheaply
-        data.frequencies_hz = (0..k).map(|m| 0.1 + 0.01 * m as f64 + 0.03 * i as f64).collect();
+        data.frequencies_hz = (0..k)
+            .map(|m| 0.1 + 0.01 * m as f64 + 0.03 * i as f64)
+            .collect();
         apps.push(Appendage {
             name: format!("array{i}"),
             data,
@@ -37,7 +40,11 @@ fn spacecraft(n_modes: usize) -> Spacecraft {
             },
             hinge: Hinge {
                 axis: Vector3::x(),
-                kind: if i == 0 { HingeKind::Free } else { HingeKind::Fixed },
+                kind: if i == 0 {
+                    HingeKind::Free
+                } else {
+                    HingeKind::Fixed
+                },
                 angle: 0.3,
                 stiffness: 0.0,
                 damping: 0.0,
@@ -64,8 +71,14 @@ fn main() {
         std::process::exit(2);
     }
     let n_modes: usize = args[1].parse().expect("MODES");
-    let duration: f64 = args.get(3).map(|s| s.parse().expect("DURATION")).unwrap_or(20.0);
-    let rtol: f64 = args.get(4).map(|s| s.parse().expect("RTOL")).unwrap_or(1e-8);
+    let duration: f64 = args
+        .get(3)
+        .map(|s| s.parse().expect("DURATION"))
+        .unwrap_or(20.0);
+    let rtol: f64 = args
+        .get(4)
+        .map(|s| s.parse().expect("RTOL"))
+        .unwrap_or(1e-8);
     let sc = spacecraft(n_modes);
     let asm = Assembler::new(&sc).expect("assembler");
     let mut scen = Scenario::new(duration);
@@ -78,8 +91,12 @@ fn main() {
     scen.log_interval = duration;
     scen.initial.rate = Vector3::new(0.01, -0.02, 0.03);
     scen.initial.hinge_rates.insert("array0".into(), 0.05);
-    scen.initial.modes.insert("array0".into(), vec![0.01; 3.min(n_modes / 2)]);
-    scen.initial.modes.insert("array1".into(), vec![-0.01; 2.min(n_modes - n_modes / 2)]);
+    scen.initial
+        .modes
+        .insert("array0".into(), vec![0.01; 3.min(n_modes / 2)]);
+    scen.initial
+        .modes
+        .insert("array1".into(), vec![-0.01; 2.min(n_modes - n_modes / 2)]);
     let sim = Simulation::new(&asm, &scen).expect("simulation");
     let y0 = sim.initial_state().to_vec();
     let mut rhs = Rhs { sim: &sim };
@@ -102,10 +119,18 @@ fn main() {
     // a whole integration
     let mut last = Vec::new();
     let t1 = Instant::now();
-    let st = integrate(&mut rhs, scen.method, &y0, 0.0, duration, duration, &mut |_t, y| {
-        last = y.to_vec();
-        Ok(true)
-    })
+    let st = integrate(
+        &mut rhs,
+        scen.method,
+        &y0,
+        0.0,
+        duration,
+        duration,
+        &mut |_t, y| {
+            last = y.to_vec();
+            Ok(true)
+        },
+    )
     .expect("integrate");
     let wall = t1.elapsed().as_secs_f64();
     let model = &sim.dynamics.model;

@@ -1,12 +1,14 @@
 //! `dasfa linearize`: state-space models at given hinge angles, MAT export, frequency responses.
 
-use std::io::Write;
 use std::path::PathBuf;
 
 use clap::Args;
 use dasfa_core::assembly::Assembler;
 use dasfa_core::io::write_atomic;
-use dasfa_core::linear::{frequency_response, linear_json, log_grid, write_mat, InputSpec, LinearConfig, MatValue, OutputSpec, SecondOrderModel, Translation};
+use dasfa_core::linear::{
+    frequency_response, linear_json, log_grid, write_mat, InputSpec, LinearConfig, MatValue,
+    OutputSpec, SecondOrderModel, Translation,
+};
 use dasfa_core::model::load_model;
 use nalgebra::DMatrix;
 
@@ -69,7 +71,9 @@ pub fn run(args: &LinearizeArgs) -> Result<(), CliError> {
     let sc = &doc.spacecraft;
     let mut cfg = LinearConfig::from_table(doc.linear.as_ref(), &doc.path)?;
     for a in &args.angles {
-        let (name, deg) = a.split_once('=').ok_or_else(|| usage(format!("--angle `{a}`: expected NAME=DEGREES")))?;
+        let (name, deg) = a
+            .split_once('=')
+            .ok_or_else(|| usage(format!("--angle `{a}`: expected NAME=DEGREES")))?;
         let d: f64 = deg
             .trim()
             .parse()
@@ -78,10 +82,18 @@ pub fn run(args: &LinearizeArgs) -> Result<(), CliError> {
         cfg.angles.push((name.trim().to_string(), d.to_radians()));
     }
     if !args.inputs.is_empty() {
-        cfg.options.inputs = args.inputs.iter().map(|s| InputSpec::parse(s)).collect::<Result<_, _>>()?;
+        cfg.options.inputs = args
+            .inputs
+            .iter()
+            .map(|s| InputSpec::parse(s))
+            .collect::<Result<_, _>>()?;
     }
     if !args.outputs.is_empty() {
-        cfg.options.outputs = args.outputs.iter().map(|s| OutputSpec::parse(s)).collect::<Result<_, _>>()?;
+        cfg.options.outputs = args
+            .outputs
+            .iter()
+            .map(|s| OutputSpec::parse(s))
+            .collect::<Result<_, _>>()?;
     }
     if let Some(t) = &args.translation {
         cfg.options.translation = Translation::parse(t)?;
@@ -118,16 +130,27 @@ pub fn run(args: &LinearizeArgs) -> Result<(), CliError> {
             ss.n_states(),
             ss.n_inputs(),
             ss.n_outputs(),
-            angles.iter().map(|a| format!("{:.3}", a.to_degrees())).collect::<Vec<_>>().join(", ")
+            angles
+                .iter()
+                .map(|a| format!("{:.3}", a.to_degrees()))
+                .collect::<Vec<_>>()
+                .join(", ")
         );
-        let flex: Vec<String> = freqs.iter().filter(|f| **f > 1e-6).take(8).map(|f| format!("{f:.4}")).collect();
+        let flex: Vec<String> = freqs
+            .iter()
+            .filter(|f| **f > 1e-6)
+            .take(8)
+            .map(|f| format!("{f:.4}"))
+            .collect();
         println!("first flexible frequencies, Hz: {}", flex.join(", "));
         println!("wrote {} and {}", jpath.display(), mpath.display());
     }
     if !args.bode.is_empty() {
         let mut pairs = Vec::new();
         for b in &args.bode {
-            let (i, o) = b.split_once(':').ok_or_else(|| usage(format!("--bode `{b}`: expected INPUT:OUTPUT channel names")))?;
+            let (i, o) = b.split_once(':').ok_or_else(|| {
+                usage(format!("--bode `{b}`: expected INPUT:OUTPUT channel names"))
+            })?;
             // channel names may contain ':' (hinge_torque:NAME); split at the ':' that leaves known names
             let (ii, oo) = find_pair(&so, b).ok_or_else(|| {
                 usage(format!(
@@ -139,7 +162,12 @@ pub fn run(args: &LinearizeArgs) -> Result<(), CliError> {
             pairs.push((ii, oo));
         }
         let parts: Vec<&str> = args.bode_range.split(',').collect();
-        let bad = || usage(format!("--bode-range `{}`: expected FMIN,FMAX,N", args.bode_range));
+        let bad = || {
+            usage(format!(
+                "--bode-range `{}`: expected FMIN,FMAX,N",
+                args.bode_range
+            ))
+        };
         if parts.len() != 3 {
             return Err(bad());
         }
@@ -169,10 +197,16 @@ pub fn run(args: &LinearizeArgs) -> Result<(), CliError> {
         write_atomic(&bpath, |w| w.write_all(csv.as_bytes()))?;
         if !args.quiet {
             for (k, (i, o)) in fr.pairs.iter().enumerate() {
-                println!("\n{i} -> {o}\n  {:>12}  {:>12}  {:>10}", "f [Hz]", "|G| [dB]", "phase [deg]");
+                println!(
+                    "\n{i} -> {o}\n  {:>12}  {:>12}  {:>10}",
+                    "f [Hz]", "|G| [dB]", "phase [deg]"
+                );
                 let step = (grid.len() / 12).max(1);
                 for j in (0..grid.len()).step_by(step) {
-                    println!("  {:>12.5}  {:>12.3}  {:>10.2}", grid[j], mags[k][j], phs[k][j]);
+                    println!(
+                        "  {:>12.5}  {:>12.3}  {:>10.2}",
+                        grid[j], mags[k][j], phs[k][j]
+                    );
                 }
             }
             println!("wrote {}", bpath.display());
@@ -184,7 +218,10 @@ pub fn run(args: &LinearizeArgs) -> Result<(), CliError> {
 fn find_pair(so: &SecondOrderModel, text: &str) -> Option<(usize, usize)> {
     for (k, _) in text.match_indices(':') {
         let (i, o) = (&text[..k], &text[k + 1..]);
-        if let (Some(a), Some(b)) = (so.input_names.iter().position(|x| x == i), so.output_names.iter().position(|x| x == o)) {
+        if let (Some(a), Some(b)) = (
+            so.input_names.iter().position(|x| x == i),
+            so.output_names.iter().position(|x| x == o),
+        ) {
             return Some((a, b));
         }
     }

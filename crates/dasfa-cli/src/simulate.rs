@@ -47,7 +47,12 @@ pub fn run(args: &SimulateArgs) -> Result<(), CliError> {
         None => {}
         Some("full") => scen.equations = Equations::Full,
         Some("paper") => scen.equations = Equations::Paper,
-        Some(x) => return Err(CliError(dasfa_core::Error::invalid("command line", format!("--equations `{x}`: expected full or paper")))),
+        Some(x) => {
+            return Err(CliError(dasfa_core::Error::invalid(
+                "command line",
+                format!("--equations `{x}`: expected full or paper"),
+            )))
+        }
     }
     let asm = Assembler::new(&doc.spacecraft)?;
     let mut sim = Simulation::new(&asm, &scen)?;
@@ -57,21 +62,35 @@ pub fn run(args: &SimulateArgs) -> Result<(), CliError> {
         parts.push(std::fs::read(p).map_err(|e| dasfa_core::Error::io(p, e))?);
     }
     let sc = &doc.spacecraft;
-    for o in sc.body.iter().map(|b| &b.data.origin).chain(sc.appendages.iter().map(|a| &a.data.origin)) {
+    for o in sc
+        .body
+        .iter()
+        .map(|b| &b.data.origin)
+        .chain(sc.appendages.iter().map(|a| &a.data.origin))
+    {
         parts.push(o.as_bytes().to_vec());
     }
     let mut md = BTreeMap::new();
     md.insert("model".to_string(), sc.name.clone());
     md.insert("model_file".to_string(), args.model.display().to_string());
     md.insert("scenario".to_string(), scen.name.clone());
-    md.insert("scenario_file".to_string(), args.scenario.display().to_string());
-    md.insert("input_hash_fnv1a64".to_string(), input_hash(parts.iter().map(|p| p.as_slice())));
+    md.insert(
+        "scenario_file".to_string(),
+        args.scenario.display().to_string(),
+    );
+    md.insert(
+        "input_hash_fnv1a64".to_string(),
+        input_hash(parts.iter().map(|p| p.as_slice())),
+    );
     md.insert("dasfa_version".to_string(), dasfa_core::VERSION.to_string());
     md.insert(
         "units".to_string(),
         "SI: t s, angles rad (fields ending _deg in degrees, _deg_s in deg/s), rates rad/s, lengths m, velocities m/s (B), positions m (N), torques N m, energy J, momentum kg m/s, angular momentum kg m^2/s".to_string(),
     );
-    md.insert("equations".to_string(), format!("{:?}", scen.equations).to_lowercase());
+    md.insert(
+        "equations".to_string(),
+        format!("{:?}", scen.equations).to_lowercase(),
+    );
     md.insert(
         "integrator".to_string(),
         match scen.method {
@@ -80,15 +99,20 @@ pub fn run(args: &SimulateArgs) -> Result<(), CliError> {
         },
     );
     md.insert("duration_s".to_string(), scen.duration.to_string());
-    md.insert("max_frequency_hz".to_string(), sim.max_frequency_hz.to_string());
+    md.insert(
+        "max_frequency_hz".to_string(),
+        sim.max_frequency_hz.to_string(),
+    );
     let mut sink = McapSink::create(&args.out, md)?;
     let bar = if args.quiet {
         indicatif::ProgressBar::hidden()
     } else {
         let b = indicatif::ProgressBar::new(1000);
         b.set_style(
-            indicatif::ProgressStyle::with_template("{bar:40} {percent:>3}% t = {msg} s  [{elapsed_precise} < {eta_precise}]")
-                .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+            indicatif::ProgressStyle::with_template(
+                "{bar:40} {percent:>3}% t = {msg} s  [{elapsed_precise} < {eta_precise}]",
+            )
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
         );
         b
     };
@@ -99,10 +123,16 @@ pub fn run(args: &SimulateArgs) -> Result<(), CliError> {
     });
     bar.finish_and_clear();
     let mut extra = BTreeMap::new();
-    extra.insert("wall_time_s".to_string(), format!("{:.3}", start.elapsed().as_secs_f64()));
+    extra.insert(
+        "wall_time_s".to_string(),
+        format!("{:.3}", start.elapsed().as_secs_f64()),
+    );
     match result {
         Ok(stats) => {
-            extra.insert("rhs_evaluations".to_string(), stats.rhs_evaluations.to_string());
+            extra.insert(
+                "rhs_evaluations".to_string(),
+                stats.rhs_evaluations.to_string(),
+            );
             extra.insert("steps".to_string(), stats.steps.to_string());
             extra.insert("rejected_steps".to_string(), stats.rejected.to_string());
             sink.finish(None, extra)?;

@@ -20,7 +20,10 @@ pub struct FrequencyResponse {
 impl FrequencyResponse {
     /// Magnitude in dB of pair `k`.
     pub fn magnitude_db(&self, k: usize) -> Vec<f64> {
-        self.gain[k].iter().map(|g| 20.0 * g.norm().max(1e-300).log10()).collect()
+        self.gain[k]
+            .iter()
+            .map(|g| 20.0 * g.norm().max(1e-300).log10())
+            .collect()
     }
 
     /// Phase in degrees of pair `k`, unwrapped along the grid.
@@ -48,30 +51,46 @@ pub fn log_grid(f_min: f64, f_max: f64, n: usize) -> Vec<f64> {
         return vec![f_min];
     }
     let (a, b) = (f_min.ln(), f_max.ln());
-    (0..n).map(|i| (a + (b - a) * i as f64 / (n - 1) as f64).exp()).collect()
+    (0..n)
+        .map(|i| (a + (b - a) * i as f64 / (n - 1) as f64).exp())
+        .collect()
 }
 
 /// The response of `pairs` (input index, output index) of `so` at `freqs_hz`.
-pub fn frequency_response(so: &SecondOrderModel, pairs: &[(usize, usize)], freqs_hz: &[f64]) -> Result<FrequencyResponse> {
+pub fn frequency_response(
+    so: &SecondOrderModel,
+    pairs: &[(usize, usize)],
+    freqs_hz: &[f64],
+) -> Result<FrequencyResponse> {
     let n = so.n_dof();
     for &(i, o) in pairs {
         if i >= so.B_u.ncols() || o >= so.C_q.nrows() {
-            return Err(Error::invalid("frequency response", format!("channel pair ({i}, {o}) out of range")));
+            return Err(Error::invalid(
+                "frequency response",
+                format!("channel pair ({i}, {o}) out of range"),
+            ));
         }
     }
     let c = |x: f64| Complex::new(x, 0.0);
     let mut gain = vec![Vec::with_capacity(freqs_hz.len()); pairs.len()];
     for &f in freqs_hz {
         if !(f.is_finite() && f > 0.0) {
-            return Err(Error::invalid("frequency response", format!("frequency {f} Hz must be > 0")));
+            return Err(Error::invalid(
+                "frequency response",
+                format!("frequency {f} Hz must be > 0"),
+            ));
         }
         let w = 2.0 * std::f64::consts::PI * f;
-        let Z = DMatrix::from_fn(n, n, |i, j| Complex::new(so.K[(i, j)] - w * w * so.M[(i, j)], w * so.D[(i, j)]));
+        let Z = DMatrix::from_fn(n, n, |i, j| {
+            Complex::new(so.K[(i, j)] - w * w * so.M[(i, j)], w * so.D[(i, j)])
+        });
         let Bc = so.B_u.map(c);
-        let X = Z
-            .lu()
-            .solve(&Bc)
-            .ok_or_else(|| Error::numerical("frequency response", format!("singular at {f} Hz (a mode exactly on the grid)")))?;
+        let X = Z.lu().solve(&Bc).ok_or_else(|| {
+            Error::numerical(
+                "frequency response",
+                format!("singular at {f} Hz (a mode exactly on the grid)"),
+            )
+        })?;
         for (k, &(i, o)) in pairs.iter().enumerate() {
             let mut g = Complex::new(0.0, 0.0);
             for d in 0..n {

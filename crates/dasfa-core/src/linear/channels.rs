@@ -112,7 +112,9 @@ fn split(text: &str) -> Result<(String, Option<Vec<usize>>, Option<String>)> {
     let node = match (arg, node) {
         (Some(a), None) => Some(a.trim().to_string()),
         (None, n) => n,
-        (Some(_), Some(_)) => return Err(bad_spec(text, "use either `:NAME` or `@NODE`, not both")),
+        (Some(_), Some(_)) => {
+            return Err(bad_spec(text, "use either `:NAME` or `@NODE`, not both"))
+        }
     };
     Ok((base, axes, node))
 }
@@ -146,7 +148,10 @@ impl InputSpec {
                 ))
             }
         };
-        Ok(InputSpec { kind, axes: vec_axes })
+        Ok(InputSpec {
+            kind,
+            axes: vec_axes,
+        })
     }
 
     /// Parse a TOML value: a string, or a table `{ kind, node, hinge, axes }`.
@@ -163,11 +168,15 @@ impl InputSpec {
 fn table_text(t: &toml::Table, key: &str) -> Result<String> {
     for k in t.keys() {
         if !matches!(k.as_str(), "kind" | "node" | "hinge" | "component" | "axes") {
-            return Err(Error::invalid(key.to_string(), format!("unknown key `{k}` (expected kind, node, hinge, component, axes)")));
+            return Err(Error::invalid(
+                key.to_string(),
+                format!("unknown key `{k}` (expected kind, node, hinge, component, axes)"),
+            ));
         }
     }
     let s = |k: &str| t.get(k).and_then(|v| v.as_str()).map(str::to_string);
-    let kind = s("kind").ok_or_else(|| Error::invalid(key.to_string(), "missing `kind` (a string)"))?;
+    let kind =
+        s("kind").ok_or_else(|| Error::invalid(key.to_string(), "missing `kind` (a string)"))?;
     let mut out = kind;
     if let Some(a) = s("axes") {
         out = format!("{out}_{a}");
@@ -189,9 +198,14 @@ impl OutputSpec {
             if axes.is_some() {
                 return Err(bad_spec(text, "this output takes no axis suffix"));
             }
-            Ok(OutputSpec { kind: k, axes: vec![] })
+            Ok(OutputSpec {
+                kind: k,
+                axes: vec![],
+            })
         };
-        let node = |n: Option<String>| n.ok_or_else(|| bad_spec(text, "name the node: KIND@COMPONENT:GRID"));
+        let node = |n: Option<String>| {
+            n.ok_or_else(|| bad_spec(text, "name the node: KIND@COMPONENT:GRID"))
+        };
         let kind = match base.as_str() {
             "attitude" if arg.is_none() => OutputKind::Attitude,
             "rate" if arg.is_none() => OutputKind::Rate,
@@ -213,7 +227,10 @@ impl OutputSpec {
                 ))
             }
         };
-        Ok(OutputSpec { kind, axes: vec_axes })
+        Ok(OutputSpec {
+            kind,
+            axes: vec_axes,
+        })
     }
 
     /// Parse a TOML value: a string, or a table `{ kind, node, hinge, component, axes }`.
@@ -267,9 +284,12 @@ pub struct OutputChannel {
 }
 
 fn hinge_dof(sc: &Spacecraft, model: &SystemModel, name: &str, what: &str) -> Result<usize> {
-    let i = sc
-        .appendage_index(name)
-        .ok_or_else(|| Error::invalid(format!("{what}:{name}"), format!("no appendage named `{name}`")))?;
+    let i = sc.appendage_index(name).ok_or_else(|| {
+        Error::invalid(
+            format!("{what}:{name}"),
+            format!("no appendage named `{name}`"),
+        )
+    })?;
     match (sc.appendages[i].hinge.kind, model.layout.hinge[i]) {
         (HingeKind::Free, Some(h)) => Ok(h),
         (k, _) => Err(Error::invalid(
@@ -295,13 +315,21 @@ fn unit(n: usize, i: usize) -> DVector<f64> {
 }
 
 /// Expand input groups into channels at the model's hinge angles.
-pub fn input_channels(sc: &Spacecraft, model: &SystemModel, specs: &[InputSpec]) -> Result<Vec<InputChannel>> {
+pub fn input_channels(
+    sc: &Spacecraft,
+    model: &SystemModel,
+    specs: &[InputSpec],
+) -> Result<Vec<InputChannel>> {
     let n = model.layout.n;
     let mut out = Vec::new();
     for s in specs {
         match &s.kind {
             InputKind::Force | InputKind::Torque => {
-                let (base, off) = if s.kind == InputKind::Force { ("force", 0) } else { ("torque", 3) };
+                let (base, off) = if s.kind == InputKind::Force {
+                    ("force", 0)
+                } else {
+                    ("torque", 3)
+                };
                 for &a in &s.axes {
                     out.push(InputChannel {
                         name: format!("{base}_{}", AXES[a]),
@@ -325,7 +353,11 @@ pub fn input_channels(sc: &Spacecraft, model: &SystemModel, specs: &[InputSpec])
             InputKind::NodeForce(nd) | InputKind::NodeTorque(nd) => {
                 let node = NodeRef::resolve(sc, nd)?;
                 let J = node.jacobian(model);
-                let (base, off) = if matches!(s.kind, InputKind::NodeForce(_)) { ("force", 0) } else { ("torque", 3) };
+                let (base, off) = if matches!(s.kind, InputKind::NodeForce(_)) {
+                    ("force", 0)
+                } else {
+                    ("torque", 3)
+                };
                 for &a in &s.axes {
                     out.push(InputChannel {
                         name: format!("{base}_{}@{nd}", AXES[a]),
@@ -341,7 +373,10 @@ pub fn input_channels(sc: &Spacecraft, model: &SystemModel, specs: &[InputSpec])
     let mut seen = std::collections::HashSet::new();
     for c in &out {
         if !seen.insert(c.name.clone()) {
-            return Err(Error::invalid("inputs", format!("input `{}` is listed twice", c.name)));
+            return Err(Error::invalid(
+                "inputs",
+                format!("input `{}` is listed twice", c.name),
+            ));
         }
     }
     Ok(out)
@@ -349,16 +384,30 @@ pub fn input_channels(sc: &Spacecraft, model: &SystemModel, specs: &[InputSpec])
 
 /// Expand output groups into channels at the model's hinge angles.
 /// `translation_kept` allows `position` / `velocity`.
-pub fn output_channels(sc: &Spacecraft, model: &SystemModel, specs: &[OutputSpec], translation_kept: bool) -> Result<Vec<OutputChannel>> {
+pub fn output_channels(
+    sc: &Spacecraft,
+    model: &SystemModel,
+    specs: &[OutputSpec],
+    translation_kept: bool,
+) -> Result<Vec<OutputChannel>> {
     let n = model.layout.n;
     let lay = &model.layout;
     let mut out = Vec::new();
-    let mut push = |name: String, level: Level, row: DVector<f64>, node: Option<(NodeRef, usize)>| {
-        out.push(OutputChannel { name, level, row, node });
-    };
+    let mut push =
+        |name: String, level: Level, row: DVector<f64>, node: Option<(NodeRef, usize)>| {
+            out.push(OutputChannel {
+                name,
+                level,
+                row,
+                node,
+            });
+        };
     for s in specs {
         match &s.kind {
-            OutputKind::Attitude | OutputKind::Rate | OutputKind::Position | OutputKind::Velocity => {
+            OutputKind::Attitude
+            | OutputKind::Rate
+            | OutputKind::Position
+            | OutputKind::Velocity => {
                 let (base, off, level) = match s.kind {
                     OutputKind::Attitude => ("attitude", 3, Level::Displacement),
                     OutputKind::Rate => ("rate", 3, Level::Velocity),
@@ -391,7 +440,11 @@ pub fn output_channels(sc: &Spacecraft, model: &SystemModel, specs: &[OutputSpec
             }
             OutputKind::Modes(c) | OutputKind::ModeRates(c) => {
                 let rate = matches!(s.kind, OutputKind::ModeRates(_));
-                let level = if rate { Level::Velocity } else { Level::Displacement };
+                let level = if rate {
+                    Level::Velocity
+                } else {
+                    Level::Displacement
+                };
                 let mut ranges = Vec::new();
                 if let Some(b) = &sc.body {
                     ranges.push((b.name.clone(), lay.body.clone()));
@@ -402,18 +455,29 @@ pub fn output_channels(sc: &Spacecraft, model: &SystemModel, specs: &[OutputSpec
                 if let Some(c) = c {
                     ranges.retain(|(name, _)| name == c);
                     if ranges.is_empty() {
-                        return Err(Error::invalid(format!("modes:{c}"), format!("no component named `{c}`")));
+                        return Err(Error::invalid(
+                            format!("modes:{c}"),
+                            format!("no component named `{c}`"),
+                        ));
                     }
                 }
                 for (_, r) in ranges {
                     for d in r {
                         let base = &model.dof_names[d];
-                        let name = if rate { base.replacen("eta_", "etadot_", 1) } else { base.clone() };
+                        let name = if rate {
+                            base.replacen("eta_", "etadot_", 1)
+                        } else {
+                            base.clone()
+                        };
                         push(name, level, unit(n, d), None);
                     }
                 }
             }
-            OutputKind::NodeDisp(nd) | OutputKind::NodeVel(nd) | OutputKind::NodeAcc(nd) | OutputKind::NodeRate(nd) | OutputKind::NodeRot(nd) => {
+            OutputKind::NodeDisp(nd)
+            | OutputKind::NodeVel(nd)
+            | OutputKind::NodeAcc(nd)
+            | OutputKind::NodeRate(nd)
+            | OutputKind::NodeRot(nd) => {
                 let node = NodeRef::resolve(sc, nd)?;
                 let J = node.jacobian(model);
                 let (base, off, level) = match s.kind {
@@ -438,7 +502,10 @@ pub fn output_channels(sc: &Spacecraft, model: &SystemModel, specs: &[OutputSpec
     let mut seen = std::collections::HashSet::new();
     for c in &out {
         if !seen.insert(c.name.clone()) {
-            return Err(Error::invalid("outputs", format!("output `{}` is listed twice", c.name)));
+            return Err(Error::invalid(
+                "outputs",
+                format!("output `{}` is listed twice", c.name),
+            ));
         }
     }
     Ok(out)
@@ -464,9 +531,15 @@ mod tests {
         );
         assert!(InputSpec::parse("thrust").is_err());
         assert!(InputSpec::parse("hinge_torque").is_err());
-        assert_eq!(OutputSpec::parse("rate@module:21").unwrap().kind, OutputKind::NodeRate("module:21".into()));
+        assert_eq!(
+            OutputSpec::parse("rate@module:21").unwrap().kind,
+            OutputKind::NodeRate("module:21".into())
+        );
         assert_eq!(OutputSpec::parse("rate_y").unwrap().axes, vec![1]);
-        assert_eq!(OutputSpec::parse("modes:array_py").unwrap().kind, OutputKind::Modes(Some("array_py".into())));
+        assert_eq!(
+            OutputSpec::parse("modes:array_py").unwrap().kind,
+            OutputKind::Modes(Some("array_py".into()))
+        );
         assert!(OutputSpec::parse("vel").is_err());
         assert!(OutputSpec::parse("hinge_angle_x").is_err());
     }

@@ -62,28 +62,43 @@ impl LinearConfig {
         for (k, v) in t {
             match k.as_str() {
                 "angles" => {
-                    let a = v
-                        .as_table()
-                        .ok_or_else(|| err("linear.angles".into(), "expected a table { NAME = DEGREES }".into()))?;
+                    let a = v.as_table().ok_or_else(|| {
+                        err(
+                            "linear.angles".into(),
+                            "expected a table { NAME = DEGREES }".into(),
+                        )
+                    })?;
                     for (name, d) in a {
                         let deg = d
                             .as_float()
                             .or_else(|| d.as_integer().map(|i| i as f64))
                             .filter(|x| x.is_finite())
-                            .ok_or_else(|| err(format!("linear.angles.{name}"), "expected a number of degrees".into()))?;
+                            .ok_or_else(|| {
+                                err(
+                                    format!("linear.angles.{name}"),
+                                    "expected a number of degrees".into(),
+                                )
+                            })?;
                         cfg.angles.push((name.clone(), deg.to_radians()));
                     }
                 }
                 "translation" => {
-                    let s = v
-                        .as_str()
-                        .ok_or_else(|| err("linear.translation".into(), "expected \"keep\" or \"eliminate\"".into()))?;
-                    cfg.options.translation = Translation::parse(s).map_err(|e| err("linear.translation".into(), e.to_string()))?;
+                    let s = v.as_str().ok_or_else(|| {
+                        err(
+                            "linear.translation".into(),
+                            "expected \"keep\" or \"eliminate\"".into(),
+                        )
+                    })?;
+                    cfg.options.translation = Translation::parse(s)
+                        .map_err(|e| err("linear.translation".into(), e.to_string()))?;
                 }
                 "inputs" | "outputs" => {
-                    let arr = v
-                        .as_array()
-                        .ok_or_else(|| err(format!("linear.{k}"), "expected an array of channel names or tables".into()))?;
+                    let arr = v.as_array().ok_or_else(|| {
+                        err(
+                            format!("linear.{k}"),
+                            "expected an array of channel names or tables".into(),
+                        )
+                    })?;
                     if k == "inputs" {
                         cfg.options.inputs.clear();
                     } else {
@@ -92,9 +107,15 @@ impl LinearConfig {
                     for (i, x) in arr.iter().enumerate() {
                         let key = format!("linear.{k}[{i}]");
                         if k == "inputs" {
-                            cfg.options.inputs.push(InputSpec::from_toml(x, &key).map_err(|e| err(key.clone(), e.to_string()))?);
+                            cfg.options.inputs.push(
+                                InputSpec::from_toml(x, &key)
+                                    .map_err(|e| err(key.clone(), e.to_string()))?,
+                            );
                         } else {
-                            cfg.options.outputs.push(OutputSpec::from_toml(x, &key).map_err(|e| err(key.clone(), e.to_string()))?);
+                            cfg.options.outputs.push(
+                                OutputSpec::from_toml(x, &key)
+                                    .map_err(|e| err(key.clone(), e.to_string()))?,
+                            );
                         }
                     }
                 }
@@ -113,9 +134,9 @@ impl LinearConfig {
     pub fn angles_for(&self, sc: &Spacecraft) -> Result<Vec<f64>> {
         let mut a = sc.default_angles();
         for (name, t) in &self.angles {
-            let i = sc
-                .appendage_index(name)
-                .ok_or_else(|| Error::invalid("linear.angles", format!("no appendage named `{name}`")))?;
+            let i = sc.appendage_index(name).ok_or_else(|| {
+                Error::invalid("linear.angles", format!("no appendage named `{name}`"))
+            })?;
             a[i] = *t;
         }
         Ok(a)

@@ -50,7 +50,8 @@ fn matrix(name: &str, class: u32, dims: &[usize], body: &[u8]) -> Result<Vec<u8>
     element(&mut m, MI_UINT32, &flags);
     let mut d = Vec::new();
     for &x in dims {
-        let x = i32::try_from(x).map_err(|_| Error::invalid("MAT-file", format!("dimension {x} too large")))?;
+        let x = i32::try_from(x)
+            .map_err(|_| Error::invalid("MAT-file", format!("dimension {x} too large")))?;
         d.extend_from_slice(&x.to_le_bytes());
     }
     element(&mut m, MI_INT32, &d);
@@ -94,7 +95,11 @@ fn encode(name: &str, v: &MatValue) -> Result<Vec<u8>> {
 /// MATLAB identifiers (letters, digits, `_`, starting with a letter).
 pub fn write_mat(path: &Path, vars: &[(&str, MatValue)]) -> Result<()> {
     let mut buf = Vec::new();
-    let mut text = format!("MATLAB 5.0 MAT-file, Platform: dasfa {}, Created by: dasfa", crate::VERSION).into_bytes();
+    let mut text = format!(
+        "MATLAB 5.0 MAT-file, Platform: dasfa {}, Created by: dasfa",
+        crate::VERSION
+    )
+    .into_bytes();
     text.resize(116, b' ');
     buf.extend_from_slice(&text);
     buf.extend_from_slice(&[0u8; 8]);
@@ -105,7 +110,10 @@ pub fn write_mat(path: &Path, vars: &[(&str, MatValue)]) -> Result<()> {
             && name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_')
             && name.len() <= 63;
         if !ok {
-            return Err(Error::invalid("MAT-file", format!("`{name}` is not a MATLAB variable name")));
+            return Err(Error::invalid(
+                "MAT-file",
+                format!("`{name}` is not a MATLAB variable name"),
+            ));
         }
         buf.extend(encode(name, v)?);
     }
@@ -120,12 +128,22 @@ mod tests {
     fn header_and_padding() {
         let dir = tempfile::tempdir().unwrap();
         let p = dir.path().join("a.mat");
-        write_mat(&p, &[("A", MatValue::Matrix(DMatrix::from_row_slice(1, 1, &[2.0]))), ("n", MatValue::Strings(vec!["ab".into()]))]).unwrap();
+        write_mat(
+            &p,
+            &[
+                ("A", MatValue::Matrix(DMatrix::from_row_slice(1, 1, &[2.0]))),
+                ("n", MatValue::Strings(vec!["ab".into()])),
+            ],
+        )
+        .unwrap();
         let b = std::fs::read(&p).unwrap();
         assert_eq!(&b[126..128], b"IM");
         assert_eq!(b.len() % 8, 0);
         // first element: miMATRIX
-        assert_eq!(u32::from_le_bytes(b[128..132].try_into().unwrap()), MI_MATRIX);
+        assert_eq!(
+            u32::from_le_bytes(b[128..132].try_into().unwrap()),
+            MI_MATRIX
+        );
         assert!(write_mat(&p, &[("1x", MatValue::Strings(vec![]))]).is_err());
     }
 }

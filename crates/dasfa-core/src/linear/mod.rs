@@ -85,7 +85,8 @@ mod node;
 
 pub use bode::{frequency_response, log_grid, FrequencyResponse};
 pub use channels::{
-    input_channels, output_channels, InputChannel, InputKind, InputSpec, Level, OutputChannel, OutputKind, OutputSpec,
+    input_channels, output_channels, InputChannel, InputKind, InputSpec, Level, OutputChannel,
+    OutputKind, OutputSpec,
 };
 pub use config::LinearConfig;
 pub use mat::{write_mat, MatValue};
@@ -113,7 +114,10 @@ impl Translation {
         match s {
             "keep" => Ok(Translation::Keep),
             "eliminate" => Ok(Translation::Eliminate),
-            _ => Err(Error::invalid("translation", format!("`{s}`: expected \"keep\" or \"eliminate\""))),
+            _ => Err(Error::invalid(
+                "translation",
+                format!("`{s}`: expected \"keep\" or \"eliminate\""),
+            )),
         }
     }
 }
@@ -134,7 +138,11 @@ impl SecondOrderModel {
     /// angles; rest, `omega = 0`): `q = [phi, x (kept), theta (free hinges), eta]`.
     /// Driven and fixed hinges are locked (a driven hinge's motion is imposed,
     /// so its perturbation is zero).
-    pub fn from_system(sc: &Spacecraft, model: &SystemModel, opts: &LinearOptions) -> Result<SecondOrderModel> {
+    pub fn from_system(
+        sc: &Spacecraft,
+        model: &SystemModel,
+        opts: &LinearOptions,
+    ) -> Result<SecondOrderModel> {
         let keep = opts.translation == Translation::Keep;
         let ins = input_channels(sc, model, &opts.inputs)?;
         let outs = output_channels(sc, model, &opts.outputs, keep)?;
@@ -154,7 +162,11 @@ impl SecondOrderModel {
             }
         }
         let n_rigid = sel.len();
-        for d in lay.body.clone().chain(lay.appendages.iter().flat_map(|r| r.clone())) {
+        for d in lay
+            .body
+            .clone()
+            .chain(lay.appendages.iter().flat_map(|r| r.clone()))
+        {
             sel.push(d);
             names.push(model.dof_names[d].clone());
         }
@@ -167,16 +179,31 @@ impl SecondOrderModel {
         let Bn = DMatrix::from_fn(n, ins.len(), |i, j| ins[j].column[i]);
         let mut B_u = DMatrix::from_fn(ns, ins.len(), |i, j| Bn[(sel[i], j)]);
         let p = outs.len();
-        let row_of = |lev: Level| DMatrix::from_fn(p, n, |i, j| if outs[i].level == lev { outs[i].row[j] } else { 0.0 });
-        let Cn = [row_of(Level::Displacement), row_of(Level::Velocity), row_of(Level::Acceleration)];
-        let mut Cs: Vec<DMatrix<f64>> = Cn.iter().map(|C| DMatrix::from_fn(p, ns, |i, j| C[(i, sel[j])])).collect();
+        let row_of = |lev: Level| {
+            DMatrix::from_fn(p, n, |i, j| {
+                if outs[i].level == lev {
+                    outs[i].row[j]
+                } else {
+                    0.0
+                }
+            })
+        };
+        let Cn = [
+            row_of(Level::Displacement),
+            row_of(Level::Velocity),
+            row_of(Level::Acceleration),
+        ];
+        let mut Cs: Vec<DMatrix<f64>> = Cn
+            .iter()
+            .map(|C| DMatrix::from_fn(p, ns, |i, j| C[(i, sel[j])]))
+            .collect();
         if !keep {
             // v = -Mvv^-1 Mvs nu_s (+ momentum): X = Mvv^-1 Mvs
             let Mvv = Mf.view((0, 0), (3, 3)).into_owned();
             let Mvs = DMatrix::from_fn(3, ns, |i, j| Mf[(i, sel[j])]);
-            let Mvv_inv = Mvv
-                .try_inverse()
-                .ok_or_else(|| Error::numerical("linear model", "translational mass block is singular"))?;
+            let Mvv_inv = Mvv.try_inverse().ok_or_else(|| {
+                Error::numerical("linear model", "translational mass block is singular")
+            })?;
             let X = &Mvv_inv * &Mvs;
             M -= Mvs.transpose() * &X;
             M = (&M + M.transpose()) * 0.5;
@@ -187,7 +214,9 @@ impl SecondOrderModel {
                 *C -= Cv * &X;
             }
         }
-        let [C_q, C_v, C_a]: [DMatrix<f64>; 3] = Cs.try_into().map_err(|_| Error::numerical("linear model", "internal"))?;
+        let [C_q, C_v, C_a]: [DMatrix<f64>; 3] = Cs
+            .try_into()
+            .map_err(|_| Error::numerical("linear model", "internal"))?;
         Ok(SecondOrderModel {
             M,
             D,
@@ -223,26 +252,28 @@ impl SecondOrderModel {
     pub fn to_state_space(&self) -> Result<StateSpace> {
         let n = self.n_dof();
         let m = self.B_u.ncols();
-        let chol = self
-            .M
-            .clone()
-            .cholesky()
-            .ok_or_else(|| Error::numerical("state-space model", "mass matrix is not positive definite"))?;
+        let chol = self.M.clone().cholesky().ok_or_else(|| {
+            Error::numerical("state-space model", "mass matrix is not positive definite")
+        })?;
         let MiK = chol.solve(&self.K);
         let MiD = chol.solve(&self.D);
         let MiB = chol.solve(&self.B_u);
         let mut A = DMatrix::zeros(2 * n, 2 * n);
-        A.view_mut((0, n), (n, n)).copy_from(&DMatrix::identity(n, n));
+        A.view_mut((0, n), (n, n))
+            .copy_from(&DMatrix::identity(n, n));
         A.view_mut((n, 0), (n, n)).copy_from(&(-&MiK));
         A.view_mut((n, n), (n, n)).copy_from(&(-&MiD));
         let mut B = DMatrix::zeros(2 * n, m);
         B.view_mut((n, 0), (n, m)).copy_from(&MiB);
         let p = self.C_q.nrows();
         let mut C = DMatrix::zeros(p, 2 * n);
-        C.view_mut((0, 0), (p, n)).copy_from(&(&self.C_q - &self.C_a * &MiK));
-        C.view_mut((0, n), (p, n)).copy_from(&(&self.C_v - &self.C_a * &MiD));
+        C.view_mut((0, 0), (p, n))
+            .copy_from(&(&self.C_q - &self.C_a * &MiK));
+        C.view_mut((0, n), (p, n))
+            .copy_from(&(&self.C_v - &self.C_a * &MiD));
         let D = &self.C_a * &MiB;
-        let mut state_names: Vec<String> = self.dof_names.iter().map(|s| format!("q:{s}")).collect();
+        let mut state_names: Vec<String> =
+            self.dof_names.iter().map(|s| format!("q:{s}")).collect();
         state_names.extend(self.dof_names.iter().map(|s| format!("qdot:{s}")));
         Ok(StateSpace {
             A,
@@ -258,7 +289,13 @@ impl SecondOrderModel {
 
 /// linear.json: the state space with its channel names, frequencies and the
 /// conditions it was linearised at (`docs/linear.md`).
-pub fn linear_json(ss: &StateSpace, so: &SecondOrderModel, model: &SystemModel, sc: &Spacecraft, translation: Translation) -> Result<serde_json::Value> {
+pub fn linear_json(
+    ss: &StateSpace,
+    so: &SecondOrderModel,
+    model: &SystemModel,
+    sc: &Spacecraft,
+    translation: Translation,
+) -> Result<serde_json::Value> {
     let mat = crate::report::mat;
     let angles: serde_json::Map<String, serde_json::Value> = sc
         .appendages

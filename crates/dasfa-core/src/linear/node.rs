@@ -93,11 +93,11 @@ impl NodeRef {
                 .data
                 .node_index(g)
                 .ok_or_else(|| bad(format!("grid {grid} is not a node of the body `{comp}`")))?;
-            let shapes = b
-                .data
-                .shapes
-                .as_ref()
-                .ok_or_else(|| bad(format!("the body `{comp}` has no mode shapes: node outputs need them")))?;
+            let shapes = b.data.shapes.as_ref().ok_or_else(|| {
+                bad(format!(
+                    "the body `{comp}` has no mode shapes: node outputs need them"
+                ))
+            })?;
             let (U, Psi) = shapes.node_rows(j);
             return Ok(NodeRef {
                 name: text.to_string(),
@@ -110,7 +110,10 @@ impl NodeRef {
         }
         let mut names: Vec<String> = sc.body.iter().map(|b| b.name.clone()).collect();
         names.extend(sc.appendages.iter().map(|a| a.name.clone()));
-        Err(bad(format!("no component named `{comp}` (components: {})", names.join(", "))))
+        Err(bad(format!(
+            "no component named `{comp}` (components: {})",
+            names.join(", ")
+        )))
     }
 
     /// The Jacobian `J` (6 x n) at the placements of `model` (its hinge angles).
@@ -138,7 +141,12 @@ impl NodeRef {
                     J.view_mut((3, lay.body.start), (3, nb)).copy_from(Psi);
                 }
             }
-            NodeKind::Appendage { index, offset, T, R } => {
+            NodeKind::Appendage {
+                index,
+                offset,
+                T,
+                R,
+            } => {
                 let p = &model.placements[*index];
                 let C = Cs[*index];
                 let dB = C * offset;
@@ -150,7 +158,8 @@ impl NodeRef {
                     J.view_mut((3, h), (3, 1)).copy_from(&Ch);
                 }
                 if nb > 0 {
-                    J.view_mut((0, lay.body.start), (3, nb)).copy_from(&(&p.U - dt * &p.Psi));
+                    J.view_mut((0, lay.body.start), (3, nb))
+                        .copy_from(&(&p.U - dt * &p.Psi));
                     J.view_mut((3, lay.body.start), (3, nb)).copy_from(&p.Psi);
                 }
                 let ra = &lay.appendages[*index];

@@ -49,7 +49,10 @@ impl PdController {
                 let a = s.angle * x;
                 let rate = s.angle * r;
                 let ax = nalgebra::Unit::new_normalize(s.axis);
-                (self.target * UnitQuaternion::from_axis_angle(&ax, a), ax.into_inner() * rate)
+                (
+                    self.target * UnitQuaternion::from_axis_angle(&ax, a),
+                    ax.into_inner() * rate,
+                )
             }
         }
     }

@@ -92,7 +92,8 @@ pub struct Evaluation {
 
 fn rigid6(m: f64, s: &Vector3<f64>, J: &Matrix3<f64>) -> Matrix6<f64> {
     let mut R = Matrix6::zeros();
-    R.fixed_view_mut::<3, 3>(0, 0).copy_from(&(m * Matrix3::identity()));
+    R.fixed_view_mut::<3, 3>(0, 0)
+        .copy_from(&(m * Matrix3::identity()));
     R.fixed_view_mut::<3, 3>(0, 3).copy_from(&(-skew(s)));
     R.fixed_view_mut::<3, 3>(3, 0).copy_from(&skew(s));
     R.fixed_view_mut::<3, 3>(3, 3).copy_from(J);
@@ -149,7 +150,9 @@ impl Dynamics {
         for (i, (a, inv)) in sc.appendages.iter().zip(&asm.appendages).enumerate() {
             let pl = &model.placements[i];
             let mut Gamma = Matrix6::identity();
-            Gamma.fixed_view_mut::<3, 3>(0, 3).copy_from(&(-skew(&pl.r)));
+            Gamma
+                .fixed_view_mut::<3, 3>(0, 3)
+                .copy_from(&(-skew(&pl.r)));
             let beta = if nb > 0 && matches!(a.mount, Mount::BodyGrid(_)) {
                 let o = r;
                 r += 6;
@@ -170,7 +173,8 @@ impl Dynamics {
                 h: a.hinge.axis.normalize(),
                 Gamma,
                 R_A: rigid6(inv.m, &inv.s, &inv.J),
-                hJh: (a.hinge.axis.normalize().transpose() * inv.J * a.hinge.axis.normalize())[(0, 0)],
+                hJh: (a.hinge.axis.normalize().transpose() * inv.J * a.hinge.axis.normalize())
+                    [(0, 0)],
                 hinge: lay.hinge[i],
                 kind: a.hinge.kind,
                 angle0: a.hinge.angle,
@@ -207,7 +211,10 @@ impl Dynamics {
         }
         dy.G = (&G + G.transpose()) * 0.5;
         if !dy.G.iter().all(|x| x.is_finite()) {
-            return Err(Error::numerical("simulation setup", "non-finite coupling terms"));
+            return Err(Error::numerical(
+                "simulation setup",
+                "non-finite coupling terms",
+            ));
         }
         Ok(dy)
     }
@@ -272,7 +279,11 @@ impl Dynamics {
 
     /// Appendage rotation `C_i = C_i0 Rot(h_i, theta_i)` for each appendage at `theta` (rad, one per appendage).
     pub fn rotations(&self, theta: &[f64]) -> Vec<Matrix3<f64>> {
-        self.apps.iter().zip(theta).map(|(a, t)| a.C0 * rotation_about(&a.h, *t)).collect()
+        self.apps
+            .iter()
+            .zip(theta)
+            .map(|(a, t)| a.C0 * rotation_about(&a.h, *t))
+            .collect()
     }
 
     /// Add one appendage's blocks to `Q` (or, with `deriv`, to `dQ/dtheta_i`).
@@ -389,7 +400,13 @@ impl Dynamics {
     /// (generalised forces per nu index, including `-K q - D nu` and inputs),
     /// `nu`, and the accelerations of the driven hinges `(nu index, thetaddot)`,
     /// return `nudot`, the momentum and the drive torques.
-    pub fn evaluate(&self, theta: &[f64], nu: &DVector<f64>, f: &DVector<f64>, driven: &[(usize, f64)]) -> Result<Evaluation> {
+    pub fn evaluate(
+        &self,
+        theta: &[f64],
+        nu: &DVector<f64>,
+        f: &DVector<f64>,
+        driven: &[(usize, f64)],
+    ) -> Result<Evaluation> {
         let n = self.n;
         let m = self.m;
         let r = self.G.nrows();
@@ -471,7 +488,9 @@ impl Dynamics {
                 S[(j, j)] = 1.0;
                 rhs[j] = 0.0;
             }
-            let xr = solve_small(S, rhs).ok_or_else(|| Error::numerical("equations of motion", "the mass matrix became singular"))?;
+            let xr = solve_small(S, rhs).ok_or_else(|| {
+                Error::numerical("equations of motion", "the mass matrix became singular")
+            })?;
             let mut z = DVector::zeros(r);
             z.rows_mut(m, rg).copy_from(&(Srg.transpose() * &xr));
             x = b;
@@ -488,7 +507,9 @@ impl Dynamics {
             for i in 0..r {
                 S[(i, i)] += 1.0;
             }
-            let z = solve_small(S, rhs).ok_or_else(|| Error::numerical("equations of motion", "the mass matrix became singular"))?;
+            let z = solve_small(S, rhs).ok_or_else(|| {
+                Error::numerical("equations of motion", "the mass matrix became singular")
+            })?;
             x = b;
             self.apply_W(&(-z), &mut x);
         }

@@ -51,9 +51,30 @@ const A: [[f64; 6]; 7] = [
     [0.2, 0.0, 0.0, 0.0, 0.0, 0.0],
     [3.0 / 40.0, 9.0 / 40.0, 0.0, 0.0, 0.0, 0.0],
     [44.0 / 45.0, -56.0 / 15.0, 32.0 / 9.0, 0.0, 0.0, 0.0],
-    [19372.0 / 6561.0, -25360.0 / 2187.0, 64448.0 / 6561.0, -212.0 / 729.0, 0.0, 0.0],
-    [9017.0 / 3168.0, -355.0 / 33.0, 46732.0 / 5247.0, 49.0 / 176.0, -5103.0 / 18656.0, 0.0],
-    [35.0 / 384.0, 0.0, 500.0 / 1113.0, 125.0 / 192.0, -2187.0 / 6784.0, 11.0 / 84.0],
+    [
+        19372.0 / 6561.0,
+        -25360.0 / 2187.0,
+        64448.0 / 6561.0,
+        -212.0 / 729.0,
+        0.0,
+        0.0,
+    ],
+    [
+        9017.0 / 3168.0,
+        -355.0 / 33.0,
+        46732.0 / 5247.0,
+        49.0 / 176.0,
+        -5103.0 / 18656.0,
+        0.0,
+    ],
+    [
+        35.0 / 384.0,
+        0.0,
+        500.0 / 1113.0,
+        125.0 / 192.0,
+        -2187.0 / 6784.0,
+        11.0 / 84.0,
+    ],
 ];
 /// 5th-order minus embedded 4th-order weights.
 const E: [f64; 7] = [
@@ -89,7 +110,10 @@ pub fn integrate(
     output: &mut dyn FnMut(f64, &[f64]) -> Result<bool>,
 ) -> Result<Stats> {
     if !(dt_out > 0.0 && t_end >= t0) {
-        return Err(Error::invalid("integration", format!("bad time span [{t0}, {t_end}] or output interval {dt_out}")));
+        return Err(Error::invalid(
+            "integration",
+            format!("bad time span [{t0}, {t_end}] or output interval {dt_out}"),
+        ));
     }
     let n = y0.len();
     let mut y = y0.to_vec();
@@ -125,9 +149,17 @@ pub fn integrate(
                 initial_step,
                 max_step,
             } => {
-                let hmax = if max_step > 0.0 { max_step } else { f64::INFINITY };
+                let hmax = if max_step > 0.0 {
+                    max_step
+                } else {
+                    f64::INFINITY
+                };
                 if h_adapt == 0.0 {
-                    h_adapt = if initial_step > 0.0 { initial_step } else { first_step(sys, t, &y, rtol, atol, &mut k, &mut ytmp, &mut stats)? };
+                    h_adapt = if initial_step > 0.0 {
+                        initial_step
+                    } else {
+                        first_step(sys, t, &y, rtol, atol, &mut k, &mut ytmp, &mut stats)?
+                    };
                     fsal = false;
                 }
                 while t < t_next {
@@ -152,7 +184,11 @@ pub fn integrate(
                         k[6] = vec![0.0; n];
                         fsal = true;
                         stats.steps += 1;
-                        let fac = if err == 0.0 { 5.0 } else { (0.9 * err.powf(-0.2)).clamp(0.2, 5.0) };
+                        let fac = if err == 0.0 {
+                            5.0
+                        } else {
+                            (0.9 * err.powf(-0.2)).clamp(0.2, 5.0)
+                        };
                         if !last {
                             h_adapt = h * fac;
                         } else {
@@ -179,7 +215,14 @@ pub fn integrate(
     Ok(stats)
 }
 
-fn rk4_step(sys: &mut dyn OdeSystem, t: f64, h: f64, y: &mut [f64], k: &mut [Vec<f64>], ytmp: &mut [f64]) -> Result<()> {
+fn rk4_step(
+    sys: &mut dyn OdeSystem,
+    t: f64,
+    h: f64,
+    y: &mut [f64],
+    k: &mut [Vec<f64>],
+    ytmp: &mut [f64],
+) -> Result<()> {
     let n = y.len();
     sys.rhs(t, y, &mut k[0])?;
     for i in 0..n {
@@ -202,7 +245,16 @@ fn rk4_step(sys: &mut dyn OdeSystem, t: f64, h: f64, y: &mut [f64], k: &mut [Vec
 
 /// Stages 2-7 (k[0] given); the 5th-order solution goes to `ynew`; returns the scaled error norm.
 #[allow(clippy::too_many_arguments)]
-fn dopri_stages(sys: &mut dyn OdeSystem, t: f64, h: f64, y: &[f64], k: &mut [Vec<f64>], ynew: &mut [f64], rtol: f64, atol: f64) -> Result<f64> {
+fn dopri_stages(
+    sys: &mut dyn OdeSystem,
+    t: f64,
+    h: f64,
+    y: &[f64],
+    k: &mut [Vec<f64>],
+    ynew: &mut [f64],
+    rtol: f64,
+    atol: f64,
+) -> Result<f64> {
     let n = y.len();
     for s in 1..7 {
         for i in 0..n {
@@ -235,22 +287,53 @@ fn dopri_stages(sys: &mut dyn OdeSystem, t: f64, h: f64, y: &[f64], k: &mut [Vec
 }
 
 #[allow(clippy::too_many_arguments)]
-fn first_step(sys: &mut dyn OdeSystem, t: f64, y: &[f64], rtol: f64, atol: f64, k: &mut [Vec<f64>], ytmp: &mut [f64], stats: &mut Stats) -> Result<f64> {
+fn first_step(
+    sys: &mut dyn OdeSystem,
+    t: f64,
+    y: &[f64],
+    rtol: f64,
+    atol: f64,
+    k: &mut [Vec<f64>],
+    ytmp: &mut [f64],
+    stats: &mut Stats,
+) -> Result<f64> {
     // Hairer's initial step heuristic
     let n = y.len();
     sys.rhs(t, y, &mut k[0])?;
     stats.rhs_evaluations += 1;
     let sc: Vec<f64> = y.iter().map(|x| atol + rtol * x.abs()).collect();
     let d0 = (y.iter().zip(&sc).map(|(a, s)| (a / s).powi(2)).sum::<f64>() / n as f64).sqrt();
-    let d1 = (k[0].iter().zip(&sc).map(|(a, s)| (a / s).powi(2)).sum::<f64>() / n as f64).sqrt();
-    let h0 = if d0 < 1e-5 || d1 < 1e-5 { 1e-6 } else { 0.01 * d0 / d1 };
+    let d1 = (k[0]
+        .iter()
+        .zip(&sc)
+        .map(|(a, s)| (a / s).powi(2))
+        .sum::<f64>()
+        / n as f64)
+        .sqrt();
+    let h0 = if d0 < 1e-5 || d1 < 1e-5 {
+        1e-6
+    } else {
+        0.01 * d0 / d1
+    };
     for i in 0..n {
         ytmp[i] = y[i] + h0 * k[0][i];
     }
     sys.rhs(t + h0, ytmp, &mut k[1])?;
     stats.rhs_evaluations += 1;
-    let d2 = (k[1].iter().zip(&k[0]).zip(&sc).map(|((a, b), s)| ((a - b) / s).powi(2)).sum::<f64>() / n as f64).sqrt() / h0;
-    let h1 = if d1.max(d2) <= 1e-15 { (h0 * 1e-3).max(1e-6) } else { (0.01 / d1.max(d2)).powf(0.2) };
+    let d2 = (k[1]
+        .iter()
+        .zip(&k[0])
+        .zip(&sc)
+        .map(|((a, b), s)| ((a - b) / s).powi(2))
+        .sum::<f64>()
+        / n as f64)
+        .sqrt()
+        / h0;
+    let h1 = if d1.max(d2) <= 1e-15 {
+        (h0 * 1e-3).max(1e-6)
+    } else {
+        (0.01 / d1.max(d2)).powf(0.2)
+    };
     Ok((100.0 * h0).min(h1))
 }
 
@@ -270,10 +353,18 @@ mod tests {
 
     fn run(m: Method) -> (f64, Stats) {
         let mut last = 0.0;
-        let st = integrate(&mut Osc(2.0), m, &[1.0, 0.0], 0.0, 10.0, 1.0, &mut |_t, y| {
-            last = y[0];
-            Ok(true)
-        })
+        let st = integrate(
+            &mut Osc(2.0),
+            m,
+            &[1.0, 0.0],
+            0.0,
+            10.0,
+            1.0,
+            &mut |_t, y| {
+                last = y[0];
+                Ok(true)
+            },
+        )
         .unwrap();
         (last, st)
     }

@@ -23,7 +23,16 @@ use super::{Sample, Sink};
 use crate::error::{Error, Result};
 
 /// The topics written, in order.
-pub const SCHEMAS: [&str; 8] = ["/attitude", "/rates", "/hinges", "/modes", "/inputs", "/nodes", "/energy", "/status"];
+pub const SCHEMAS: [&str; 8] = [
+    "/attitude",
+    "/rates",
+    "/hinges",
+    "/modes",
+    "/inputs",
+    "/nodes",
+    "/energy",
+    "/status",
+];
 
 fn num() -> Value {
     json!({"type": "number"})
@@ -31,7 +40,9 @@ fn num() -> Value {
 
 fn arr(n: Option<usize>) -> Value {
     match n {
-        Some(n) => json!({"type": "array", "items": {"type": "number"}, "minItems": n, "maxItems": n}),
+        Some(n) => {
+            json!({"type": "array", "items": {"type": "number"}, "minItems": n, "maxItems": n})
+        }
         None => json!({"type": "array", "items": {"type": "number"}}),
     }
 }
@@ -45,7 +56,12 @@ fn object(props: Vec<(String, Value)>) -> Value {
 fn schemas(first: &Sample) -> Vec<(&'static str, Value)> {
     let t = || ("t".to_string(), num());
     let s = |k: &str, v: Value| (k.to_string(), v);
-    let hinge = object(vec![s("angle_deg", num()), s("rate_deg_s", num()), s("drive_torque", num()), s("kind", json!({"type": "string"}))]);
+    let hinge = object(vec![
+        s("angle_deg", num()),
+        s("rate_deg_s", num()),
+        s("drive_torque", num()),
+        s("kind", json!({"type": "string"})),
+    ]);
     let mode = object(vec![s("eta", arr(None)), s("etadot", arr(None))]);
     let mut hinges = vec![t()];
     hinges.extend(first.hinges.iter().map(|h| (h.0.clone(), hinge.clone())));
@@ -56,8 +72,24 @@ fn schemas(first: &Sample) -> Vec<(&'static str, Value)> {
     let mut nodes = vec![t()];
     nodes.extend(first.nodes.iter().map(|n| (n.0.clone(), arr(Some(3)))));
     vec![
-        ("/attitude", object(vec![t(), s("quaternion", arr(Some(4))), s("rotation_vector_deg", arr(Some(3)))])),
-        ("/rates", object(vec![t(), s("omega", arr(Some(3))), s("omega_deg_s", arr(Some(3))), s("velocity", arr(Some(3))), s("position", arr(Some(3)))])),
+        (
+            "/attitude",
+            object(vec![
+                t(),
+                s("quaternion", arr(Some(4))),
+                s("rotation_vector_deg", arr(Some(3))),
+            ]),
+        ),
+        (
+            "/rates",
+            object(vec![
+                t(),
+                s("omega", arr(Some(3))),
+                s("omega_deg_s", arr(Some(3))),
+                s("velocity", arr(Some(3))),
+                s("position", arr(Some(3))),
+            ]),
+        ),
         ("/hinges", object(hinges)),
         ("/modes", object(modes)),
         ("/inputs", object(inputs)),
@@ -73,7 +105,14 @@ fn schemas(first: &Sample) -> Vec<(&'static str, Value)> {
                 s("angular_momentum_n", arr(Some(3))),
             ]),
         ),
-        ("/status", object(vec![t(), s("level", json!({"type": "string"})), s("message", json!({"type": "string"}))])),
+        (
+            "/status",
+            object(vec![
+                t(),
+                s("level", json!({"type": "string"})),
+                s("message", json!({"type": "string"})),
+            ]),
+        ),
     ]
 }
 
@@ -84,7 +123,11 @@ fn rotation_vector_deg(q: [f64; 4]) -> [f64; 3] {
         return [0.0; 3];
     }
     let ang = 2.0 * s.atan2(w);
-    let ang = if ang > std::f64::consts::PI { ang - 2.0 * std::f64::consts::PI } else { ang };
+    let ang = if ang > std::f64::consts::PI {
+        ang - 2.0 * std::f64::consts::PI
+    } else {
+        ang
+    };
     let k = ang.to_degrees() / s;
     [v[0] * k, v[1] * k, v[2] * k]
 }
@@ -187,10 +230,15 @@ impl McapSink {
         w.write_metadata(&md).map_err(|e| mcap_err(&path, e))?;
         let mut ids = Vec::new();
         for (topic, schema) in schemas(first) {
-            let data = serde_json::to_vec(&schema).map_err(|e| Error::io(&path, std::io::Error::other(e)))?;
+            let data = serde_json::to_vec(&schema)
+                .map_err(|e| Error::io(&path, std::io::Error::other(e)))?;
             let name = format!("dasfa{}", topic.replace('/', "."));
-            let sid = w.add_schema(&name, "jsonschema", &data).map_err(|e| mcap_err(&path, e))?;
-            let cid = w.add_channel(sid, topic, "json", &BTreeMap::new()).map_err(|e| mcap_err(&path, e))?;
+            let sid = w
+                .add_schema(&name, "jsonschema", &data)
+                .map_err(|e| mcap_err(&path, e))?;
+            let cid = w
+                .add_channel(sid, topic, "json", &BTreeMap::new())
+                .map_err(|e| mcap_err(&path, e))?;
             ids.push(cid);
         }
         self.channels = ids;
@@ -199,7 +247,8 @@ impl McapSink {
 
     fn write(&mut self, k: usize, t: f64, msg: &Value) -> Result<()> {
         let path = self.path.clone();
-        let data = serde_json::to_vec(msg).map_err(|e| Error::io(&path, std::io::Error::other(e)))?;
+        let data =
+            serde_json::to_vec(msg).map_err(|e| Error::io(&path, std::io::Error::other(e)))?;
         let ch = self.channels[k];
         self.seq += 1;
         let ns = (t.max(0.0) * 1e9).round() as u64;
@@ -209,7 +258,9 @@ impl McapSink {
             log_time: ns,
             publish_time: ns,
         };
-        self.writer()?.write_to_known_channel(&header, &data).map_err(|e| mcap_err(&path, e))
+        self.writer()?
+            .write_to_known_channel(&header, &data)
+            .map_err(|e| mcap_err(&path, e))
     }
 
     /// Complete the log: a `/status` message and the `result` metadata
@@ -219,7 +270,11 @@ impl McapSink {
         if self.channels.is_empty() {
             self.setup(&Sample::default())?;
         }
-        let t = if self.last_t.is_finite() { self.last_t } else { 0.0 };
+        let t = if self.last_t.is_finite() {
+            self.last_t
+        } else {
+            0.0
+        };
         let (level, message) = match error {
             Some(e) => ("error", e.to_string()),
             None => ("ok", "run completed".to_string()),
@@ -229,9 +284,15 @@ impl McapSink {
         md.insert("status".into(), level.into());
         md.insert("message".into(), message);
         let path = self.path.clone();
-        let mut w = self.writer.take().ok_or_else(|| Error::io(&path, std::io::Error::other("log already finished")))?;
-        w.write_metadata(&mcap::records::Metadata { name: "result".into(), metadata: md })
-            .map_err(|e| mcap_err(&path, e))?;
+        let mut w = self
+            .writer
+            .take()
+            .ok_or_else(|| Error::io(&path, std::io::Error::other("log already finished")))?;
+        w.write_metadata(&mcap::records::Metadata {
+            name: "result".into(),
+            metadata: md,
+        })
+        .map_err(|e| mcap_err(&path, e))?;
         w.finish().map_err(|e| mcap_err(&path, e))?;
         let mut inner = w.into_inner();
         inner.flush().map_err(|e| Error::io(&path, e))?;

@@ -130,9 +130,12 @@ impl Simulation {
         let ini = &scenario.initial;
         let mut angles = sc.default_angles();
         for (name, a) in &ini.hinge_angles {
-            let i = sc
-                .appendage_index(name)
-                .ok_or_else(|| Error::invalid("initial.hinge_angles_deg", format!("no appendage named `{name}`")))?;
+            let i = sc.appendage_index(name).ok_or_else(|| {
+                Error::invalid(
+                    "initial.hinge_angles_deg",
+                    format!("no appendage named `{name}`"),
+                )
+            })?;
             angles[i] = *a;
         }
         for name in scenario.hinges.keys() {
@@ -140,7 +143,10 @@ impl Simulation {
                 .appendage_index(name)
                 .ok_or_else(|| Error::invalid("hinge", format!("no appendage named `{name}`")))?;
             if sc.appendages[i].hinge.kind != HingeKind::Driven {
-                return Err(Error::invalid(format!("hinge `{name}`"), "has a profile but is not a driven hinge (model.toml: hinge.kind = \"driven\")"));
+                return Err(Error::invalid(
+                    format!("hinge `{name}`"),
+                    "has a profile but is not a driven hinge (model.toml: hinge.kind = \"driven\")",
+                ));
             }
         }
         let model = asm.assemble_at(&angles)?;
@@ -155,8 +161,16 @@ impl Simulation {
                 pos0[j] = a.hinge.angle;
                 if a.hinge.kind == HingeKind::Driven {
                     let p = match scenario.hinges.get(&a.name) {
-                        Some(HingeProfile::Rate { rate, .. }) => HingeProfile::Rate { theta0: angles[i], rate: *rate },
-                        Some(HingeProfile::Slew { angle, start, duration, .. }) => HingeProfile::Slew {
+                        Some(HingeProfile::Rate { rate, .. }) => HingeProfile::Rate {
+                            theta0: angles[i],
+                            rate: *rate,
+                        },
+                        Some(HingeProfile::Slew {
+                            angle,
+                            start,
+                            duration,
+                            ..
+                        }) => HingeProfile::Slew {
                             theta0: angles[i],
                             angle: *angle,
                             start: *start,
@@ -172,12 +186,18 @@ impl Simulation {
                 }
             }
         }
-        for (name, _) in &ini.hinge_rates {
-            let i = sc
-                .appendage_index(name)
-                .ok_or_else(|| Error::invalid("initial.hinge_rates_deg_s", format!("no appendage named `{name}`")))?;
+        for name in ini.hinge_rates.keys() {
+            let i = sc.appendage_index(name).ok_or_else(|| {
+                Error::invalid(
+                    "initial.hinge_rates_deg_s",
+                    format!("no appendage named `{name}`"),
+                )
+            })?;
             if sc.appendages[i].hinge.kind != HingeKind::Free {
-                return Err(Error::invalid("initial.hinge_rates_deg_s", format!("`{name}` is not a free hinge (driven hinges follow their profile)")));
+                return Err(Error::invalid(
+                    "initial.hinge_rates_deg_s",
+                    format!("`{name}` is not a free hinge (driven hinges follow their profile)"),
+                ));
             }
         }
         // inputs
@@ -185,7 +205,10 @@ impl Simulation {
         for ip in &scenario.inputs {
             let spec = InputSpec::parse(&ip.channel)?;
             if spec.axes.len() > 1 {
-                return Err(Error::invalid(format!("input `{}`", ip.channel), "name one channel with its axis, e.g. torque_z"));
+                return Err(Error::invalid(
+                    format!("input `{}`", ip.channel),
+                    "name one channel with its axis, e.g. torque_z",
+                ));
             }
             let ch = crate::linear::input_channels(sc, &model, std::slice::from_ref(&spec))?;
             let c = ch
@@ -207,8 +230,16 @@ impl Simulation {
         for o in &scenario.outputs {
             let spec = OutputSpec::parse(o)?;
             let nd = match &spec.kind {
-                OutputKind::NodeDisp(s) | OutputKind::NodeVel(s) | OutputKind::NodeAcc(s) | OutputKind::NodeRate(s) => s.clone(),
-                _ => return Err(Error::invalid(format!("output `{o}`"), "only node outputs (disp/vel/acc/rate@NODE) are logged separately")),
+                OutputKind::NodeDisp(s)
+                | OutputKind::NodeVel(s)
+                | OutputKind::NodeAcc(s)
+                | OutputKind::NodeRate(s) => s.clone(),
+                _ => {
+                    return Err(Error::invalid(
+                        format!("output `{o}`"),
+                        "only node outputs (disp/vel/acc/rate@NODE) are logged separately",
+                    ))
+                }
             };
             nodes.push((o.clone(), NodeRef::resolve(sc, &nd)?, spec.kind.clone()));
         }
@@ -239,12 +270,18 @@ impl Simulation {
         }
         for (which, map) in [(0usize, &ini.modes), (1, &ini.mode_rates)] {
             for (name, vals) in map {
-                let (_, r) = components
-                    .iter()
-                    .find(|(c, _)| c == name)
-                    .ok_or_else(|| Error::invalid("initial.modes", format!("no component named `{name}`")))?;
+                let (_, r) = components.iter().find(|(c, _)| c == name).ok_or_else(|| {
+                    Error::invalid("initial.modes", format!("no component named `{name}`"))
+                })?;
                 if vals.len() > r.len() {
-                    return Err(Error::invalid("initial.modes", format!("`{name}` has {} modes, {} values given", r.len(), vals.len())));
+                    return Err(Error::invalid(
+                        "initial.modes",
+                        format!(
+                            "`{name}` has {} modes, {} values given",
+                            r.len(),
+                            vals.len()
+                        ),
+                    ));
                 }
                 for (k, v) in vals.iter().enumerate() {
                     let j = r.start + k;
@@ -312,12 +349,20 @@ impl Simulation {
             driven_acc.push((*j, acc));
             overrides.push((*j, th));
         }
-        let theta = dy.angles(|j| overrides.iter().find(|(k, _)| *k == j).map_or_else(|| theta_dof(j), |(_, a)| *a));
+        let theta = dy.angles(|j| {
+            overrides
+                .iter()
+                .find(|(k, _)| *k == j)
+                .map_or_else(|| theta_dof(j), |(_, a)| *a)
+        });
         let _ = &mut theta_dof;
         // generalised forces: -K (q - q0) - D nu + inputs
         let mut f = DVector::zeros(n);
         for j in 6..n {
-            let qj = overrides.iter().find(|(k, _)| *k == j).map_or(y[j + 1], |(_, a)| *a);
+            let qj = overrides
+                .iter()
+                .find(|(k, _)| *k == j)
+                .map_or(y[j + 1], |(_, a)| *a);
             f[j] = -dy.k_diag[j] * (qj - self.pos0[j]) - dy.c_diag[j] * nu[j];
         }
         let mut input_values = Vec::with_capacity(self.inputs.len());
@@ -369,7 +414,11 @@ impl Simulation {
         let h = R * Vector3::new(pi[3], pi[4], pi[5]) + X.cross(&p);
         let mut potential = 0.0;
         for j in 6..n {
-            let qj = if let Some((_, _, pr)) = self.driven.iter().find(|(_, k, _)| *k == j) { pr.at(t).0 } else { y[j + 1] };
+            let qj = if let Some((_, _, pr)) = self.driven.iter().find(|(_, k, _)| *k == j) {
+                pr.at(t).0
+            } else {
+                y[j + 1]
+            };
             potential += 0.5 * dy.k_diag[j] * (qj - self.pos0[j]).powi(2);
         }
         let lay = &dy.model.layout;
@@ -379,13 +428,25 @@ impl Simulation {
                     Some(j) => (nu[j], 0),
                     None => (0.0, 0),
                 };
-                (self.names[i].clone(), ex.theta[i], rate, ex.eval.drive_torque[i], self.kinds[i])
+                (
+                    self.names[i].clone(),
+                    ex.theta[i],
+                    rate,
+                    ex.eval.drive_torque[i],
+                    self.kinds[i],
+                )
             })
             .collect();
         let modes = self
             .components
             .iter()
-            .map(|(name, r)| (name.clone(), r.clone().map(|j| y[j + 1]).collect(), r.clone().map(|j| nu[j]).collect()))
+            .map(|(name, r)| {
+                (
+                    name.clone(),
+                    r.clone().map(|j| y[j + 1]).collect(),
+                    r.clone().map(|j| nu[j]).collect(),
+                )
+            })
             .collect();
         let mut nodes = Vec::new();
         if !self.nodes.is_empty() {
@@ -424,7 +485,12 @@ impl Simulation {
             position: [X.x, X.y, X.z],
             hinges,
             modes,
-            inputs: self.inputs.iter().map(|i| i.name.clone()).zip(ex.input_values.iter().cloned()).collect(),
+            inputs: self
+                .inputs
+                .iter()
+                .map(|i| i.name.clone())
+                .zip(ex.input_values.iter().cloned())
+                .collect(),
             control_torque: [ex.control.x, ex.control.y, ex.control.z],
             nodes,
             kinetic: ex.eval.kinetic,
@@ -437,7 +503,11 @@ impl Simulation {
     /// Run the scenario, sending a sample every log interval to `sink` and
     /// calling `progress(t, duration)` after each. On an error the samples up
     /// to it have been sent.
-    pub fn run(&mut self, sink: &mut dyn Sink, progress: &mut dyn FnMut(f64, f64)) -> Result<Stats> {
+    pub fn run(
+        &mut self,
+        sink: &mut dyn Sink,
+        progress: &mut dyn FnMut(f64, f64),
+    ) -> Result<Stats> {
         let y0 = self.y0.clone();
         let method = self.scenario.method;
         let (dur, dt) = (self.scenario.duration, self.scenario.log_interval);

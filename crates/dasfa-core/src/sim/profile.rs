@@ -49,10 +49,24 @@ impl Profile {
     /// Check a table: equal lengths, at least one point, strictly increasing times.
     pub fn table(times: Vec<f64>, values: Vec<f64>, what: &str) -> Result<Profile> {
         if times.is_empty() || times.len() != values.len() {
-            return Err(Error::invalid(what, format!("table has {} times and {} values; need equal, non-zero lengths", times.len(), values.len())));
+            return Err(Error::invalid(
+                what,
+                format!(
+                    "table has {} times and {} values; need equal, non-zero lengths",
+                    times.len(),
+                    values.len()
+                ),
+            ));
         }
-        if times.windows(2).any(|w| !(w[1] > w[0])) || !times.iter().chain(&values).all(|x| x.is_finite()) {
-            return Err(Error::invalid(what, "table times must be finite and strictly increasing"));
+        if times
+            .windows(2)
+            .any(|w| w[1].partial_cmp(&w[0]) != Some(std::cmp::Ordering::Greater))
+            || !times.iter().chain(&values).all(|x| x.is_finite())
+        {
+            return Err(Error::invalid(
+                what,
+                "table times must be finite and strictly increasing",
+            ));
         }
         Ok(Profile::Table { times, values })
     }
@@ -68,7 +82,11 @@ impl Profile {
                     0.0
                 }
             }
-            Profile::Pulse { value, start, duration } => {
+            Profile::Pulse {
+                value,
+                start,
+                duration,
+            } => {
                 if t >= *start && t < start + duration {
                     *value
                 } else {
@@ -83,7 +101,10 @@ impl Profile {
                 start,
             } => {
                 if t >= *start {
-                    offset + amplitude * (2.0 * std::f64::consts::PI * frequency_hz * (t - start) + phase).sin()
+                    offset
+                        + amplitude
+                            * (2.0 * std::f64::consts::PI * frequency_hz * (t - start) + phase)
+                                .sin()
                 } else {
                     0.0
                 }
@@ -187,9 +208,32 @@ mod tests {
 
     #[test]
     fn profiles() {
-        assert_eq!(Profile::Step { value: 2.0, start: 1.0 }.value(0.5), 0.0);
-        assert_eq!(Profile::Pulse { value: 2.0, start: 1.0, duration: 1.0 }.value(1.5), 2.0);
-        assert_eq!(Profile::Pulse { value: 2.0, start: 1.0, duration: 1.0 }.value(2.0), 0.0);
+        assert_eq!(
+            Profile::Step {
+                value: 2.0,
+                start: 1.0
+            }
+            .value(0.5),
+            0.0
+        );
+        assert_eq!(
+            Profile::Pulse {
+                value: 2.0,
+                start: 1.0,
+                duration: 1.0
+            }
+            .value(1.5),
+            2.0
+        );
+        assert_eq!(
+            Profile::Pulse {
+                value: 2.0,
+                start: 1.0,
+                duration: 1.0
+            }
+            .value(2.0),
+            0.0
+        );
         let t = Profile::table(vec![0.0, 2.0], vec![0.0, 4.0], "t").unwrap();
         assert!((t.value(0.5) - 1.0).abs() < 1e-15);
         assert_eq!(t.value(5.0), 4.0);

@@ -255,7 +255,9 @@ fn vec3(a: &toml::Value, key: &str, e: &dyn Fn(&str, String) -> Error) -> Result
             }
             Ok(out)
         }
-        v => num(v).map(|s| Vector3::repeat(s)).ok_or_else(|| e(key, "expected a number or three numbers".into())),
+        v => num(v)
+            .map(Vector3::repeat)
+            .ok_or_else(|| e(key, "expected a number or three numbers".into())),
     }
 }
 
@@ -270,7 +272,13 @@ pub fn parse_scenario(text: &str, path: &Path) -> Result<Scenario> {
     let doc: Doc = toml::from_str(text).map_err(|e| {
         let line = e
             .span()
-            .map(|s| text[..s.start.min(text.len())].bytes().filter(|b| *b == b'\n').count() + 1)
+            .map(|s| {
+                text[..s.start.min(text.len())]
+                    .bytes()
+                    .filter(|b| *b == b'\n')
+                    .count()
+                    + 1
+            })
             .unwrap_or(0);
         Error::Model {
             path: path.to_path_buf(),
@@ -295,11 +303,20 @@ pub fn parse_scenario(text: &str, path: &Path) -> Result<Scenario> {
     let duration = pos(doc.duration, "duration")?;
     let mut sc = Scenario::new(duration);
     sc.path = path.to_path_buf();
-    sc.name = doc.name.unwrap_or_else(|| path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default());
+    sc.name = doc.name.unwrap_or_else(|| {
+        path.file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_default()
+    });
     sc.equations = match doc.equations.as_deref() {
         None | Some("full") => Equations::Full,
         Some("paper") => Equations::Paper,
-        Some(x) => return Err(e("equations", format!("`{x}`: expected \"full\" or \"paper\""))),
+        Some(x) => {
+            return Err(e(
+                "equations",
+                format!("`{x}`: expected \"full\" or \"paper\""),
+            ))
+        }
     };
     if let Some(l) = doc.log_interval {
         sc.log_interval = pos(l, "log_interval")?;
@@ -319,23 +336,41 @@ pub fn parse_scenario(text: &str, path: &Path) -> Result<Scenario> {
                 },
             },
             Some("rk4") => {
-                let s = i.step.ok_or_else(|| e("integrator.step", "rk4 needs a step, s".into()))?;
+                let s = i
+                    .step
+                    .ok_or_else(|| e("integrator.step", "rk4 needs a step, s".into()))?;
                 if i.rtol.is_some() || i.atol.is_some() {
                     return Err(e("integrator", "rtol / atol apply to dopri5 only".into()));
                 }
-                Method::Rk4 { step: pos(s, "integrator.step")? }
+                Method::Rk4 {
+                    step: pos(s, "integrator.step")?,
+                }
             }
-            Some(x) => return Err(e("integrator.method", format!("`{x}`: expected \"dopri5\" or \"rk4\""))),
+            Some(x) => {
+                return Err(e(
+                    "integrator.method",
+                    format!("`{x}`: expected \"dopri5\" or \"rk4\""),
+                ))
+            }
         };
     }
     let ini = doc.initial.unwrap_or_default();
     let mut init = Initial::default();
     match (ini.quaternion, ini.euler_deg) {
-        (Some(_), Some(_)) => return Err(e("initial", "give quaternion or euler_deg, not both".into())),
+        (Some(_), Some(_)) => {
+            return Err(e(
+                "initial",
+                "give quaternion or euler_deg, not both".into(),
+            ))
+        }
         (Some(q), None) => init.attitude = quat(q).map_err(|m| e("initial.quaternion", m))?,
         (None, Some(a)) => {
             let seq = ini.sequence.as_deref().unwrap_or("ZYX");
-            let R = euler_intrinsic(seq, [a[0].to_radians(), a[1].to_radians(), a[2].to_radians()]).map_err(|m| e("initial.sequence", m))?;
+            let R = euler_intrinsic(
+                seq,
+                [a[0].to_radians(), a[1].to_radians(), a[2].to_radians()],
+            )
+            .map_err(|m| e("initial.sequence", m))?;
             init.attitude = UnitQuaternion::from_matrix(&R);
         }
         (None, None) => {}
@@ -351,14 +386,24 @@ pub fn parse_scenario(text: &str, path: &Path) -> Result<Scenario> {
     init.rate = v3(ini.rate_deg_s, "initial.rate_deg_s")?.map(f64::to_radians);
     init.velocity = v3(ini.velocity, "initial.velocity")?;
     init.position = v3(ini.position, "initial.position")?;
-    init.hinge_angles = ini.hinge_angles_deg.into_iter().map(|(k, v)| (k, v.to_radians())).collect();
-    init.hinge_rates = ini.hinge_rates_deg_s.into_iter().map(|(k, v)| (k, v.to_radians())).collect();
+    init.hinge_angles = ini
+        .hinge_angles_deg
+        .into_iter()
+        .map(|(k, v)| (k, v.to_radians()))
+        .collect();
+    init.hinge_rates = ini
+        .hinge_rates_deg_s
+        .into_iter()
+        .map(|(k, v)| (k, v.to_radians()))
+        .collect();
     init.modes = ini.modes;
     init.mode_rates = ini.mode_rates;
     sc.initial = init;
     for (k, inp) in doc.input.into_iter().enumerate() {
         let key = |s: &str| format!("input[{k}].{s}");
-        let need = |v: Option<f64>, s: &str| v.ok_or_else(|| e(&key(s), format!("profile `{}` needs `{s}`", inp.profile)));
+        let need = |v: Option<f64>, s: &str| {
+            v.ok_or_else(|| e(&key(s), format!("profile `{}` needs `{s}`", inp.profile)))
+        };
         let start = inp.start.unwrap_or(0.0);
         let profile = match inp.profile.as_str() {
             "constant" => Profile::Constant(need(inp.value, "value")?),
@@ -373,20 +418,33 @@ pub fn parse_scenario(text: &str, path: &Path) -> Result<Scenario> {
             },
             "sine" => Profile::Sine {
                 amplitude: need(inp.amplitude, "amplitude")?,
-                frequency_hz: pos(need(inp.frequency_hz, "frequency_hz")?, &key("frequency_hz"))?,
+                frequency_hz: pos(
+                    need(inp.frequency_hz, "frequency_hz")?,
+                    &key("frequency_hz"),
+                )?,
                 phase: inp.phase_deg.unwrap_or(0.0).to_radians(),
                 offset: inp.offset.unwrap_or(0.0),
                 start,
             },
             "table" => Profile::table(
-                inp.times.clone().ok_or_else(|| e(&key("times"), "profile `table` needs `times`".into()))?,
-                inp.values.clone().ok_or_else(|| e(&key("values"), "profile `table` needs `values`".into()))?,
+                inp.times
+                    .clone()
+                    .ok_or_else(|| e(&key("times"), "profile `table` needs `times`".into()))?,
+                inp.values
+                    .clone()
+                    .ok_or_else(|| e(&key("values"), "profile `table` needs `values`".into()))?,
                 &key("times"),
             )
             .map_err(|m| e(&key("times"), m.to_string()))?,
-            x => return Err(e(&key("profile"), format!("`{x}`: expected constant, step, pulse, sine or table"))),
+            x => {
+                return Err(e(
+                    &key("profile"),
+                    format!("`{x}`: expected constant, step, pulse, sine or table"),
+                ))
+            }
         };
-        crate::linear::InputSpec::parse(&inp.channel).map_err(|m| e(&key("channel"), m.to_string()))?;
+        crate::linear::InputSpec::parse(&inp.channel)
+            .map_err(|m| e(&key("channel"), m.to_string()))?;
         sc.inputs.push(InputProfile {
             channel: inp.channel,
             profile,
@@ -397,32 +455,66 @@ pub fn parse_scenario(text: &str, path: &Path) -> Result<Scenario> {
         let p = match h.profile.as_str() {
             "rate" => HingeProfile::Rate {
                 theta0: f64::NAN, // filled from the initial angle
-                rate: h.rate_deg_s.ok_or_else(|| e(&key("rate_deg_s"), "profile `rate` needs rate_deg_s".into()))?.to_radians(),
+                rate: h
+                    .rate_deg_s
+                    .ok_or_else(|| e(&key("rate_deg_s"), "profile `rate` needs rate_deg_s".into()))?
+                    .to_radians(),
             },
             "table" => {
-                let t = h.times.ok_or_else(|| e(&key("times"), "profile `table` needs times".into()))?;
-                let a = h.angles_deg.ok_or_else(|| e(&key("angles_deg"), "profile `table` needs angles_deg".into()))?;
-                match Profile::table(t, a.iter().map(|x| x.to_radians()).collect(), &key("times")).map_err(|m| e(&key("times"), m.to_string()))? {
-                    Profile::Table { times, values } => HingeProfile::Table { times, angles: values },
+                let t = h
+                    .times
+                    .ok_or_else(|| e(&key("times"), "profile `table` needs times".into()))?;
+                let a = h.angles_deg.ok_or_else(|| {
+                    e(
+                        &key("angles_deg"),
+                        "profile `table` needs angles_deg".into(),
+                    )
+                })?;
+                match Profile::table(t, a.iter().map(|x| x.to_radians()).collect(), &key("times"))
+                    .map_err(|m| e(&key("times"), m.to_string()))?
+                {
+                    Profile::Table { times, values } => HingeProfile::Table {
+                        times,
+                        angles: values,
+                    },
                     _ => unreachable!("Profile::table returns a table"),
                 }
             }
             "slew" => HingeProfile::Slew {
                 theta0: f64::NAN,
-                angle: h.angle_deg.ok_or_else(|| e(&key("angle_deg"), "profile `slew` needs angle_deg".into()))?.to_radians(),
+                angle: h
+                    .angle_deg
+                    .ok_or_else(|| e(&key("angle_deg"), "profile `slew` needs angle_deg".into()))?
+                    .to_radians(),
                 start: h.start.unwrap_or(0.0),
-                duration: pos(h.duration.ok_or_else(|| e(&key("duration"), "profile `slew` needs duration".into()))?, &key("duration"))?,
+                duration: pos(
+                    h.duration.ok_or_else(|| {
+                        e(&key("duration"), "profile `slew` needs duration".into())
+                    })?,
+                    &key("duration"),
+                )?,
             },
-            x => return Err(e(&key("profile"), format!("`{x}`: expected rate, slew or table"))),
+            x => {
+                return Err(e(
+                    &key("profile"),
+                    format!("`{x}`: expected rate, slew or table"),
+                ))
+            }
         };
         if sc.hinges.insert(h.name.clone(), p).is_some() {
-            return Err(e(&key("name"), format!("hinge `{}` has two profiles", h.name)));
+            return Err(e(
+                &key("name"),
+                format!("hinge `{}` has two profiles", h.name),
+            ));
         }
     }
     if let Some(c) = doc.controller {
         if let Some(k) = c.kind.as_deref() {
             if k != "quaternion_pd" {
-                return Err(e("controller.kind", format!("`{k}`: expected \"quaternion_pd\"")));
+                return Err(e(
+                    "controller.kind",
+                    format!("`{k}`: expected \"quaternion_pd\""),
+                ));
             }
         }
         let kp = vec3(&c.kp, "controller.kp", &e)?;
@@ -442,7 +534,11 @@ pub fn parse_scenario(text: &str, path: &Path) -> Result<Scenario> {
                     axis: ax.normalize(),
                     angle: s.angle_deg.to_radians(),
                     start: s.start,
-                    duration: if s.duration >= 0.0 { s.duration } else { return Err(e("controller.slew.duration", "must be >= 0".into())) },
+                    duration: if s.duration >= 0.0 {
+                        s.duration
+                    } else {
+                        return Err(e("controller.slew.duration", "must be >= 0".into()));
+                    },
                 })
             }
         };
@@ -458,9 +554,13 @@ pub fn parse_scenario(text: &str, path: &Path) -> Result<Scenario> {
         });
     }
     for (k, o) in doc.outputs.iter().enumerate() {
-        let spec = crate::linear::OutputSpec::parse(o).map_err(|m| e(&format!("outputs[{k}]"), m.to_string()))?;
+        let spec = crate::linear::OutputSpec::parse(o)
+            .map_err(|m| e(&format!("outputs[{k}]"), m.to_string()))?;
         use crate::linear::OutputKind as K;
-        if !matches!(spec.kind, K::NodeDisp(_) | K::NodeVel(_) | K::NodeAcc(_) | K::NodeRate(_)) {
+        if !matches!(
+            spec.kind,
+            K::NodeDisp(_) | K::NodeVel(_) | K::NodeAcc(_) | K::NodeRate(_)
+        ) {
             return Err(e(&format!("outputs[{k}]"), format!("`{o}`: the log already holds this; list node outputs (disp/vel/acc/rate@COMPONENT:GRID)")));
         }
     }
@@ -471,7 +571,11 @@ pub fn parse_scenario(text: &str, path: &Path) -> Result<Scenario> {
 fn quat(q: [f64; 4]) -> std::result::Result<UnitQuaternion<f64>, String> {
     let n = (q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]).sqrt();
     if !(n.is_finite() && (n - 1.0).abs() < 1e-6) {
-        return Err(format!("norm {n:.9}, expected a unit quaternion [w, x, y, z]"));
+        return Err(format!(
+            "norm {n:.9}, expected a unit quaternion [w, x, y, z]"
+        ));
     }
-    Ok(UnitQuaternion::from_quaternion(Quaternion::new(q[0], q[1], q[2], q[3])))
+    Ok(UnitQuaternion::from_quaternion(Quaternion::new(
+        q[0], q[1], q[2], q[3],
+    )))
 }
