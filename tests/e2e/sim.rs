@@ -106,10 +106,10 @@ fn conservation_case(eq: Equations, duration: f64, rtol: f64) -> (Drift, u64) {
 /// on the same case is reported beside it.
 #[test]
 fn full_form_conserves_momentum_and_energy() {
-    let (d, n_rhs) = conservation_case(Equations::Full, 1000.0, 1e-12);
-    let (p, _) = conservation_case(Equations::Paper, 1000.0, 1e-10);
+    let (d, n_rhs) = conservation_case(Equations::Full, 1000.0, 1e-11);
+    let (p, _) = conservation_case(Equations::Paper, 1000.0, 1e-9);
     eprintln!(
-        "full form, 1000 s, rtol 1e-12: |dH_N|/|H_N| = {:.2e}, |dP_N|/|P_N| = {:.2e}, |dE|/E = {:.2e}, hinge turned {:.2} rad, {} RHS evaluations",
+        "full form, 1000 s, rtol 1e-11: |dH_N|/|H_N| = {:.2e}, |dP_N|/|P_N| = {:.2e}, |dE|/E = {:.2e}, hinge turned {:.2} rad, {} RHS evaluations",
         d.h, d.p, d.e, d.hinge_turn, n_rhs
     );
     eprintln!(

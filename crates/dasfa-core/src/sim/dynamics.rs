@@ -41,9 +41,11 @@ pub enum Equations {
 struct AppDyn {
     C0: Matrix3<f64>,
     h: Vector3<f64>,
-    /// Gamma = [[I, -r~], [0, I]]
-    Gamma: Matrix6<f64>,
-    R_A: Matrix6<f64>,
+    /// hinge point from O, m, B
+    r: Vector3<f64>,
+    m_A: f64,
+    s_A: Vector3<f64>,
+    J_A: Matrix3<f64>,
     hJh: f64,
     /// nu (= xi) index of the hinge, if a DOF
     hinge: Option<usize>,
@@ -100,13 +102,6 @@ fn rigid6(m: f64, s: &Vector3<f64>, J: &Matrix3<f64>) -> Matrix6<f64> {
     R
 }
 
-fn blockdiag(C: &Matrix3<f64>) -> Matrix6<f64> {
-    let mut X = Matrix6::zeros();
-    X.fixed_view_mut::<3, 3>(0, 0).copy_from(C);
-    X.fixed_view_mut::<3, 3>(3, 3).copy_from(C);
-    X
-}
-
 fn stack(a: &nalgebra::Matrix3xX<f64>, b: &nalgebra::Matrix3xX<f64>) -> Matrix6xX<f64> {
     let n = a.ncols();
     let mut P = Matrix6xX::zeros(n);
@@ -149,10 +144,6 @@ impl Dynamics {
         let mut apps = Vec::new();
         for (i, (a, inv)) in sc.appendages.iter().zip(&asm.appendages).enumerate() {
             let pl = &model.placements[i];
-            let mut Gamma = Matrix6::identity();
-            Gamma
-                .fixed_view_mut::<3, 3>(0, 3)
-                .copy_from(&(-skew(&pl.r)));
             let beta = if nb > 0 && matches!(a.mount, Mount::BodyGrid(_)) {
                 let o = r;
                 r += 6;
@@ -171,8 +162,10 @@ impl Dynamics {
             apps.push(AppDyn {
                 C0: a.R_BA0,
                 h: a.hinge.axis.normalize(),
-                Gamma,
-                R_A: rigid6(inv.m, &inv.s, &inv.J),
+                r: pl.r,
+                m_A: inv.m,
+                s_A: inv.s,
+                J_A: inv.J,
                 hJh: (a.hinge.axis.normalize().transpose() * inv.J * a.hinge.axis.normalize())
                     [(0, 0)],
                 hinge: lay.hinge[i],
@@ -288,20 +281,51 @@ impl Dynamics {
 
     /// Add one appendage's blocks to `Q` (or, with `deriv`, to `dQ/dtheta_i`).
     fn add_app(&self, Q: &mut DMatrix<f64>, a: &AppDyn, C: &Matrix3<f64>, deriv: bool) {
-        let Cb = blockdiag(C);
-        let Rb = Cb * a.R_A * Cb.transpose();
+        // R = C^ R_A C^T = [[m I, -S~], [S~, J_B]] in 3x3 blocks (S = C s,
+        // J_B = C J C^T); its derivative is [[0, -(k x S)~], [(k x S)~, k~ J_B - J_B k~]]
+        // with k = C h; X = C^ (or k~ C^).
         let Ch = C * a.h;
+        let S0 = C * a.s_A;
+        let JB = C * a.J_A * C.transpose();
+        let (mm, S, D, Xc) = if deriv {
+            let k = skew(&Ch);
+            (0.0, Ch.cross(&S0), k * JB - JB * k, k * C)
+        } else {
+            (a.m_A, S0, JB, *C)
+        };
+        let St = skew(&S);
+        let Xr = -skew(&a.r);
+        let Xrt = Xr.transpose();
+        let I3 = Matrix3::identity();
+        let g11 = I3 * mm;
+        let g12 = -St;
+        let g21 = Xrt * mm + St;
+        let g22 = Xrt * g12 + D;
+        let mut R = Matrix6::zeros();
+        R.fixed_view_mut::<3, 3>(0, 0).copy_from(&g11);
+        R.fixed_view_mut::<3, 3>(0, 3).copy_from(&g12);
+        R.fixed_view_mut::<3, 3>(3, 0).copy_from(&St);
+        R.fixed_view_mut::<3, 3>(3, 3).copy_from(&D);
+        let mut GR = Matrix6::zeros();
+        GR.fixed_view_mut::<3, 3>(0, 0).copy_from(&g11);
+        GR.fixed_view_mut::<3, 3>(0, 3).copy_from(&g12);
+        GR.fixed_view_mut::<3, 3>(3, 0).copy_from(&g21);
+        GR.fixed_view_mut::<3, 3>(3, 3).copy_from(&g22);
+        let mut GRG = Matrix6::zeros();
+        GRG.fixed_view_mut::<3, 3>(0, 0).copy_from(&g11);
+        GRG.fixed_view_mut::<3, 3>(0, 3)
+            .copy_from(&(g11 * Xr + g12));
+        GRG.fixed_view_mut::<3, 3>(3, 0).copy_from(&g21);
+        GRG.fixed_view_mut::<3, 3>(3, 3)
+            .copy_from(&(g21 * Xr + g22));
         let mut eB = Vector6::zeros();
         eB.fixed_rows_mut::<3>(3).copy_from(&Ch);
-        let (R, X) = if deriv {
-            let Hb = blockdiag(&skew(&Ch));
-            (Hb * Rb - Rb * Hb, Hb * Cb)
-        } else {
-            (Rb, Cb)
-        };
-        let Gt = a.Gamma.transpose();
-        let GR = Gt * R;
-        add6(Q, 0, 0, &(GR * a.Gamma));
+        let mut X = Matrix6::zeros();
+        X.fixed_view_mut::<3, 3>(0, 0).copy_from(&Xc);
+        X.fixed_view_mut::<3, 3>(3, 3).copy_from(&Xc);
+        let mut GX = X;
+        GX.fixed_view_mut::<3, 3>(3, 0).copy_from(&(Xrt * Xc));
+        add6(Q, 0, 0, &GRG);
         if let Some(j) = a.hinge {
             let v = GR * eB;
             for i in 0..6 {
@@ -324,7 +348,7 @@ impl Dynamics {
             }
         }
         if let Some((al, _, _)) = &a.alpha {
-            add6_sym(Q, 0, *al, &(Gt * X));
+            add6_sym(Q, 0, *al, &GX);
             if let (Some(j), false) = (a.hinge, deriv) {
                 for i in 0..3 {
                     Q[(j, al + 3 + i)] += a.h[i];
@@ -336,7 +360,6 @@ impl Dynamics {
             }
         }
     }
-
     /// `Q(theta)` ((m + r) square) at hinge angles `theta` (one per appendage).
     pub fn q_matrix(&self, Cs: &[Matrix3<f64>]) -> DMatrix<f64> {
         let r = self.G.nrows();
