@@ -6,8 +6,8 @@
 
 mod build;
 mod inspect;
-mod reduce;
 mod linearize;
+mod reduce;
 mod simulate;
 mod summary;
 
