@@ -1,6 +1,35 @@
-//! Python bindings of dasfa.
+//! The Python module `dasfa._dasfa` (behind the facade `python/dasfa`).
 //!
-//! Placeholder crate: the pyo3 module `dasfa._dasfa` is built here by the
-//! Python issue. It re-exports the core so that the workspace layout is final.
+//! Thin by design: argument conversion ([`convert`]), exception mapping
+//! ([`errors`]) and one file per core area: [`modal`] (component data and
+//! invariants, file readers) and [`model`] (model building and assembly).
+//! Long computations run with the GIL released. Each new core capability
+//! gets its own file here, is registered in [`_dasfa`], and is re-exported
+//! by `python/dasfa/__init__.py` with its stub in `_dasfa.pyi` (docs/python.md).
 
-pub use dasfa_core as core;
+mod convert;
+mod errors;
+mod modal;
+mod model;
+
+use pyo3::prelude::*;
+
+/// The native module.
+#[pymodule]
+fn _dasfa(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    let py = m.py();
+    m.add("__version__", dasfa_core::VERSION)?;
+    m.add("DasfaError", py.get_type::<errors::DasfaError>())?;
+    m.add("ModelError", py.get_type::<errors::ModelError>())?;
+    m.add("ParseError", py.get_type::<errors::ParseError>())?;
+    m.add("NumericalError", py.get_type::<errors::NumericalError>())?;
+    m.add_class::<modal::PyModalData>()?;
+    m.add_class::<modal::PyInvariants>()?;
+    m.add_class::<modal::PyCompleteness>()?;
+    m.add_class::<model::PyModel>()?;
+    m.add_class::<model::PySystemModes>()?;
+    m.add_function(wrap_pyfunction!(modal::read_modal, m)?)?;
+    m.add_function(wrap_pyfunction!(modal::read_nastran, m)?)?;
+    m.add_function(wrap_pyfunction!(model::build, m)?)?;
+    Ok(())
+}

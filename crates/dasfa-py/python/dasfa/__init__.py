@@ -1,0 +1,58 @@
+"""dasfa: hybrid-coordinate dynamics models of spacecraft with flexible appendages.
+
+A spacecraft is a rigid core, optional flexible modules clamped to it, and
+flexible appendages hinged to the core or to nodes of the modules (the method
+of DASFA 2.0). Each flexible part enters through the invariants of its
+fixed-interface modes (m, s, J, L, H, Omega); the assembled model gives the
+mass, stiffness and damping matrices over the generalised velocities
+``[v, omega, thetadot, etadot_b, etadot_a...]``, the paper's named coupling
+coefficients and the system modes.
+
+Everything is SI (m, kg, s, rad). Every array dasfa returns is a new float64,
+C-contiguous numpy array (a copy); shapes are given in each docstring and in
+docs/python.md.
+
+Typical use::
+
+    import dasfa
+    model = dasfa.build("model.toml")            # or dasfa.Model.from_dict({...})
+    M = model.mass_matrix                         # (n_dofs, n_dofs)
+    print(model.system_modes().frequencies_hz)    # Hz
+    coeffs = model.coefficients("array_py")       # {'F_tai': ..., 'I_s': ...}
+
+Errors: :class:`DasfaError` is the base of :class:`ModelError`,
+:class:`ParseError` and :class:`NumericalError`; a missing file raises
+``FileNotFoundError`` and an array of the wrong shape ``ValueError``.
+"""
+
+from ._dasfa import (
+    Completeness,
+    DasfaError,
+    Invariants,
+    ModalData,
+    Model,
+    ModelError,
+    NumericalError,
+    ParseError,
+    SystemModes,
+    __version__,
+    build,
+    read_modal,
+    read_nastran,
+)
+
+__all__ = [
+    "Completeness",
+    "DasfaError",
+    "Invariants",
+    "ModalData",
+    "Model",
+    "ModelError",
+    "NumericalError",
+    "ParseError",
+    "SystemModes",
+    "__version__",
+    "build",
+    "read_modal",
+    "read_nastran",
+]

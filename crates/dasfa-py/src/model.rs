@@ -1,0 +1,506 @@
+//! `Model`: an assembled spacecraft at given hinge angles, and `build`.
+#![allow(non_snake_case)]
+
+use std::path::{Path, PathBuf};
+use std::sync::{Arc, OnceLock};
+
+use dasfa_core::assembly::{system_modes, Assembler, SystemModel, SystemModes};
+use dasfa_core::io::write_atomic;
+use dasfa_core::model::{load_model, parse_model, ModelDocument};
+use dasfa_core::report::model_json;
+use numpy::PyArrayDyn;
+use pyo3::exceptions::{PyKeyError, PyOSError, PyTypeError, PyValueError};
+use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyInt};
+
+use crate::convert::{json_to_py, matrix, py_to_toml, vec3, vector};
+use crate::errors::{core_to_py, BindError, BindResult, ModelError};
+use crate::modal::{PyCompleteness, PyInvariants, PyModalData};
+
+/// What a model was made from, beside the spacecraft.
+struct Source {
+    /// The model.toml, or `None` for a model dict.
+    path: Option<PathBuf>,
+    /// `model.description`.
+    description: Option<String>,
+    /// Raw `[reduction]` and `[linear]` tables (read by the stages that use them).
+    settings: toml::Table,
+}
+
+/// An assembled hybrid-coordinate model at one set of hinge angles.
+#[pyclass(frozen, module = "dasfa", name = "Model")]
+pub struct PyModel {
+    asm: Arc<Assembler>,
+    source: Arc<Source>,
+    sys: Arc<SystemModel>,
+    modes: OnceLock<Arc<SystemModes>>,
+}
+
+impl PyModel {
+    fn from_document(py: Python<'_>, doc: ModelDocument, path: Option<PathBuf>) -> BindResult<PyModel> {
+        let (asm, sys) = py.detach(|| -> dasfa_core::Result<_> {
+            let asm = Assembler::new(&doc.spacecraft)?;
+            let sys = asm.assemble()?;
+            Ok((asm, sys))
+        })?;
+        let mut settings = toml::Table::new();
+        if let Some(r) = doc.reduction {
+            settings.insert("reduction".into(), toml::Value::Table(r));
+        }
+        if let Some(l) = doc.linear {
+            settings.insert("linear".into(), toml::Value::Table(l));
+        }
+        Ok(PyModel {
+            asm: Arc::new(asm),
+            source: Arc::new(Source {
+                path,
+                description: doc.description,
+                settings,
+            }),
+            sys: Arc::new(sys),
+            modes: OnceLock::new(),
+        })
+    }
+
+    /// The system modes, solved once per model (GIL released).
+    fn modes(&self, py: Python<'_>) -> BindResult<Arc<SystemModes>> {
+        if let Some(m) = self.modes.get() {
+            return Ok(m.clone());
+        }
+        let kinds: Vec<_> = self.asm.spacecraft.appendages.iter().map(|a| a.hinge.kind).collect();
+        let sys = self.sys.clone();
+        let m = Arc::new(py.detach(|| system_modes(&sys, &kinds))?);
+        Ok(self.modes.get_or_init(|| m).clone())
+    }
+
+    fn appendage_index(&self, ob: &Bound<'_, PyAny>) -> PyResult<usize> {
+        let apps = &self.asm.spacecraft.appendages;
+        if ob.is_instance_of::<PyInt>() {
+            let i: usize = ob.extract()?;
+            if i < apps.len() {
+                return Ok(i);
+            }
+            return Err(PyKeyError::new_err(format!("appendage index {i} out of range: the model has {} appendages", apps.len())));
+        }
+        let name: String = ob
+            .extract()
+            .map_err(|_| PyTypeError::new_err("appendage: expected a name (str) or an index (int)"))?;
+        self.asm.spacecraft.appendage_index(&name).ok_or_else(|| {
+            PyKeyError::new_err(format!(
+                "no appendage named `{name}`; the model has {:?}",
+                apps.iter().map(|a| a.name.as_str()).collect::<Vec<_>>()
+            ))
+        })
+    }
+
+    fn json(&self, py: Python<'_>) -> BindResult<serde_json::Value> {
+        let modes = self.modes(py)?;
+        Ok(model_json(&self.asm, &self.sys, &modes))
+    }
+}
+
+/// A Model error from a model dict: the message names the key; for
+/// errors found while parsing, the offending entry of the generated TOML.
+fn dict_error(e: dasfa_core::Error, text: &str) -> PyErr {
+    match e {
+        dasfa_core::Error::Model { key, line, message, .. } => {
+            if !key.is_empty() {
+                return ModelError::new_err(format!("model dict: key `{key}`: {message}"));
+            }
+            let lines: Vec<&str> = text.lines().collect();
+            if line == 0 || line > lines.len() {
+                return ModelError::new_err(format!("model dict: {message}"));
+            }
+            let header = lines[..line]
+                .iter()
+                .rev()
+                .find(|l| l.trim_start().starts_with('['))
+                .map(|h| format!(" in {}", h.trim()))
+                .unwrap_or_default();
+            ModelError::new_err(format!("model dict{header}, at `{}`: {message}", lines[line - 1].trim()))
+        }
+        other => core_to_py(other),
+    }
+}
+
+fn to_toml_py<'py>(py: Python<'py>, v: &toml::Value) -> PyResult<Bound<'py, PyAny>> {
+    let json = serde_json::to_value(v).map_err(|e| PyValueError::new_err(e.to_string()))?;
+    json_to_py(py, &json)
+}
+
+#[pymethods]
+impl PyModel {
+    /// Build the model described by a model.toml file.
+    #[staticmethod]
+    fn from_toml(py: Python<'_>, path: PathBuf) -> BindResult<PyModel> {
+        let doc = py.detach(|| load_model(&path))?;
+        PyModel::from_document(py, doc, Some(path))
+    }
+
+    /// Build a model from a dict with the keys of model.toml.
+    #[staticmethod]
+    #[pyo3(signature = (spec, *, base_dir=None))]
+    fn from_dict(py: Python<'_>, spec: &Bound<'_, PyAny>, base_dir: Option<PathBuf>) -> BindResult<PyModel> {
+        if !spec.is_instance_of::<PyDict>() {
+            return Err(PyTypeError::new_err("Model.from_dict: expected a dict with the keys of model.toml").into());
+        }
+        // ModalData objects travel to the model parser as open-format files in
+        // a private temporary directory (removed on return).
+        let tmp = tempfile::tempdir().map_err(|e| PyOSError::new_err(format!("temporary directory: {e}")))?;
+        let mut given: Vec<(String, Arc<dasfa_core::modal::ModalData>)> = Vec::new();
+        let mut leaf = |ob: &Bound<'_, PyAny>, _key: &str| -> PyResult<Option<toml::Value>> {
+            let Ok(md) = ob.cast::<PyModalData>() else {
+                return Ok(None);
+            };
+            let data = md.get().inner.clone();
+            let file = tmp.path().join(format!("component{}.json", given.len()));
+            dasfa_core::io::open::write_open(&data, &file, true).map_err(core_to_py)?;
+            let shown = file.display().to_string();
+            given.push((shown.clone(), data));
+            Ok(Some(toml::Value::String(shown)))
+        };
+        let value = py_to_toml(spec, "", &mut leaf)?.unwrap_or_else(|| toml::Value::Table(toml::Table::new()));
+        let text = toml::to_string(&value).map_err(|e| ModelError::new_err(format!("model dict: {e}")))?;
+        let pseudo = base_dir.unwrap_or_default().join("<dict>");
+        let mut doc = py.detach(|| parse_model(&text, &pseudo)).map_err(|e| BindError::Py(dict_error(e, &text)))?;
+        // Give the components back the names and origins they had in Python.
+        let sc = &mut doc.spacecraft;
+        let restore = |d: &mut dasfa_core::modal::ModalData| {
+            if let Some((_, orig)) = given.iter().find(|(p, _)| d.origin.ends_with(p.as_str())) {
+                d.name = orig.name.clone();
+                d.origin = orig.origin.clone();
+                d.notes = orig.notes.clone();
+            }
+        };
+        if let Some(b) = &mut sc.body {
+            restore(&mut b.data);
+        }
+        for a in &mut sc.appendages {
+            restore(&mut a.data);
+        }
+        PyModel::from_document(py, doc, None)
+    }
+
+    /// The same model at other hinge angles.
+    #[pyo3(signature = (angles, *, degrees=false))]
+    fn at_angles(&self, py: Python<'_>, angles: &Bound<'_, PyAny>, degrees: bool) -> BindResult<PyModel> {
+        let mut th = self.sys.angles.clone();
+        let items = angles
+            .call_method0("items")
+            .map_err(|_| PyTypeError::new_err("at_angles: expected a mapping {appendage name: angle}"))?;
+        for item in items.try_iter()? {
+            let (k, v): (Bound<'_, PyAny>, f64) = item?.extract()?;
+            let i = self.appendage_index(&k)?;
+            if !v.is_finite() {
+                return Err(PyValueError::new_err(format!("at_angles: angle {v} is not finite")).into());
+            }
+            th[i] = if degrees { v.to_radians() } else { v };
+        }
+        let asm = self.asm.clone();
+        let sys = py.detach(|| asm.assemble_at(&th))?;
+        Ok(PyModel {
+            asm: self.asm.clone(),
+            source: self.source.clone(),
+            sys: Arc::new(sys),
+            modes: OnceLock::new(),
+        })
+    }
+
+    /// Model name.
+    #[getter]
+    fn name(&self) -> String {
+        self.sys.name.clone()
+    }
+
+    /// `model.description`, if given.
+    #[getter]
+    fn description(&self) -> Option<String> {
+        self.source.description.clone()
+    }
+
+    /// The model.toml the model was built from (None for a model dict).
+    #[getter]
+    fn path(&self) -> Option<String> {
+        self.source.path.as_ref().map(|p| p.display().to_string())
+    }
+
+    /// The raw `[reduction]` and `[linear]` sections of the model, as a dict.
+    #[getter]
+    fn settings<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        to_toml_py(py, &toml::Value::Table(self.source.settings.clone()))
+    }
+
+    /// Whether the body's rotation at the hinges is coupled (`model.hinge_rotation`).
+    #[getter]
+    fn hinge_rotation(&self) -> bool {
+        self.sys.hinge_rotation
+    }
+
+    /// Number of generalised coordinates.
+    #[getter]
+    fn n_dofs(&self) -> usize {
+        self.sys.layout.n
+    }
+
+    /// Names of the generalised velocities, in the order of the matrices.
+    #[getter]
+    fn dof_names(&self) -> Vec<String> {
+        self.sys.dof_names.clone()
+    }
+
+    /// Where each group of coordinates sits: `{'v': (0, 3), 'omega': (3, 6), 'hinges': {name: index or None}, 'body': (start, stop), 'appendages': {name: (start, stop)}}`.
+    #[getter]
+    fn dof_layout<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let l = &self.sys.layout;
+        let d = PyDict::new(py);
+        d.set_item("n", l.n)?;
+        d.set_item("v", (0usize, 3usize))?;
+        d.set_item("omega", (3usize, 6usize))?;
+        let hinges = PyDict::new(py);
+        let apps = PyDict::new(py);
+        for (i, a) in self.asm.spacecraft.appendages.iter().enumerate() {
+            hinges.set_item(&a.name, l.hinge[i])?;
+            apps.set_item(&a.name, (l.appendages[i].start, l.appendages[i].end))?;
+        }
+        d.set_item("hinges", hinges)?;
+        d.set_item("body", (l.body.start, l.body.end))?;
+        d.set_item("appendages", apps)?;
+        Ok(d)
+    }
+
+    /// Mass matrix M, `(n_dofs, n_dofs)` (a copy), SI.
+    #[getter]
+    fn mass_matrix<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+        matrix(py, &self.sys.mass_matrix)
+    }
+
+    /// Stiffness matrix K, `(n_dofs, n_dofs)` (a copy).
+    #[getter]
+    fn stiffness_matrix<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+        matrix(py, &self.sys.stiffness_matrix)
+    }
+
+    /// Damping matrix D, `(n_dofs, n_dofs)` (a copy).
+    #[getter]
+    fn damping_matrix<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+        matrix(py, &self.sys.damping_matrix)
+    }
+
+    /// Total mass, kg.
+    #[getter]
+    fn total_mass(&self) -> f64 {
+        self.sys.total_mass
+    }
+
+    /// Undeformed centre of mass, m, in B, `(3,)`.
+    #[getter]
+    fn center_of_mass<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+        vec3(py, &self.sys.center_of_mass)
+    }
+
+    /// The reference point O, m, in B, `(3,)`.
+    #[getter]
+    fn reference_point<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+        vec3(py, &self.sys.reference_point)
+    }
+
+    /// Hinge angles, rad, by appendage name.
+    #[getter]
+    fn angles<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let d = PyDict::new(py);
+        for (a, t) in self.asm.spacecraft.appendages.iter().zip(&self.sys.angles) {
+            d.set_item(&a.name, *t)?;
+        }
+        Ok(d)
+    }
+
+    /// Appendage names, in model order.
+    #[getter]
+    fn appendage_names(&self) -> Vec<String> {
+        self.asm.spacecraft.appendages.iter().map(|a| a.name.clone()).collect()
+    }
+
+    /// Name of the flexible body (central modules), or None.
+    #[getter]
+    fn body_name(&self) -> Option<String> {
+        self.asm.spacecraft.body.as_ref().map(|b| b.name.clone())
+    }
+
+    /// The paper's named coefficients (blocks of M), copies.
+    #[pyo3(signature = (appendage=None))]
+    fn coefficients<'py>(&self, py: Python<'py>, appendage: Option<&Bound<'py, PyAny>>) -> PyResult<Bound<'py, PyDict>> {
+        let d = PyDict::new(py);
+        let s = &self.sys.coefficients.system;
+        for (k, m) in [("m_s", &s.m_s), ("S_vw", &s.S_vw), ("I_s", &s.I_s), ("F_tb", &s.F_tb), ("F_sb", &s.F_sb), ("F_b", &s.F_b)] {
+            d.set_item(k, matrix(py, m)?)?;
+        }
+        if let Some(a) = appendage {
+            let i = self.appendage_index(a)?;
+            let c = &self.sys.coefficients.appendages[i];
+            for (k, m) in [
+                ("F_tai", &c.F_tai),
+                ("F_sai", &c.F_sai),
+                ("R_sai", &c.R_sai),
+                ("I_ai", &c.I_ai),
+                ("F_ai", &c.F_ai),
+                ("F_aib", &c.F_aib),
+                ("F_fai", &c.F_fai),
+            ] {
+                d.set_item(k, matrix(py, m)?)?;
+            }
+        }
+        Ok(d)
+    }
+
+    /// Placement of an appendage at the model's angles: `{'C': (3, 3), 'r': (3,), 'U': (3, n_b), 'Psi': (3, n_b), 'h': (3,), 'theta': float}`.
+    fn placement<'py>(&self, py: Python<'py>, appendage: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyDict>> {
+        let i = self.appendage_index(appendage)?;
+        let p = &self.sys.placements[i];
+        let d = PyDict::new(py);
+        d.set_item("C", matrix(py, &p.C)?)?;
+        d.set_item("r", vec3(py, &p.r)?)?;
+        d.set_item("U", matrix(py, &p.U)?)?;
+        d.set_item("Psi", matrix(py, &p.Psi)?)?;
+        d.set_item("h", vec3(py, &p.h)?)?;
+        d.set_item("theta", p.theta)?;
+        Ok(d)
+    }
+
+    /// Invariants of one component, by name, as used in the assembly.
+    fn invariants(&self, component: &str) -> PyResult<PyInvariants> {
+        let sc = &self.asm.spacecraft;
+        if let (Some(b), Some(inv)) = (&sc.body, &self.asm.body) {
+            if b.name == component {
+                return Ok(PyInvariants { inner: Arc::new(inv.clone()) });
+            }
+        }
+        if let Some(i) = sc.appendage_index(component) {
+            return Ok(PyInvariants { inner: Arc::new(self.asm.appendages[i].clone()) });
+        }
+        Err(PyKeyError::new_err(format!("no component named `{component}`")))
+    }
+
+    /// Inertia completeness of each component about its clamp, by name (body first).
+    fn completeness<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let d = PyDict::new(py);
+        for (n, c) in self.asm.completeness() {
+            d.set_item(n, PyCompleteness { inner: Arc::new(c) })?;
+        }
+        Ok(d)
+    }
+
+    /// Free-free and core-fixed modes of the assembled model (solved once, GIL released).
+    fn system_modes(&self, py: Python<'_>) -> BindResult<PySystemModes> {
+        let modes = self.modes(py)?;
+        Ok(PySystemModes {
+            inner: modes,
+            dof_names: self.sys.dof_names.clone(),
+        })
+    }
+
+    /// The model.json document as a dict.
+    fn to_dict<'py>(&self, py: Python<'py>) -> BindResult<Bound<'py, PyAny>> {
+        let v = self.json(py)?;
+        Ok(json_to_py(py, &v)?)
+    }
+
+    /// The model.json document as text.
+    #[pyo3(signature = (*, indent=true))]
+    fn to_json(&self, py: Python<'_>, indent: bool) -> BindResult<String> {
+        let v = self.json(py)?;
+        let t = if indent { serde_json::to_string_pretty(&v) } else { serde_json::to_string(&v) };
+        Ok(t.map_err(|e| PyValueError::new_err(e.to_string()))?)
+    }
+
+    /// Write model.json (atomically) to `path`.
+    fn write_json(&self, py: Python<'_>, path: PathBuf) -> BindResult<()> {
+        let text = self.to_json(py, true)?;
+        write_atomic(Path::new(&path), |w| w.write_all(text.as_bytes()))?;
+        Ok(())
+    }
+
+    fn __repr__(&self) -> String {
+        format!(
+            "Model('{}', n_dofs={}, appendages={:?})",
+            self.sys.name,
+            self.sys.layout.n,
+            self.appendage_names()
+        )
+    }
+}
+
+/// Free-free ("unconstrained") and core-fixed modes of a model.
+#[pyclass(frozen, module = "dasfa", name = "SystemModes")]
+pub struct PySystemModes {
+    inner: Arc<SystemModes>,
+    dof_names: Vec<String>,
+}
+
+#[pymethods]
+impl PySystemModes {
+    /// Free-free frequencies, Hz, ascending, `(n_modes,)`; rigid-body modes are ~0.
+    #[getter]
+    fn frequencies_hz<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+        vector(py, &self.inner.frequencies_hz)
+    }
+
+    /// Number of rigid-body (zero-frequency) modes.
+    #[getter]
+    fn n_rigid(&self) -> usize {
+        self.inner.n_rigid
+    }
+
+    /// Mass-normalised mode shapes, one column per mode, `(len(dofs), n_modes)` (a copy).
+    #[getter]
+    fn shapes<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+        matrix(py, &self.inner.shapes)
+    }
+
+    /// Indices into the model's coordinates of the rows of `shapes` (driven hinges are held).
+    #[getter]
+    fn dofs(&self) -> Vec<usize> {
+        self.inner.dofs.clone()
+    }
+
+    /// Names of the rows of `shapes`.
+    #[getter]
+    fn dof_names(&self) -> Vec<String> {
+        self.inner.dofs.iter().filter_map(|d| self.dof_names.get(*d).cloned()).collect()
+    }
+
+    /// Core-fixed frequencies, Hz, `(n_flex,)`.
+    #[getter]
+    fn core_fixed_frequencies_hz<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+        vector(py, &self.inner.constrained.frequencies_hz)
+    }
+
+    /// Core-fixed participation factors Gamma, `(n_flex, 6)`.
+    #[getter]
+    fn participation<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+        matrix(py, &self.inner.constrained.participation)
+    }
+
+    /// Core-fixed modal effective masses, kg and kg m^2, `(n_flex, 6)`.
+    #[getter]
+    fn effective_mass<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+        matrix(py, &self.inner.constrained.effective_mass)
+    }
+
+    /// Core-fixed effective mass fractions, `(n_flex, 6)`.
+    #[getter]
+    fn effective_mass_fraction<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+        matrix(py, &self.inner.constrained.effective_mass_fraction)
+    }
+
+    fn __repr__(&self) -> String {
+        let f = &self.inner.frequencies_hz;
+        let flex: Vec<String> = f.iter().skip(self.inner.n_rigid).take(4).map(|x| format!("{x:.4}")).collect();
+        format!("SystemModes(n_modes={}, n_rigid={}, first flexible [{}] Hz)", f.len(), self.inner.n_rigid, flex.join(", "))
+    }
+}
+
+/// Build the model described by a model.toml file (same as `Model.from_toml`).
+#[pyfunction]
+pub fn build(py: Python<'_>, path: PathBuf) -> BindResult<PyModel> {
+    PyModel::from_toml(py, path)
+}
