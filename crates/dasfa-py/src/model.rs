@@ -4,7 +4,7 @@
 use std::path::{Path, PathBuf};
 use std::sync::{Arc, OnceLock};
 
-use dasfa_core::assembly::{system_modes, Assembler, SystemModel, SystemModes};
+use dasfa_core::assembly::{hinge_rotation_effect, system_modes, Assembler, HingeRotationEffect, SystemModel, SystemModes};
 use dasfa_core::io::write_atomic;
 use dasfa_core::model::{load_model, parse_model, ModelDocument};
 use dasfa_core::report::model_json;
@@ -93,9 +93,19 @@ impl PyModel {
         })
     }
 
+    /// The system frequencies with `hinge_rotation` toggled (None when no
+    /// appendage hangs on the flexible body), GIL released.
+    fn effect(&self, py: Python<'_>) -> BindResult<Option<HingeRotationEffect>> {
+        let modes = self.modes(py)?;
+        let kinds: Vec<_> = self.asm.spacecraft.appendages.iter().map(|a| a.hinge.kind).collect();
+        let (asm, sys) = (self.asm.clone(), self.sys.clone());
+        Ok(py.detach(|| hinge_rotation_effect(&asm, &sys, &modes, &kinds))?)
+    }
+
     fn json(&self, py: Python<'_>) -> BindResult<serde_json::Value> {
         let modes = self.modes(py)?;
-        Ok(model_json(&self.asm, &self.sys, &modes))
+        let effect = self.effect(py)?;
+        Ok(model_json(&self.asm, &self.sys, &modes, effect.as_ref()))
     }
 }
 
@@ -396,6 +406,21 @@ impl PyModel {
             inner: modes,
             dof_names: self.sys.dof_names.clone(),
         })
+    }
+
+    /// The effect of `hinge_rotation` on the system frequencies:
+    /// `{'alternative': bool, 'frequencies_hz': (n,), 'relative_difference': (n_elastic,)}`
+    /// for the model assembled with the other choice, or None when no
+    /// appendage hangs on the flexible body (the choice then changes nothing).
+    fn hinge_rotation_effect<'py>(&self, py: Python<'py>) -> BindResult<Option<Bound<'py, PyDict>>> {
+        let Some(e) = self.effect(py)? else {
+            return Ok(None);
+        };
+        let d = PyDict::new(py);
+        d.set_item("alternative", e.alternative)?;
+        d.set_item("frequencies_hz", vector(py, &e.frequencies_hz)?)?;
+        d.set_item("relative_difference", vector(py, &e.relative_difference)?)?;
+        Ok(Some(d))
     }
 
     /// The model.json document as a dict.
