@@ -3,3 +3,5 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 cargo test --workspace
+# The Python module: wheel, fresh virtual environment, pytest, stubtest.
+./scripts/test-python.sh

@@ -84,11 +84,13 @@ pub fn read_array(ob: &Bound<'_, PyAny>, arg: &str, expected: &[Ext]) -> PyResul
             Ext::Any(_) => true,
         });
     if !ok {
-        return Err(PyValueError::new_err(format!(
-            "{arg}: expected shape {}, got {:?}",
-            want(),
-            shape
-        )));
+        let got: Vec<String> = shape.iter().map(|s| s.to_string()).collect();
+        let got = if got.len() == 1 {
+            format!("({},)", got[0])
+        } else {
+            format!("({})", got.join(", "))
+        };
+        return Err(PyValueError::new_err(format!("{arg}: expected shape {}, got {got}", want())));
     }
     let values: Vec<f64> = a.as_array().iter().copied().collect();
     if let Some(i) = values.iter().position(|x| !x.is_finite()) {

@@ -16,7 +16,12 @@ use pyo3::types::{PyDict, PyInt};
 use crate::convert::{array, mat3, matrix, read_array, read_ids, read_point, vec3, vector, Ext};
 use crate::errors::{invalid_as_value_error, BindResult};
 
-/// Modal data of one component (SI, in the component's own frame).
+/// Modal data of one component: nodes, lumped masses, clamped nodes and
+/// fixed-interface (clamped) modes, SI, in the component's own frame.
+///
+/// Made by `ModalData.from_arrays(...)`, `read_modal(path)` or
+/// `read_nastran(path, bdf=...)`. Immutable; every array property returns a
+/// new float64 C-contiguous array (a copy).
 #[pyclass(frozen, module = "dasfa", name = "ModalData")]
 pub struct PyModalData {
     pub(crate) inner: Arc<ModalData>,
@@ -87,6 +92,28 @@ fn reference_point(data: &ModalData, ob: Option<&Bound<'_, PyAny>>) -> PyResult<
 #[pymethods]
 impl PyModalData {
     /// Modal data from arrays: the way in for any FE code.
+    ///
+    /// Arguments (array-likes of numbers, any dtype castable to float64, any
+    /// memory order; the arrays are copied):
+    ///
+    /// - `positions`: `(n_nodes, 3)` node positions in the component frame.
+    /// - `masses`: `(n_nodes,)` lumped masses (>= 0).
+    /// - `modes`: `(n_modes, n_nodes, 6)` mass-normalised fixed-interface
+    ///   mode shapes (`Phi^T M Phi = I`): `Tx, Ty, Tz` per unit modal
+    ///   coordinate, then `Rx, Ry, Rz` (rad).
+    /// - `frequencies_hz`: `(n_modes,)` natural frequencies, Hz (> 0).
+    /// - `node_ids`: `(n_nodes,)` grid ids (default 1..n_nodes).
+    /// - `rotary_inertia`: `(n_nodes, 3, 3)` nodal rotary inertias about each node.
+    /// - `clamped`: grid ids of the clamped (interface) nodes; their mass is
+    ///   left out of `m_free`, `J_free` (Hughes completeness).
+    /// - `damping`: `(n_modes,)` modal damping ratios.
+    /// - `mode_ids`: `(n_modes,)` mode numbers as in the source (default 1..n_modes).
+    /// - `name`: a name for messages and reports.
+    /// - `units`: the units of the arrays, `{'length': 'mm', 'mass': 't'}`
+    ///   (as model.toml's `units`); converted to SI here. Default SI.
+    ///
+    /// Raises `ValueError` for a wrong shape or a bad value (the message names
+    /// the argument, or the node / mode).
     #[staticmethod]
     #[pyo3(signature = (positions, masses, modes, frequencies_hz, *, node_ids=None, rotary_inertia=None, clamped=None, damping=None, mode_ids=None, name=None, units=None))]
     #[allow(clippy::too_many_arguments)]
@@ -170,6 +197,11 @@ impl PyModalData {
     }
 
     /// The invariants m, s, J, L, H about a reference point.
+    ///
+    /// `reference_point`: a `(3,)` point (m, component frame), a grid id
+    /// (`int`), or None: the clamped node when exactly one node is clamped,
+    /// else the origin. Nodal masses and shapes are used when present, else
+    /// the rigid mass matrix and participation factors of the source.
     #[pyo3(signature = (reference_point=None))]
     fn invariants(&self, py: Python<'_>, reference_point: Option<&Bound<'_, PyAny>>) -> BindResult<PyInvariants> {
         let p = self::reference_point(&self.inner, reference_point)?;
@@ -178,7 +210,8 @@ impl PyModalData {
         Ok(PyInvariants { inner: Arc::new(inv) })
     }
 
-    /// Inertia completeness (Hughes) of the modes about a reference point.
+    /// Inertia completeness (Hughes) of the modes about a reference point
+    /// (as for `invariants`; meaningful about the clamp).
     #[pyo3(signature = (reference_point=None))]
     fn completeness(&self, py: Python<'_>, reference_point: Option<&Bound<'_, PyAny>>) -> BindResult<PyCompleteness> {
         Ok(self.invariants(py, reference_point)?.completeness())
@@ -330,7 +363,8 @@ impl PyModalData {
     }
 }
 
-/// The hybrid-coordinate invariants of a component about a reference point.
+/// The hybrid-coordinate invariants of a component about a reference point
+/// (THEORY.md section 2): m, s, J, L, H, Omega. Array properties are copies.
 #[pyclass(frozen, module = "dasfa", name = "Invariants")]
 pub struct PyInvariants {
     pub(crate) inner: Arc<modal::Invariants>,
@@ -474,7 +508,12 @@ impl PyCompleteness {
     }
 }
 
-/// Read a modal file, choosing the reader by extension.
+/// Read a modal file, choosing the reader by extension: `.json` (the open
+/// modal format, docs/modal-format.md), or NASTRAN `.f06`, `.pch`, `.op2`
+/// (see `read_nastran` to give the bulk-data deck). Converted to SI.
+///
+/// Raises `FileNotFoundError` for a missing file and `ParseError` (file,
+/// line or key) for malformed content.
 #[pyfunction]
 pub fn read_modal(py: Python<'_>, path: PathBuf) -> BindResult<PyModalData> {
     let src = ModalSource { path, ..Default::default() };
@@ -483,6 +522,12 @@ pub fn read_modal(py: Python<'_>, path: PathBuf) -> BindResult<PyModalData> {
 }
 
 /// Read NASTRAN SOL 103 results (.f06, .pch, .op2) with their bulk-data deck.
+///
+/// `bdf`: the bulk-data deck (node positions, masses, coordinate systems);
+/// `subcase`: the SOL 103 subcase (default the first); `units`: the deck's
+/// units when it does not say, `{'length': 'mm', 'mass': 't', 'wtmass': 1.0}`.
+/// Routed through the same reader as model.toml's `modal = {path, bdf}`;
+/// a build without the NASTRAN readers raises `ParseError` saying so.
 #[pyfunction]
 #[pyo3(signature = (path, bdf=None, *, subcase=None, units=None))]
 pub fn read_nastran(

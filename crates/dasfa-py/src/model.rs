@@ -28,6 +28,11 @@ struct Source {
 }
 
 /// An assembled hybrid-coordinate model at one set of hinge angles.
+///
+/// Coordinates (`dof_names`): `v` (3), `omega` (3), the free or driven
+/// hinge angles, the body's modal coordinates, each appendage's modal
+/// coordinates (THEORY.md section 3). Immutable: `at_angles` returns a new
+/// model. Every array property returns a new float64 C-contiguous array (a copy).
 #[pyclass(frozen, module = "dasfa", name = "Model")]
 pub struct PyModel {
     asm: Arc<Assembler>,
@@ -147,7 +152,14 @@ impl PyModel {
         PyModel::from_document(py, doc, Some(path))
     }
 
-    /// Build a model from a dict with the keys of model.toml.
+    /// Build a model from a dict with the keys of model.toml
+    /// (`{'model': {...}, 'core': {...}, 'body': {...}, 'appendage': [{...}, ...]}`,
+    /// docs/model-toml.md). A `modal` value may be a `ModalData`, a path, or
+    /// `{'path': ..., 'bdf': ..., 'subcase': ..., 'units': ...}`; numpy arrays
+    /// are accepted wherever model.toml has a list. Relative paths resolve
+    /// against `base_dir` (default: the working directory).
+    ///
+    /// Raises `ModelError` naming the key for a missing, unknown or bad key.
     #[staticmethod]
     #[pyo3(signature = (spec, *, base_dir=None))]
     fn from_dict(py: Python<'_>, spec: &Bound<'_, PyAny>, base_dir: Option<PathBuf>) -> BindResult<PyModel> {
@@ -191,7 +203,9 @@ impl PyModel {
         PyModel::from_document(py, doc, None)
     }
 
-    /// The same model at other hinge angles.
+    /// The same model at other hinge angles: `{appendage name or index: angle}`
+    /// in rad (degrees with `degrees=True`); appendages not named keep their
+    /// angle. Component data is reused; only the assembly is redone.
     #[pyo3(signature = (angles, *, degrees=false))]
     fn at_angles(&self, py: Python<'_>, angles: &Bound<'_, PyAny>, degrees: bool) -> BindResult<PyModel> {
         let mut th = self.sys.angles.clone();
@@ -336,7 +350,13 @@ impl PyModel {
         self.asm.spacecraft.body.as_ref().map(|b| b.name.clone())
     }
 
-    /// The paper's named coefficients (blocks of M), copies.
+    /// The paper's named coefficients (THEORY.md section 3 table), the blocks
+    /// of M, as a dict of copies: the system blocks `m_s` (3, 3), `S_vw` (3, 3),
+    /// `I_s` (3, 3), `F_tb` (3, n_b), `F_sb` (3, n_b), `F_b` (n_b, n_b); with an
+    /// appendage (name or index) also `F_tai` (3, n_i), `F_sai` (3, n_i),
+    /// `R_sai` (3, 1), `I_ai` (1, 1), `F_ai` (1, n_i), `F_aib` (1, n_b),
+    /// `F_fai` (n_b, n_i). Hinge terms are given for fixed hinges too (what
+    /// the blocks would be were the hinge free).
     #[pyo3(signature = (appendage=None))]
     fn coefficients<'py>(&self, py: Python<'py>, appendage: Option<&Bound<'py, PyAny>>) -> PyResult<Bound<'py, PyDict>> {
         let d = PyDict::new(py);

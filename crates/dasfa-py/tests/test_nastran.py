@@ -1,0 +1,58 @@
+"""read_nastran on a real solver output (MYSTRAN, mm / tonne): frequencies
+against the eigenvalue table printed in the .F06. Skipped, with the reason,
+while the build has no NASTRAN reader (the core then says so)."""
+
+from __future__ import annotations
+
+import os
+import pathlib
+import re
+
+import numpy as np
+import pytest
+from conftest import REPO
+
+import dasfa
+
+
+def fixtures() -> pathlib.Path:
+    env = os.environ.get("DASFA_FIXTURES")
+    for p in ([pathlib.Path(env)] if env else []) + [REPO.parent / "shared" / "fixtures", REPO / "tests" / "data"]:
+        if (p / "nastran").is_dir():
+            return p / "nastran"
+    pytest.skip("NASTRAN fixtures not found (set DASFA_FIXTURES)")
+
+
+def printed_cycles(f06: pathlib.Path) -> np.ndarray:
+    """The CYCLES column of the REAL EIGENVALUES table."""
+    lines = f06.read_bytes().decode("latin-1").splitlines()
+    start = next(i for i, l in enumerate(lines) if "R E A L   E I G E N V A L U E S" in l)
+    out = []
+    for l in lines[start + 1 :]:
+        parts = l.split()
+        if len(parts) == 7 and parts[0].isdigit():
+            out.append(float(parts[4]))
+        elif out and l.strip() == "":
+            break
+    return np.array(out)
+
+
+def test_read_nastran_frequencies_equal_the_printed_table():
+    d = fixtures() / "mystran_antenna_boom_mm_t"
+    f06, bdf = d / "antenna_boom.F06", d / "antenna_boom.bdf"
+    try:
+        md = dasfa.read_nastran(f06, bdf=bdf, units={"length": "mm", "mass": "t"})
+    except dasfa.ParseError as e:
+        if "not readable by this build" in str(e):
+            pytest.skip(f"no NASTRAN reader in this build: {e}")
+        raise
+    want = printed_cycles(f06)
+    assert len(want) > 0
+    np.testing.assert_allclose(md.frequencies_hz, want[: md.n_modes], rtol=2e-6)
+    c = md.completeness()
+    assert np.all(c.translation <= 1 + 1e-9) and np.all(c.rotation <= 1 + 1e-9)
+
+
+def test_read_nastran_missing_file(tmp_path):
+    with pytest.raises((FileNotFoundError, dasfa.ParseError)):
+        dasfa.read_nastran(tmp_path / "none.f06", bdf=tmp_path / "none.bdf")

@@ -1,0 +1,43 @@
+"""The package itself: version from the crate, typing marker, exception hierarchy."""
+
+from __future__ import annotations
+
+import pathlib
+import re
+
+import pytest
+from conftest import REPO
+
+import dasfa
+
+
+def test_version_is_the_crate_version():
+    text = (REPO / "Cargo.toml").read_text()
+    m = re.search(r'\[workspace\.package\][^\[]*?version\s*=\s*"([^"]+)"', text, re.S)
+    assert m is not None
+    assert dasfa.__version__ == m.group(1)
+
+
+def test_installed_package_is_typed():
+    pkg = pathlib.Path(dasfa.__file__).parent
+    assert (pkg / "py.typed").exists()
+    assert (pkg / "_dasfa.pyi").exists()
+
+
+def test_exception_hierarchy():
+    for cls in (dasfa.ModelError, dasfa.ParseError, dasfa.NumericalError):
+        assert issubclass(cls, dasfa.DasfaError)
+        assert cls.__module__ == "dasfa"
+        assert not issubclass(cls, (ValueError, OSError))
+    assert issubclass(dasfa.DasfaError, Exception)
+    with pytest.raises(dasfa.DasfaError):
+        raise dasfa.ModelError("x")
+
+
+def test_public_names():
+    assert set(dasfa.__all__) <= set(dir(dasfa))
+    for name in ("ModalData", "Model", "Invariants", "Completeness", "SystemModes"):
+        assert getattr(dasfa, name).__module__ == "dasfa"
+        assert getattr(dasfa, name).__doc__
+    for f in (dasfa.build, dasfa.read_modal, dasfa.read_nastran, dasfa.ModalData.from_arrays):
+        assert f.__doc__ and f.__text_signature__

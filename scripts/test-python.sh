@@ -1,0 +1,37 @@
+#!/usr/bin/env bash
+# The Python module's tests, as a user would meet the module: build the wheel,
+# install it into a fresh virtual environment, run the pytest suite and
+# `mypy.stubtest dasfa` there. Called by scripts/test.sh; runs alone too.
+#
+# The wheel is a dev-profile build (the dependencies get opt-level 3 in dev
+# anyway) that reuses the cargo target directory. PYTHON picks the
+# interpreter (default python3, >= 3.9).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+root=$(pwd)
+target="${CARGO_TARGET_DIR:-$root/target}"
+py="${PYTHON:-python3}"
+
+if ! "$py" -m maturin --version >/dev/null 2>&1; then
+    "$py" -m pip install --quiet 'maturin>=1.5,<2'
+fi
+
+# The CLI, for the tests that compare with its model.json.
+cargo build --quiet -p dasfa-cli
+
+wheels="$target/wheels-test"
+rm -rf "$wheels"
+"$py" -m maturin build --quiet --profile dev -m crates/dasfa-py/Cargo.toml -o "$wheels" --interpreter "$py"
+wheel=$(ls "$wheels"/dasfa-*.whl)
+
+venv=$(mktemp -d "${TMPDIR:-/tmp}/dasfa-venv.XXXXXX")
+trap 'rm -rf "$venv"' EXIT
+"$py" -m venv "$venv"
+"$venv/bin/python" -m pip install --quiet --disable-pip-version-check "$wheel" pytest mypy
+
+(
+    cd crates/dasfa-py
+    DASFA_CLI="$target/debug/dasfa" DASFA_REQUIRE_CLI=1 "$venv/bin/python" -m pytest tests
+)
+# Run stubtest away from the source tree so that only the installed package is seen.
+(cd "$venv" && "$venv/bin/python" -m mypy.stubtest dasfa)
