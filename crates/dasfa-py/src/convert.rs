@@ -16,7 +16,11 @@ use pyo3::types::{PyBool, PyDict, PyFloat, PyInt, PyList, PyString, PyTuple};
 use pyo3::IntoPyObjectExt;
 
 /// A new C-contiguous float64 array of `shape` from row-major `data`.
-pub fn array<'py>(py: Python<'py>, shape: &[usize], data: Vec<f64>) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+pub fn array<'py>(
+    py: Python<'py>,
+    shape: &[usize],
+    data: Vec<f64>,
+) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
     let a = ArrayD::from_shape_vec(IxDyn(shape), data)
         .map_err(|e| PyValueError::new_err(format!("internal shape error: {e}")))?;
     Ok(a.into_pyarray(py))
@@ -58,16 +62,20 @@ pub enum Ext {
 
 /// An array-like argument read as float64 with its shape checked:
 /// `(shape, values in C order)`.
-pub fn read_array(ob: &Bound<'_, PyAny>, arg: &str, expected: &[Ext]) -> PyResult<(Vec<usize>, Vec<f64>)> {
-    let a: PyArrayLikeDyn<'_, f64, AllowTypeChange> = ob
-        .extract()
-        .map_err(|e: PyErr| PyValueError::new_err(format!("{arg}: cannot be read as an array of numbers: {e}")))?;
+pub fn read_array(
+    ob: &Bound<'_, PyAny>,
+    arg: &str,
+    expected: &[Ext],
+) -> PyResult<(Vec<usize>, Vec<f64>)> {
+    let a: PyArrayLikeDyn<'_, f64, AllowTypeChange> = ob.extract().map_err(|e: PyErr| {
+        PyValueError::new_err(format!("{arg}: cannot be read as an array of numbers: {e}"))
+    })?;
     let shape = a.shape().to_vec();
     let want = || {
         let parts: Vec<String> = expected
             .iter()
             .map(|e| match e {
-                Ext::Is(n, name) if name.is_empty() => n.to_string(),
+                Ext::Is(n, "") => n.to_string(),
                 Ext::Is(n, name) => format!("{name}={n}"),
                 Ext::Any(name) => name.to_string(),
             })
@@ -90,7 +98,10 @@ pub fn read_array(ob: &Bound<'_, PyAny>, arg: &str, expected: &[Ext]) -> PyResul
         } else {
             format!("({})", got.join(", "))
         };
-        return Err(PyValueError::new_err(format!("{arg}: expected shape {}, got {got}", want())));
+        return Err(PyValueError::new_err(format!(
+            "{arg}: expected shape {}, got {got}",
+            want()
+        )));
     }
     let values: Vec<f64> = a.as_array().iter().copied().collect();
     if let Some(i) = values.iter().position(|x| !x.is_finite()) {
@@ -109,7 +120,11 @@ pub fn read_point(ob: &Bound<'_, PyAny>, arg: &str) -> PyResult<Vector3<f64>> {
 }
 
 /// A list of grid ids: integers in `0..=u32::MAX` (integral floats accepted).
-pub fn read_ids(ob: &Bound<'_, PyAny>, arg: &str, n: Option<(usize, &'static str)>) -> PyResult<Vec<u32>> {
+pub fn read_ids(
+    ob: &Bound<'_, PyAny>,
+    arg: &str,
+    n: Option<(usize, &'static str)>,
+) -> PyResult<Vec<u32>> {
     let ext = match n {
         Some((k, name)) => Ext::Is(k, name),
         None => Ext::Any("n"),
@@ -151,7 +166,10 @@ pub fn json_to_py<'py>(py: Python<'py>, v: &serde_json::Value) -> PyResult<Bound
         }
         Value::String(s) => s.into_bound_py_any(py)?,
         Value::Array(a) => {
-            let items = a.iter().map(|x| json_to_py(py, x)).collect::<PyResult<Vec<_>>>()?;
+            let items = a
+                .iter()
+                .map(|x| json_to_py(py, x))
+                .collect::<PyResult<Vec<_>>>()?;
             PyList::new(py, items)?.into_any()
         }
         Value::Object(o) => {
@@ -164,13 +182,17 @@ pub fn json_to_py<'py>(py: Python<'py>, v: &serde_json::Value) -> PyResult<Bound
     })
 }
 
+/// Stands in for the values of a model dict that are not plain data: returns
+/// the TOML value for such an object, or `None` to convert it as plain data.
+pub type Leaf<'a> = dyn FnMut(&Bound<'_, PyAny>, &str) -> PyResult<Option<toml::Value>> + 'a;
+
 /// A Python value of a model dict as TOML. `None` means "key absent" and
 /// returns `Ok(None)`; `leaf` handles objects that are not plain data (a
 /// `ModalData`) by returning the TOML value that stands for them.
 pub fn py_to_toml(
     ob: &Bound<'_, PyAny>,
     key: &str,
-    leaf: &mut dyn FnMut(&Bound<'_, PyAny>, &str) -> PyResult<Option<toml::Value>>,
+    leaf: &mut Leaf<'_>,
 ) -> PyResult<Option<toml::Value>> {
     if ob.is_none() {
         return Ok(None);
@@ -182,9 +204,9 @@ pub fn py_to_toml(
         return Ok(Some(toml::Value::Boolean(ob.extract()?)));
     }
     if ob.is_instance_of::<PyInt>() {
-        let i: i64 = ob
-            .extract()
-            .map_err(|_| PyValueError::new_err(format!("model dict: key `{key}`: integer out of range")))?;
+        let i: i64 = ob.extract().map_err(|_| {
+            PyValueError::new_err(format!("model dict: key `{key}`: integer out of range"))
+        })?;
         return Ok(Some(toml::Value::Integer(i)));
     }
     if ob.is_instance_of::<PyFloat>() {
@@ -197,9 +219,15 @@ pub fn py_to_toml(
         let mut t = toml::Table::new();
         for (k, v) in d.iter() {
             let ks: String = k.extract().map_err(|_| {
-                PyTypeError::new_err(format!("model dict: key `{key}`: dictionary keys must be strings, got {k:?}"))
+                PyTypeError::new_err(format!(
+                    "model dict: key `{key}`: dictionary keys must be strings, got {k:?}"
+                ))
             })?;
-            let sub = if key.is_empty() { ks.clone() } else { format!("{key}.{ks}") };
+            let sub = if key.is_empty() {
+                ks.clone()
+            } else {
+                format!("{key}.{ks}")
+            };
             if let Some(x) = py_to_toml(&v, &sub, leaf)? {
                 t.insert(ks, x);
             }
@@ -214,7 +242,9 @@ pub fn py_to_toml(
             match py_to_toml(&v, &sub, leaf)? {
                 Some(x) => out.push(x),
                 None => {
-                    return Err(PyValueError::new_err(format!("model dict: key `{sub}`: None inside a list")));
+                    return Err(PyValueError::new_err(format!(
+                        "model dict: key `{sub}`: None inside a list"
+                    )));
                 }
             }
         }

@@ -7,7 +7,9 @@
 //! Every exception carries the core's message (file, line, key).
 
 use pyo3::create_exception;
-use pyo3::exceptions::{PyException, PyFileNotFoundError, PyOSError, PyPermissionError, PyValueError};
+use pyo3::exceptions::{
+    PyException, PyFileNotFoundError, PyOSError, PyPermissionError, PyValueError,
+};
 use pyo3::PyErr;
 
 create_exception!(
@@ -89,7 +91,9 @@ pub fn core_to_py(e: dasfa_core::Error) -> PyErr {
 /// Invalid modal data given as arrays is a bad value from Python: `ValueError`.
 pub fn invalid_as_value_error(e: dasfa_core::Error) -> BindError {
     match e {
-        dasfa_core::Error::InvalidData { .. } => BindError::Py(PyValueError::new_err(e.to_string())),
+        dasfa_core::Error::InvalidData { .. } => {
+            BindError::Py(PyValueError::new_err(e.to_string()))
+        }
         other => BindError::Core(other),
     }
 }

@@ -29,31 +29,41 @@ pub struct PyModalData {
 
 impl PyModalData {
     pub(crate) fn new(data: ModalData) -> Self {
-        PyModalData { inner: Arc::new(data) }
+        PyModalData {
+            inner: Arc::new(data),
+        }
     }
 }
 
 /// `units = {length = "mm", mass = "t", wtmass = 1.0}` as in model.toml.
 pub(crate) fn read_units(ob: &Bound<'_, PyAny>, arg: &str) -> PyResult<UnitSystem> {
-    let d = ob
-        .cast::<PyDict>()
-        .map_err(|_| PyTypeError::new_err(format!("{arg}: expected a dict like {{'length': 'mm', 'mass': 't'}}")))?;
+    let d = ob.cast::<PyDict>().map_err(|_| {
+        PyTypeError::new_err(format!(
+            "{arg}: expected a dict like {{'length': 'mm', 'mass': 't'}}"
+        ))
+    })?;
     let mut u = UnitSystem::SI;
     for (k, v) in d.iter() {
         let key: String = k.extract()?;
         match key.as_str() {
             "length" => {
                 let s: String = v.extract()?;
-                u.length = s.parse().map_err(|m: String| PyValueError::new_err(format!("{arg}.length: {m}")))?;
+                u.length = s
+                    .parse()
+                    .map_err(|m: String| PyValueError::new_err(format!("{arg}.length: {m}")))?;
             }
             "mass" => {
                 let s: String = v.extract()?;
-                u.mass = s.parse().map_err(|m: String| PyValueError::new_err(format!("{arg}.mass: {m}")))?;
+                u.mass = s
+                    .parse()
+                    .map_err(|m: String| PyValueError::new_err(format!("{arg}.mass: {m}")))?;
             }
             "wtmass" => {
                 let w: f64 = v.extract()?;
                 if !(w.is_finite() && w > 0.0) {
-                    return Err(PyValueError::new_err(format!("{arg}.wtmass: is {w}, expected > 0")));
+                    return Err(PyValueError::new_err(format!(
+                        "{arg}.wtmass: is {w}, expected > 0"
+                    )));
                 }
                 u.wtmass = w;
             }
@@ -73,15 +83,21 @@ pub(crate) fn read_units(ob: &Bound<'_, PyAny>, arg: &str) -> PyResult<UnitSyste
 fn reference_point(data: &ModalData, ob: Option<&Bound<'_, PyAny>>) -> PyResult<Vector3<f64>> {
     match ob {
         None => Ok(match data.clamped.as_slice() {
-            [g] => data.node_index(*g).map(|j| data.positions[j]).unwrap_or_else(Vector3::zeros),
+            [g] => data
+                .node_index(*g)
+                .map(|j| data.positions[j])
+                .unwrap_or_else(Vector3::zeros),
             _ => Vector3::zeros(),
         }),
         Some(o) if o.is_instance_of::<PyInt>() => {
-            let id: u32 = o
-                .extract()
-                .map_err(|_| PyValueError::new_err("reference_point: a grid id must be a non-negative integer"))?;
+            let id: u32 = o.extract().map_err(|_| {
+                PyValueError::new_err("reference_point: a grid id must be a non-negative integer")
+            })?;
             let j = data.node_index(GridId(id)).ok_or_else(|| {
-                PyValueError::new_err(format!("reference_point: grid {id} is not among the nodes of {}", data.name))
+                PyValueError::new_err(format!(
+                    "reference_point: grid {id} is not among the nodes of {}",
+                    data.name
+                ))
             })?;
             Ok(data.positions[j])
         }
@@ -131,7 +147,11 @@ impl PyModalData {
         name: Option<String>,
         units: Option<&Bound<'_, PyAny>>,
     ) -> BindResult<Self> {
-        let (ps, pos) = read_array(positions, "positions", &[Ext::Any("n_nodes"), Ext::Is(3, "")])?;
+        let (ps, pos) = read_array(
+            positions,
+            "positions",
+            &[Ext::Any("n_nodes"), Ext::Is(3, "")],
+        )?;
         let nn = ps[0];
         let (_, m) = read_array(masses, "masses", &[Ext::Is(nn, "n_nodes")])?;
         let (fs, f) = read_array(frequencies_hz, "frequencies_hz", &[Ext::Any("n_modes")])?;
@@ -139,22 +159,36 @@ impl PyModalData {
         let (_, shapes) = read_array(
             modes,
             "modes",
-            &[Ext::Is(n, "n_modes"), Ext::Is(nn, "n_nodes"), Ext::Is(6, "")],
+            &[
+                Ext::Is(n, "n_modes"),
+                Ext::Is(nn, "n_nodes"),
+                Ext::Is(6, ""),
+            ],
         )?;
         let ids: Vec<GridId> = match node_ids {
             None => (1..=nn as u32).map(GridId).collect(),
-            Some(o) => read_ids(o, "node_ids", Some((nn, "n_nodes")))?.into_iter().map(GridId).collect(),
+            Some(o) => read_ids(o, "node_ids", Some((nn, "n_nodes")))?
+                .into_iter()
+                .map(GridId)
+                .collect(),
         };
         let rot = match rotary_inertia {
             None => None,
             Some(o) => {
-                let (_, v) = read_array(o, "rotary_inertia", &[Ext::Is(nn, "n_nodes"), Ext::Is(3, ""), Ext::Is(3, "")])?;
+                let (_, v) = read_array(
+                    o,
+                    "rotary_inertia",
+                    &[Ext::Is(nn, "n_nodes"), Ext::Is(3, ""), Ext::Is(3, "")],
+                )?;
                 Some(v.chunks_exact(9).map(mat3).collect())
             }
         };
         let clamped: Vec<GridId> = match clamped {
             None => Vec::new(),
-            Some(o) => read_ids(o, "clamped", None)?.into_iter().map(GridId).collect(),
+            Some(o) => read_ids(o, "clamped", None)?
+                .into_iter()
+                .map(GridId)
+                .collect(),
         };
         let damping = match damping {
             None => None,
@@ -173,7 +207,10 @@ impl PyModalData {
             name: name.clone(),
             origin: format!("arrays ({name})"),
             node_ids: ids,
-            positions: pos.chunks_exact(3).map(|c| Vector3::new(c[0], c[1], c[2])).collect(),
+            positions: pos
+                .chunks_exact(3)
+                .map(|c| Vector3::new(c[0], c[1], c[2]))
+                .collect(),
             masses: Some(m),
             rotary_inertia: rot,
             clamped,
@@ -183,7 +220,8 @@ impl PyModalData {
             shapes: Some(ModeShapes::new(n, nn, shapes).map_err(PyValueError::new_err)?),
             ..Default::default()
         };
-        py.detach(|| data.validate()).map_err(invalid_as_value_error)?;
+        py.detach(|| data.validate())
+            .map_err(invalid_as_value_error)?;
         data.convert_to_si(&units);
         Ok(PyModalData::new(data))
     }
@@ -203,17 +241,27 @@ impl PyModalData {
     /// else the origin. Nodal masses and shapes are used when present, else
     /// the rigid mass matrix and participation factors of the source.
     #[pyo3(signature = (reference_point=None))]
-    fn invariants(&self, py: Python<'_>, reference_point: Option<&Bound<'_, PyAny>>) -> BindResult<PyInvariants> {
+    fn invariants(
+        &self,
+        py: Python<'_>,
+        reference_point: Option<&Bound<'_, PyAny>>,
+    ) -> BindResult<PyInvariants> {
         let p = self::reference_point(&self.inner, reference_point)?;
         let data = self.inner.clone();
         let inv = py.detach(|| data.invariants(&p))?;
-        Ok(PyInvariants { inner: Arc::new(inv) })
+        Ok(PyInvariants {
+            inner: Arc::new(inv),
+        })
     }
 
     /// Inertia completeness (Hughes) of the modes about a reference point
     /// (as for `invariants`; meaningful about the clamp).
     #[pyo3(signature = (reference_point=None))]
-    fn completeness(&self, py: Python<'_>, reference_point: Option<&Bound<'_, PyAny>>) -> BindResult<PyCompleteness> {
+    fn completeness(
+        &self,
+        py: Python<'_>,
+        reference_point: Option<&Bound<'_, PyAny>>,
+    ) -> BindResult<PyCompleteness> {
         Ok(self.invariants(py, reference_point)?.completeness())
     }
 
@@ -221,7 +269,9 @@ impl PyModalData {
     fn select_modes(&self, indices: Vec<usize>) -> PyResult<Self> {
         let n = self.inner.n_modes();
         if let Some(k) = indices.iter().find(|k| **k >= n) {
-            return Err(PyValueError::new_err(format!("select_modes: index {k} out of range for {n} modes")));
+            return Err(PyValueError::new_err(format!(
+                "select_modes: index {k} out of range for {n} modes"
+            )));
         }
         Ok(PyModalData::new(self.inner.select_modes(&indices)))
     }
@@ -265,24 +315,39 @@ impl PyModalData {
     /// Node positions, m, `(n_nodes, 3)` (a copy).
     #[getter]
     fn positions<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
-        let v: Vec<f64> = self.inner.positions.iter().flat_map(|p| [p.x, p.y, p.z]).collect();
+        let v: Vec<f64> = self
+            .inner
+            .positions
+            .iter()
+            .flat_map(|p| [p.x, p.y, p.z])
+            .collect();
         array(py, &[self.inner.n_nodes(), 3], v)
     }
 
     /// Lumped masses, kg, `(n_nodes,)` (a copy), or None.
     #[getter]
     fn masses<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyArrayDyn<f64>>>> {
-        self.inner.masses.as_ref().map(|m| vector(py, m)).transpose()
+        self.inner
+            .masses
+            .as_ref()
+            .map(|m| vector(py, m))
+            .transpose()
     }
 
     /// Nodal rotary inertias, kg m^2, `(n_nodes, 3, 3)` (a copy), or None.
     #[getter]
-    fn rotary_inertia<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyArrayDyn<f64>>>> {
+    fn rotary_inertia<'py>(
+        &self,
+        py: Python<'py>,
+    ) -> PyResult<Option<Bound<'py, PyArrayDyn<f64>>>> {
         self.inner
             .rotary_inertia
             .as_ref()
             .map(|r| {
-                let v: Vec<f64> = r.iter().flat_map(|J| (0..9).map(move |i| J[(i / 3, i % 3)])).collect();
+                let v: Vec<f64> = r
+                    .iter()
+                    .flat_map(|J| (0..9).map(move |i| J[(i / 3, i % 3)]))
+                    .collect();
                 array(py, &[r.len(), 3, 3], v)
             })
             .transpose()
@@ -309,7 +374,11 @@ impl PyModalData {
     /// Modal damping ratios, `(n_modes,)` (a copy), or None.
     #[getter]
     fn damping<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyArrayDyn<f64>>>> {
-        self.inner.damping.as_ref().map(|z| vector(py, z)).transpose()
+        self.inner
+            .damping
+            .as_ref()
+            .map(|z| vector(py, z))
+            .transpose()
     }
 
     /// Mass-normalised mode shapes `(n_modes, n_nodes, 6)` (a copy), or None.
@@ -359,7 +428,12 @@ impl PyModalData {
             (Some(a), Some(b)) => format!(", {a:.4}..{b:.4} Hz"),
             _ => String::new(),
         };
-        format!("ModalData('{}', n_nodes={}, n_modes={}{range})", d.name, d.n_nodes(), d.n_modes())
+        format!(
+            "ModalData('{}', n_nodes={}, n_modes={}{range})",
+            d.name,
+            d.n_nodes(),
+            d.n_modes()
+        )
     }
 }
 
@@ -450,12 +524,16 @@ impl PyInvariants {
     /// The same invariants about another point (same axes).
     fn about(&self, point: &Bound<'_, PyAny>) -> PyResult<PyInvariants> {
         let p = read_point(point, "point")?;
-        Ok(PyInvariants { inner: Arc::new(self.inner.about(&p)) })
+        Ok(PyInvariants {
+            inner: Arc::new(self.inner.about(&p)),
+        })
     }
 
     /// Inertia completeness (Hughes) of these modes.
     pub(crate) fn completeness(&self) -> PyCompleteness {
-        PyCompleteness { inner: Arc::new(self.inner.completeness()) }
+        PyCompleteness {
+            inner: Arc::new(self.inner.completeness()),
+        }
     }
 
     fn __repr__(&self) -> String {
@@ -495,7 +573,13 @@ impl PyCompleteness {
     /// Effective-mass fraction of each mode on each axis (Tx, Ty, Tz, Rx, Ry, Rz), `(n_modes, 6)`.
     #[getter]
     fn mode_fractions<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
-        let v: Vec<f64> = self.inner.mode_fractions.iter().flatten().copied().collect();
+        let v: Vec<f64> = self
+            .inner
+            .mode_fractions
+            .iter()
+            .flatten()
+            .copied()
+            .collect();
         array(py, &[self.inner.mode_fractions.len(), 6], v)
     }
 
@@ -503,7 +587,12 @@ impl PyCompleteness {
         let c = &self.inner;
         format!(
             "Completeness(translation=[{:.4}, {:.4}, {:.4}], rotation=[{:.4}, {:.4}, {:.4}])",
-            c.translation[0], c.translation[1], c.translation[2], c.rotation[0], c.rotation[1], c.rotation[2]
+            c.translation[0],
+            c.translation[1],
+            c.translation[2],
+            c.rotation[0],
+            c.rotation[1],
+            c.rotation[2]
         )
     }
 }
@@ -516,7 +605,10 @@ impl PyCompleteness {
 /// line or key) for malformed content.
 #[pyfunction]
 pub fn read_modal(py: Python<'_>, path: PathBuf) -> BindResult<PyModalData> {
-    let src = ModalSource { path, ..Default::default() };
+    let src = ModalSource {
+        path,
+        ..Default::default()
+    };
     let data = py.detach(|| io::read_modal(&src))?;
     Ok(PyModalData::new(data))
 }
@@ -538,7 +630,12 @@ pub fn read_nastran(
     units: Option<&Bound<'_, PyAny>>,
 ) -> BindResult<PyModalData> {
     let units = units.map(|u| read_units(u, "units")).transpose()?;
-    let src = ModalSource { path, bdf, subcase, units };
+    let src = ModalSource {
+        path,
+        bdf,
+        subcase,
+        units,
+    };
     let data = py.detach(|| io::read_modal(&src))?;
     Ok(PyModalData::new(data))
 }

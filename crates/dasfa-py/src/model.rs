@@ -4,7 +4,9 @@
 use std::path::{Path, PathBuf};
 use std::sync::{Arc, OnceLock};
 
-use dasfa_core::assembly::{hinge_rotation_effect, system_modes, Assembler, HingeRotationEffect, SystemModel, SystemModes};
+use dasfa_core::assembly::{
+    hinge_rotation_effect, system_modes, Assembler, HingeRotationEffect, SystemModel, SystemModes,
+};
 use dasfa_core::io::write_atomic;
 use dasfa_core::model::{load_model, parse_model, ModelDocument};
 use dasfa_core::report::model_json;
@@ -42,7 +44,11 @@ pub struct PyModel {
 }
 
 impl PyModel {
-    fn from_document(py: Python<'_>, doc: ModelDocument, path: Option<PathBuf>) -> BindResult<PyModel> {
+    fn from_document(
+        py: Python<'_>,
+        doc: ModelDocument,
+        path: Option<PathBuf>,
+    ) -> BindResult<PyModel> {
         let (asm, sys) = py.detach(|| -> dasfa_core::Result<_> {
             let asm = Assembler::new(&doc.spacecraft)?;
             let sys = asm.assemble()?;
@@ -72,7 +78,13 @@ impl PyModel {
         if let Some(m) = self.modes.get() {
             return Ok(m.clone());
         }
-        let kinds: Vec<_> = self.asm.spacecraft.appendages.iter().map(|a| a.hinge.kind).collect();
+        let kinds: Vec<_> = self
+            .asm
+            .spacecraft
+            .appendages
+            .iter()
+            .map(|a| a.hinge.kind)
+            .collect();
         let sys = self.sys.clone();
         let m = Arc::new(py.detach(|| system_modes(&sys, &kinds))?);
         Ok(self.modes.get_or_init(|| m).clone())
@@ -85,11 +97,14 @@ impl PyModel {
             if i < apps.len() {
                 return Ok(i);
             }
-            return Err(PyKeyError::new_err(format!("appendage index {i} out of range: the model has {} appendages", apps.len())));
+            return Err(PyKeyError::new_err(format!(
+                "appendage index {i} out of range: the model has {} appendages",
+                apps.len()
+            )));
         }
-        let name: String = ob
-            .extract()
-            .map_err(|_| PyTypeError::new_err("appendage: expected a name (str) or an index (int)"))?;
+        let name: String = ob.extract().map_err(|_| {
+            PyTypeError::new_err("appendage: expected a name (str) or an index (int)")
+        })?;
         self.asm.spacecraft.appendage_index(&name).ok_or_else(|| {
             PyKeyError::new_err(format!(
                 "no appendage named `{name}`; the model has {:?}",
@@ -102,7 +117,13 @@ impl PyModel {
     /// appendage hangs on the flexible body), GIL released.
     fn effect(&self, py: Python<'_>) -> BindResult<Option<HingeRotationEffect>> {
         let modes = self.modes(py)?;
-        let kinds: Vec<_> = self.asm.spacecraft.appendages.iter().map(|a| a.hinge.kind).collect();
+        let kinds: Vec<_> = self
+            .asm
+            .spacecraft
+            .appendages
+            .iter()
+            .map(|a| a.hinge.kind)
+            .collect();
         let (asm, sys) = (self.asm.clone(), self.sys.clone());
         Ok(py.detach(|| hinge_rotation_effect(&asm, &sys, &modes, &kinds))?)
     }
@@ -118,7 +139,9 @@ impl PyModel {
 /// errors found while parsing, the offending entry of the generated TOML.
 fn dict_error(e: dasfa_core::Error, text: &str) -> PyErr {
     match e {
-        dasfa_core::Error::Model { key, line, message, .. } => {
+        dasfa_core::Error::Model {
+            key, line, message, ..
+        } => {
             if !key.is_empty() {
                 return ModelError::new_err(format!("model dict: key `{key}`: {message}"));
             }
@@ -132,7 +155,10 @@ fn dict_error(e: dasfa_core::Error, text: &str) -> PyErr {
                 .find(|l| l.trim_start().starts_with('['))
                 .map(|h| format!(" in {}", h.trim()))
                 .unwrap_or_default();
-            ModelError::new_err(format!("model dict{header}, at `{}`: {message}", lines[line - 1].trim()))
+            ModelError::new_err(format!(
+                "model dict{header}, at `{}`: {message}",
+                lines[line - 1].trim()
+            ))
         }
         other => core_to_py(other),
     }
@@ -162,13 +188,21 @@ impl PyModel {
     /// Raises `ModelError` naming the key for a missing, unknown or bad key.
     #[staticmethod]
     #[pyo3(signature = (spec, *, base_dir=None))]
-    fn from_dict(py: Python<'_>, spec: &Bound<'_, PyAny>, base_dir: Option<PathBuf>) -> BindResult<PyModel> {
+    fn from_dict(
+        py: Python<'_>,
+        spec: &Bound<'_, PyAny>,
+        base_dir: Option<PathBuf>,
+    ) -> BindResult<PyModel> {
         if !spec.is_instance_of::<PyDict>() {
-            return Err(PyTypeError::new_err("Model.from_dict: expected a dict with the keys of model.toml").into());
+            return Err(PyTypeError::new_err(
+                "Model.from_dict: expected a dict with the keys of model.toml",
+            )
+            .into());
         }
         // ModalData objects travel to the model parser as open-format files in
         // a private temporary directory (removed on return).
-        let tmp = tempfile::tempdir().map_err(|e| PyOSError::new_err(format!("temporary directory: {e}")))?;
+        let tmp = tempfile::tempdir()
+            .map_err(|e| PyOSError::new_err(format!("temporary directory: {e}")))?;
         let mut given: Vec<(String, Arc<dasfa_core::modal::ModalData>)> = Vec::new();
         let mut leaf = |ob: &Bound<'_, PyAny>, _key: &str| -> PyResult<Option<toml::Value>> {
             let Ok(md) = ob.cast::<PyModalData>() else {
@@ -181,10 +215,14 @@ impl PyModel {
             given.push((shown.clone(), data));
             Ok(Some(toml::Value::String(shown)))
         };
-        let value = py_to_toml(spec, "", &mut leaf)?.unwrap_or_else(|| toml::Value::Table(toml::Table::new()));
-        let text = toml::to_string(&value).map_err(|e| ModelError::new_err(format!("model dict: {e}")))?;
+        let value = py_to_toml(spec, "", &mut leaf)?
+            .unwrap_or_else(|| toml::Value::Table(toml::Table::new()));
+        let text =
+            toml::to_string(&value).map_err(|e| ModelError::new_err(format!("model dict: {e}")))?;
         let pseudo = base_dir.unwrap_or_default().join("<dict>");
-        let mut doc = py.detach(|| parse_model(&text, &pseudo)).map_err(|e| BindError::Py(dict_error(e, &text)))?;
+        let mut doc = py
+            .detach(|| parse_model(&text, &pseudo))
+            .map_err(|e| BindError::Py(dict_error(e, &text)))?;
         // Give the components back the names and origins they had in Python.
         let sc = &mut doc.spacecraft;
         let restore = |d: &mut dasfa_core::modal::ModalData| {
@@ -207,16 +245,23 @@ impl PyModel {
     /// in rad (degrees with `degrees=True`); appendages not named keep their
     /// angle. Component data is reused; only the assembly is redone.
     #[pyo3(signature = (angles, *, degrees=false))]
-    fn at_angles(&self, py: Python<'_>, angles: &Bound<'_, PyAny>, degrees: bool) -> BindResult<PyModel> {
+    fn at_angles(
+        &self,
+        py: Python<'_>,
+        angles: &Bound<'_, PyAny>,
+        degrees: bool,
+    ) -> BindResult<PyModel> {
         let mut th = self.sys.angles.clone();
-        let items = angles
-            .call_method0("items")
-            .map_err(|_| PyTypeError::new_err("at_angles: expected a mapping {appendage name: angle}"))?;
+        let items = angles.call_method0("items").map_err(|_| {
+            PyTypeError::new_err("at_angles: expected a mapping {appendage name: angle}")
+        })?;
         for item in items.try_iter()? {
             let (k, v): (Bound<'_, PyAny>, f64) = item?.extract()?;
             let i = self.appendage_index(&k)?;
             if !v.is_finite() {
-                return Err(PyValueError::new_err(format!("at_angles: angle {v} is not finite")).into());
+                return Err(
+                    PyValueError::new_err(format!("at_angles: angle {v} is not finite")).into(),
+                );
             }
             th[i] = if degrees { v.to_radians() } else { v };
         }
@@ -341,7 +386,12 @@ impl PyModel {
     /// Appendage names, in model order.
     #[getter]
     fn appendage_names(&self) -> Vec<String> {
-        self.asm.spacecraft.appendages.iter().map(|a| a.name.clone()).collect()
+        self.asm
+            .spacecraft
+            .appendages
+            .iter()
+            .map(|a| a.name.clone())
+            .collect()
     }
 
     /// Name of the flexible body (central modules), or None.
@@ -358,10 +408,21 @@ impl PyModel {
     /// `F_fai` (n_b, n_i). Hinge terms are given for fixed hinges too (what
     /// the blocks would be were the hinge free).
     #[pyo3(signature = (appendage=None))]
-    fn coefficients<'py>(&self, py: Python<'py>, appendage: Option<&Bound<'py, PyAny>>) -> PyResult<Bound<'py, PyDict>> {
+    fn coefficients<'py>(
+        &self,
+        py: Python<'py>,
+        appendage: Option<&Bound<'py, PyAny>>,
+    ) -> PyResult<Bound<'py, PyDict>> {
         let d = PyDict::new(py);
         let s = &self.sys.coefficients.system;
-        for (k, m) in [("m_s", &s.m_s), ("S_vw", &s.S_vw), ("I_s", &s.I_s), ("F_tb", &s.F_tb), ("F_sb", &s.F_sb), ("F_b", &s.F_b)] {
+        for (k, m) in [
+            ("m_s", &s.m_s),
+            ("S_vw", &s.S_vw),
+            ("I_s", &s.I_s),
+            ("F_tb", &s.F_tb),
+            ("F_sb", &s.F_sb),
+            ("F_b", &s.F_b),
+        ] {
             d.set_item(k, matrix(py, m)?)?;
         }
         if let Some(a) = appendage {
@@ -383,7 +444,11 @@ impl PyModel {
     }
 
     /// Placement of an appendage at the model's angles: `{'C': (3, 3), 'r': (3,), 'U': (3, n_b), 'Psi': (3, n_b), 'h': (3,), 'theta': float}`.
-    fn placement<'py>(&self, py: Python<'py>, appendage: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyDict>> {
+    fn placement<'py>(
+        &self,
+        py: Python<'py>,
+        appendage: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyDict>> {
         let i = self.appendage_index(appendage)?;
         let p = &self.sys.placements[i];
         let d = PyDict::new(py);
@@ -401,13 +466,19 @@ impl PyModel {
         let sc = &self.asm.spacecraft;
         if let (Some(b), Some(inv)) = (&sc.body, &self.asm.body) {
             if b.name == component {
-                return Ok(PyInvariants { inner: Arc::new(inv.clone()) });
+                return Ok(PyInvariants {
+                    inner: Arc::new(inv.clone()),
+                });
             }
         }
         if let Some(i) = sc.appendage_index(component) {
-            return Ok(PyInvariants { inner: Arc::new(self.asm.appendages[i].clone()) });
+            return Ok(PyInvariants {
+                inner: Arc::new(self.asm.appendages[i].clone()),
+            });
         }
-        Err(PyKeyError::new_err(format!("no component named `{component}`")))
+        Err(PyKeyError::new_err(format!(
+            "no component named `{component}`"
+        )))
     }
 
     /// Inertia completeness of each component about its clamp, by name (body first).
@@ -432,7 +503,10 @@ impl PyModel {
     /// `{'alternative': bool, 'frequencies_hz': (n,), 'relative_difference': (n_elastic,)}`
     /// for the model assembled with the other choice, or None when no
     /// appendage hangs on the flexible body (the choice then changes nothing).
-    fn hinge_rotation_effect<'py>(&self, py: Python<'py>) -> BindResult<Option<Bound<'py, PyDict>>> {
+    fn hinge_rotation_effect<'py>(
+        &self,
+        py: Python<'py>,
+    ) -> BindResult<Option<Bound<'py, PyDict>>> {
         let Some(e) = self.effect(py)? else {
             return Ok(None);
         };
@@ -453,7 +527,11 @@ impl PyModel {
     #[pyo3(signature = (*, indent=true))]
     fn to_json(&self, py: Python<'_>, indent: bool) -> BindResult<String> {
         let v = self.json(py)?;
-        let t = if indent { serde_json::to_string_pretty(&v) } else { serde_json::to_string(&v) };
+        let t = if indent {
+            serde_json::to_string_pretty(&v)
+        } else {
+            serde_json::to_string(&v)
+        };
         Ok(t.map_err(|e| PyValueError::new_err(e.to_string()))?)
     }
 
@@ -510,12 +588,19 @@ impl PySystemModes {
     /// Names of the rows of `shapes`.
     #[getter]
     fn dof_names(&self) -> Vec<String> {
-        self.inner.dofs.iter().filter_map(|d| self.dof_names.get(*d).cloned()).collect()
+        self.inner
+            .dofs
+            .iter()
+            .filter_map(|d| self.dof_names.get(*d).cloned())
+            .collect()
     }
 
     /// Core-fixed frequencies, Hz, `(n_flex,)`.
     #[getter]
-    fn core_fixed_frequencies_hz<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+    fn core_fixed_frequencies_hz<'py>(
+        &self,
+        py: Python<'py>,
+    ) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
         vector(py, &self.inner.constrained.frequencies_hz)
     }
 
@@ -533,14 +618,27 @@ impl PySystemModes {
 
     /// Core-fixed effective mass fractions, `(n_flex, 6)`.
     #[getter]
-    fn effective_mass_fraction<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+    fn effective_mass_fraction<'py>(
+        &self,
+        py: Python<'py>,
+    ) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
         matrix(py, &self.inner.constrained.effective_mass_fraction)
     }
 
     fn __repr__(&self) -> String {
         let f = &self.inner.frequencies_hz;
-        let flex: Vec<String> = f.iter().skip(self.inner.n_rigid).take(4).map(|x| format!("{x:.4}")).collect();
-        format!("SystemModes(n_modes={}, n_rigid={}, first flexible [{}] Hz)", f.len(), self.inner.n_rigid, flex.join(", "))
+        let flex: Vec<String> = f
+            .iter()
+            .skip(self.inner.n_rigid)
+            .take(4)
+            .map(|x| format!("{x:.4}"))
+            .collect();
+        format!(
+            "SystemModes(n_modes={}, n_rigid={}, first flexible [{}] Hz)",
+            f.len(),
+            self.inner.n_rigid,
+            flex.join(", ")
+        )
     }
 }
 
