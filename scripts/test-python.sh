@@ -35,3 +35,6 @@ trap 'rm -rf "$venv"' EXIT
 )
 # Run stubtest away from the source tree so that only the installed package is seen.
 (cd "$venv" && "$venv/bin/python" -m mypy.stubtest dasfa)
+# The stubs type-check real code: the tests and the example (which must also run).
+"$venv/bin/python" -m mypy --no-error-summary examples/python_quickstart.py crates/dasfa-py/tests
+"$venv/bin/python" examples/python_quickstart.py >/dev/null

@@ -395,3 +395,16 @@ def test_wrong_python_types(two_panels):
         model.coefficients(99)
     with pytest.raises(KeyError, match="no component named `x`"):
         model.invariants("x")
+
+
+def test_models_from_threads_agree(two_panels):
+    """The GIL is released in assembly and eigen-solutions: threads may work at once."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    _, _, spec = two_panels
+    model = dasfa.Model.from_dict(spec)
+    angles = np.linspace(0.0, 1.5, 8)
+    with ThreadPoolExecutor(max_workers=4) as pool:
+        got = list(pool.map(lambda t: model.at_angles({"panel_a": t}).system_modes().frequencies_hz, angles))
+    for t, f in zip(angles, got):
+        np.testing.assert_array_equal(f, model.at_angles({"panel_a": t}).system_modes().frequencies_hz)
