@@ -618,8 +618,9 @@ pub fn read_modal(py: Python<'_>, path: PathBuf) -> BindResult<PyModalData> {
 /// `bdf`: the bulk-data deck (node positions, masses, coordinate systems);
 /// `subcase`: the SOL 103 subcase (default the first); `units`: the deck's
 /// units when it does not say, `{'length': 'mm', 'mass': 't', 'wtmass': 1.0}`.
-/// Routed through the same reader as model.toml's `modal = {path, bdf}`;
-/// a build without the NASTRAN readers raises `ParseError` saying so.
+/// Routed through the same reader as model.toml's `modal = {path, bdf}`.
+/// Raises `FileNotFoundError` for a missing file and `ParseError` (file,
+/// line or record) for malformed content or a missing table.
 #[pyfunction]
 #[pyo3(signature = (path, bdf=None, *, subcase=None, units=None))]
 pub fn read_nastran(

@@ -71,7 +71,7 @@ def test_free_free_frequencies_match_the_full_fe_model(two_panels):
     assert modes.n_rigid == 6
     f = modes.frequencies_hz
     assert f.shape == (model.n_dofs,) == ref.shape
-    np.testing.assert_allclose(f[6:], ref[6:], rtol=1e-9)
+    np.testing.assert_allclose(f[6:], ref[6:], rtol=1e-11)
     assert np.abs(f[:6]).max() < 1e-5 * f[6]
     assert modes.shapes.shape == (model.n_dofs, model.n_dofs)
     # mass-normalised: X^T M X = I
@@ -218,7 +218,7 @@ def test_composite_body_matches_full_fe_only_with_hinge_rotation(rng):
         [Mounted(app, body.positions[g], C, on_body_node=g)],
     )
     f = model.system_modes().frequencies_hz
-    np.testing.assert_allclose(f[6:], ref[6:], rtol=1e-9)
+    np.testing.assert_allclose(f[6:], ref[6:], rtol=1e-11)
     np.testing.assert_allclose(model.placement("wing")["C"], C, atol=1e-14)
     assert set(model.completeness()) == {"module", "wing"}
     # the paper's coupling (no rotation of the module at the hinge) differs

@@ -1,6 +1,6 @@
 """read_nastran on a real solver output (MYSTRAN, mm / tonne): frequencies
-against the eigenvalue table printed in the .F06. Skipped, with the reason,
-while the build has no NASTRAN reader (the core then says so)."""
+against the eigenvalue table printed in the .F06, and the Hughes identities
+(every mode of the deck is extracted, so completeness is 1)."""
 
 from __future__ import annotations
 
@@ -40,19 +40,22 @@ def printed_cycles(f06: pathlib.Path) -> np.ndarray:
 def test_read_nastran_frequencies_equal_the_printed_table():
     d = fixtures() / "mystran_antenna_boom_mm_t"
     f06, bdf = d / "antenna_boom.F06", d / "antenna_boom.bdf"
-    try:
-        md = dasfa.read_nastran(f06, bdf=bdf, units={"length": "mm", "mass": "t"})
-    except dasfa.ParseError as e:
-        if "not readable by this build" in str(e):
-            pytest.skip(f"no NASTRAN reader in this build: {e}")
-        raise
+    md = dasfa.read_nastran(f06, bdf=bdf, units={"length": "mm", "mass": "t"})
     want = printed_cycles(f06)
-    assert len(want) > 0
-    np.testing.assert_allclose(md.frequencies_hz, want[: md.n_modes], rtol=2e-6)
+    assert md.n_modes == len(want) == 48
+    np.testing.assert_allclose(md.frequencies_hz, want, rtol=2e-6)
+    # 9 grids x 6 DOFs, one grid clamped: 48 modes are all the modes
+    assert md.n_nodes == 9 and len(md.clamped) == 1
+    inv = md.invariants()
+    np.testing.assert_allclose(inv.generalized_mass, 1.0, atol=1e-5)  # printed to 7 digits
     c = md.completeness()
-    assert np.all(c.translation <= 1 + 1e-9) and np.all(c.rotation <= 1 + 1e-9)
+    np.testing.assert_allclose(c.translation, 1.0, atol=1e-5)
+    np.testing.assert_allclose(c.rotation, 1.0, atol=1e-5)
+    # the same file through the generic reader
+    again = dasfa.read_modal(f06)
+    np.testing.assert_array_equal(again.frequencies_hz, md.frequencies_hz)
 
 
 def test_read_nastran_missing_file(tmp_path):
-    with pytest.raises((FileNotFoundError, dasfa.ParseError)):
+    with pytest.raises(FileNotFoundError, match=r"none\.f06"):
         dasfa.read_nastran(tmp_path / "none.f06", bdf=tmp_path / "none.bdf")
