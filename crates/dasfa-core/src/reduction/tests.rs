@@ -396,5 +396,5 @@ fn order_rules() {
     let red = reduce(&sys, &spec(Method::Balanced, Cut::Tolerance(1e-2))).unwrap();
     let v = red.values();
     let kept = red.report.cut_after;
-    assert!(kept % 2 == 0 && v[kept - 2] > 1e-2 * v[0]);
+    assert!(kept.is_multiple_of(2) && v[kept - 2] > 1e-2 * v[0]);
 }
