@@ -60,6 +60,21 @@ pub fn generalized_eigen(
         )
     })?;
     let L = llt.L();
+    // A Cholesky factorisation of a matrix singular to working precision can
+    // still succeed; a pivot that is a vanishing fraction of its own diagonal
+    // entry (scale-free test) means M is not numerically definite.
+    for k in 0..n {
+        let pivot = L[(k, k)] * L[(k, k)];
+        let d = M[(k, k)];
+        if !pivot.is_finite() || pivot <= 1e-12 * d.abs() {
+            return Err(Error::numerical(
+                context,
+                format!(
+                    "mass matrix is singular to working precision at DOF {k} (pivot {pivot:.3e} of diagonal {d:.3e}): a component's modes may also describe a hinge rotation (free hinge with all modes of a part with no inertia at its clamp); drop modes or give the clamp node rotary inertia"
+                ),
+            ));
+        }
+    }
     // A = L^-1 K L^-T
     let mut A = to_faer(K);
     solve_lower_triangular_in_place(L, A.as_mut(), Par::Seq);
@@ -95,6 +110,20 @@ pub fn min_eigenvalue(a: &DMatrix<f64>) -> Result<f64> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn singular_mass_matrix_is_an_error_not_garbage() {
+        // rank-deficient by construction: row 2 = row 0 + row 1
+        let v = nalgebra::DVector::from_vec(vec![1.0, 2.0, 3.0]);
+        let w = nalgebra::DVector::from_vec(vec![0.5, -1.0, -0.5]);
+        let M = &v * v.transpose() + &w * w.transpose();
+        let K = DMatrix::identity(3, 3);
+        let e = generalized_eigen(&K, &M, "test").unwrap_err();
+        assert!(
+            e.to_string().contains("singular") || e.to_string().contains("not positive definite"),
+            "{e}"
+        );
+    }
 
     #[test]
     fn two_mass_spring_chain() {
