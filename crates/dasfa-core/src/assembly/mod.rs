@@ -132,7 +132,7 @@ impl Assembler {
                         format!("interface grid {} not in the body model", b.interface),
                     )
                 })?;
-                let at_if = inv_about_clamp(&b.data, &inv, ji)?;
+                let at_if = inv.about(&b.data.positions[ji]);
                 (Some(inv), Some(at_if))
             }
         };
@@ -412,20 +412,6 @@ impl Assembler {
 
 fn mode_id(ids: &[u32], k: usize) -> u32 {
     ids.get(k).copied().unwrap_or(k as u32 + 1)
-}
-
-/// Invariants of a component about its clamp node `j` (for completeness):
-/// the same numbers as `inv` moved to the node, with `m_free`, `J_free` kept.
-fn inv_about_clamp(
-    data: &crate::modal::ModalData,
-    inv: &Invariants,
-    j: usize,
-) -> Result<Invariants> {
-    // Recompute from the data: m_free / J_free must be about the clamp.
-    let p = data.positions[j];
-    let mut out = data.invariants(&p)?;
-    out.omega = inv.omega.clone();
-    Ok(out)
 }
 
 /// The component mass matrix about its reference point (THEORY.md section 3):

@@ -37,6 +37,9 @@ pub struct Invariants {
     pub omega: Vec<f64>,
     /// Mass of the unclamped nodes `m_free`, kg (Hughes identity).
     pub m_free: f64,
+    /// First moment of the unclamped nodes about the reference point
+    /// `s_free`, kg m (Hughes identity `sum_k L_k H_k^T = -s_free~`).
+    pub s_free: Vector3<f64>,
     /// Inertia of the unclamped nodes about the reference point `J_free`, kg m^2.
     pub J_free: Matrix3<f64>,
     /// Generalised mass of each mode with the lumped masses,
@@ -68,14 +71,17 @@ impl Invariants {
 
     /// The same invariants about another point `p` (same axes):
     /// `s_P = s_G + m (p_G - p_P)`, `H_P = H_G + (p_G - p_P)~ L`, `J` by the
-    /// parallel-axis rule through the centre of mass.
+    /// parallel-axis rule through the centre of mass; `s_free`, `J_free` the
+    /// same way with the free mass, so the Hughes identities hold about `p`
+    /// too and [`Invariants::completeness`] is about `p`.
     pub fn about(&self, p: &Vector3<f64>) -> Invariants {
         let d = self.reference_point - p;
         let mut out = self.clone();
         out.reference_point = *p;
         out.s = self.s + self.m * d;
         out.J = shift_inertia(&self.J, self.m, &self.s, &out.s);
-        out.J_free = self.J_free; // kept about the original point: completeness is defined there
+        out.s_free = self.s_free + self.m_free * d;
+        out.J_free = shift_inertia(&self.J_free, self.m_free, &self.s_free, &out.s_free);
         out.H = &self.H + skew(&d) * &self.L;
         out
     }
@@ -182,6 +188,7 @@ impl ModalData {
         let mut s = Vector3::zeros();
         let mut J = Matrix3::zeros();
         let mut m_free = 0.0;
+        let mut s_free = Vector3::zeros();
         let mut J_free = Matrix3::zeros();
         let mut weights = Vec::with_capacity(nn);
         for j in 0..nn {
@@ -202,6 +209,7 @@ impl ModalData {
             J += Jj;
             if clamped.binary_search(&self.node_ids[j]).is_err() {
                 m_free += mj;
+                s_free += mj * rho;
                 J_free += Jj;
             }
             weights.push(w);
@@ -227,6 +235,7 @@ impl ModalData {
             H,
             omega: self.omega(),
             m_free,
+            s_free,
             J_free,
             generalized_mass,
             source: InvariantSource::Lumped,
@@ -272,12 +281,12 @@ impl ModalData {
             H: H_rm,
             omega: self.omega(),
             m_free: m,
+            s_free: s0,
             J_free: J0,
             generalized_mass: Vec::new(),
             source: InvariantSource::RigidAndParticipation,
         };
         let mut out = base.about(reference_point);
-        out.J_free = out.J;
         // Remove what sits on the clamped nodes when nodal masses say so.
         if let Some(masses) = &self.masses {
             let idx = self.index_map();
@@ -286,6 +295,7 @@ impl ModalData {
                     let rho = self.positions[j] - reference_point;
                     let mj = masses[j];
                     out.m_free -= mj;
+                    out.s_free -= mj * rho;
                     out.J_free -=
                         mj * (rho.dot(&rho) * Matrix3::identity() - rho * rho.transpose());
                     if let Some(ri) = &self.rotary_inertia {
@@ -566,6 +576,31 @@ mod tests {
         }
         assert!((inv.generalized_mass[0] - (2.0 * 0.14 + 0.25)).abs() < 1e-15);
         assert_eq!(inv.m_free, 2.0);
+    }
+
+    #[test]
+    fn about_equals_recomputation_including_the_free_terms() {
+        // moving the invariants must give what a direct pass about the new
+        // point gives: s, J, H and the clamp-excluded s_free, J_free
+        let d = component(40, 5, true);
+        let p0 = Vector3::new(0.3, -0.2, 0.1);
+        let p1 = Vector3::new(-1.7, 2.4, 0.9);
+        let moved = d.invariants_lumped(&p0).unwrap().about(&p1);
+        let direct = d.invariants_lumped(&p1).unwrap();
+        let close = |a: &[f64], b: &[f64], what: &str| {
+            let scale = b.iter().fold(1e-300f64, |m, x| m.max(x.abs()));
+            for (x, y) in a.iter().zip(b) {
+                assert!((x - y).abs() <= 1e-12 * scale, "{what}: {x} vs {y}");
+            }
+        };
+        close(moved.s.as_slice(), direct.s.as_slice(), "s");
+        close(moved.J.as_slice(), direct.J.as_slice(), "J");
+        close(moved.H.as_slice(), direct.H.as_slice(), "H");
+        close(moved.s_free.as_slice(), direct.s_free.as_slice(), "s_free");
+        close(moved.J_free.as_slice(), direct.J_free.as_slice(), "J_free");
+        assert_eq!(moved.m_free, direct.m_free);
+        // the clamp nodes are excluded: s_free differs from s by their moments
+        assert!((direct.s - direct.s_free).norm() > 1e-3);
     }
 
     #[test]

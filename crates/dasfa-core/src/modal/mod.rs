@@ -16,6 +16,7 @@ mod invariants;
 pub use invariants::{Completeness, InvariantSource, Invariants};
 
 use std::collections::HashMap;
+use std::sync::Arc;
 
 use nalgebra::{Dyn, Matrix3, Matrix6, OMatrix, Vector3, U6};
 
@@ -42,11 +43,14 @@ impl std::fmt::Display for GridId {
 /// (`Tx, Ty, Tz` in m per unit modal coordinate, `Rx, Ry, Rz` in rad per unit
 /// modal coordinate) of node `j` in mode `k`, in the component's basic frame.
 /// This is the C-order layout of a numpy array of shape `(n_modes, n_nodes, 6)`.
+///
+/// The values are shared between clones (copy on write): cloning a
+/// [`ModalData`] or a spacecraft does not copy its mode shapes.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ModeShapes {
     n_modes: usize,
     n_nodes: usize,
-    data: Vec<f64>,
+    data: Arc<Vec<f64>>,
 }
 
 impl ModeShapes {
@@ -64,7 +68,7 @@ impl ModeShapes {
         Ok(ModeShapes {
             n_modes,
             n_nodes,
-            data,
+            data: Arc::new(data),
         })
     }
 
@@ -73,7 +77,7 @@ impl ModeShapes {
         ModeShapes {
             n_modes,
             n_nodes,
-            data: vec![0.0; n_modes * n_nodes * 6],
+            data: Arc::new(vec![0.0; n_modes * n_nodes * 6]),
         }
     }
 
@@ -92,9 +96,10 @@ impl ModeShapes {
         &self.data
     }
 
-    /// Mutable raw values in `(mode, node, dof)` order.
+    /// Mutable raw values in `(mode, node, dof)` order (copied first if a
+    /// clone shares them).
     pub fn as_mut_slice(&mut self) -> &mut [f64] {
-        &mut self.data
+        Arc::make_mut(&mut self.data).as_mut_slice()
     }
 
     /// Mode `k`: `n_nodes * 6` values.
@@ -113,7 +118,7 @@ impl ModeShapes {
     /// Set the six DOFs of node `j` in mode `k`.
     pub fn set(&mut self, k: usize, j: usize, v: [f64; 6]) {
         let o = (k * self.n_nodes + j) * 6;
-        self.data[o..o + 6].copy_from_slice(&v);
+        Arc::make_mut(&mut self.data)[o..o + 6].copy_from_slice(&v);
     }
 
     /// The translation (`U`, 3 x n) and rotation (`Psi`, 3 x n) rows of node `j`.
@@ -139,7 +144,7 @@ impl ModeShapes {
         ModeShapes {
             n_modes: modes.len(),
             n_nodes: self.n_nodes,
-            data,
+            data: Arc::new(data),
         }
     }
 }
