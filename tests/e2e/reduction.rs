@@ -4,11 +4,12 @@
 //! dense-frequency model where cluster balancing beats the O(n) formula.
 #![allow(non_snake_case, clippy::needless_range_loop)]
 
-use dasfa_core::assembly::Assembler;
-use dasfa_core::model::{select_modes, selection_report, ModeCriterion};
+use dasfa_core::assembly::{system_modes, Assembler};
+use dasfa_core::linear::{InputSpec, LinearOptions, OutputSpec, SecondOrderModel};
+use dasfa_core::model::{select_modes, selection_report, HingeKind, ModeCriterion};
 use dasfa_core::reduction::{
-    builder, modal_system, reduce, reduce_assembled, reduction_json, Cut, Method, ModalSystem,
-    ReductionSpec,
+    modal_system, parse_options, reduce, reduce_assembled, reduction_json, Cut, Method,
+    ModalSystem, ReductionSpec,
 };
 use dasfa_tests::spacecraft::{array_fe, composite_spacecraft};
 use nalgebra::{DMatrix, Vector3};
@@ -129,14 +130,27 @@ fn assembled_spacecraft_all_methods() {
     let sc = damped_spacecraft(0.005);
     let asm = Assembler::new(&sc).unwrap();
     let model = asm.assemble().unwrap();
-    let kinds: Vec<_> = sc.appendages.iter().map(|a| a.hinge.kind).collect();
-    let som = builder::default_channels(&model, &kinds).unwrap();
+    // no [reduction] channels and no [linear]: torque at O in, attitude and rate out
+    let opts = parse_options(None, None, std::path::Path::new("model.toml")).unwrap();
+    let som = SecondOrderModel::from_system(&sc, &model, &opts).unwrap();
     assert_eq!(som.n_rigid, 3);
+    assert_eq!(som.input_names, ["torque_x", "torque_y", "torque_z"]);
+    assert_eq!(
+        som.output_names,
+        [
+            "attitude_x",
+            "attitude_y",
+            "attitude_z",
+            "rate_x",
+            "rate_y",
+            "rate_z"
+        ]
+    );
     let sys = modal_system(&som).unwrap();
     for method in Method::ALL {
         for residualize in [false, true] {
             let s = spec(method, Cut::Order(6 + 20), residualize);
-            let (_, red) = reduce_assembled(&model, &kinds, &s).unwrap();
+            let (_, red) = reduce_assembled(&sc, &model, &opts, &s).unwrap();
             let m = red.report.measured.as_ref().unwrap();
             assert_eq!(red.model.n_states(), 26);
             if red.report.bound_kind == "rigorous" && sys.coupling.is_none() {
@@ -169,14 +183,67 @@ fn assembled_spacecraft_all_methods() {
     }
     // the exact balanced bound holds on the model with its (non-proportional) damping
     let (_, red) = reduce_assembled(
+        &sc,
         &model,
-        &kinds,
+        &opts,
         &spec(Method::Balanced, Cut::Order(16), false),
     )
     .unwrap();
     let m = red.report.measured.as_ref().unwrap();
     assert!(m.hinf_error <= red.report.error_bound.unwrap());
     assert!(red.report.lyapunov_residual.unwrap() < 1e-12);
+}
+
+#[test]
+fn free_hinge_with_a_spring_is_elastic_and_a_springless_one_rigid() {
+    // array_py: free with a spring and a damper (an elastic coordinate);
+    // array_my: free, no spring, no damper (a rigid-body coordinate).
+    let mut sc = damped_spacecraft(0.005);
+    sc.appendages[0].hinge.kind = HingeKind::Free;
+    sc.appendages[0].hinge.stiffness = 40.0;
+    sc.appendages[0].hinge.damping = 0.8;
+    sc.appendages[1].hinge.kind = HingeKind::Free;
+    let asm = Assembler::new(&sc).unwrap();
+    let model = asm.assemble().unwrap();
+    let opts = parse_options(None, None, std::path::Path::new("model.toml")).unwrap();
+    let som = SecondOrderModel::from_system(&sc, &model, &opts).unwrap();
+    assert_eq!(som.n_rigid, 4, "attitude and the spring-less hinge");
+    assert_eq!(som.dof_names[3], "theta_array_my");
+    assert_eq!(som.dof_names[4], "theta_array_py");
+    let sys = modal_system(&som).unwrap();
+    assert_eq!(sys.n_rigid, 4);
+    // the elastic frequencies are the assembler's free-free ones (6 rigid-body
+    // modes plus the spring-less hinge; translation has no elastic effect)
+    let kinds: Vec<_> = sc.appendages.iter().map(|a| a.hinge.kind).collect();
+    let modes = system_modes(&model, &kinds).unwrap();
+    assert_eq!(modes.n_rigid, 7);
+    let reference = &modes.frequencies_hz[7..];
+    let f = sys.frequencies_hz();
+    assert_eq!(f.len(), reference.len());
+    for (a, b) in f.iter().zip(reference) {
+        assert!((a - b).abs() <= 1e-8 * b, "{a} Hz vs {b} Hz");
+    }
+    let opts = LinearOptions {
+        inputs: vec![InputSpec::parse("hinge_torque:array_py").unwrap()],
+        outputs: vec![OutputSpec::parse("hinge_angle:array_py").unwrap()],
+        ..opts
+    };
+    let (sys, red) = reduce_assembled(
+        &sc,
+        &model,
+        &opts,
+        &spec(Method::Balanced, Cut::Order(8 + 10), true),
+    )
+    .unwrap();
+    let m = red.report.measured.as_ref().unwrap();
+    assert!(
+        m.dc_gain_error < 1e-8,
+        "static-gain error {:e}",
+        m.dc_gain_error
+    );
+    // the hinge angle under a constant hinge torque settles (spring): its
+    // elastic static gain is finite and nonzero
+    assert!(sys.flex_dc_gain()[(0, 0)].abs() > 0.0);
 }
 
 /// Pairs of modes 0.5 % apart, damping 0.002, pairs 12-25 % apart, 2x2 MIMO.

@@ -6,7 +6,9 @@ use clap::Args;
 use dasfa_core::assembly::{hinge_rotation_effect, system_modes, Assembler};
 use dasfa_core::io::write_atomic;
 use dasfa_core::model::load_model;
-use dasfa_core::reduction::{format_report, parse_spec, reduce_assembled, reduction_json};
+use dasfa_core::reduction::{
+    format_report, parse_options, parse_spec, reduce_assembled, reduction_json,
+};
 use dasfa_core::report::{insert_reduction, model_json};
 
 use crate::summary::print_summary;
@@ -17,7 +19,9 @@ Assemble the hybrid-coordinate model described by MODEL (a model.toml) and
 write OUT/model.json: mass, stiffness and damping matrices with their DOF
 names, the paper's named coupling coefficients per appendage, component and
 system modes, effective masses and completeness, and, when MODEL has a
-[reduction] table, the reduced model with its report. A readable summary is
+[reduction] table, the reduced model with its report (channels: the inputs,
+outputs and translation of [reduction], else of [linear], else torque at O in
+and attitude and rate out). A readable summary is
 printed. Nothing is written when the run fails.
 
 Example:
@@ -74,7 +78,8 @@ pub fn run(args: &BuildArgs) -> Result<(), CliError> {
         None => None,
         Some(t) => {
             let spec = parse_spec(t, &doc.path)?;
-            let (_, red) = reduce_assembled(&model, &kinds, &spec)?;
+            let opts = parse_options(Some(t), doc.linear.as_ref(), &doc.path)?;
+            let (_, red) = reduce_assembled(sc, &model, &opts, &spec)?;
             insert_reduction(&mut json, reduction_json(&red));
             Some(red)
         }

@@ -4,16 +4,21 @@ use std::path::PathBuf;
 
 use clap::Args;
 use dasfa_core::assembly::Assembler;
+use dasfa_core::linear::{InputSpec, OutputSpec, SecondOrderModel, Translation};
 use dasfa_core::model::load_model;
 use dasfa_core::reduction::{
-    builder, format_report, modal_system, parse_spec, reduce, Cut, Method, Reduction, ReductionSpec,
+    format_report, modal_system, parse_options, parse_spec, reduce, Cut, Method, Reduction,
+    ReductionSpec,
 };
 
 use crate::CliError;
 
 pub const LONG_ABOUT: &str = "\
-Assemble MODEL, build the linear model (torque at O in; attitude and rate
-out), reduce it with one or more system-level methods and print, side by side,
+Assemble MODEL, build the linear model on the chosen channels (--input,
+--output, --translation, as for `dasfa linearize`; else the inputs, outputs and
+translation of MODEL's [reduction], else of [linear], else torque at O in and
+attitude and rate out), reduce it with one or more system-level methods and
+print, side by side,
 the order, the error bound, the measured H-infinity error, the largest
 relative error over the input/output pairs, the static-gain error and the
 time of each; then each method's full report (--verbose). Order or tolerance
@@ -21,7 +26,8 @@ come from the command line, else from MODEL's [reduction] table.
 
 Example:
     dasfa reduce model.toml --order 20
-    dasfa reduce model.toml --method balanced,subsystem_balanced --tolerance 1e-3 --residualize";
+    dasfa reduce model.toml --method balanced,subsystem_balanced --tolerance 1e-3 --residualize
+    dasfa reduce model.toml --order 12 --input hinge_torque:array_py --output rate_z@array_py:108";
 
 #[derive(Args)]
 pub struct ReduceArgs {
@@ -42,6 +48,15 @@ pub struct ReduceArgs {
     /// subsystem_balanced: relative frequency gap that links neighbouring modes.
     #[arg(long)]
     pub cluster_tolerance: Option<f64>,
+    /// Input channel group (repeatable; replaces the model file's inputs), e.g. torque, hinge_torque:NAME, force_z@COMPONENT:GRID.
+    #[arg(long = "input", value_name = "CHANNEL")]
+    pub inputs: Vec<String>,
+    /// Output channel group (repeatable; replaces the model file's outputs), e.g. attitude, rate, disp@COMPONENT:GRID.
+    #[arg(long = "output", value_name = "CHANNEL")]
+    pub outputs: Vec<String>,
+    /// Keep or eliminate the translation of O: keep | eliminate.
+    #[arg(long)]
+    pub translation: Option<String>,
     /// Print each method's full report (ranked values with the cut, errors per pair).
     #[arg(short, long)]
     pub verbose: bool,
@@ -94,8 +109,25 @@ pub fn run(args: &ReduceArgs) -> Result<(), CliError> {
     let sc = &doc.spacecraft;
     let asm = Assembler::new(sc)?;
     let model = asm.assemble()?;
-    let kinds: Vec<_> = sc.appendages.iter().map(|a| a.hinge.kind).collect();
-    let som = builder::default_channels(&model, &kinds)?;
+    let mut opts = parse_options(doc.reduction.as_ref(), doc.linear.as_ref(), &doc.path)?;
+    if !args.inputs.is_empty() {
+        opts.inputs = args
+            .inputs
+            .iter()
+            .map(|s| InputSpec::parse(s))
+            .collect::<Result<_, _>>()?;
+    }
+    if !args.outputs.is_empty() {
+        opts.outputs = args
+            .outputs
+            .iter()
+            .map(|s| OutputSpec::parse(s))
+            .collect::<Result<_, _>>()?;
+    }
+    if let Some(t) = &args.translation {
+        opts.translation = Translation::parse(t)?;
+    }
+    let som = SecondOrderModel::from_system(sc, &model, &opts)?;
     let sys = modal_system(&som)?;
     let mut results: Vec<(Method, Result<Reduction, dasfa_core::Error>)> = Vec::new();
     for m in methods {
@@ -127,6 +159,11 @@ pub fn run(args: &ReduceArgs) -> Result<(), CliError> {
         sys.n_flex(),
         sys.frequencies_hz().first().copied().unwrap_or(0.0),
         sys.frequencies_hz().last().copied().unwrap_or(0.0)
+    );
+    println!(
+        "inputs: {}\noutputs: {}",
+        sys.input_names.join(", "),
+        sys.output_names.join(", ")
     );
     let w = 20;
     let mut head = format!("{:<26}", "");

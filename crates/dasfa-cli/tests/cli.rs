@@ -174,6 +174,65 @@ fn build_applies_reduction_and_reduce_compares_methods() {
     ] {
         assert!(stdout.contains(m), "{m} missing in\n{stdout}");
     }
+    // named channels on the command line, as for `dasfa linearize`
+    let o = dasfa()
+        .arg("reduce")
+        .arg(&model)
+        .args(["--order", "20", "--method", "balanced"])
+        .args(["--input", "force_z@array_my:106", "--input", "torque_z"])
+        .args(["--output", "disp_z@array_my:106", "--output", "rate_z"])
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(
+        stdout.contains("inputs: force_z@array_my:106, torque_z")
+            && stdout.contains("outputs: disp_z@array_my:106, rate_z"),
+        "{stdout}"
+    );
+    // channels in [reduction] (outputs) and [linear] (inputs) reach model.json
+    let chan = text.replace(
+        "residualize = true\n",
+        "residualize = true\noutputs = [\"rate@array_my:106\"]\n\n[linear]\ninputs = [\"torque_x\"]\noutputs = [\"attitude\"]\n",
+    );
+    std::fs::write(&model, &chan).unwrap();
+    let o = dasfa()
+        .arg("build")
+        .arg(&model)
+        .arg("-o")
+        .arg(&out)
+        .arg("-q")
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let j: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("model.json")).unwrap()).unwrap();
+    let rm = &j["reduction"]["reduced_model"];
+    assert_eq!(rm["input_names"], serde_json::json!(["torque_x"]));
+    assert_eq!(
+        rm["output_names"],
+        serde_json::json!([
+            "rate_x@array_my:106",
+            "rate_y@array_my:106",
+            "rate_z@array_my:106"
+        ])
+    );
+    // an unknown channel in [reduction] names the key and its line
+    std::fs::write(
+        &model,
+        chan.replace("rate@array_my:106", "rate@array_my:9999"),
+    )
+    .unwrap();
+    let o = dasfa()
+        .arg("build")
+        .arg(&model)
+        .arg("-o")
+        .arg(&out)
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(stderr.contains("9999"), "{stderr}");
     // a bad key is an error naming it
     std::fs::write(&model, text.replace("order = 26", "ordr = 26")).unwrap();
     let o = dasfa()

@@ -82,42 +82,10 @@ impl LinearConfig {
                         cfg.angles.push((name.clone(), deg.to_radians()));
                     }
                 }
-                "translation" => {
-                    let s = v.as_str().ok_or_else(|| {
-                        err(
-                            "linear.translation".into(),
-                            "expected \"keep\" or \"eliminate\"".into(),
-                        )
+                "translation" | "inputs" | "outputs" => {
+                    apply_channel_key(&mut cfg.options, k, v, &|key, msg| {
+                        err(format!("linear.{key}"), msg)
                     })?;
-                    cfg.options.translation = Translation::parse(s)
-                        .map_err(|e| err("linear.translation".into(), e.to_string()))?;
-                }
-                "inputs" | "outputs" => {
-                    let arr = v.as_array().ok_or_else(|| {
-                        err(
-                            format!("linear.{k}"),
-                            "expected an array of channel names or tables".into(),
-                        )
-                    })?;
-                    if k == "inputs" {
-                        cfg.options.inputs.clear();
-                    } else {
-                        cfg.options.outputs.clear();
-                    }
-                    for (i, x) in arr.iter().enumerate() {
-                        let key = format!("linear.{k}[{i}]");
-                        if k == "inputs" {
-                            cfg.options.inputs.push(
-                                InputSpec::from_toml(x, &key)
-                                    .map_err(|e| err(key.clone(), e.to_string()))?,
-                            );
-                        } else {
-                            cfg.options.outputs.push(
-                                OutputSpec::from_toml(x, &key)
-                                    .map_err(|e| err(key.clone(), e.to_string()))?,
-                            );
-                        }
-                    }
                 }
                 _ => {
                     return Err(err(
@@ -141,4 +109,48 @@ impl LinearConfig {
         }
         Ok(a)
     }
+}
+
+/// Apply one `translation`, `inputs` or `outputs` key of a model.toml table
+/// (`[linear]`, `[reduction]`) to `options`; `err(key, message)` makes the
+/// error for `key` (`inputs[2]`, relative to the table). Returns false, with
+/// `options` untouched, for any other key.
+pub fn apply_channel_key(
+    options: &mut LinearOptions,
+    k: &str,
+    v: &toml::Value,
+    err: &dyn Fn(&str, String) -> Error,
+) -> Result<bool> {
+    match k {
+        "translation" => {
+            let s = v
+                .as_str()
+                .ok_or_else(|| err(k, "expected \"keep\" or \"eliminate\"".into()))?;
+            options.translation = Translation::parse(s).map_err(|e| err(k, e.to_string()))?;
+        }
+        "inputs" | "outputs" => {
+            let arr = v
+                .as_array()
+                .ok_or_else(|| err(k, "expected an array of channel names or tables".into()))?;
+            if k == "inputs" {
+                options.inputs.clear();
+            } else {
+                options.outputs.clear();
+            }
+            for (i, x) in arr.iter().enumerate() {
+                let key = format!("{k}[{i}]");
+                if k == "inputs" {
+                    options
+                        .inputs
+                        .push(InputSpec::from_toml(x, &key).map_err(|e| err(&key, e.to_string()))?);
+                } else {
+                    options.outputs.push(
+                        OutputSpec::from_toml(x, &key).map_err(|e| err(&key, e.to_string()))?,
+                    );
+                }
+            }
+        }
+        _ => return Ok(false),
+    }
+    Ok(true)
 }

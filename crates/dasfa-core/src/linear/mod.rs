@@ -88,7 +88,7 @@ pub use channels::{
     input_channels, output_channels, InputChannel, InputKind, InputSpec, Level, OutputChannel,
     OutputKind, OutputSpec,
 };
-pub use config::LinearConfig;
+pub use config::{apply_channel_key, LinearConfig};
 pub use mat::{write_mat, MatValue};
 pub use node::{NodeKind, NodeRef};
 
@@ -135,7 +135,9 @@ pub struct LinearOptions {
 
 impl SecondOrderModel {
     /// Build the second-order model of the assembled `model` (its hinge
-    /// angles; rest, `omega = 0`): `q = [phi, x (kept), theta (free hinges), eta]`.
+    /// angles; rest, `omega = 0`): `q = [phi, x (kept), theta (spring-less
+    /// free hinges), theta (free hinges with a spring), eta]`; `n_rigid` counts
+    /// up to the spring-less hinges.
     /// Driven and fixed hinges are locked (a driven hinge's motion is imposed,
     /// so its perturbation is zero).
     pub fn from_system(
@@ -155,13 +157,27 @@ impl SecondOrderModel {
             sel.extend([0, 1, 2]);
             names.extend(["x_x".to_string(), "x_y".into(), "x_z".into()]);
         }
-        for (a, h) in sc.appendages.iter().zip(&lay.hinge) {
-            if let (HingeKind::Free, Some(h)) = (a.hinge.kind, h) {
-                sel.push(*h);
-                names.push(model.dof_names[*h].clone());
-            }
+        // Free hinges: spring-less ones are rigid-body coordinates (counted in
+        // n_rigid); a hinge with a spring is an elastic coordinate and follows.
+        let free: Vec<usize> = sc
+            .appendages
+            .iter()
+            .zip(&lay.hinge)
+            .filter_map(|(a, h)| match (a.hinge.kind, h) {
+                (HingeKind::Free, Some(h)) => Some(*h),
+                _ => None,
+            })
+            .collect();
+        let sprung = |h: usize| model.stiffness_matrix[(h, h)] != 0.0;
+        for &h in free.iter().filter(|&&h| !sprung(h)) {
+            sel.push(h);
+            names.push(model.dof_names[h].clone());
         }
         let n_rigid = sel.len();
+        for &h in free.iter().filter(|&&h| sprung(h)) {
+            sel.push(h);
+            names.push(model.dof_names[h].clone());
+        }
         for d in lay
             .body
             .clone()

@@ -21,7 +21,6 @@
 //! bound, and the error measured from frequency responses.
 #![allow(non_snake_case)]
 
-pub mod builder;
 mod gramian;
 mod methods;
 pub mod modal;
@@ -31,7 +30,7 @@ mod spec;
 pub use methods::{CLUSTER_CAP, KAPPA_TOL};
 pub use modal::{modal_system, ModalSystem};
 pub use response::{frequency_grid, MeasuredError, PairError};
-pub use spec::parse_spec;
+pub use spec::{parse_options, parse_spec};
 
 use std::fmt::Write as _;
 
@@ -306,15 +305,20 @@ pub fn reduce(sys: &ModalSystem, spec: &ReductionSpec) -> Result<Reduction> {
     })
 }
 
-/// Reduce an assembled model on the default channels (torque at `O` in,
-/// attitude and rate out; [`builder::default_channels`]) and measure the
-/// error on the default grid. Returns the modal system too (for comparisons).
+/// Reduce the assembled `model` of `sc` on the channels `opts` (inputs,
+/// outputs, translation; [`parse_options`] reads them from model.toml) and
+/// measure the error on the default grid. The second-order model is
+/// [`crate::linear::SecondOrderModel::from_system`]'s: attitude, translation
+/// when kept and spring-less free hinges are the rigid-body coordinates;
+/// driven and fixed hinges are locked. Returns the modal system too (for
+/// comparisons).
 pub fn reduce_assembled(
+    sc: &crate::model::Spacecraft,
     model: &crate::assembly::SystemModel,
-    hinge_kinds: &[crate::model::HingeKind],
+    opts: &crate::linear::LinearOptions,
     spec: &ReductionSpec,
 ) -> Result<(ModalSystem, Reduction)> {
-    let som = builder::default_channels(model, hinge_kinds)?;
+    let som = crate::linear::SecondOrderModel::from_system(sc, model, opts)?;
     let sys = modal_system(&som)?;
     let mut red = reduce(&sys, spec)?;
     red.measure(&sys, None)?;

@@ -4,13 +4,17 @@ use std::path::Path;
 
 use super::{Cut, Method, ReductionSpec};
 use crate::error::{Error, Result};
+use crate::linear::{apply_channel_key, LinearConfig, LinearOptions};
 
-const KEYS: [&str; 5] = [
+const KEYS: [&str; 8] = [
     "method",
     "order",
     "tolerance",
     "cluster_tolerance",
     "residualize",
+    "inputs",
+    "outputs",
+    "translation",
 ];
 
 /// 1-based line of `key` inside the `[reduction]` table of `text` (0 when not found).
@@ -135,6 +139,31 @@ pub fn parse_spec(table: &toml::Table, path: &Path) -> Result<ReductionSpec> {
     })
 }
 
+/// The channels the system-level reduction works on: the `inputs`,
+/// `outputs` and `translation` keys of `[reduction]` (model file `path`), each
+/// one absent taken from `[linear]`, and when that is absent too the default
+/// (torque at `O` in; attitude and rate out; translation eliminated).
+pub fn parse_options(
+    reduction: Option<&toml::Table>,
+    linear: Option<&toml::Table>,
+    path: &Path,
+) -> Result<LinearOptions> {
+    let mut opts = LinearConfig::from_table(linear, path)?.options;
+    let Some(table) = reduction else {
+        return Ok(opts);
+    };
+    let text = std::fs::read_to_string(path).unwrap_or_default();
+    for (k, v) in table {
+        apply_channel_key(&mut opts, k, v, &|key, msg| Error::Model {
+            path: path.to_path_buf(),
+            key: format!("reduction.{key}"),
+            line: line_of(&text, key.split('[').next().unwrap_or(key)),
+            message: msg,
+        })?;
+    }
+    Ok(opts)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -160,6 +189,64 @@ mod tests {
                 .unwrap();
         assert_eq!(s.cut, Cut::Tolerance(1e-3));
         assert_eq!(s.cluster_tolerance, Some(0.02));
+    }
+
+    fn options(linear: &str, reduction: &str) -> Result<LinearOptions> {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("model.toml");
+        let text = format!(
+            "[model]\nname = \"x\"\n\n[linear]\n{linear}\n\n[reduction]\nmethod = \"balanced\"\norder = 8\n{reduction}\n"
+        );
+        std::fs::write(&p, &text).unwrap();
+        let doc: toml::Table = toml::from_str(&text).unwrap();
+        let t = |k: &str| doc[k].as_table().unwrap().clone();
+        parse_spec(&t("reduction"), &p)?;
+        parse_options(Some(&t("reduction")), Some(&t("linear")), &p)
+    }
+
+    #[test]
+    fn channels_from_reduction_then_linear_then_default() {
+        let names = |o: &LinearOptions| {
+            (
+                o.inputs.iter().map(|s| s.kind.clone()).collect::<Vec<_>>(),
+                o.outputs.iter().map(|s| s.kind.clone()).collect::<Vec<_>>(),
+            )
+        };
+        use crate::linear::{InputKind, OutputKind, Translation};
+        let o = options(
+            "inputs = [\"hinge_torque:a\"]\noutputs = [\"attitude\"]",
+            "outputs = [\"disp@a:7\"]\ntranslation = \"keep\"",
+        )
+        .unwrap();
+        let (i, out) = names(&o);
+        assert_eq!(i, [InputKind::HingeTorque("a".into())]);
+        assert_eq!(out, [OutputKind::NodeDisp("a:7".into())]);
+        assert_eq!(o.translation, Translation::Keep);
+        let o = options("translation = \"keep\"", "").unwrap();
+        let (i, out) = names(&o);
+        assert_eq!(i, [InputKind::Torque]);
+        assert_eq!(out, [OutputKind::Attitude, OutputKind::Rate]);
+        assert_eq!(o.translation, Translation::Keep);
+        let o = parse_options(None, None, Path::new("model.toml")).unwrap();
+        assert_eq!(names(&o).1, [OutputKind::Attitude, OutputKind::Rate]);
+        assert_eq!(o.translation, Translation::Eliminate);
+        let e = options(
+            "",
+            "inputs = [\"torque\"]\noutputs = [\"rate\", \"atitude\"]",
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(
+            e.contains("reduction.outputs[1]") && e.contains("line 11") && e.contains("atitude"),
+            "{e}"
+        );
+        let e = options("", "translation = \"drop\"")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("reduction.translation") && e.contains("line 10"),
+            "{e}"
+        );
     }
 
     #[test]
