@@ -5,14 +5,16 @@
 #![allow(non_snake_case, clippy::needless_range_loop)]
 
 use dasfa_core::assembly::{system_modes, Assembler};
-use dasfa_core::linear::{InputSpec, LinearOptions, OutputSpec, SecondOrderModel};
+use dasfa_core::linear::{
+    frequency_response, InputSpec, LinearOptions, OutputSpec, SecondOrderModel, Translation,
+};
 use dasfa_core::model::{select_modes, selection_report, HingeKind, ModeCriterion};
 use dasfa_core::reduction::{
     modal_system, parse_options, reduce, reduce_assembled, reduction_json, Cut, Method,
     ModalSystem, ReductionSpec,
 };
 use dasfa_tests::spacecraft::{array_fe, composite_spacecraft};
-use nalgebra::{DMatrix, Vector3};
+use nalgebra::{Complex, DMatrix, Vector3};
 
 fn spec(method: Method, cut: Cut, residualize: bool) -> ReductionSpec {
     ReductionSpec {
@@ -244,6 +246,142 @@ fn free_hinge_with_a_spring_is_elastic_and_a_springless_one_rigid() {
     // the hinge angle under a constant hinge torque settles (spring): its
     // elastic static gain is finite and nonzero
     assert!(sys.flex_dc_gain()[(0, 0)].abs() > 0.0);
+}
+
+/// `G(jw) = C (jw I - A)^-1 B + D` of a (small) state-space model.
+fn ss_response(ss: &dasfa_core::linear::StateSpace, w: f64) -> DMatrix<Complex<f64>> {
+    let n = ss.n_states();
+    let Z = DMatrix::from_fn(n, n, |i, j| {
+        let d = if i == j {
+            Complex::new(0.0, w)
+        } else {
+            Complex::new(0.0, 0.0)
+        };
+        d - Complex::new(ss.A[(i, j)], 0.0)
+    });
+    let X = Z.lu().solve(&ss.B.map(|x| Complex::new(x, 0.0))).unwrap();
+    ss.C.map(|x| Complex::new(x, 0.0)) * X + ss.D.map(|x| Complex::new(x, 0.0))
+}
+
+/// The static gain of the elastic part of `so`, from its own matrices:
+/// `X = Phi_f Omega^-2 Phi_f^T B_u` solves `K X = (I - M Phi_r Phi_r^T) B_u`,
+/// `Phi_r^T M X = 0`, with `Phi_r` spanning the first `n_rigid` coordinates
+/// (mass-normalised); the gain is `C_q X` (no acceleration outputs).
+fn elastic_static_gain(so: &SecondOrderModel) -> DMatrix<f64> {
+    let (n, nr, m) = (so.n_dof(), so.n_rigid, so.B_u.ncols());
+    let Mrr = so.M.view((0, 0), (nr, nr)).into_owned();
+    let Linv = Mrr.cholesky().unwrap().l().try_inverse().unwrap();
+    let mut Phi_r = DMatrix::zeros(n, nr);
+    Phi_r
+        .view_mut((0, 0), (nr, nr))
+        .copy_from(&Linv.transpose());
+    let MPr = &so.M * &Phi_r;
+    let rhs_top = &so.B_u - &MPr * (Phi_r.transpose() * &so.B_u);
+    let mut S = DMatrix::zeros(n + nr, n + nr);
+    S.view_mut((0, 0), (n, n)).copy_from(&so.K);
+    S.view_mut((0, n), (n, nr)).copy_from(&MPr);
+    S.view_mut((n, 0), (nr, n)).copy_from(&MPr.transpose());
+    let mut rhs = DMatrix::zeros(n + nr, m);
+    rhs.view_mut((0, 0), (n, m)).copy_from(&rhs_top);
+    let sol = S.lu().solve(&rhs).unwrap();
+    &so.C_q * sol.rows(0, n)
+}
+
+#[test]
+fn node_channels_error_within_bound_and_exact_static_gain() {
+    // a gyro and a displacement sensor at the tip of array_py (grid 108), a
+    // hinge torque at array_py's hinge (free, with a spring: elastic) and a
+    // force at the tip of array_my
+    let mut sc = damped_spacecraft(0.005);
+    sc.appendages[0].hinge.kind = HingeKind::Free;
+    sc.appendages[0].hinge.stiffness = 40.0;
+    sc.appendages[0].hinge.damping = 0.8;
+    let model = Assembler::new(&sc).unwrap().assemble().unwrap();
+    let opts = LinearOptions {
+        inputs: ["hinge_torque:array_py", "force_z@array_my:108"]
+            .iter()
+            .map(|s| InputSpec::parse(s).unwrap())
+            .collect(),
+        outputs: ["disp@array_py:108", "rate@array_py:108"]
+            .iter()
+            .map(|s| OutputSpec::parse(s).unwrap())
+            .collect(),
+        translation: Translation::Eliminate,
+    };
+    let so = SecondOrderModel::from_system(&sc, &model, &opts).unwrap();
+    assert_eq!(so.n_rigid, 3);
+    let G0 = elastic_static_gain(&so);
+    let g0 = G0.amax();
+    assert!(g0 > 0.0);
+    let (p, m) = (so.output_names.len(), so.input_names.len());
+    let pairs: Vec<(usize, usize)> = (0..m).flat_map(|i| (0..p).map(move |o| (i, o))).collect();
+    for (method, residualize) in [
+        (Method::Balanced, false),
+        (Method::Balanced, true),
+        (Method::SubsystemBalanced, true),
+        (Method::ModalBalanced, true),
+        (Method::ModalCost, true),
+    ] {
+        let s = spec(method, Cut::Order(6 + 14), residualize);
+        let (sys, red) = reduce_assembled(&sc, &model, &opts, &s).unwrap();
+        assert_eq!(red.model.n_states(), 20);
+        let nr2 = 2 * sys.n_rigid;
+        // static gain of the reduced elastic part: -C_f A_f^-1 B_f + D
+        let k = red.model.n_states() - nr2;
+        let Af = red.model.A.view((nr2, nr2), (k, k)).into_owned();
+        let Bf = red.model.B.rows(nr2, k).into_owned();
+        let Cf = red.model.C.columns(nr2, k).into_owned();
+        let Gr0 = -(&Cf * Af.lu().solve(&Bf).unwrap()) + &red.model.D;
+        let dc = (&Gr0 - &G0).amax() / g0;
+        let m_err = red.report.measured.as_ref().unwrap();
+        if residualize {
+            assert!(m_err.dc_gain_error < 1e-10, "{:e}", m_err.dc_gain_error);
+            assert!(
+                dc < 1e-8,
+                "{method:?}: static gain off by {dc:e} of its largest entry"
+            );
+        } else {
+            assert!(
+                dc > 1e-6,
+                "{method:?}: truncation should change the static gain ({dc:e})"
+            );
+        }
+        if method == Method::Balanced {
+            // the error, from the linear model's own frequency response
+            // (`K + jwD - w^2 M`) against the reduced A, B, C, D, on a log
+            // grid and at every elastic frequency, stays within the bound
+            let f_top = m_err.f_max_hz;
+            let mut grid = dasfa_core::linear::log_grid(0.05, f_top, 120);
+            grid.extend(sys.frequencies_hz().into_iter().filter(|f| *f < f_top));
+            let fr = frequency_response(&so, &pairs, &grid).unwrap();
+            let mut worst = 0.0f64;
+            for (j, f) in grid.iter().enumerate() {
+                let Gr = ss_response(&red.model, 2.0 * std::f64::consts::PI * f);
+                let mut dG = DMatrix::from_element(p, m, Complex::new(0.0, 0.0));
+                for (kk, &(i, o)) in pairs.iter().enumerate() {
+                    dG[(o, i)] = fr.gain[kk][j] - Gr[(o, i)];
+                }
+                worst = worst.max(dG.singular_values().max());
+            }
+            let bound = red.report.error_bound.unwrap();
+            eprintln!(
+                "node channels, balanced, residualize {residualize}: H-inf error {worst:.4e} (independent, {} points), {:.4e} (report), bound {bound:.4e}; static gain off by {dc:.2e}",
+                grid.len(),
+                m_err.hinf_error
+            );
+            assert!(worst <= bound * (1.0 + 1e-9), "{worst:e} > bound {bound:e}");
+            assert!(m_err.hinf_error <= bound * (1.0 + 1e-9));
+            // and above the lower limit sigma_(r+1) of any order-r approximation
+            // (half of it: the grid may miss the peak)
+            let next = red.report.states[red.report.cut_after].value;
+            assert!(worst > 0.5 * next, "{worst:e} vs sigma_(r+1) = {next:e}");
+        } else {
+            eprintln!(
+                "node channels, {}, residualize: static gain off by {dc:.2e}",
+                method.name()
+            );
+        }
+    }
 }
 
 /// Pairs of modes 0.5 % apart, damping 0.002, pairs 12-25 % apart, 2x2 MIMO.

@@ -3,6 +3,7 @@
 //! elastic realization.
 #![allow(non_snake_case)]
 
+use faer::linalg::solvers::Solve;
 use faer::Mat;
 
 use super::gramian::{balance, gramians_dense, gramians_modal, Balancing};
@@ -464,12 +465,61 @@ pub(crate) fn block_diag(blocks: &[Realization], p: usize, m: usize) -> Realizat
     out
 }
 
-/// Dispatch on the method.
+/// Dispatch on the method; with `residualize`, make the static gain exact.
 pub(crate) fn run(sys: &ModalSystem, spec: &ReductionSpec) -> Result<FlexReduction> {
-    match spec.method {
+    let mut fr = match spec.method {
         Method::ModalCost => modal_cost(sys, spec),
         Method::Balanced => balanced(sys, spec),
         Method::ModalBalanced => modal_balanced(sys, spec),
         Method::SubsystemBalanced => subsystem_balanced(sys, spec),
+    }?;
+    if spec.residualize {
+        exact_static_gain(sys, &mut fr)?;
     }
+    Ok(fr)
+}
+
+/// Residualisation keeps the static gain in exact arithmetic; in floating
+/// point, singular perturbation in balanced coordinates loses it on channels
+/// much smaller than the largest (balanced states below `1e-10 sigma_1` are
+/// truncated, and the balancing projections are ill-conditioned for small
+/// Hankel values). Correct the feedthrough by the remainder
+/// `delta = G_flex(0) - G_r(0)`, with `G_flex(0) = c_q Omega^-2 b` (exact) and
+/// `G_r(0) = D_r - C_r A_r^-1 B_r`, and widen the bound by `|delta|_2`
+/// (`|G - G_r - delta|_inf <= |G - G_r|_inf + |delta|_2`).
+fn exact_static_gain(sys: &ModalSystem, fr: &mut FlexReduction) -> Result<()> {
+    let (p, m) = (sys.n_outputs(), sys.n_inputs());
+    let r = &fr.realization;
+    let target = sys.flex_dc_gain();
+    let mut Gr = r.D.clone();
+    if r.A.nrows() > 0 {
+        let X = r.A.partial_piv_lu().solve(&r.B);
+        Gr -= &r.C * &X;
+    }
+    let delta = Mat::<f64>::from_fn(p, m, |i, j| target[(i, j)] - Gr[(i, j)]);
+    if delta.norm_l2().is_nan() {
+        return Err(Error::numerical(
+            "residualisation",
+            "the reduced elastic state matrix is singular",
+        ));
+    }
+    let d2 = delta
+        .singular_values()
+        .map(|v| v.into_iter().fold(0.0, f64::max))
+        .unwrap_or(f64::NAN);
+    fr.realization.D = &fr.realization.D + &delta;
+    if let Some(b) = &mut fr.error_bound {
+        *b += d2;
+    }
+    let gmax = (0..p)
+        .flat_map(|i| (0..m).map(move |j| (i, j)))
+        .map(|(i, j)| target[(i, j)].abs())
+        .fold(0.0, f64::max);
+    if d2 > 1e-12 * gmax {
+        fr.notes.push(format!(
+            "static gain made exact: feedthrough corrected by {d2:.3e} (2-norm; {:.1e} of the largest static gain), added to the bound",
+            d2 / gmax.max(f64::MIN_POSITIVE)
+        ));
+    }
+    Ok(())
 }
