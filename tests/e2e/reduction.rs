@@ -196,14 +196,20 @@ fn assembled_spacecraft_all_methods() {
     assert!(red.report.lyapunov_residual.unwrap() < 1e-12);
 }
 
-#[test]
-fn free_hinge_with_a_spring_is_elastic_and_a_springless_one_rigid() {
-    // array_py: free with a spring and a damper (an elastic coordinate);
-    // array_my: free, no spring, no damper (a rigid-body coordinate).
+/// The damped spacecraft with array_py's hinge free, with a spring and a
+/// damper (an elastic coordinate).
+fn sprung_hinge_spacecraft() -> dasfa_core::model::Spacecraft {
     let mut sc = damped_spacecraft(0.005);
     sc.appendages[0].hinge.kind = HingeKind::Free;
     sc.appendages[0].hinge.stiffness = 40.0;
     sc.appendages[0].hinge.damping = 0.8;
+    sc
+}
+
+#[test]
+fn free_hinge_with_a_spring_is_elastic_and_a_springless_one_rigid() {
+    // array_my: free, no spring, no damper (a rigid-body coordinate).
+    let mut sc = sprung_hinge_spacecraft();
     sc.appendages[1].hinge.kind = HingeKind::Free;
     let asm = Assembler::new(&sc).unwrap();
     let model = asm.assemble().unwrap();
@@ -292,10 +298,7 @@ fn node_channels_error_within_bound_and_exact_static_gain() {
     // a gyro and a displacement sensor at the tip of array_py (grid 108), a
     // hinge torque at array_py's hinge (free, with a spring: elastic) and a
     // force at the tip of array_my
-    let mut sc = damped_spacecraft(0.005);
-    sc.appendages[0].hinge.kind = HingeKind::Free;
-    sc.appendages[0].hinge.stiffness = 40.0;
-    sc.appendages[0].hinge.damping = 0.8;
+    let sc = sprung_hinge_spacecraft();
     let model = Assembler::new(&sc).unwrap().assemble().unwrap();
     let opts = LinearOptions {
         inputs: ["hinge_torque:array_py", "force_z@array_my:108"]

@@ -12,6 +12,7 @@ use std::path::Path;
 
 use super::{InputSpec, LinearOptions, OutputSpec, Translation};
 use crate::error::{Error, Result};
+use crate::model::toml_ctx::key_error_in_file;
 use crate::model::Spacecraft;
 
 /// The parsed `[linear]` table.
@@ -53,12 +54,7 @@ impl LinearConfig {
     pub fn from_table(table: Option<&toml::Table>, path: &Path) -> Result<LinearConfig> {
         let mut cfg = LinearConfig::default();
         let Some(t) = table else { return Ok(cfg) };
-        let err = |key: String, message: String| Error::Model {
-            path: path.to_path_buf(),
-            key,
-            line: 0,
-            message,
-        };
+        let err = |key: String, message: String| key_error_in_file(path, &key, message);
         for (k, v) in t {
             match k.as_str() {
                 "angles" => {

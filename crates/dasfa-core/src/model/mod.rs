@@ -7,6 +7,7 @@
 
 mod selection;
 mod spacecraft;
+pub(crate) mod toml_ctx;
 mod toml_file;
 
 pub use selection::{select_modes, selection_report, ModeCriterion};

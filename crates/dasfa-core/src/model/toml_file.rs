@@ -10,6 +10,7 @@ use toml::Spanned;
 
 use super::selection::{select_modes, selection_report, ModeCriterion};
 use super::spacecraft::*;
+use super::toml_ctx::TomlSource;
 use crate::error::{Error, Result};
 use crate::frame;
 use crate::io::{read_modal, ModalSource};
@@ -202,28 +203,15 @@ pub struct ModelDocument {
 }
 
 struct Ctx<'a> {
-    path: &'a Path,
-    text: &'a str,
+    src: TomlSource<'a>,
     dir: PathBuf,
     units: UnitSystem,
 }
 
-impl Ctx<'_> {
-    fn line(&self, span: &Range<usize>) -> usize {
-        if span.start == 0 && span.end == 0 {
-            return 0;
-        }
-        let end = span.start.min(self.text.len());
-        self.text[..end].bytes().filter(|b| *b == b'\n').count() + 1
-    }
-
-    fn err(&self, key: impl Into<String>, span: &Range<usize>, msg: impl Into<String>) -> Error {
-        Error::Model {
-            path: self.path.to_path_buf(),
-            key: key.into(),
-            line: self.line(span),
-            message: msg.into(),
-        }
+impl<'a> std::ops::Deref for Ctx<'a> {
+    type Target = TomlSource<'a>;
+    fn deref(&self) -> &TomlSource<'a> {
+        &self.src
     }
 }
 
@@ -235,27 +223,10 @@ pub fn load_model(path: &Path) -> Result<ModelDocument> {
 
 /// Parse model.toml `text`; relative paths resolve against `path`'s directory.
 pub fn parse_model(text: &str, path: &Path) -> Result<ModelDocument> {
-    let doc: Doc = toml::from_str(text).map_err(|e| {
-        let line = e
-            .span()
-            .map(|s| {
-                text[..s.start.min(text.len())]
-                    .bytes()
-                    .filter(|b| *b == b'\n')
-                    .count()
-                    + 1
-            })
-            .unwrap_or(0);
-        Error::Model {
-            path: path.to_path_buf(),
-            key: String::new(),
-            line,
-            message: e.message().to_string(),
-        }
-    })?;
+    let src = TomlSource::new(path, text);
+    let doc: Doc = toml::from_str(text).map_err(|e| src.parse_error(&e))?;
     let mut ctx = Ctx {
-        path,
-        text,
+        src,
         dir: path.parent().map(Path::to_path_buf).unwrap_or_default(),
         units: UnitSystem::SI,
     };

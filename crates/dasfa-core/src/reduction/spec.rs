@@ -3,8 +3,9 @@
 use std::path::Path;
 
 use super::{Cut, Method, ReductionSpec};
-use crate::error::{Error, Result};
+use crate::error::Result;
 use crate::linear::{apply_channel_key, LinearConfig, LinearOptions};
+use crate::model::toml_ctx::key_error_in_file;
 
 const KEYS: [&str; 8] = [
     "method",
@@ -17,38 +18,15 @@ const KEYS: [&str; 8] = [
     "translation",
 ];
 
-/// 1-based line of `key` inside the `[reduction]` table of `text` (0 when not found).
-fn line_of(text: &str, key: &str) -> usize {
-    let mut inside = false;
-    for (i, l) in text.lines().enumerate() {
-        let t = l.trim();
-        if t.starts_with('[') {
-            inside = t.trim_start_matches('[').trim_end_matches(']').trim() == "reduction";
-            if inside && key.is_empty() {
-                return i + 1;
-            }
-            continue;
-        }
-        if inside && t.split(['=', ' ']).next() == Some(key) {
-            return i + 1;
-        }
-    }
-    0
-}
-
 /// Validate the `[reduction]` table of the model file `path` (the file is
 /// re-read only to name lines in messages).
 pub fn parse_spec(table: &toml::Table, path: &Path) -> Result<ReductionSpec> {
-    let text = std::fs::read_to_string(path).unwrap_or_default();
-    let err = |key: &str, msg: String| Error::Model {
-        path: path.to_path_buf(),
-        key: if key.is_empty() {
-            "reduction".into()
+    let err = |key: &str, msg: String| {
+        if key.is_empty() {
+            key_error_in_file(path, "reduction", msg)
         } else {
-            format!("reduction.{key}")
-        },
-        line: line_of(&text, key),
-        message: msg,
+            key_error_in_file(path, &format!("reduction.{key}"), msg)
+        }
     };
     for k in table.keys() {
         if !KEYS.contains(&k.as_str()) {
@@ -152,13 +130,9 @@ pub fn parse_options(
     let Some(table) = reduction else {
         return Ok(opts);
     };
-    let text = std::fs::read_to_string(path).unwrap_or_default();
     for (k, v) in table {
-        apply_channel_key(&mut opts, k, v, &|key, msg| Error::Model {
-            path: path.to_path_buf(),
-            key: format!("reduction.{key}"),
-            line: line_of(&text, key.split('[').next().unwrap_or(key)),
-            message: msg,
+        apply_channel_key(&mut opts, k, v, &|key, msg| {
+            key_error_in_file(path, &format!("reduction.{key}"), msg)
         })?;
     }
     Ok(opts)
@@ -238,6 +212,12 @@ mod tests {
         .to_string();
         assert!(
             e.contains("reduction.outputs[1]") && e.contains("line 11") && e.contains("atitude"),
+            "{e}"
+        );
+        // [linear]'s errors name their line too
+        let e = options("inputs = [\"torq\"]", "").unwrap_err().to_string();
+        assert!(
+            e.contains("linear.inputs[0]") && e.contains("line 5") && e.contains("torq"),
             "{e}"
         );
         let e = options("", "translation = \"drop\"")

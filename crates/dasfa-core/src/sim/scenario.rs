@@ -13,6 +13,7 @@ use super::integrate::Method;
 use super::profile::{HingeProfile, Profile};
 use crate::error::{Error, Result};
 use crate::frame::euler_intrinsic;
+use crate::model::toml_ctx::TomlSource;
 
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -269,30 +270,9 @@ pub fn load_scenario(path: &Path) -> Result<Scenario> {
 
 /// Parse scenario `text` (from `path`, for messages).
 pub fn parse_scenario(text: &str, path: &Path) -> Result<Scenario> {
-    let doc: Doc = toml::from_str(text).map_err(|e| {
-        let line = e
-            .span()
-            .map(|s| {
-                text[..s.start.min(text.len())]
-                    .bytes()
-                    .filter(|b| *b == b'\n')
-                    .count()
-                    + 1
-            })
-            .unwrap_or(0);
-        Error::Model {
-            path: path.to_path_buf(),
-            key: String::new(),
-            line,
-            message: e.message().to_string(),
-        }
-    })?;
-    let e = |key: &str, message: String| Error::Model {
-        path: path.to_path_buf(),
-        key: key.to_string(),
-        line: 0,
-        message,
-    };
+    let src = TomlSource::new(path, text);
+    let doc: Doc = toml::from_str(text).map_err(|e| src.parse_error(&e))?;
+    let e = |key: &str, message: String| src.key_err(key, message);
     let pos = |x: f64, key: &str| -> Result<f64> {
         if x.is_finite() && x > 0.0 {
             Ok(x)
