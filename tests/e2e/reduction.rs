@@ -252,6 +252,21 @@ fn free_hinge_with_a_spring_is_elastic_and_a_springless_one_rigid() {
     // the hinge angle under a constant hinge torque settles (spring): its
     // elastic static gain is finite and nonzero
     assert!(sys.flex_dc_gain()[(0, 0)].abs() > 0.0);
+    // a spring-less free hinge with a damper is refused, naming the hinge
+    sc.appendages[1].hinge.damping = 0.3;
+    let model = Assembler::new(&sc).unwrap().assemble().unwrap();
+    let e = reduce_assembled(
+        &sc,
+        &model,
+        &opts,
+        &spec(Method::Balanced, Cut::Order(18), false),
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(
+        e.contains("theta_array_my") && e.contains("damping") && e.contains("spring"),
+        "{e}"
+    );
 }
 
 /// `G(jw) = C (jw I - A)^-1 B + D` of a (small) state-space model.
