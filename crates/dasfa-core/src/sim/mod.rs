@@ -108,6 +108,11 @@ pub struct Simulation {
     y0: Vec<f64>,
     /// The highest natural frequency of the assembled model at the initial angles, Hz.
     pub max_frequency_hz: f64,
+    /// A torque about `O`, N m, B components, added to the controller's (zero
+    /// unless set): the hold of an external, sampled controller (the Python
+    /// module's `controller=` callable) between its steps. Logged in
+    /// `control_torque`.
+    pub external_torque: Vector3<f64>,
 }
 
 struct Extras {
@@ -327,6 +332,7 @@ impl Simulation {
             components,
             y0: y,
             max_frequency_hz,
+            external_torque: Vector3::zeros(),
         })
     }
 
@@ -388,6 +394,12 @@ impl Simulation {
             control = c.torque(t, [y[3], y[4], y[5], y[6]], &w);
             for d in 0..3 {
                 f[3 + d] += control[d];
+            }
+        }
+        if self.external_torque != Vector3::zeros() {
+            control += self.external_torque;
+            for d in 0..3 {
+                f[3 + d] += self.external_torque[d];
             }
         }
         let eval = dy.evaluate(&theta, &nu, &f, &driven_acc)?;
