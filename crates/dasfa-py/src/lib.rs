@@ -2,15 +2,20 @@
 //!
 //! Thin by design: argument conversion ([`convert`]), exception mapping
 //! ([`errors`]) and one file per core area: [`modal`] (component data and
-//! invariants, file readers) and [`model`] (model building and assembly).
+//! invariants, file readers), [`model`] (model building and assembly),
+//! [`linear`] (state spaces), [`reduce`] (model reduction) and [`sim`]
+//! (simulation and logs).
 //! Long computations run with the GIL released. Each new core capability
 //! gets its own file here, is registered in [`_dasfa`], and is re-exported
 //! by `python/dasfa/__init__.py` with its stub in `_dasfa.pyi` (docs/python.md).
 
 mod convert;
 mod errors;
+mod linear;
 mod modal;
 mod model;
+mod reduce;
+mod sim;
 
 use pyo3::prelude::*;
 
@@ -28,8 +33,12 @@ fn _dasfa(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<modal::PyCompleteness>()?;
     m.add_class::<model::PyModel>()?;
     m.add_class::<model::PySystemModes>()?;
+    m.add_class::<linear::PyStateSpace>()?;
+    m.add("CONTROLLER_Y_NAMES", sim::Y_NAMES.to_vec())?;
     m.add_function(wrap_pyfunction!(modal::read_modal, m)?)?;
     m.add_function(wrap_pyfunction!(modal::read_nastran, m)?)?;
     m.add_function(wrap_pyfunction!(model::build, m)?)?;
+    m.add_function(wrap_pyfunction!(sim::read_log, m)?)?;
+    m.add_function(wrap_pyfunction!(sim::read_log_metadata, m)?)?;
     Ok(())
 }

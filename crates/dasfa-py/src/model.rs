@@ -17,7 +17,10 @@ use pyo3::types::{PyDict, PyInt};
 
 use crate::convert::{json_to_py, matrix, py_to_toml, vec3, vector};
 use crate::errors::{core_to_py, BindError, BindResult, ModelError};
+use crate::linear::{linear_options, linearize, PyStateSpace};
 use crate::modal::{PyCompleteness, PyInvariants, PyModalData};
+use crate::reduce::{reduce_model, ReduceArgs};
+use crate::sim::{scenario_from, simulate, SimModel};
 
 /// What a model was made from, beside the spacecraft.
 struct Source {
@@ -126,6 +129,58 @@ impl PyModel {
             .collect();
         let (asm, sys) = (self.asm.clone(), self.sys.clone());
         Ok(py.detach(|| hinge_rotation_effect(&asm, &sys, &modes, &kinds))?)
+    }
+
+    /// This model's hinge angles with `{appendage: angle}` overrides, rad.
+    fn angles_from(
+        &self,
+        angles: Option<&Bound<'_, PyAny>>,
+        degrees: bool,
+        what: &str,
+    ) -> BindResult<Vec<f64>> {
+        let mut th = self.sys.angles.clone();
+        let Some(angles) = angles else {
+            return Ok(th);
+        };
+        let items = angles.call_method0("items").map_err(|_| {
+            PyTypeError::new_err(format!("{what}: expected a mapping {{appendage name: angle}}"))
+        })?;
+        for item in items.try_iter()? {
+            let (k, v): (Bound<'_, PyAny>, f64) = item?.extract()?;
+            let i = self.appendage_index(&k)?;
+            if !v.is_finite() {
+                return Err(
+                    PyValueError::new_err(format!("{what}: angle {v} is not finite")).into(),
+                );
+            }
+            th[i] = if degrees { v.to_radians() } else { v };
+        }
+        Ok(th)
+    }
+
+    /// The assembled model at this model's angles with overrides (reassembled
+    /// only when they change anything).
+    fn system_at(
+        &self,
+        py: Python<'_>,
+        angles: Option<&Bound<'_, PyAny>>,
+        degrees: bool,
+        what: &str,
+    ) -> BindResult<Arc<SystemModel>> {
+        let th = self.angles_from(angles, degrees, what)?;
+        if th == self.sys.angles {
+            return Ok(self.sys.clone());
+        }
+        let asm = self.asm.clone();
+        Ok(Arc::new(py.detach(|| asm.assemble_at(&th))?))
+    }
+
+    /// The file named in messages about the `[linear]` / `[reduction]` tables.
+    fn settings_path(&self) -> PathBuf {
+        self.source
+            .path
+            .clone()
+            .unwrap_or_else(|| PathBuf::from("<model dict>"))
     }
 
     fn json(&self, py: Python<'_>) -> BindResult<serde_json::Value> {
@@ -251,20 +306,7 @@ impl PyModel {
         angles: &Bound<'_, PyAny>,
         degrees: bool,
     ) -> BindResult<PyModel> {
-        let mut th = self.sys.angles.clone();
-        let items = angles.call_method0("items").map_err(|_| {
-            PyTypeError::new_err("at_angles: expected a mapping {appendage name: angle}")
-        })?;
-        for item in items.try_iter()? {
-            let (k, v): (Bound<'_, PyAny>, f64) = item?.extract()?;
-            let i = self.appendage_index(&k)?;
-            if !v.is_finite() {
-                return Err(
-                    PyValueError::new_err(format!("at_angles: angle {v} is not finite")).into(),
-                );
-            }
-            th[i] = if degrees { v.to_radians() } else { v };
-        }
+        let th = self.angles_from(Some(angles), degrees, "at_angles")?;
         let asm = self.asm.clone();
         let sys = py.detach(|| asm.assemble_at(&th))?;
         Ok(PyModel {
@@ -273,6 +315,157 @@ impl PyModel {
             sys: Arc::new(sys),
             modes: OnceLock::new(),
         })
+    }
+
+    /// The linear model about rest (THEORY.md section 5), `x = [q; qdot]`,
+    /// `q = [phi, x (translation="keep"), free hinge angles, modal coordinates]`.
+    /// `inputs` / `outputs`: channel groups as in model.toml's `[linear]`
+    /// (`"torque"`, `"hinge_torque:array_py"`, `"force_z@array_py:1012"`,
+    /// `{'kind': 'force', 'node': 'array_py:1012'}`; outputs `"attitude"`,
+    /// `"rate"`, `"modes"`, `"rate@module:21"`, ...; docs/linear.md); the
+    /// model's `[linear]` table gives what is not given (default torque in,
+    /// attitude and rate out). `angles`: `{appendage: angle}` (rad, degrees
+    /// with `degrees=True`) on top of this model's angles (the `[linear]`
+    /// table's angles are not applied). GIL released.
+    #[pyo3(signature = (inputs=None, outputs=None, *, translation=None, angles=None, degrees=false))]
+    fn linearize(
+        &self,
+        py: Python<'_>,
+        inputs: Option<&Bound<'_, PyAny>>,
+        outputs: Option<&Bound<'_, PyAny>>,
+        translation: Option<&str>,
+        angles: Option<&Bound<'_, PyAny>>,
+        degrees: bool,
+    ) -> BindResult<PyStateSpace> {
+        let opts = linear_options(
+            &self.source.settings,
+            &self.settings_path(),
+            inputs,
+            outputs,
+            translation,
+        )?;
+        let sys = self.system_at(py, angles, degrees, "linearize")?;
+        linearize(py, &self.asm.spacecraft, &sys, &opts)
+    }
+
+    /// Reduce the linear model (THEORY.md section 6, REDUCTION.md): `method`
+    /// `"modal_cost"`, `"balanced"`, `"modal_balanced"` or
+    /// `"subsystem_balanced"`; `order` (states of the reduced model, rigid
+    /// ones included) or `tolerance` (relative leading value); `residualize`
+    /// keeps the elastic static gain. What is not given comes from the
+    /// model's `[reduction]` table. `inputs`, `outputs`, `translation`,
+    /// `angles` as for `linearize`. The error is measured on `grid_hz =
+    /// (f_min, f_max)` (default 0.01 Hz to 10x the highest kept mode).
+    ///
+    /// Returns `(reduced StateSpace, report)`: the report is a dict
+    /// (`values` the ranked Hankel values / modal costs, `(n_elastic_states,)`;
+    /// `states` per state `value`, `kept`, `mode`, `frequency_hz`;
+    /// `cut_after`, `order`, `error_bound`, `bound_kind`, `measured` with
+    /// `hinf_error` and per-pair errors; `text` the printed report).
+    #[pyo3(signature = (method=None, *, order=None, tolerance=None, residualize=None, cluster_tolerance=None, inputs=None, outputs=None, translation=None, angles=None, degrees=false, grid_hz=None))]
+    #[allow(clippy::too_many_arguments)]
+    fn reduce<'py>(
+        &self,
+        py: Python<'py>,
+        method: Option<String>,
+        order: Option<usize>,
+        tolerance: Option<f64>,
+        residualize: Option<bool>,
+        cluster_tolerance: Option<f64>,
+        inputs: Option<&Bound<'py, PyAny>>,
+        outputs: Option<&Bound<'py, PyAny>>,
+        translation: Option<&str>,
+        angles: Option<&Bound<'py, PyAny>>,
+        degrees: bool,
+        grid_hz: Option<(f64, f64)>,
+    ) -> BindResult<(PyStateSpace, Bound<'py, PyDict>)> {
+        if order.is_some() && tolerance.is_some() {
+            return Err(PyValueError::new_err("reduce: give order or tolerance, not both").into());
+        }
+        if let Some((a, b)) = grid_hz {
+            if !(a > 0.0 && b > a && b.is_finite()) {
+                return Err(PyValueError::new_err(format!(
+                    "reduce: grid_hz = ({a}, {b}), expected 0 < f_min < f_max"
+                ))
+                .into());
+            }
+        }
+        let path = self.settings_path();
+        let opts = linear_options(&self.source.settings, &path, inputs, outputs, translation)?;
+        let sys = self.system_at(py, angles, degrees, "reduce")?;
+        let args = ReduceArgs {
+            method,
+            order,
+            tolerance,
+            residualize,
+            cluster_tolerance,
+            grid_hz,
+        };
+        reduce_model(
+            py,
+            &self.asm.spacecraft,
+            &sys,
+            &opts,
+            &self.source.settings,
+            &path,
+            &args,
+        )
+    }
+
+    /// Simulate the nonlinear equations of motion (THEORY.md section 4,
+    /// docs/simulation.md) from this model's hinge angles. The scenario is a
+    /// scenario file, or keyword arguments with its keys (`duration`,
+    /// `log_interval`, `equations`, `integrator={'method': 'dopri5', 'rtol': ...}`
+    /// or `step=h` for rk4, `initial={'euler_deg': [...], 'rate_deg_s': [...]}`,
+    /// `input=[{'channel': 'torque_x', 'profile': 'pulse', ...}]`,
+    /// `hinge=[...]`, `outputs=[...]`), or both (keywords replace the file's
+    /// top-level keys).
+    ///
+    /// `controller`: a dict (the built-in PD controller, the scenario's
+    /// `[controller]` keys) or a callable `u = controller(t, y)` called every
+    /// `control_interval` s (default the log interval; zero-order hold) with
+    /// `y = [q_w, q_x, q_y, q_z, omega_x, omega_y, omega_z]` (attitude q_NB,
+    /// body rate rad/s in B), returning `u`, the torque about O in B, N m,
+    /// `(3,)`. An exception raised by the callable propagates as it is; the
+    /// log is completed first. `log`: an MCAP file to write (as `dasfa simulate`).
+    ///
+    /// Returns the time histories at the log interval as a dict of arrays:
+    /// `t` `(n,)`, `quaternion` `(n, 4)`, `omega`, `velocity`, `position`,
+    /// `control_torque`, `momentum_n`, `angular_momentum_n` `(n, 3)`,
+    /// `kinetic`, `potential` `(n,)`, `hinge_angle:NAME`, `hinge_rate:NAME`,
+    /// `drive_torque:NAME` `(n,)`, `eta:COMPONENT`, `etadot:COMPONENT`
+    /// `(n, n_modes)`, `input:CHANNEL` `(n,)`, `node:OUTPUT` `(n, 3)`.
+    #[pyo3(signature = (scenario=None, *, controller=None, control_interval=None, log=None, **keys))]
+    fn simulate<'py>(
+        &self,
+        py: Python<'py>,
+        scenario: Option<PathBuf>,
+        controller: Option<Bound<'py, PyAny>>,
+        control_interval: Option<f64>,
+        log: Option<PathBuf>,
+        keys: Option<&Bound<'py, PyDict>>,
+    ) -> BindResult<Bound<'py, PyDict>> {
+        let mut kv: Vec<(String, Bound<'py, PyAny>)> = Vec::new();
+        if let Some(k) = keys {
+            for (a, b) in k.iter() {
+                kv.push((a.extract()?, b));
+            }
+        }
+        let mut callable = None;
+        if let Some(c) = controller {
+            if c.is_instance_of::<PyDict>() {
+                kv.push(("controller".into(), c));
+            } else {
+                callable = Some(c);
+            }
+        }
+        let scen = scenario_from(scenario.as_deref(), &kv)?;
+        let m = SimModel {
+            asm: self.asm.clone(),
+            angles: &self.sys.angles,
+            path: self.source.path.as_deref(),
+        };
+        simulate(py, m, scen, callable, control_interval, log)
     }
 
     /// Model name.

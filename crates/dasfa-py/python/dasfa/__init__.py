@@ -19,6 +19,12 @@ Typical use::
     M = model.mass_matrix                         # (n_dofs, n_dofs)
     print(model.system_modes().frequencies_hz)    # Hz
     coeffs = model.coefficients("array_py")       # {'F_tai': ..., 'I_s': ...}
+    ss = model.linearize(inputs=["torque"], outputs=["attitude", "rate"])
+    G = ss.frequency_response([0.1, 1.0])         # complex (n_f, n_out, n_in)
+    red, report = model.reduce("balanced", order=20)
+    run = model.simulate(duration=60.0, controller=lambda t, y: -300 * y[1:4] - 1500 * y[4:],
+                         control_interval=0.05, log="run.mcap")
+    log = dasfa.read_log("run.mcap")              # {'/attitude': {'t': ..., 'quaternion': ...}, ...}
 
 Errors: :class:`DasfaError` is the base of :class:`ModelError`,
 :class:`ParseError` and :class:`NumericalError`; a missing file raises
@@ -26,6 +32,7 @@ Errors: :class:`DasfaError` is the base of :class:`ModelError`,
 """
 
 from ._dasfa import (
+    CONTROLLER_Y_NAMES,
     Completeness,
     DasfaError,
     Invariants,
@@ -34,14 +41,18 @@ from ._dasfa import (
     ModelError,
     NumericalError,
     ParseError,
+    StateSpace,
     SystemModes,
     __version__,
     build,
+    read_log,
+    read_log_metadata,
     read_modal,
     read_nastran,
 )
 
 __all__ = [
+    "CONTROLLER_Y_NAMES",
     "Completeness",
     "DasfaError",
     "Invariants",
@@ -50,9 +61,12 @@ __all__ = [
     "ModelError",
     "NumericalError",
     "ParseError",
+    "StateSpace",
     "SystemModes",
     "__version__",
     "build",
+    "read_log",
+    "read_log_metadata",
     "read_modal",
     "read_nastran",
 ]

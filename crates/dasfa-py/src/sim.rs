@@ -1,0 +1,590 @@
+//! `Model.simulate` and `read_log` (the core's `sim` module).
+//!
+//! A Python controller closes the loop as a sampled controller with a
+//! zero-order hold: at `t_k = k h` (`h` = `control_interval`, default the
+//! scenario's `log_interval`) it is called as `u = controller(t_k, y_k)` with
+//! the GIL held, and the torque `u` is applied about `O` until `t_(k+1)`,
+//! while the integrator runs with the GIL released. Each hold interval is
+//! integrated on its own, so the input is exactly piecewise constant.
+#![allow(non_snake_case)]
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+use dasfa_core::assembly::Assembler;
+use dasfa_core::sim::{
+    input_hash, integrate, load_scenario, parse_scenario, McapSink, Method, Rhs, Sample,
+    Scenario, Simulation, Sink, Stats,
+};
+use nalgebra::Vector3;
+use pyo3::exceptions::{PyTypeError, PyValueError};
+use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyList};
+
+use crate::convert::{array, py_to_toml, read_array, vector, Ext};
+use crate::errors::{BindError, BindResult, ParseError};
+
+fn read_all(p: &Path) -> dasfa_core::Result<String> {
+    std::fs::read_to_string(p).map_err(|e| dasfa_core::Error::io(p, e))
+}
+
+/// The names of the controller's measurement vector `y`.
+pub const Y_NAMES: [&str; 7] = [
+    "q_w", "q_x", "q_y", "q_z", "omega_x", "omega_y", "omega_z",
+];
+
+/// The scenario: a file, keyword arguments, or a file with keyword
+/// arguments replacing its top-level keys. `step = h` stands for
+/// `integrator = {method = "rk4", step = h}`.
+pub fn scenario_from(
+    path: Option<&Path>,
+    keys: &[(String, Bound<'_, PyAny>)],
+) -> BindResult<Scenario> {
+    if keys.is_empty() {
+        let Some(p) = path else {
+            return Err(PyTypeError::new_err(
+                "Model.simulate: give a scenario file or keyword arguments (duration=..., ...)",
+            )
+            .into());
+        };
+        return Ok(load_scenario(p)?);
+    }
+    let mut table = match path {
+        Some(p) => {
+            let text = read_all(p)?;
+            toml::from_str::<toml::Table>(&text).map_err(|e| {
+                ParseError::new_err(format!("{}: {}", p.display(), e.message()))
+            })?
+        }
+        None => toml::Table::new(),
+    };
+    let mut none = |_: &Bound<'_, PyAny>, _: &str| -> PyResult<Option<toml::Value>> { Ok(None) };
+    let mut step = None;
+    for (k, v) in keys {
+        let Some(x) = py_to_toml(v, k, &mut none)? else {
+            continue;
+        };
+        if k == "step" {
+            step = Some(x);
+        } else {
+            table.insert(k.clone(), x);
+        }
+    }
+    if let Some(s) = step {
+        let integ = table
+            .entry("integrator")
+            .or_insert_with(|| toml::Value::Table(toml::Table::new()));
+        let Some(t) = integ.as_table_mut() else {
+            return Err(PyTypeError::new_err("Model.simulate: `integrator` must be a dict").into());
+        };
+        t.entry("method")
+            .or_insert_with(|| toml::Value::String("rk4".into()));
+        t.insert("step".into(), s);
+    }
+    let text = toml::to_string(&table)
+        .map_err(|e| PyValueError::new_err(format!("Model.simulate: {e}")))?;
+    let shown = match path {
+        Some(p) => PathBuf::from(format!("{} (with keyword arguments)", p.display())),
+        None => PathBuf::from("Model.simulate()"),
+    };
+    let mut sc = parse_scenario(&text, &shown)?;
+    if let Some(p) = path {
+        sc.path = p.to_path_buf();
+    }
+    Ok(sc)
+}
+
+/// Samples kept for the returned arrays, and the log if one is written.
+struct Tee {
+    samples: Vec<Sample>,
+    log: Option<McapSink>,
+}
+
+impl Sink for Tee {
+    fn sample(&mut self, s: &Sample) -> dasfa_core::Result<()> {
+        if self.samples.last().is_some_and(|l| s.t <= l.t) {
+            return Ok(()); // a repeated output time
+        }
+        self.samples.push(s.clone());
+        if let Some(l) = &mut self.log {
+            l.sample(s)?;
+        }
+        Ok(())
+    }
+}
+
+/// What `simulate` needs from the model.
+pub struct SimModel<'a> {
+    /// The assembler (spacecraft and component invariants).
+    pub asm: Arc<Assembler>,
+    /// The model's hinge angles, rad (initial angles unless the scenario gives them).
+    pub angles: &'a [f64],
+    /// model.toml, if the model came from one.
+    pub path: Option<&'a Path>,
+}
+
+/// Run `scen` (see the module docs); returns the time histories.
+pub fn simulate<'py>(
+    py: Python<'py>,
+    m: SimModel<'_>,
+    mut scen: Scenario,
+    controller: Option<Bound<'py, PyAny>>,
+    control_interval: Option<f64>,
+    log: Option<PathBuf>,
+) -> BindResult<Bound<'py, PyDict>> {
+    let sc = &m.asm.spacecraft;
+    for (a, th) in sc.appendages.iter().zip(m.angles) {
+        scen.initial.hinge_angles.entry(a.name.clone()).or_insert(*th);
+    }
+    if controller.is_some() && scen.controller.is_some() {
+        return Err(PyValueError::new_err(
+            "Model.simulate: the scenario has a [controller] table and a controller callable is given; use one",
+        )
+        .into());
+    }
+    if let Some(c) = &controller {
+        if !c.is_callable() {
+            return Err(PyTypeError::new_err(
+                "Model.simulate: controller must be a callable u = controller(t, y), or a dict with the keys of the scenario's [controller] table",
+            )
+            .into());
+        }
+    }
+    let asm = m.asm.clone();
+    let mut sim = py.detach(|| Simulation::new(&asm, &scen))?;
+    let mut tee = Tee {
+        samples: Vec::new(),
+        log: None,
+    };
+    if let Some(p) = &log {
+        tee.log = Some(McapSink::create(p, metadata(&m, &scen, &sim, controller.as_ref())?)?);
+    }
+    let start = std::time::Instant::now();
+    let result = match &controller {
+        None => py
+            .detach(|| sim.run(&mut tee, &mut |_, _| {}))
+            .map_err(BindError::from),
+        Some(c) => closed_loop(py, &mut sim, &mut tee, c, control_interval),
+    };
+    let mut extra = BTreeMap::new();
+    extra.insert(
+        "wall_time_s".to_string(),
+        format!("{:.3}", start.elapsed().as_secs_f64()),
+    );
+    match result {
+        Ok(stats) => {
+            extra.insert(
+                "rhs_evaluations".to_string(),
+                stats.rhs_evaluations.to_string(),
+            );
+            extra.insert("steps".to_string(), stats.steps.to_string());
+            extra.insert("rejected_steps".to_string(), stats.rejected.to_string());
+            if let Some(l) = tee.log.take() {
+                l.finish(None, extra)?;
+            }
+            Ok(histories(py, &tee.samples)?)
+        }
+        Err(e) => {
+            // The log is completed with the error as its last /status message,
+            // then the error (a Python exception from the controller, as it
+            // was raised) propagates.
+            if let Some(l) = tee.log.take() {
+                let msg = match &e {
+                    BindError::Core(c) => c.to_string(),
+                    BindError::Py(p) => format!("controller raised {p}"),
+                };
+                let _ = l.finish(Some(&msg), extra);
+            }
+            Err(e)
+        }
+    }
+}
+
+fn closed_loop(
+    py: Python<'_>,
+    sim: &mut Simulation,
+    tee: &mut Tee,
+    controller: &Bound<'_, PyAny>,
+    control_interval: Option<f64>,
+) -> BindResult<Stats> {
+    let (dur, dt_log, method) = (
+        sim.scenario.duration,
+        sim.scenario.log_interval,
+        sim.scenario.method,
+    );
+    let h = control_interval.unwrap_or(dt_log);
+    if !(h.is_finite() && h > 0.0) {
+        return Err(PyValueError::new_err(format!(
+            "control_interval: {h} s, expected a finite interval > 0"
+        ))
+        .into());
+    }
+    let ratio = (dt_log / h).round();
+    if ratio < 1.0 || (ratio * h - dt_log).abs() > 1e-9 * dt_log {
+        return Err(PyValueError::new_err(format!(
+            "control_interval: {h} s; the log interval ({dt_log} s) must be a whole multiple of it"
+        ))
+        .into());
+    }
+    if let Method::Rk4 { step } = method {
+        let k = (h / step).round();
+        if k < 1.0 || (k * step - h).abs() > 1e-9 * h {
+            return Err(PyValueError::new_err(format!(
+                "control_interval: {h} s must be a whole multiple of the rk4 step ({step} s)"
+            ))
+            .into());
+        }
+    }
+    let ratio = ratio as u64;
+    let n_steps = ((dur / h) - 1e-9).ceil().max(0.0) as u64;
+    let n = sim.dynamics.n();
+    let nu0 = n + 1;
+    let mut y = sim.initial_state().to_vec();
+    let mut y_next = y.clone();
+    let mut stats = Stats::default();
+    for k in 0..=n_steps {
+        py.check_signals()?;
+        let t = (k as f64 * h).min(dur);
+        let meas = [
+            y[3],
+            y[4],
+            y[5],
+            y[6],
+            y[nu0 + 3],
+            y[nu0 + 4],
+            y[nu0 + 5],
+        ];
+        let u = controller.call1((t, vector(py, &meas)?))?;
+        let (_, u) = read_array(&u, "controller(t, y) return value (torque about O, N m, B)", &[Ext::Is(3, "")])?;
+        sim.external_torque = Vector3::new(u[0], u[1], u[2]);
+        if k % ratio == 0 || k == n_steps {
+            let s = sim.sample(t, &y)?;
+            tee.sample(&s)?;
+        }
+        if k == n_steps {
+            break;
+        }
+        let t1 = ((k + 1) as f64 * h).min(dur);
+        let me: &Simulation = sim;
+        let s = py.detach(|| {
+            let mut rhs = Rhs { sim: me };
+            integrate(&mut rhs, method, &y, t, t1, t1 - t, &mut |_, yy| {
+                y_next.copy_from_slice(yy);
+                Ok(true)
+            })
+        })?;
+        std::mem::swap(&mut y, &mut y_next);
+        stats.rhs_evaluations += s.rhs_evaluations;
+        stats.steps += s.steps;
+        stats.rejected += s.rejected;
+    }
+    Ok(stats)
+}
+
+fn metadata(
+    m: &SimModel<'_>,
+    scen: &Scenario,
+    sim: &Simulation,
+    controller: Option<&Bound<'_, PyAny>>,
+) -> BindResult<BTreeMap<String, String>> {
+    let sc = &m.asm.spacecraft;
+    let mut parts: Vec<Vec<u8>> = Vec::new();
+    if let Some(p) = m.path {
+        parts.push(read_all(p)?.into_bytes());
+    }
+    parts.push(format!("{scen:?}").into_bytes());
+    for o in sc
+        .body
+        .iter()
+        .map(|b| &b.data.origin)
+        .chain(sc.appendages.iter().map(|a| &a.data.origin))
+    {
+        parts.push(o.as_bytes().to_vec());
+    }
+    let mut md = BTreeMap::new();
+    md.insert("model".to_string(), sc.name.clone());
+    if let Some(p) = m.path {
+        md.insert("model_file".to_string(), p.display().to_string());
+    }
+    md.insert("scenario".to_string(), scen.name.clone());
+    if !scen.path.as_os_str().is_empty() {
+        md.insert("scenario_file".to_string(), scen.path.display().to_string());
+    }
+    md.insert(
+        "input_hash_fnv1a64".to_string(),
+        input_hash(parts.iter().map(|p| p.as_slice())),
+    );
+    md.insert("dasfa_version".to_string(), dasfa_core::VERSION.to_string());
+    md.insert("written_by".to_string(), "dasfa Python module (Model.simulate)".to_string());
+    md.insert(
+        "units".to_string(),
+        "SI: t s, angles rad (fields ending _deg in degrees, _deg_s in deg/s), rates rad/s, lengths m, velocities m/s (B), positions m (N), torques N m, energy J, momentum kg m/s, angular momentum kg m^2/s".to_string(),
+    );
+    md.insert(
+        "equations".to_string(),
+        format!("{:?}", scen.equations).to_lowercase(),
+    );
+    md.insert(
+        "integrator".to_string(),
+        match scen.method {
+            Method::Rk4 { step } => format!("rk4 step={step}"),
+            Method::Dopri5 { rtol, atol, .. } => format!("dopri5 rtol={rtol} atol={atol}"),
+        },
+    );
+    md.insert("duration_s".to_string(), scen.duration.to_string());
+    md.insert(
+        "max_frequency_hz".to_string(),
+        sim.max_frequency_hz.to_string(),
+    );
+    if let Some(c) = controller {
+        let name = c
+            .getattr("__qualname__")
+            .or_else(|_| c.get_type().qualname().map(|q| q.into_any()))
+            .map(|q| q.to_string())
+            .unwrap_or_else(|_| "?".into());
+        md.insert("controller".to_string(), format!("python callable {name}"));
+    }
+    Ok(md)
+}
+
+/// Stack rows of equal width into a `(n, width)` array (`(n,)` when `width` is None).
+fn stack<'py>(
+    py: Python<'py>,
+    rows: impl Iterator<Item = Vec<f64>>,
+    width: Option<usize>,
+) -> PyResult<Bound<'py, PyAny>> {
+    let mut data = Vec::new();
+    let mut n = 0;
+    for r in rows {
+        data.extend(r);
+        n += 1;
+    }
+    let shape: Vec<usize> = match width {
+        Some(w) => vec![n, w],
+        None => vec![n],
+    };
+    Ok(array(py, &shape, data)?.into_any())
+}
+
+/// The time histories as a dict of arrays (the keys are listed in docs/python.md).
+fn histories<'py>(py: Python<'py>, s: &[Sample]) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    let v3 = |f: fn(&Sample) -> [f64; 3]| s.iter().map(move |x| f(x).to_vec());
+    d.set_item("t", stack(py, s.iter().map(|x| vec![x.t]), None)?)?;
+    d.set_item(
+        "quaternion",
+        stack(py, s.iter().map(|x| x.quaternion.to_vec()), Some(4))?,
+    )?;
+    d.set_item("omega", stack(py, v3(|x| x.omega), Some(3))?)?;
+    d.set_item("velocity", stack(py, v3(|x| x.velocity), Some(3))?)?;
+    d.set_item("position", stack(py, v3(|x| x.position), Some(3))?)?;
+    d.set_item("control_torque", stack(py, v3(|x| x.control_torque), Some(3))?)?;
+    d.set_item("kinetic", stack(py, s.iter().map(|x| vec![x.kinetic]), None)?)?;
+    d.set_item(
+        "potential",
+        stack(py, s.iter().map(|x| vec![x.potential]), None)?,
+    )?;
+    d.set_item("momentum_n", stack(py, v3(|x| x.momentum_n), Some(3))?)?;
+    d.set_item(
+        "angular_momentum_n",
+        stack(py, v3(|x| x.angular_momentum_n), Some(3))?,
+    )?;
+    let Some(first) = s.first() else {
+        return Ok(d);
+    };
+    for (i, h) in first.hinges.iter().enumerate() {
+        let col = |f: fn(&(String, f64, f64, f64, dasfa_core::model::HingeKind)) -> f64| {
+            stack(py, s.iter().map(move |x| vec![f(&x.hinges[i])]), None)
+        };
+        d.set_item(format!("hinge_angle:{}", h.0), col(|h| h.1)?)?;
+        d.set_item(format!("hinge_rate:{}", h.0), col(|h| h.2)?)?;
+        d.set_item(format!("drive_torque:{}", h.0), col(|h| h.3)?)?;
+    }
+    for (i, c) in first.modes.iter().enumerate() {
+        let w = Some(c.1.len());
+        d.set_item(
+            format!("eta:{}", c.0),
+            stack(py, s.iter().map(|x| x.modes[i].1.clone()), w)?,
+        )?;
+        d.set_item(
+            format!("etadot:{}", c.0),
+            stack(py, s.iter().map(|x| x.modes[i].2.clone()), w)?,
+        )?;
+    }
+    for (i, c) in first.inputs.iter().enumerate() {
+        d.set_item(
+            format!("input:{}", c.0),
+            stack(py, s.iter().map(|x| vec![x.inputs[i].1]), None)?,
+        )?;
+    }
+    for (i, c) in first.nodes.iter().enumerate() {
+        d.set_item(
+            format!("node:{}", c.0),
+            stack(py, s.iter().map(|x| x.nodes[i].1.to_vec()), Some(3))?,
+        )?;
+    }
+    Ok(d)
+}
+
+/// One field of a channel over all its messages.
+enum Column {
+    Num(Vec<f64>, Option<usize>),
+    Str(Vec<String>),
+}
+
+fn bad(path: &Path, what: String) -> dasfa_core::Error {
+    dasfa_core::Error::Parse {
+        path: path.to_path_buf(),
+        location: "MCAP message".into(),
+        message: what,
+    }
+}
+
+/// Append the leaves of one JSON message to `cols` (`a.b` for nested objects).
+fn flatten(
+    path: &Path,
+    topic: &str,
+    prefix: &str,
+    v: &serde_json::Value,
+    cols: &mut BTreeMap<String, Column>,
+) -> dasfa_core::Result<()> {
+    use serde_json::Value;
+    let obj = match v {
+        Value::Object(o) => o,
+        _ => return Err(bad(path, format!("{topic}: expected a JSON object"))),
+    };
+    for (k, x) in obj {
+        let key = if prefix.is_empty() {
+            k.clone()
+        } else {
+            format!("{prefix}.{k}")
+        };
+        let mismatch = || bad(path, format!("{topic}: field `{key}` changes type or length"));
+        match x {
+            Value::Object(_) => flatten(path, topic, &key, x, cols)?,
+            Value::Number(n) => {
+                let e = cols
+                    .entry(key.clone())
+                    .or_insert_with(|| Column::Num(Vec::new(), None));
+                match e {
+                    Column::Num(d, None) => d.push(n.as_f64().unwrap_or(f64::NAN)),
+                    _ => return Err(mismatch()),
+                }
+            }
+            Value::Null => {
+                let e = cols
+                    .entry(key.clone())
+                    .or_insert_with(|| Column::Num(Vec::new(), None));
+                match e {
+                    Column::Num(d, None) => d.push(f64::NAN),
+                    _ => return Err(mismatch()),
+                }
+            }
+            Value::String(s) => {
+                let e = cols
+                    .entry(key.clone())
+                    .or_insert_with(|| Column::Str(Vec::new()));
+                match e {
+                    Column::Str(d) => d.push(s.clone()),
+                    _ => return Err(mismatch()),
+                }
+            }
+            Value::Bool(b) => {
+                let e = cols
+                    .entry(key.clone())
+                    .or_insert_with(|| Column::Num(Vec::new(), None));
+                match e {
+                    Column::Num(d, None) => d.push(if *b { 1.0 } else { 0.0 }),
+                    _ => return Err(mismatch()),
+                }
+            }
+            Value::Array(a) => {
+                let vals: Option<Vec<f64>> = a.iter().map(|e| e.as_f64()).collect();
+                let vals = vals.ok_or_else(|| {
+                    bad(path, format!("{topic}: field `{key}` is not an array of numbers"))
+                })?;
+                let e = cols
+                    .entry(key.clone())
+                    .or_insert_with(|| Column::Num(Vec::new(), Some(vals.len())));
+                match e {
+                    Column::Num(d, Some(w)) if *w == vals.len() => d.extend(vals),
+                    _ => return Err(mismatch()),
+                }
+            }
+        }
+    }
+    Ok(())
+}
+
+type Channels = BTreeMap<String, BTreeMap<String, Column>>;
+
+fn read_channels(path: &Path) -> dasfa_core::Result<Channels> {
+    let bytes = std::fs::read(path).map_err(|e| dasfa_core::Error::io(path, e))?;
+    let mut out: Channels = BTreeMap::new();
+    let stream = mcap::MessageStream::new(&bytes).map_err(|e| bad(path, e.to_string()))?;
+    for m in stream {
+        let m = m.map_err(|e| bad(path, e.to_string()))?;
+        let topic = m.channel.topic.clone();
+        let v: serde_json::Value = serde_json::from_slice(&m.data)
+            .map_err(|e| bad(path, format!("{topic}: message is not JSON: {e}")))?;
+        let cols = out.entry(topic.clone()).or_default();
+        flatten(path, &topic, "", &v, cols)?;
+    }
+    Ok(out)
+}
+
+/// Read an MCAP log written by dasfa (`dasfa simulate`, `Model.simulate`):
+/// `{topic: {field: array}}`, one entry per message along the first axis
+/// (`t` `(n,)`, `quaternion` `(n, 4)`, nested fields as `name.field`, e.g.
+/// `/hinges` `array_py.angle_deg`; text fields as numpy string arrays).
+/// Every array is a new float64 C-contiguous array. GIL released while reading.
+#[pyfunction]
+pub fn read_log<'py>(py: Python<'py>, path: PathBuf) -> BindResult<Bound<'py, PyDict>> {
+    let chans = py.detach(|| read_channels(&path))?;
+    let np = py.import("numpy")?;
+    let d = PyDict::new(py);
+    for (topic, cols) in chans {
+        let c = PyDict::new(py);
+        for (k, col) in cols {
+            match col {
+                Column::Num(v, None) => {
+                    let n = v.len();
+                    c.set_item(k, array(py, &[n], v)?)?;
+                }
+                Column::Num(v, Some(w)) => {
+                    let n = v.len().checked_div(w).unwrap_or(0);
+                    c.set_item(k, array(py, &[n, w], v)?)?;
+                }
+                Column::Str(s) => {
+                    c.set_item(k, np.getattr("array")?.call1((PyList::new(py, s)?,))?)?;
+                }
+            }
+        }
+        d.set_item(topic, c)?;
+    }
+    Ok(d)
+}
+
+/// The metadata records of an MCAP log: `{record name: {key: value}}`
+/// (`dasfa`: model, units, integrator, ...; `result`: status, message, work).
+#[pyfunction]
+pub fn read_log_metadata<'py>(py: Python<'py>, path: PathBuf) -> BindResult<Bound<'py, PyDict>> {
+    let recs = py.detach(|| -> dasfa_core::Result<Vec<(String, BTreeMap<String, String>)>> {
+        let bytes = std::fs::read(&path).map_err(|e| dasfa_core::Error::io(&path, e))?;
+        let summary = mcap::Summary::read(&bytes)
+            .map_err(|e| bad(&path, e.to_string()))?
+            .ok_or_else(|| bad(&path, "no summary section (an incomplete log)".into()))?;
+        let mut out = Vec::new();
+        for idx in &summary.metadata_indexes {
+            let m = mcap::read::metadata(&bytes, idx).map_err(|e| bad(&path, e.to_string()))?;
+            out.push((m.name, m.metadata));
+        }
+        Ok(out)
+    })?;
+    let d = PyDict::new(py);
+    for (name, md) in recs {
+        d.set_item(name, md)?;
+    }
+    Ok(d)
+}
