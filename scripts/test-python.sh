@@ -27,7 +27,9 @@ wheel=$(ls "$wheels"/dasfa-*.whl)
 venv=$(mktemp -d "${TMPDIR:-/tmp}/dasfa-venv.XXXXXX")
 trap 'rm -rf "$venv"' EXIT
 "$py" -m venv "$venv"
-"$venv/bin/python" -m pip install --quiet --disable-pip-version-check "$wheel" pytest mypy
+# scipy and python-control (which brings matplotlib) for the StateSpace
+# conversions, the reduction references and examples/python_design.py.
+"$venv/bin/python" -m pip install --quiet --disable-pip-version-check "$wheel" pytest mypy scipy control matplotlib
 
 (
     cd crates/dasfa-py
@@ -36,5 +38,8 @@ trap 'rm -rf "$venv"' EXIT
 # Run stubtest away from the source tree so that only the installed package is seen.
 (cd "$venv" && "$venv/bin/python" -m mypy.stubtest dasfa)
 # The stubs type-check real code: the tests and the example (which must also run).
-"$venv/bin/python" -m mypy --no-error-summary examples/python_quickstart.py crates/dasfa-py/tests
+"$venv/bin/python" -m mypy --no-error-summary examples/python_quickstart.py examples/python_design.py crates/dasfa-py/tests
 "$venv/bin/python" examples/python_quickstart.py >/dev/null
+# The design example with a short slew (the full one simulates 120 s).
+"$venv/bin/python" -W error examples/python_design.py --duration 20 --out "$venv/python_design.png" >/dev/null
+test -s "$venv/python_design.png"

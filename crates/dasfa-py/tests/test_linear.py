@@ -113,7 +113,7 @@ def test_to_scipy(two_panels):  # noqa: F811
     s = ss.to_scipy()
     np.testing.assert_array_equal(s.A, ss.A)
     np.testing.assert_array_equal(s.D, ss.D)
-    from scipy.signal import StateSpace
+    from scipy.signal import StateSpace  # type: ignore[import-untyped]
 
     assert isinstance(s, StateSpace) and s.dt is None
     for k in "BC":
@@ -199,7 +199,7 @@ def elastic_part(so):
 
 
 def scipy_hankel(A, B, C):
-    from scipy.linalg import solve_continuous_lyapunov
+    from scipy.linalg import solve_continuous_lyapunov  # type: ignore[import-untyped]
 
     P = solve_continuous_lyapunov(A, -B @ B.T)
     Q = solve_continuous_lyapunov(A.T, -C.T @ C)

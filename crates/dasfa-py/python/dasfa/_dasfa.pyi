@@ -1,6 +1,6 @@
 # Type stubs of the native module dasfa._dasfa (checked by `python -m mypy.stubtest dasfa`).
 import os
-from typing import Any, Mapping, Optional, Sequence, Union, final
+from typing import Any, Callable, Mapping, Optional, Sequence, Tuple, Union, final
 
 import numpy as np
 import numpy.typing as npt
@@ -8,9 +8,16 @@ import numpy.typing as npt
 _Array = npt.NDArray[np.float64]
 _Path = Union[str, "os.PathLike[str]"]
 _Units = Mapping[str, Union[str, float]]
+_CArray = npt.NDArray[np.complex128]
+_Channels = Union[str, Mapping[str, Any], Sequence[Union[str, Mapping[str, Any]]]]
+_Names = Union[str, Sequence[str]]
+_Angles = Mapping[Union[str, int], float]
+_Controller = Callable[[float, _Array], npt.ArrayLike]
 
 __version__: str
+CONTROLLER_Y_NAMES: list[str]
 __all__ = [
+    "CONTROLLER_Y_NAMES",
     "Completeness",
     "DasfaError",
     "Invariants",
@@ -19,9 +26,12 @@ __all__ = [
     "ModelError",
     "NumericalError",
     "ParseError",
+    "StateSpace",
     "SystemModes",
     "__version__",
     "build",
+    "read_log",
+    "read_log_metadata",
     "read_modal",
     "read_nastran",
 ]
@@ -145,12 +155,82 @@ class SystemModes:
     def effective_mass_fraction(self) -> _Array: ...
 
 @final
+class StateSpace:
+    @property
+    def A(self) -> _Array: ...
+    @property
+    def B(self) -> _Array: ...
+    @property
+    def C(self) -> _Array: ...
+    @property
+    def D(self) -> _Array: ...
+    @property
+    def input_names(self) -> list[str]: ...
+    @property
+    def output_names(self) -> list[str]: ...
+    @property
+    def state_names(self) -> list[str]: ...
+    @property
+    def n_states(self) -> int: ...
+    @property
+    def n_inputs(self) -> int: ...
+    @property
+    def n_outputs(self) -> int: ...
+    @property
+    def frequencies_hz(self) -> Optional[_Array]: ...
+    @property
+    def second_order(self) -> Optional[dict[str, Any]]: ...
+    def frequency_response(
+        self,
+        freqs_hz: npt.ArrayLike,
+        *,
+        inputs: Optional[_Names] = None,
+        outputs: Optional[_Names] = None,
+    ) -> _CArray: ...
+    def to_scipy(self) -> Any: ...
+    def to_control(self) -> Any: ...
+    def matrices(self) -> Tuple[_Array, _Array, _Array, _Array]: ...
+
+@final
 class Model:
     @staticmethod
     def from_toml(path: _Path) -> Model: ...
     @staticmethod
     def from_dict(spec: Mapping[str, Any], *, base_dir: Optional[_Path] = None) -> Model: ...
-    def at_angles(self, angles: Mapping[Union[str, int], float], *, degrees: bool = False) -> Model: ...
+    def at_angles(self, angles: _Angles, *, degrees: bool = False) -> Model: ...
+    def linearize(
+        self,
+        inputs: Optional[_Channels] = None,
+        outputs: Optional[_Channels] = None,
+        *,
+        translation: Optional[str] = None,
+        angles: Optional[_Angles] = None,
+        degrees: bool = False,
+    ) -> StateSpace: ...
+    def reduce(
+        self,
+        method: Optional[str] = None,
+        *,
+        order: Optional[int] = None,
+        tolerance: Optional[float] = None,
+        residualize: Optional[bool] = None,
+        cluster_tolerance: Optional[float] = None,
+        inputs: Optional[_Channels] = None,
+        outputs: Optional[_Channels] = None,
+        translation: Optional[str] = None,
+        angles: Optional[_Angles] = None,
+        degrees: bool = False,
+        grid_hz: Optional[Tuple[float, float]] = None,
+    ) -> Tuple[StateSpace, dict[str, Any]]: ...
+    def simulate(
+        self,
+        scenario: Optional[_Path] = None,
+        *,
+        controller: Union[_Controller, Mapping[str, Any], None] = None,
+        control_interval: Optional[float] = None,
+        log: Optional[_Path] = None,
+        **keys: Any,
+    ) -> dict[str, _Array]: ...
     def coefficients(self, appendage: Union[str, int, None] = None) -> dict[str, _Array]: ...
     def placement(self, appendage: Union[str, int]) -> dict[str, Any]: ...
     def invariants(self, component: str) -> Invariants: ...
@@ -204,3 +284,5 @@ def read_nastran(
     units: Optional[_Units] = None,
 ) -> ModalData: ...
 def build(path: _Path) -> Model: ...
+def read_log(path: _Path) -> dict[str, dict[str, npt.NDArray[Any]]]: ...
+def read_log_metadata(path: _Path) -> dict[str, dict[str, str]]: ...
