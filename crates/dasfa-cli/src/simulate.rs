@@ -1,12 +1,13 @@
 //! `dasfa simulate`: nonlinear time simulation with an MCAP log.
 
-use std::collections::BTreeMap;
 use std::path::PathBuf;
 
 use clap::Args;
 use dasfa_core::assembly::Assembler;
 use dasfa_core::model::load_model;
-use dasfa_core::sim::{input_hash, load_scenario, Equations, McapSink, Method, Simulation};
+use dasfa_core::sim::{
+    input_hash, load_scenario, run_metadata, work_metadata, Equations, McapSink, Simulation,
+};
 
 use crate::CliError;
 
@@ -70,10 +71,8 @@ pub fn run(args: &SimulateArgs) -> Result<(), CliError> {
     {
         parts.push(o.as_bytes().to_vec());
     }
-    let mut md = BTreeMap::new();
-    md.insert("model".to_string(), sc.name.clone());
+    let mut md = run_metadata(&sc.name, &scen, sim.max_frequency_hz);
     md.insert("model_file".to_string(), args.model.display().to_string());
-    md.insert("scenario".to_string(), scen.name.clone());
     md.insert(
         "scenario_file".to_string(),
         args.scenario.display().to_string(),
@@ -81,27 +80,6 @@ pub fn run(args: &SimulateArgs) -> Result<(), CliError> {
     md.insert(
         "input_hash_fnv1a64".to_string(),
         input_hash(parts.iter().map(|p| p.as_slice())),
-    );
-    md.insert("dasfa_version".to_string(), dasfa_core::VERSION.to_string());
-    md.insert(
-        "units".to_string(),
-        "SI: t s, angles rad (fields ending _deg in degrees, _deg_s in deg/s), rates rad/s, lengths m, velocities m/s (B), positions m (N), torques N m, energy J, momentum kg m/s, angular momentum kg m^2/s".to_string(),
-    );
-    md.insert(
-        "equations".to_string(),
-        format!("{:?}", scen.equations).to_lowercase(),
-    );
-    md.insert(
-        "integrator".to_string(),
-        match scen.method {
-            Method::Rk4 { step } => format!("rk4 step={step}"),
-            Method::Dopri5 { rtol, atol, .. } => format!("dopri5 rtol={rtol} atol={atol}"),
-        },
-    );
-    md.insert("duration_s".to_string(), scen.duration.to_string());
-    md.insert(
-        "max_frequency_hz".to_string(),
-        sim.max_frequency_hz.to_string(),
     );
     let mut sink = McapSink::create(&args.out, md)?;
     let bar = if args.quiet {
@@ -122,19 +100,10 @@ pub fn run(args: &SimulateArgs) -> Result<(), CliError> {
         bar.set_message(format!("{t:.2}"));
     });
     bar.finish_and_clear();
-    let mut extra = BTreeMap::new();
-    extra.insert(
-        "wall_time_s".to_string(),
-        format!("{:.3}", start.elapsed().as_secs_f64()),
-    );
+    let wall = start.elapsed().as_secs_f64();
     match result {
         Ok(stats) => {
-            extra.insert(
-                "rhs_evaluations".to_string(),
-                stats.rhs_evaluations.to_string(),
-            );
-            extra.insert("steps".to_string(), stats.steps.to_string());
-            extra.insert("rejected_steps".to_string(), stats.rejected.to_string());
+            let extra = work_metadata(wall, Some(&stats));
             sink.finish(None, extra)?;
             if !args.quiet {
                 println!(
@@ -152,7 +121,7 @@ pub fn run(args: &SimulateArgs) -> Result<(), CliError> {
         }
         Err(e) => {
             let msg = e.to_string();
-            sink.finish(Some(&msg), extra)?;
+            sink.finish(Some(&msg), work_metadata(wall, None))?;
             eprintln!("the log up to the error is in {}", args.out.display());
             Err(CliError(e))
         }

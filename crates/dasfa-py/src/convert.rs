@@ -7,7 +7,7 @@
 //! is a `ValueError` naming the argument and the expected shape.
 #![allow(non_snake_case)]
 
-use nalgebra::{Dim, Matrix, Matrix3, Storage, Vector3};
+use nalgebra::{DMatrix, Dim, Matrix, Matrix3, Storage, Vector3};
 use numpy::ndarray::{ArrayD, IxDyn};
 use numpy::{AllowTypeChange, IntoPyArray, PyArrayDyn, PyArrayLikeDyn, PyUntypedArrayMethods};
 use pyo3::exceptions::{PyTypeError, PyValueError};
@@ -15,19 +15,26 @@ use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyDict, PyFloat, PyInt, PyList, PyString, PyTuple};
 use pyo3::IntoPyObjectExt;
 
+/// What an array getter returns: a new float64, C-contiguous array (a copy).
+pub type PyArr<'py> = PyResult<Bound<'py, PyArrayDyn<f64>>>;
+
+/// Set `name: matrix` items of the dict `d` (each a copy, `(rows, cols)`).
+pub fn set_matrices(d: &Bound<'_, PyDict>, items: &[(&str, &DMatrix<f64>)]) -> PyResult<()> {
+    for (k, m) in items {
+        d.set_item(*k, matrix(d.py(), *m)?)?;
+    }
+    Ok(())
+}
+
 /// A new C-contiguous float64 array of `shape` from row-major `data`.
-pub fn array<'py>(
-    py: Python<'py>,
-    shape: &[usize],
-    data: Vec<f64>,
-) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+pub fn array<'py>(py: Python<'py>, shape: &[usize], data: Vec<f64>) -> PyArr<'py> {
     let a = ArrayD::from_shape_vec(IxDyn(shape), data)
         .map_err(|e| PyValueError::new_err(format!("internal shape error: {e}")))?;
     Ok(a.into_pyarray(py))
 }
 
 /// A 1-D array.
-pub fn vector<'py>(py: Python<'py>, data: &[f64]) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+pub fn vector<'py>(py: Python<'py>, data: &[f64]) -> PyArr<'py> {
     array(py, &[data.len()], data.to_vec())
 }
 
@@ -35,7 +42,7 @@ pub fn vector<'py>(py: Python<'py>, data: &[f64]) -> PyResult<Bound<'py, PyArray
 pub fn matrix<'py, R: Dim, C: Dim, S: Storage<f64, R, C>>(
     py: Python<'py>,
     m: &Matrix<f64, R, C, S>,
-) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+) -> PyArr<'py> {
     let (r, c) = m.shape();
     let mut v = Vec::with_capacity(r * c);
     for i in 0..r {
@@ -47,7 +54,7 @@ pub fn matrix<'py, R: Dim, C: Dim, S: Storage<f64, R, C>>(
 }
 
 /// A 3-vector as a `(3,)` array.
-pub fn vec3<'py>(py: Python<'py>, v: &Vector3<f64>) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+pub fn vec3<'py>(py: Python<'py>, v: &Vector3<f64>) -> PyArr<'py> {
     vector(py, v.as_slice())
 }
 

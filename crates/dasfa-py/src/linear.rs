@@ -16,7 +16,7 @@ use pyo3::exceptions::{PyImportError, PyKeyError, PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList, PyString};
 
-use crate::convert::{matrix, py_to_toml, read_array, vector, Ext};
+use crate::convert::{matrix, py_to_toml, read_array, set_matrices, vector, Ext, PyArr};
 use crate::errors::BindResult;
 
 /// A continuous-time linear model `xdot = A x + B u`, `y = C x + D u` with
@@ -49,11 +49,7 @@ impl PyStateSpace {
 }
 
 /// Channel indices picked by name (all when `None`).
-fn pick(
-    names: &[String],
-    given: Option<&Bound<'_, PyAny>>,
-    what: &str,
-) -> PyResult<Vec<usize>> {
+fn pick(names: &[String], given: Option<&Bound<'_, PyAny>>, what: &str) -> PyResult<Vec<usize>> {
     let Some(g) = given else {
         return Ok((0..names.len()).collect());
     };
@@ -61,7 +57,9 @@ fn pick(
         vec![g.extract()?]
     } else {
         g.extract().map_err(|_| {
-            PyTypeError::new_err(format!("{what}: expected a channel name or a list of names"))
+            PyTypeError::new_err(format!(
+                "{what}: expected a channel name or a list of names"
+            ))
         })?
     };
     list.iter()
@@ -115,25 +113,25 @@ fn response(
 impl PyStateSpace {
     /// State matrix A, `(n_states, n_states)`, 1/s (a copy).
     #[getter]
-    fn A<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+    fn A<'py>(&self, py: Python<'py>) -> PyArr<'py> {
         matrix(py, &self.ss.A)
     }
 
     /// Input matrix B, `(n_states, n_inputs)` (a copy).
     #[getter]
-    fn B<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+    fn B<'py>(&self, py: Python<'py>) -> PyArr<'py> {
         matrix(py, &self.ss.B)
     }
 
     /// Output matrix C, `(n_outputs, n_states)` (a copy).
     #[getter]
-    fn C<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+    fn C<'py>(&self, py: Python<'py>) -> PyArr<'py> {
         matrix(py, &self.ss.C)
     }
 
     /// Feedthrough D, `(n_outputs, n_inputs)` (a copy).
     #[getter]
-    fn D<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+    fn D<'py>(&self, py: Python<'py>) -> PyArr<'py> {
         matrix(py, &self.ss.D)
     }
 
@@ -177,7 +175,10 @@ impl PyStateSpace {
     /// coordinate q (zeros for the rigid-body ones), `(n_states // 2,)`;
     /// None for a reduced model (its states are not modal coordinates).
     #[getter]
-    fn frequencies_hz<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyArrayDyn<f64>>>> {
+    fn frequencies_hz<'py>(
+        &self,
+        py: Python<'py>,
+    ) -> PyResult<Option<Bound<'py, PyArrayDyn<f64>>>> {
         self.freqs.as_ref().map(|f| vector(py, f)).transpose()
     }
 
@@ -189,17 +190,18 @@ impl PyStateSpace {
     fn second_order<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyDict>>> {
         let Some(so) = &self.so else { return Ok(None) };
         let d = PyDict::new(py);
-        for (k, m) in [
-            ("M", &so.M),
-            ("D", &so.D),
-            ("K", &so.K),
-            ("B_u", &so.B_u),
-            ("C_q", &so.C_q),
-            ("C_v", &so.C_v),
-            ("C_a", &so.C_a),
-        ] {
-            d.set_item(k, matrix(py, m)?)?;
-        }
+        set_matrices(
+            &d,
+            &[
+                ("M", &so.M),
+                ("D", &so.D),
+                ("K", &so.K),
+                ("B_u", &so.B_u),
+                ("C_q", &so.C_q),
+                ("C_v", &so.C_v),
+                ("C_a", &so.C_a),
+            ],
+        )?;
         d.set_item("dof_names", so.dof_names.clone())?;
         d.set_item("n_rigid", so.n_rigid)?;
         Ok(Some(d))
@@ -228,7 +230,11 @@ impl PyStateSpace {
         let ss = self.ss.clone();
         let (o2, i2) = (outs.clone(), ins.clone());
         let g = py.detach(move || response(&ss, &f, &o2, &i2))?;
-        let shape = [g.len() / (outs.len() * ins.len()).max(1), outs.len(), ins.len()];
+        let shape = [
+            g.len() / (outs.len() * ins.len()).max(1),
+            outs.len(),
+            ins.len(),
+        ];
         let a = ArrayD::from_shape_vec(IxDyn(&shape), g)
             .map_err(|e| PyValueError::new_err(format!("internal shape error: {e}")))?;
         Ok(a.into_pyarray(py))
@@ -261,19 +267,6 @@ impl PyStateSpace {
             (self.A(py)?, self.B(py)?, self.C(py)?, self.D(py)?),
             Some(&kw),
         )
-    }
-
-    /// `(A, B, C, D)` as a tuple of copies.
-    fn matrices<'py>(
-        &self,
-        py: Python<'py>,
-    ) -> PyResult<(
-        Bound<'py, PyArrayDyn<f64>>,
-        Bound<'py, PyArrayDyn<f64>>,
-        Bound<'py, PyArrayDyn<f64>>,
-        Bound<'py, PyArrayDyn<f64>>,
-    )> {
-        Ok((self.A(py)?, self.B(py)?, self.C(py)?, self.D(py)?))
     }
 
     fn __repr__(&self) -> String {

@@ -13,7 +13,9 @@ use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyInt};
 
-use crate::convert::{array, mat3, matrix, read_array, read_ids, read_point, vec3, vector, Ext};
+use crate::convert::{
+    array, mat3, matrix, read_array, read_ids, read_point, vec3, vector, Ext, PyArr,
+};
 use crate::errors::{invalid_as_value_error, BindResult};
 
 /// Modal data of one component: nodes, lumped masses, clamped nodes and
@@ -314,7 +316,7 @@ impl PyModalData {
 
     /// Node positions, m, `(n_nodes, 3)` (a copy).
     #[getter]
-    fn positions<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+    fn positions<'py>(&self, py: Python<'py>) -> PyArr<'py> {
         let v: Vec<f64> = self
             .inner
             .positions
@@ -367,7 +369,7 @@ impl PyModalData {
 
     /// Natural frequencies, Hz, `(n_modes,)` (a copy).
     #[getter]
-    fn frequencies_hz<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+    fn frequencies_hz<'py>(&self, py: Python<'py>) -> PyArr<'py> {
         vector(py, &self.inner.frequencies_hz)
     }
 
@@ -448,7 +450,7 @@ pub struct PyInvariants {
 impl PyInvariants {
     /// The point the invariants are about, m, `(3,)`.
     #[getter]
-    fn reference_point<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+    fn reference_point<'py>(&self, py: Python<'py>) -> PyArr<'py> {
         vec3(py, &self.inner.reference_point)
     }
 
@@ -460,31 +462,31 @@ impl PyInvariants {
 
     /// First moment s = sum m_j rho_j, kg m, `(3,)`.
     #[getter]
-    fn s<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+    fn s<'py>(&self, py: Python<'py>) -> PyArr<'py> {
         vec3(py, &self.inner.s)
     }
 
     /// Inertia J about the reference point, kg m^2, `(3, 3)`.
     #[getter]
-    fn J<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+    fn J<'py>(&self, py: Python<'py>) -> PyArr<'py> {
         matrix(py, &self.inner.J)
     }
 
     /// Translational participation L, kg^0.5, `(3, n_modes)`.
     #[getter]
-    fn L<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+    fn L<'py>(&self, py: Python<'py>) -> PyArr<'py> {
         matrix(py, &self.inner.L)
     }
 
     /// Rotational participation H about the reference point, kg^0.5 m, `(3, n_modes)`.
     #[getter]
-    fn H<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+    fn H<'py>(&self, py: Python<'py>) -> PyArr<'py> {
         matrix(py, &self.inner.H)
     }
 
     /// Natural frequencies Omega, rad/s, `(n_modes,)`.
     #[getter]
-    fn omega<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+    fn omega<'py>(&self, py: Python<'py>) -> PyArr<'py> {
         vector(py, &self.inner.omega)
     }
 
@@ -496,13 +498,13 @@ impl PyInvariants {
 
     /// Inertia of the unclamped nodes about the reference point J_free, kg m^2, `(3, 3)`.
     #[getter]
-    fn J_free<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+    fn J_free<'py>(&self, py: Python<'py>) -> PyArr<'py> {
         matrix(py, &self.inner.J_free)
     }
 
     /// Generalised mass of each mode with the lumped masses, `(n_modes,)` (1 for mass-normalised shapes; empty from participation factors).
     #[getter]
-    fn generalized_mass<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+    fn generalized_mass<'py>(&self, py: Python<'py>) -> PyArr<'py> {
         vector(py, &self.inner.generalized_mass)
     }
 
@@ -560,19 +562,19 @@ pub struct PyCompleteness {
 impl PyCompleteness {
     /// sum_k L_ak^2 / m_free for a = x, y, z, `(3,)`.
     #[getter]
-    fn translation<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+    fn translation<'py>(&self, py: Python<'py>) -> PyArr<'py> {
         vector(py, &self.inner.translation)
     }
 
     /// sum_k H_ak^2 / J_free,aa for a = x, y, z, `(3,)`.
     #[getter]
-    fn rotation<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+    fn rotation<'py>(&self, py: Python<'py>) -> PyArr<'py> {
         vector(py, &self.inner.rotation)
     }
 
     /// Effective-mass fraction of each mode on each axis (Tx, Ty, Tz, Rx, Ry, Rz), `(n_modes, 6)`.
     #[getter]
-    fn mode_fractions<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+    fn mode_fractions<'py>(&self, py: Python<'py>) -> PyArr<'py> {
         let v: Vec<f64> = self
             .inner
             .mode_fractions

@@ -10,12 +10,11 @@ use dasfa_core::assembly::{
 use dasfa_core::io::write_atomic;
 use dasfa_core::model::{load_model, parse_model, ModelDocument};
 use dasfa_core::report::model_json;
-use numpy::PyArrayDyn;
 use pyo3::exceptions::{PyKeyError, PyOSError, PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyInt};
 
-use crate::convert::{json_to_py, matrix, py_to_toml, vec3, vector};
+use crate::convert::{json_to_py, matrix, py_to_toml, set_matrices, vec3, vector, PyArr};
 use crate::errors::{core_to_py, BindError, BindResult, ModelError};
 use crate::linear::{linear_options, linearize, PyStateSpace};
 use crate::modal::{PyCompleteness, PyInvariants, PyModalData};
@@ -143,7 +142,9 @@ impl PyModel {
             return Ok(th);
         };
         let items = angles.call_method0("items").map_err(|_| {
-            PyTypeError::new_err(format!("{what}: expected a mapping {{appendage name: angle}}"))
+            PyTypeError::new_err(format!(
+                "{what}: expected a mapping {{appendage name: angle}}"
+            ))
         })?;
         for item in items.try_iter()? {
             let (k, v): (Bound<'_, PyAny>, f64) = item?.extract()?;
@@ -532,19 +533,19 @@ impl PyModel {
 
     /// Mass matrix M, `(n_dofs, n_dofs)` (a copy), SI.
     #[getter]
-    fn mass_matrix<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+    fn mass_matrix<'py>(&self, py: Python<'py>) -> PyArr<'py> {
         matrix(py, &self.sys.mass_matrix)
     }
 
     /// Stiffness matrix K, `(n_dofs, n_dofs)` (a copy).
     #[getter]
-    fn stiffness_matrix<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+    fn stiffness_matrix<'py>(&self, py: Python<'py>) -> PyArr<'py> {
         matrix(py, &self.sys.stiffness_matrix)
     }
 
     /// Damping matrix D, `(n_dofs, n_dofs)` (a copy).
     #[getter]
-    fn damping_matrix<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+    fn damping_matrix<'py>(&self, py: Python<'py>) -> PyArr<'py> {
         matrix(py, &self.sys.damping_matrix)
     }
 
@@ -556,13 +557,13 @@ impl PyModel {
 
     /// Undeformed centre of mass, m, in B, `(3,)`.
     #[getter]
-    fn center_of_mass<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+    fn center_of_mass<'py>(&self, py: Python<'py>) -> PyArr<'py> {
         vec3(py, &self.sys.center_of_mass)
     }
 
     /// The reference point O, m, in B, `(3,)`.
     #[getter]
-    fn reference_point<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+    fn reference_point<'py>(&self, py: Python<'py>) -> PyArr<'py> {
         vec3(py, &self.sys.reference_point)
     }
 
@@ -608,30 +609,32 @@ impl PyModel {
     ) -> PyResult<Bound<'py, PyDict>> {
         let d = PyDict::new(py);
         let s = &self.sys.coefficients.system;
-        for (k, m) in [
-            ("m_s", &s.m_s),
-            ("S_vw", &s.S_vw),
-            ("I_s", &s.I_s),
-            ("F_tb", &s.F_tb),
-            ("F_sb", &s.F_sb),
-            ("F_b", &s.F_b),
-        ] {
-            d.set_item(k, matrix(py, m)?)?;
-        }
+        set_matrices(
+            &d,
+            &[
+                ("m_s", &s.m_s),
+                ("S_vw", &s.S_vw),
+                ("I_s", &s.I_s),
+                ("F_tb", &s.F_tb),
+                ("F_sb", &s.F_sb),
+                ("F_b", &s.F_b),
+            ],
+        )?;
         if let Some(a) = appendage {
             let i = self.appendage_index(a)?;
             let c = &self.sys.coefficients.appendages[i];
-            for (k, m) in [
-                ("F_tai", &c.F_tai),
-                ("F_sai", &c.F_sai),
-                ("R_sai", &c.R_sai),
-                ("I_ai", &c.I_ai),
-                ("F_ai", &c.F_ai),
-                ("F_aib", &c.F_aib),
-                ("F_fai", &c.F_fai),
-            ] {
-                d.set_item(k, matrix(py, m)?)?;
-            }
+            set_matrices(
+                &d,
+                &[
+                    ("F_tai", &c.F_tai),
+                    ("F_sai", &c.F_sai),
+                    ("R_sai", &c.R_sai),
+                    ("I_ai", &c.I_ai),
+                    ("F_ai", &c.F_ai),
+                    ("F_aib", &c.F_aib),
+                    ("F_fai", &c.F_fai),
+                ],
+            )?;
         }
         Ok(d)
     }
@@ -756,7 +759,7 @@ pub struct PySystemModes {
 impl PySystemModes {
     /// Free-free frequencies, Hz, ascending, `(n_modes,)`; rigid-body modes are ~0.
     #[getter]
-    fn frequencies_hz<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+    fn frequencies_hz<'py>(&self, py: Python<'py>) -> PyArr<'py> {
         vector(py, &self.inner.frequencies_hz)
     }
 
@@ -768,7 +771,7 @@ impl PySystemModes {
 
     /// Mass-normalised mode shapes, one column per mode, `(len(dofs), n_modes)` (a copy).
     #[getter]
-    fn shapes<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+    fn shapes<'py>(&self, py: Python<'py>) -> PyArr<'py> {
         matrix(py, &self.inner.shapes)
     }
 
@@ -790,31 +793,25 @@ impl PySystemModes {
 
     /// Core-fixed frequencies, Hz, `(n_flex,)`.
     #[getter]
-    fn core_fixed_frequencies_hz<'py>(
-        &self,
-        py: Python<'py>,
-    ) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+    fn core_fixed_frequencies_hz<'py>(&self, py: Python<'py>) -> PyArr<'py> {
         vector(py, &self.inner.constrained.frequencies_hz)
     }
 
     /// Core-fixed participation factors Gamma, `(n_flex, 6)`.
     #[getter]
-    fn participation<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+    fn participation<'py>(&self, py: Python<'py>) -> PyArr<'py> {
         matrix(py, &self.inner.constrained.participation)
     }
 
     /// Core-fixed modal effective masses, kg and kg m^2, `(n_flex, 6)`.
     #[getter]
-    fn effective_mass<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+    fn effective_mass<'py>(&self, py: Python<'py>) -> PyArr<'py> {
         matrix(py, &self.inner.constrained.effective_mass)
     }
 
     /// Core-fixed effective mass fractions, `(n_flex, 6)`.
     #[getter]
-    fn effective_mass_fraction<'py>(
-        &self,
-        py: Python<'py>,
-    ) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+    fn effective_mass_fraction<'py>(&self, py: Python<'py>) -> PyArr<'py> {
         matrix(py, &self.inner.constrained.effective_mass_fraction)
     }
 

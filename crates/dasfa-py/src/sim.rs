@@ -14,8 +14,8 @@ use std::sync::Arc;
 
 use dasfa_core::assembly::Assembler;
 use dasfa_core::sim::{
-    input_hash, integrate, load_scenario, parse_scenario, McapSink, Method, Rhs, Sample,
-    Scenario, Simulation, Sink, Stats,
+    input_hash, integrate, load_scenario, parse_scenario, run_metadata, work_metadata, McapSink,
+    Method, Rhs, Sample, Scenario, Simulation, Sink, Stats,
 };
 use nalgebra::Vector3;
 use pyo3::exceptions::{PyTypeError, PyValueError};
@@ -30,9 +30,7 @@ fn read_all(p: &Path) -> dasfa_core::Result<String> {
 }
 
 /// The names of the controller's measurement vector `y`.
-pub const Y_NAMES: [&str; 7] = [
-    "q_w", "q_x", "q_y", "q_z", "omega_x", "omega_y", "omega_z",
-];
+pub const Y_NAMES: [&str; 7] = ["q_w", "q_x", "q_y", "q_z", "omega_x", "omega_y", "omega_z"];
 
 /// The scenario: a file, keyword arguments, or a file with keyword
 /// arguments replacing its top-level keys. `step = h` stands for
@@ -53,9 +51,8 @@ pub fn scenario_from(
     let mut table = match path {
         Some(p) => {
             let text = read_all(p)?;
-            toml::from_str::<toml::Table>(&text).map_err(|e| {
-                ParseError::new_err(format!("{}: {}", p.display(), e.message()))
-            })?
+            toml::from_str::<toml::Table>(&text)
+                .map_err(|e| ParseError::new_err(format!("{}: {}", p.display(), e.message())))?
         }
         None => toml::Table::new(),
     };
@@ -135,7 +132,10 @@ pub fn simulate<'py>(
 ) -> BindResult<Bound<'py, PyDict>> {
     let sc = &m.asm.spacecraft;
     for (a, th) in sc.appendages.iter().zip(m.angles) {
-        scen.initial.hinge_angles.entry(a.name.clone()).or_insert(*th);
+        scen.initial
+            .hinge_angles
+            .entry(a.name.clone())
+            .or_insert(*th);
     }
     if controller.is_some() && scen.controller.is_some() {
         return Err(PyValueError::new_err(
@@ -158,7 +158,10 @@ pub fn simulate<'py>(
         log: None,
     };
     if let Some(p) = &log {
-        tee.log = Some(McapSink::create(p, metadata(&m, &scen, &sim, controller.as_ref())?)?);
+        tee.log = Some(McapSink::create(
+            p,
+            metadata(&m, &scen, &sim, controller.as_ref())?,
+        )?);
     }
     let start = std::time::Instant::now();
     let result = match &controller {
@@ -167,19 +170,10 @@ pub fn simulate<'py>(
             .map_err(BindError::from),
         Some(c) => closed_loop(py, &mut sim, &mut tee, c, control_interval),
     };
-    let mut extra = BTreeMap::new();
-    extra.insert(
-        "wall_time_s".to_string(),
-        format!("{:.3}", start.elapsed().as_secs_f64()),
-    );
+    let wall = start.elapsed().as_secs_f64();
     match result {
         Ok(stats) => {
-            extra.insert(
-                "rhs_evaluations".to_string(),
-                stats.rhs_evaluations.to_string(),
-            );
-            extra.insert("steps".to_string(), stats.steps.to_string());
-            extra.insert("rejected_steps".to_string(), stats.rejected.to_string());
+            let extra = work_metadata(wall, Some(&stats));
             if let Some(l) = tee.log.take() {
                 l.finish(None, extra)?;
             }
@@ -194,7 +188,7 @@ pub fn simulate<'py>(
                     BindError::Core(c) => c.to_string(),
                     BindError::Py(p) => format!("controller raised {p}"),
                 };
-                let _ = l.finish(Some(&msg), extra);
+                let _ = l.finish(Some(&msg), work_metadata(wall, None));
             }
             Err(e)
         }
@@ -246,17 +240,13 @@ fn closed_loop(
     for k in 0..=n_steps {
         py.check_signals()?;
         let t = (k as f64 * h).min(dur);
-        let meas = [
-            y[3],
-            y[4],
-            y[5],
-            y[6],
-            y[nu0 + 3],
-            y[nu0 + 4],
-            y[nu0 + 5],
-        ];
+        let meas = [y[3], y[4], y[5], y[6], y[nu0 + 3], y[nu0 + 4], y[nu0 + 5]];
         let u = controller.call1((t, vector(py, &meas)?))?;
-        let (_, u) = read_array(&u, "controller(t, y) return value (torque about O, N m, B)", &[Ext::Is(3, "")])?;
+        let (_, u) = read_array(
+            &u,
+            "controller(t, y) return value (torque about O, N m, B)",
+            &[Ext::Is(3, "")],
+        )?;
         sim.external_torque = Vector3::new(u[0], u[1], u[2]);
         if k % ratio == 0 || k == n_steps {
             let s = sim.sample(t, &y)?;
@@ -302,12 +292,10 @@ fn metadata(
     {
         parts.push(o.as_bytes().to_vec());
     }
-    let mut md = BTreeMap::new();
-    md.insert("model".to_string(), sc.name.clone());
+    let mut md = run_metadata(&sc.name, scen, sim.max_frequency_hz);
     if let Some(p) = m.path {
         md.insert("model_file".to_string(), p.display().to_string());
     }
-    md.insert("scenario".to_string(), scen.name.clone());
     if !scen.path.as_os_str().is_empty() {
         md.insert("scenario_file".to_string(), scen.path.display().to_string());
     }
@@ -315,27 +303,9 @@ fn metadata(
         "input_hash_fnv1a64".to_string(),
         input_hash(parts.iter().map(|p| p.as_slice())),
     );
-    md.insert("dasfa_version".to_string(), dasfa_core::VERSION.to_string());
-    md.insert("written_by".to_string(), "dasfa Python module (Model.simulate)".to_string());
     md.insert(
-        "units".to_string(),
-        "SI: t s, angles rad (fields ending _deg in degrees, _deg_s in deg/s), rates rad/s, lengths m, velocities m/s (B), positions m (N), torques N m, energy J, momentum kg m/s, angular momentum kg m^2/s".to_string(),
-    );
-    md.insert(
-        "equations".to_string(),
-        format!("{:?}", scen.equations).to_lowercase(),
-    );
-    md.insert(
-        "integrator".to_string(),
-        match scen.method {
-            Method::Rk4 { step } => format!("rk4 step={step}"),
-            Method::Dopri5 { rtol, atol, .. } => format!("dopri5 rtol={rtol} atol={atol}"),
-        },
-    );
-    md.insert("duration_s".to_string(), scen.duration.to_string());
-    md.insert(
-        "max_frequency_hz".to_string(),
-        sim.max_frequency_hz.to_string(),
+        "written_by".to_string(),
+        "dasfa Python module (Model.simulate)".to_string(),
     );
     if let Some(c) = controller {
         let name = c
@@ -379,8 +349,14 @@ fn histories<'py>(py: Python<'py>, s: &[Sample]) -> PyResult<Bound<'py, PyDict>>
     d.set_item("omega", stack(py, v3(|x| x.omega), Some(3))?)?;
     d.set_item("velocity", stack(py, v3(|x| x.velocity), Some(3))?)?;
     d.set_item("position", stack(py, v3(|x| x.position), Some(3))?)?;
-    d.set_item("control_torque", stack(py, v3(|x| x.control_torque), Some(3))?)?;
-    d.set_item("kinetic", stack(py, s.iter().map(|x| vec![x.kinetic]), None)?)?;
+    d.set_item(
+        "control_torque",
+        stack(py, v3(|x| x.control_torque), Some(3))?,
+    )?;
+    d.set_item(
+        "kinetic",
+        stack(py, s.iter().map(|x| vec![x.kinetic]), None)?,
+    )?;
     d.set_item(
         "potential",
         stack(py, s.iter().map(|x| vec![x.potential]), None)?,
@@ -460,7 +436,12 @@ fn flatten(
         } else {
             format!("{prefix}.{k}")
         };
-        let mismatch = || bad(path, format!("{topic}: field `{key}` changes type or length"));
+        let mismatch = || {
+            bad(
+                path,
+                format!("{topic}: field `{key}` changes type or length"),
+            )
+        };
         match x {
             Value::Object(_) => flatten(path, topic, &key, x, cols)?,
             Value::Number(n) => {
@@ -502,7 +483,10 @@ fn flatten(
             Value::Array(a) => {
                 let vals: Option<Vec<f64>> = a.iter().map(|e| e.as_f64()).collect();
                 let vals = vals.ok_or_else(|| {
-                    bad(path, format!("{topic}: field `{key}` is not an array of numbers"))
+                    bad(
+                        path,
+                        format!("{topic}: field `{key}` is not an array of numbers"),
+                    )
                 })?;
                 let e = cols
                     .entry(key.clone())
@@ -570,18 +554,20 @@ pub fn read_log<'py>(py: Python<'py>, path: PathBuf) -> BindResult<Bound<'py, Py
 /// (`dasfa`: model, units, integrator, ...; `result`: status, message, work).
 #[pyfunction]
 pub fn read_log_metadata<'py>(py: Python<'py>, path: PathBuf) -> BindResult<Bound<'py, PyDict>> {
-    let recs = py.detach(|| -> dasfa_core::Result<Vec<(String, BTreeMap<String, String>)>> {
-        let bytes = std::fs::read(&path).map_err(|e| dasfa_core::Error::io(&path, e))?;
-        let summary = mcap::Summary::read(&bytes)
-            .map_err(|e| bad(&path, e.to_string()))?
-            .ok_or_else(|| bad(&path, "no summary section (an incomplete log)".into()))?;
-        let mut out = Vec::new();
-        for idx in &summary.metadata_indexes {
-            let m = mcap::read::metadata(&bytes, idx).map_err(|e| bad(&path, e.to_string()))?;
-            out.push((m.name, m.metadata));
-        }
-        Ok(out)
-    })?;
+    let recs = py.detach(
+        || -> dasfa_core::Result<Vec<(String, BTreeMap<String, String>)>> {
+            let bytes = std::fs::read(&path).map_err(|e| dasfa_core::Error::io(&path, e))?;
+            let summary = mcap::Summary::read(&bytes)
+                .map_err(|e| bad(&path, e.to_string()))?
+                .ok_or_else(|| bad(&path, "no summary section (an incomplete log)".into()))?;
+            let mut out = Vec::new();
+            for idx in &summary.metadata_indexes {
+                let m = mcap::read::metadata(&bytes, idx).map_err(|e| bad(&path, e.to_string()))?;
+                out.push((m.name, m.metadata));
+            }
+            Ok(out)
+        },
+    )?;
     let d = PyDict::new(py);
     for (name, md) in recs {
         d.set_item(name, md)?;

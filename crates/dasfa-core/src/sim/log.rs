@@ -321,6 +321,53 @@ impl Sink for McapSink {
     }
 }
 
+/// The common entries of a run's `dasfa` metadata record: `model`,
+/// `scenario`, `dasfa_version`, `units`, `equations`, `integrator`,
+/// `duration_s` and `max_frequency_hz` (the model's highest natural
+/// frequency, Hz). Callers add the file names and the input hash.
+pub fn run_metadata(
+    model: &str,
+    scen: &super::Scenario,
+    max_frequency_hz: f64,
+) -> BTreeMap<String, String> {
+    use super::Method;
+    let mut md = BTreeMap::new();
+    md.insert("model".to_string(), model.to_string());
+    md.insert("scenario".to_string(), scen.name.clone());
+    md.insert("dasfa_version".to_string(), crate::VERSION.to_string());
+    md.insert(
+        "units".to_string(),
+        "SI: t s, angles rad (fields ending _deg in degrees, _deg_s in deg/s), rates rad/s, lengths m, velocities m/s (B), positions m (N), torques N m, energy J, momentum kg m/s, angular momentum kg m^2/s".to_string(),
+    );
+    md.insert(
+        "equations".to_string(),
+        format!("{:?}", scen.equations).to_lowercase(),
+    );
+    md.insert(
+        "integrator".to_string(),
+        match scen.method {
+            Method::Rk4 { step } => format!("rk4 step={step}"),
+            Method::Dopri5 { rtol, atol, .. } => format!("dopri5 rtol={rtol} atol={atol}"),
+        },
+    );
+    md.insert("duration_s".to_string(), scen.duration.to_string());
+    md.insert("max_frequency_hz".to_string(), max_frequency_hz.to_string());
+    md
+}
+
+/// The work entries of a run's `result` metadata record: `wall_time_s`
+/// and, for a completed run, `rhs_evaluations`, `steps`, `rejected_steps`.
+pub fn work_metadata(wall_time_s: f64, stats: Option<&super::Stats>) -> BTreeMap<String, String> {
+    let mut md = BTreeMap::new();
+    md.insert("wall_time_s".to_string(), format!("{wall_time_s:.3}"));
+    if let Some(s) = stats {
+        md.insert("rhs_evaluations".to_string(), s.rhs_evaluations.to_string());
+        md.insert("steps".to_string(), s.steps.to_string());
+        md.insert("rejected_steps".to_string(), s.rejected.to_string());
+    }
+    md
+}
+
 /// FNV-1a 64-bit hash of `parts`, as 16 hex digits (the log's input hash).
 pub fn input_hash<'a>(parts: impl IntoIterator<Item = &'a [u8]>) -> String {
     let mut h: u64 = 0xcbf29ce484222325;

@@ -18,7 +18,7 @@ mod scenario;
 pub use control::{PdController, Slew};
 pub use dynamics::{Dynamics, Equations, Evaluation};
 pub use integrate::{integrate, Method, OdeSystem, Stats};
-pub use log::{input_hash, McapSink, SCHEMAS};
+pub use log::{input_hash, run_metadata, work_metadata, McapSink, SCHEMAS};
 pub use profile::{HingeProfile, Profile};
 pub use scenario::{load_scenario, parse_scenario, Initial, InputProfile, Scenario};
 
