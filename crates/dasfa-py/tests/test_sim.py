@@ -156,3 +156,26 @@ def test_simulate_from_a_file_with_overrides(two_panels, tmp_path):  # noqa: F81
         model.simulate(tmp_path / "missing.toml")
     with pytest.raises(FileNotFoundError):
         dasfa.read_log(tmp_path / "missing.mcap")
+
+
+def test_integration_releases_the_gil(two_panels):  # noqa: F811
+    """While a simulation integrates in a thread, Python code keeps running."""
+    import threading
+
+    _, _, spec = two_panels
+    model = dasfa.Model.from_dict(spec)
+    done = threading.Event()
+    result = {}
+
+    def work():
+        result["run"] = model.simulate(**dict(SCEN, duration=200.0, log_interval=10.0))
+        done.set()
+
+    th = threading.Thread(target=work)
+    th.start()
+    turns = 0
+    while not done.is_set():
+        turns += 1
+    th.join()
+    assert result["run"]["t"][-1] == pytest.approx(200.0)
+    assert turns > 1000  # with the GIL held for the whole run: a handful at most
