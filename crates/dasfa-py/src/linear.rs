@@ -1,12 +1,11 @@
 //! `StateSpace` and `Model.linearize` (the core's `linear` module).
 #![allow(non_snake_case)]
 
-use std::path::Path;
 use std::sync::Arc;
 
 use dasfa_core::assembly::SystemModel;
 use dasfa_core::linear::{
-    InputSpec, LinearConfig, LinearOptions, OutputSpec, SecondOrderModel, StateSpace, Translation,
+    InputSpec, LinearOptions, OutputSpec, SecondOrderModel, StateSpace, Translation,
 };
 use dasfa_core::model::Spacecraft;
 use nalgebra::{Complex, DMatrix};
@@ -291,17 +290,15 @@ fn channel_values(ob: &Bound<'_, PyAny>, arg: &str) -> PyResult<Vec<toml::Value>
     })
 }
 
-/// The options of a linear model: the model's `[linear]` table (as `dasfa
-/// linearize` reads it), then the arguments given.
+/// The options of a linear model: `base` (what the model's tables say),
+/// with the arguments given on top.
 pub fn linear_options(
-    settings: &toml::Table,
-    path: &Path,
+    base: LinearOptions,
     inputs: Option<&Bound<'_, PyAny>>,
     outputs: Option<&Bound<'_, PyAny>>,
     translation: Option<&str>,
 ) -> BindResult<LinearOptions> {
-    let table = settings.get("linear").and_then(|v| v.as_table());
-    let mut opts = LinearConfig::from_table(table, path)?.options;
+    let mut opts = base;
     if let Some(i) = inputs {
         opts.inputs = channel_values(i, "inputs")?
             .iter()

@@ -8,7 +8,9 @@ use dasfa_core::assembly::{
     hinge_rotation_effect, system_modes, Assembler, HingeRotationEffect, SystemModel, SystemModes,
 };
 use dasfa_core::io::write_atomic;
+use dasfa_core::linear::LinearConfig;
 use dasfa_core::model::{load_model, parse_model, ModelDocument};
+use dasfa_core::reduction::parse_options;
 use dasfa_core::report::model_json;
 use pyo3::exceptions::{PyKeyError, PyOSError, PyTypeError, PyValueError};
 use pyo3::prelude::*;
@@ -176,6 +178,11 @@ impl PyModel {
         Ok(Arc::new(py.detach(|| asm.assemble_at(&th))?))
     }
 
+    /// The raw `[linear]` or `[reduction]` table, if the model has it.
+    fn table(&self, name: &str) -> Option<&toml::Table> {
+        self.source.settings.get(name).and_then(|v| v.as_table())
+    }
+
     /// The file named in messages about the `[linear]` / `[reduction]` tables.
     fn settings_path(&self) -> PathBuf {
         self.source
@@ -338,13 +345,8 @@ impl PyModel {
         angles: Option<&Bound<'_, PyAny>>,
         degrees: bool,
     ) -> BindResult<PyStateSpace> {
-        let opts = linear_options(
-            &self.source.settings,
-            &self.settings_path(),
-            inputs,
-            outputs,
-            translation,
-        )?;
+        let base = LinearConfig::from_table(self.table("linear"), &self.settings_path())?.options;
+        let opts = linear_options(base, inputs, outputs, translation)?;
         let sys = self.system_at(py, angles, degrees, "linearize")?;
         linearize(py, &self.asm.spacecraft, &sys, &opts)
     }
@@ -355,7 +357,8 @@ impl PyModel {
     /// ones included) or `tolerance` (relative leading value); `residualize`
     /// keeps the elastic static gain. What is not given comes from the
     /// model's `[reduction]` table. `inputs`, `outputs`, `translation`,
-    /// `angles` as for `linearize`. The error is measured on `grid_hz =
+    /// `angles` as for `linearize` (defaults: the `[reduction]` table's
+    /// channels, else `[linear]`'s, as `dasfa build` / `dasfa reduce` read them). The error is measured on `grid_hz =
     /// (f_min, f_max)` (default 0.01 Hz to 10x the highest kept mode).
     ///
     /// Returns `(reduced StateSpace, report)`: the report is a dict
@@ -392,7 +395,8 @@ impl PyModel {
             }
         }
         let path = self.settings_path();
-        let opts = linear_options(&self.source.settings, &path, inputs, outputs, translation)?;
+        let base = parse_options(self.table("reduction"), self.table("linear"), &path)?;
+        let opts = linear_options(base, inputs, outputs, translation)?;
         let sys = self.system_at(py, angles, degrees, "reduce")?;
         let args = ReduceArgs {
             method,

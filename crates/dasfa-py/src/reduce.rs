@@ -3,9 +3,9 @@
 use std::path::Path;
 
 use dasfa_core::assembly::SystemModel;
-use dasfa_core::linear::{LinearOptions, SecondOrderModel};
+use dasfa_core::linear::LinearOptions;
 use dasfa_core::model::Spacecraft;
-use dasfa_core::reduction::{modal_system, parse_spec, reduce};
+use dasfa_core::reduction::{parse_spec, reduce_assembled};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
@@ -85,13 +85,11 @@ pub fn reduce_model<'py>(
         path
     };
     let spec = parse_spec(&spec_table(settings, args), shown)?;
-    // The composition of the core's `reduce_assembled` on chosen channels:
-    // linear model, modal split, reduction, error measurement.
     let red = py.detach(|| -> dasfa_core::Result<_> {
-        let so = SecondOrderModel::from_system(sc, sys, opts)?;
-        let modal = modal_system(&so)?;
-        let mut red = reduce(&modal, &spec)?;
-        red.measure(&modal, args.grid_hz)?;
+        let (modal, mut red) = reduce_assembled(sc, sys, opts, &spec)?;
+        if args.grid_hz.is_some() {
+            red.measure(&modal, args.grid_hz)?;
+        }
         Ok(red)
     })?;
     let report = serde_json::to_value(&red.report)

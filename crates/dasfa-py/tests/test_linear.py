@@ -286,3 +286,20 @@ def test_reduce_dasfa2():
     red, rep = model.reduce("balanced", order=20)
     assert red.n_states == 20 and rep["n_rigid_states"] == 6
     assert rep["measured"]["hinf_error"] <= rep["error_bound"]
+
+
+def test_reduce_equals_dasfa_build_model_json(toml_model, cli, tmp_path):  # noqa: F811
+    """A model.toml with a [reduction] table: Model.reduce() reduces as `dasfa build` does."""
+    path, _ = toml_model
+    path.write_text(path.read_text() + '\n[reduction]\nmethod = "balanced"\norder = 12\noutputs = ["attitude", "rate", "modes:panel_a"]\n')
+    out = tmp_path / "out"
+    subprocess.run([str(cli), "build", str(path), "-o", str(out), "--quiet"], check=True)
+    ref = json.loads((out / "model.json").read_text())["reduction"]
+    red, rep = dasfa.build(path).reduce()
+    assert red.output_names == ref["reduced_model"]["output_names"]
+    assert any("panel_a" in n for n in red.output_names)  # the [reduction] table's outputs
+    for k in "ABCD":
+        np.testing.assert_array_equal(getattr(red, k), np.array(ref["reduced_model"][k], dtype=float).reshape(getattr(red, k).shape), err_msg=k)
+    np.testing.assert_array_equal(rep["values"], [s["value"] for s in ref["states"]])
+    assert rep["error_bound"] == ref["error_bound"] and rep["cut_after"] == ref["cut_after"]
+    assert rep["measured"]["hinf_error"] == ref["measured"]["hinf_error"]
