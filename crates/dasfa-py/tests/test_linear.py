@@ -223,8 +223,8 @@ def test_reduce_balanced_hankel_values_and_bound(two_panels):  # noqa: F811
     ref = scipy_hankel(A, B, C)
     got = rep["values"]
     assert got.shape == (A.shape[0],)
-    big = ref > 1e-8 * ref[0]
-    np.testing.assert_allclose(got[big], ref[big], rtol=1e-6)
+    # scipy's Bartels-Stewart solution is itself accurate to ~1e-11 sigma_1
+    np.testing.assert_allclose(got, ref, rtol=1e-6, atol=1e-9 * ref[0])
     assert [s["value"] for s in rep["states"]] == list(got)
     kept = [s["kept"] for s in rep["states"]]
     assert kept == [True] * rep["cut_after"] + [False] * (len(kept) - rep["cut_after"])
