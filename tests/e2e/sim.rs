@@ -506,3 +506,70 @@ print("ok")
         String::from_utf8_lossy(&out.stderr)
     );
 }
+
+/// The allocation-free right-hand side (`Dynamics::accelerations`, block
+/// Schur complement) equals the dense reference (`Dynamics::evaluate`) on
+/// random states, for both equation forms, with free, driven and fixed
+/// hinges and a flexible body (appendages on the core so the fast path
+/// applies; with appendages on the body it falls back to the reference).
+#[test]
+fn fast_right_hand_side_equals_reference() {
+    for on_core in [true, false] {
+        let mut sc = composite_spacecraft(true).spacecraft;
+        if on_core {
+            sc.appendages[0].mount = Mount::Core(Vector3::new(0.3, 1.1, 0.4));
+            sc.appendages[1].mount = Mount::Core(Vector3::new(-0.2, -1.0, 0.5));
+        }
+        sc.appendages[0].hinge.kind = HingeKind::Free;
+        sc.appendages[0].hinge.stiffness = 3.0;
+        sc.appendages[1].hinge.kind = HingeKind::Driven;
+        let asm = Assembler::new(&sc).unwrap();
+        let model = asm.assemble().unwrap();
+        for eq in [Equations::Full, Equations::Paper] {
+            let dy = dasfa_core::sim::Dynamics::new(&asm, &model, eq).unwrap();
+            let n = dy.n();
+            let mut work = dy.workspace();
+            let mut seed = 12345u64;
+            let mut rnd = move || {
+                seed = seed
+                    .wrapping_mul(6364136223846793005)
+                    .wrapping_add(1442695040888963407);
+                ((seed >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
+            };
+            let jd = model.layout.hinge[1].unwrap();
+            for trial in 0..6 {
+                let theta = [rnd() * 3.0, rnd() * 3.0, sc.appendages[2].hinge.angle];
+                let nu: Vec<f64> = (0..n).map(|_| 0.3 * rnd()).collect();
+                let f: Vec<f64> = (0..n).map(|_| 2.0 * rnd()).collect();
+                let driven = if trial % 2 == 0 {
+                    vec![(jd, 0.7 * rnd())]
+                } else {
+                    vec![]
+                };
+                let reference = dy
+                    .evaluate(
+                        &theta,
+                        &DVector::from_column_slice(&nu),
+                        &DVector::from_column_slice(&f),
+                        &driven,
+                    )
+                    .unwrap()
+                    .nudot;
+                let mut ff = f.clone();
+                let mut fast = vec![0.0; n];
+                dy.accelerations(&theta, &nu, &mut ff, &driven, &mut work, &mut fast)
+                    .unwrap();
+                let scale = reference.amax();
+                let err = reference
+                    .iter()
+                    .zip(&fast)
+                    .map(|(a, b)| (a - b).abs())
+                    .fold(0.0, f64::max);
+                assert!(
+                    err <= 1e-13 * scale,
+                    "on_core {on_core}, {eq:?}, trial {trial}: |fast - reference| = {err:e} of {scale:e}"
+                );
+            }
+        }
+    }
+}

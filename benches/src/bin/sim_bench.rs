@@ -4,6 +4,8 @@
 //! and the model data the Python side needs to run the same equations.
 //!
 //! Usage: sim_bench MODES DUMP.json [DURATION_S] [RTOL]
+//!
+//! Rates are given per wall-clock second and per CPU second of the thread.
 #![allow(non_snake_case)]
 
 use std::time::Instant;
@@ -99,40 +101,56 @@ fn main() {
         .insert("array1".into(), vec![-0.01; 2.min(n_modes - n_modes / 2)]);
     let sim = Simulation::new(&asm, &scen).expect("simulation");
     let y0 = sim.initial_state().to_vec();
-    let mut rhs = Rhs { sim: &sim };
-    // RHS evaluations per second
+    let mut rhs = Rhs::new(&sim);
+    // RHS evaluations per second, alternating between two states whose free
+    // hinge angles differ (so no angle-dependent term is reused between calls)
+    let mut y1 = y0.clone();
+    for (k, v) in y1.iter_mut().enumerate().skip(7) {
+        *v += 1e-3 * (1.0 + (k % 7) as f64);
+    }
     let mut dy = vec![0.0; y0.len()];
     let mut count = 0u64;
     let t0 = Instant::now();
+    let c0 = cpu_time();
     while t0.elapsed().as_secs_f64() < 1.0 {
-        for _ in 0..100 {
+        for _ in 0..50 {
             rhs.rhs(0.1, &y0, &mut dy).expect("rhs");
+            rhs.rhs(0.1, &y1, &mut dy).expect("rhs");
         }
         count += 100;
     }
     let rhs_per_s = count as f64 / t0.elapsed().as_secs_f64();
+    let rhs_per_cpu_s = cpu_time().zip(c0).map(|(a, b)| count as f64 / (a - b));
     let dy0 = {
         let mut d = vec![0.0; y0.len()];
         rhs.rhs(0.1, &y0, &mut d).expect("rhs");
         d
     };
-    // a whole integration
+    // whole integrations, repeated for at least 0.5 s
     let mut last = Vec::new();
+    let mut st = Default::default();
+    let mut runs = 0u64;
     let t1 = Instant::now();
-    let st = integrate(
-        &mut rhs,
-        scen.method,
-        &y0,
-        0.0,
-        duration,
-        duration,
-        &mut |_t, y| {
-            last = y.to_vec();
-            Ok(true)
-        },
-    )
-    .expect("integrate");
-    let wall = t1.elapsed().as_secs_f64();
+    let c1 = cpu_time();
+    while runs == 0 || t1.elapsed().as_secs_f64() < 0.5 {
+        st = integrate(
+            &mut rhs,
+            scen.method,
+            &y0,
+            0.0,
+            duration,
+            duration,
+            &mut |_t, y| {
+                last = y.to_vec();
+                Ok(true)
+            },
+        )
+        .expect("integrate");
+        runs += 1;
+    }
+    let st: dasfa_core::sim::Stats = st;
+    let wall = t1.elapsed().as_secs_f64() / runs as f64;
+    let cpu = cpu_time().zip(c1).map(|(a, b)| (a - b) / runs as f64);
     let model = &sim.dynamics.model;
     let apps: Vec<_> = asm
         .appendages
@@ -160,12 +178,23 @@ fn main() {
         "y0": y0, "dy0": dy0, "duration": duration, "rtol": rtol, "atol": rtol * 1e-2,
         "y_end": last,
         "rust": {"rhs_per_s": rhs_per_s, "steps": st.steps, "rhs_evaluations": st.rhs_evaluations,
-                 "wall_s": wall, "steps_per_s": st.steps as f64 / wall, "small_system": sim.dynamics.small_size()},
+                 "wall_s": wall, "steps_per_s": st.steps as f64 / wall,
+                 "rhs_per_cpu_s": rhs_per_cpu_s, "steps_per_cpu_s": cpu.map(|c| st.steps as f64 / c), "small_system": sim.dynamics.small_size()},
     });
     std::fs::write(&args[2], serde_json::to_string(&dump).expect("json")).expect("write dump");
     println!(
-        "{n_modes} modes: {rhs_per_s:.3e} RHS/s, {} steps in {wall:.3} s ({:.3e} steps/s)",
+        "{n_modes} modes: {rhs_per_s:.3e} RHS/s ({:.3e} per CPU second), {} steps in {wall:.3e} s ({:.3e} steps/s, {:.3e} per CPU second)",
+        rhs_per_cpu_s.unwrap_or(f64::NAN),
         st.steps,
-        st.steps as f64 / wall
+        st.steps as f64 / wall,
+        cpu.map_or(f64::NAN, |c| st.steps as f64 / c)
     );
+}
+
+/// CPU time of this thread, s (Linux: `/proc/thread-self/schedstat`), so that
+/// figures on a shared machine are not diluted by other processes.
+fn cpu_time() -> Option<f64> {
+    let s = std::fs::read_to_string("/proc/thread-self/schedstat").ok()?;
+    let ns: f64 = s.split_whitespace().next()?.parse().ok()?;
+    Some(ns * 1e-9)
 }

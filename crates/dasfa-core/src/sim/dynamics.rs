@@ -77,6 +77,8 @@ pub struct Dynamics {
     pub k_diag: DVector<f64>,
     /// Diagonal damping, per nu index.
     pub c_diag: DVector<f64>,
+    fast: Option<FastPath>,
+    arch: pulp::Arch,
 }
 
 /// Everything one evaluation of the equations gives.
@@ -188,6 +190,8 @@ impl Dynamics {
             G: DMatrix::zeros(r, r),
             k_diag: model.stiffness_matrix.diagonal(),
             c_diag: model.damping_matrix.diagonal(),
+            fast: None,
+            arch: pulp::Arch::new(),
         };
         // G = W^T W, column by column (once).
         let mut G = DMatrix::zeros(r, r);
@@ -209,6 +213,7 @@ impl Dynamics {
                 "non-finite coupling terms",
             ));
         }
+        dy.fast = dy.build_fast();
         Ok(dy)
     }
 
@@ -281,53 +286,18 @@ impl Dynamics {
 
     /// Add one appendage's blocks to `Q` (or, with `deriv`, to `dQ/dtheta_i`).
     fn add_app(&self, Q: &mut DMatrix<f64>, a: &AppDyn, C: &Matrix3<f64>, deriv: bool) {
-        // R = C^ R_A C^T = [[m I, -S~], [S~, J_B]] in 3x3 blocks (S = C s,
-        // J_B = C J C^T); its derivative is [[0, -(k x S)~], [(k x S)~, k~ J_B - J_B k~]]
-        // with k = C h; X = C^ (or k~ C^).
-        let Ch = C * a.h;
-        let S0 = C * a.s_A;
-        let JB = C * a.J_A * C.transpose();
-        let (mm, S, D, Xc) = if deriv {
-            let k = skew(&Ch);
-            (0.0, Ch.cross(&S0), k * JB - JB * k, k * C)
-        } else {
-            (a.m_A, S0, JB, *C)
-        };
-        let St = skew(&S);
-        let Xr = -skew(&a.r);
-        let Xrt = Xr.transpose();
-        let I3 = Matrix3::identity();
-        let g11 = I3 * mm;
-        let g12 = -St;
-        let g21 = Xrt * mm + St;
-        let g22 = Xrt * g12 + D;
-        let mut R = Matrix6::zeros();
-        R.fixed_view_mut::<3, 3>(0, 0).copy_from(&g11);
-        R.fixed_view_mut::<3, 3>(0, 3).copy_from(&g12);
-        R.fixed_view_mut::<3, 3>(3, 0).copy_from(&St);
-        R.fixed_view_mut::<3, 3>(3, 3).copy_from(&D);
-        let mut GR = Matrix6::zeros();
-        GR.fixed_view_mut::<3, 3>(0, 0).copy_from(&g11);
-        GR.fixed_view_mut::<3, 3>(0, 3).copy_from(&g12);
-        GR.fixed_view_mut::<3, 3>(3, 0).copy_from(&g21);
-        GR.fixed_view_mut::<3, 3>(3, 3).copy_from(&g22);
-        let mut GRG = Matrix6::zeros();
-        GRG.fixed_view_mut::<3, 3>(0, 0).copy_from(&g11);
-        GRG.fixed_view_mut::<3, 3>(0, 3)
-            .copy_from(&(g11 * Xr + g12));
-        GRG.fixed_view_mut::<3, 3>(3, 0).copy_from(&g21);
-        GRG.fixed_view_mut::<3, 3>(3, 3)
-            .copy_from(&(g21 * Xr + g22));
-        let mut eB = Vector6::zeros();
-        eB.fixed_rows_mut::<3>(3).copy_from(&Ch);
-        let mut X = Matrix6::zeros();
-        X.fixed_view_mut::<3, 3>(0, 0).copy_from(&Xc);
-        X.fixed_view_mut::<3, 3>(3, 3).copy_from(&Xc);
-        let mut GX = X;
-        GX.fixed_view_mut::<3, 3>(3, 0).copy_from(&(Xrt * Xc));
+        let AppBlocks {
+            GRG,
+            GR,
+            GR_e,
+            R,
+            RT_e,
+            GX,
+            X,
+        } = app_blocks(a, C, deriv);
         add6(Q, 0, 0, &GRG);
         if let Some(j) = a.hinge {
-            let v = GR * eB;
+            let v = GR_e;
             for i in 0..6 {
                 Q[(i, j)] += v[i];
                 Q[(j, i)] += v[i];
@@ -340,7 +310,7 @@ impl Dynamics {
             add6_sym(Q, 0, *b, &GR);
             add6(Q, *b, *b, &R);
             if let Some(j) = a.hinge {
-                let v = R.transpose() * eB;
+                let v = RT_e;
                 for i in 0..6 {
                     Q[(j, b + i)] += v[i];
                     Q[(b + i, j)] += v[i];
@@ -565,6 +535,83 @@ impl Dynamics {
     }
 }
 
+/// One appendage's blocks of `Q` (or of `dQ/dtheta_i` with `deriv`) at its
+/// rotation `C` (3 x 3 blocks of the 6 x 6 matrices below):
+///
+/// `R = C^ R_A C^T = [[m I, -S~], [S~, J_B]]` (`S = C s`, `J_B = C J C^T`); its
+/// derivative is `[[0, -(k x S)~], [(k x S)~, k~ J_B - J_B k~]]` with `k = C h`;
+/// `X = C^` (or `k~ C^`); `Gamma = [[I, -r~], [0, I]]`.
+#[derive(Debug, Clone, Copy)]
+struct AppBlocks {
+    /// `Gamma^T R Gamma`: rho (v, omega) with itself.
+    GRG: Matrix6<f64>,
+    /// `Gamma^T R`: rho with the hinge frame's body motion (beta).
+    GR: Matrix6<f64>,
+    /// `Gamma^T R e_h` (`e_h = [0; C h]`): rho with the hinge rate.
+    GR_e: Vector6<f64>,
+    /// `R`: the hinge frame's body motion (beta) with itself.
+    R: Matrix6<f64>,
+    /// `R^T e_h`: beta with the hinge rate.
+    RT_e: Vector6<f64>,
+    /// `Gamma^T X`: rho with the appendage's `[L; H] etadot` (alpha).
+    GX: Matrix6<f64>,
+    /// `X`: beta with alpha.
+    X: Matrix6<f64>,
+}
+
+fn app_blocks(a: &AppDyn, C: &Matrix3<f64>, deriv: bool) -> AppBlocks {
+    let Ch = C * a.h;
+    let S0 = C * a.s_A;
+    let JB = C * a.J_A * C.transpose();
+    let (mm, S, D, Xc) = if deriv {
+        let k = skew(&Ch);
+        (0.0, Ch.cross(&S0), k * JB - JB * k, k * C)
+    } else {
+        (a.m_A, S0, JB, *C)
+    };
+    let St = skew(&S);
+    let Xr = -skew(&a.r);
+    let Xrt = Xr.transpose();
+    let I3 = Matrix3::identity();
+    let g11 = I3 * mm;
+    let g12 = -St;
+    let g21 = Xrt * mm + St;
+    let g22 = Xrt * g12 + D;
+    let mut R = Matrix6::zeros();
+    R.fixed_view_mut::<3, 3>(0, 0).copy_from(&g11);
+    R.fixed_view_mut::<3, 3>(0, 3).copy_from(&g12);
+    R.fixed_view_mut::<3, 3>(3, 0).copy_from(&St);
+    R.fixed_view_mut::<3, 3>(3, 3).copy_from(&D);
+    let mut GR = Matrix6::zeros();
+    GR.fixed_view_mut::<3, 3>(0, 0).copy_from(&g11);
+    GR.fixed_view_mut::<3, 3>(0, 3).copy_from(&g12);
+    GR.fixed_view_mut::<3, 3>(3, 0).copy_from(&g21);
+    GR.fixed_view_mut::<3, 3>(3, 3).copy_from(&g22);
+    let mut GRG = Matrix6::zeros();
+    GRG.fixed_view_mut::<3, 3>(0, 0).copy_from(&g11);
+    GRG.fixed_view_mut::<3, 3>(0, 3)
+        .copy_from(&(g11 * Xr + g12));
+    GRG.fixed_view_mut::<3, 3>(3, 0).copy_from(&g21);
+    GRG.fixed_view_mut::<3, 3>(3, 3)
+        .copy_from(&(g21 * Xr + g22));
+    let mut eB = Vector6::zeros();
+    eB.fixed_rows_mut::<3>(3).copy_from(&Ch);
+    let mut X = Matrix6::zeros();
+    X.fixed_view_mut::<3, 3>(0, 0).copy_from(&Xc);
+    X.fixed_view_mut::<3, 3>(3, 3).copy_from(&Xc);
+    let mut GX = X;
+    GX.fixed_view_mut::<3, 3>(3, 0).copy_from(&(Xrt * Xc));
+    AppBlocks {
+        GRG,
+        GR_e: GR * eB,
+        RT_e: R.transpose() * eB,
+        GR,
+        R,
+        GX,
+        X,
+    }
+}
+
 fn add6(Q: &mut DMatrix<f64>, r0: usize, c0: usize, B: &Matrix6<f64>) {
     for i in 0..6 {
         for j in 0..6 {
@@ -619,4 +666,591 @@ fn solve_small(mut A: DMatrix<f64>, mut b: DVector<f64>) -> Option<DVector<f64>>
         b[c] = s / A[(c, c)];
     }
     Some(b)
+}
+
+/// One projection block of `xi` in the fast path: `P = [L; H]` (6 x len)
+/// of the body (`P_0`) or of one appendage, over the modal rates
+/// `nu[start..start + len]`.
+#[derive(Debug, Clone)]
+struct FastBlock {
+    start: usize,
+    len: usize,
+    /// `P` row by row (6 rows of `len`).
+    Pr: Vec<f64>,
+    /// `G_b = P P^T`.
+    G: Matrix6<f64>,
+    /// The appendage whose `[L; H]` this is (`None`: the body's `P_0`).
+    app: Option<usize>,
+}
+
+/// The structure used when no appendage hangs on the flexible body: then
+/// `Sigma_gg = 0`, `G_gg` is block diagonal and the Schur complement on
+/// `rho` is assembled from 6 x 6 blocks.
+#[derive(Debug, Clone)]
+struct FastPath {
+    blocks: Vec<FastBlock>,
+    /// Block index of each appendage's `[L; H]`.
+    app_block: Vec<Option<usize>>,
+}
+
+/// The blocks of [`AppBlocks`] the fast path needs.
+#[derive(Debug, Clone, Copy)]
+struct FastApp {
+    GRG: Matrix6<f64>,
+    GR_e: Vector6<f64>,
+    GX: Matrix6<f64>,
+}
+
+/// [`app_blocks`] without the blocks of a body-mounted appendage (same formulas).
+#[inline(always)]
+fn fast_blocks(a: &AppDyn, C: &Matrix3<f64>, deriv: bool) -> FastApp {
+    let Ch = C * a.h;
+    let S0 = C * a.s_A;
+    let JB = C * a.J_A * C.transpose();
+    let (mm, S, D, Xc) = if deriv {
+        let k = skew(&Ch);
+        (0.0, Ch.cross(&S0), k * JB - JB * k, k * C)
+    } else {
+        (a.m_A, S0, JB, *C)
+    };
+    let St = skew(&S);
+    let Xr = -skew(&a.r);
+    let Xrt = Xr.transpose();
+    let g11 = Matrix3::identity() * mm;
+    let g12 = -St;
+    let g21 = Xrt * mm + St;
+    let g22 = Xrt * g12 + D;
+    let mut GRG = Matrix6::zeros();
+    GRG.fixed_view_mut::<3, 3>(0, 0).copy_from(&g11);
+    GRG.fixed_view_mut::<3, 3>(0, 3)
+        .copy_from(&(g11 * Xr + g12));
+    GRG.fixed_view_mut::<3, 3>(3, 0).copy_from(&g21);
+    GRG.fixed_view_mut::<3, 3>(3, 3)
+        .copy_from(&(g21 * Xr + g22));
+    let top = g12 * Ch;
+    let bot = g22 * Ch;
+    let GR_e = Vector6::new(top[0], top[1], top[2], bot[0], bot[1], bot[2]);
+    let mut GX = Matrix6::zeros();
+    GX.fixed_view_mut::<3, 3>(0, 0).copy_from(&Xc);
+    GX.fixed_view_mut::<3, 3>(3, 3).copy_from(&Xc);
+    GX.fixed_view_mut::<3, 3>(3, 0).copy_from(&(Xrt * Xc));
+    FastApp { GRG, GR_e, GX }
+}
+
+/// An appendage's angle-dependent blocks, kept until its hinge angle changes.
+#[derive(Debug, Clone)]
+struct AppCache {
+    /// The angle they were made at (NaN: not yet).
+    theta: f64,
+    q: FastApp,
+    dq: FastApp,
+    /// Schur terms of its `[L; H]` block: `GX G GX^T`, `GX G e_h`, `e_h^T G e_h`.
+    SGS: Matrix6<f64>,
+    SGe: Vector6<f64>,
+    eGe: f64,
+}
+
+/// Work buffers for [`Dynamics::accelerations`], made once by
+/// [`Dynamics::workspace`] so that an evaluation allocates nothing.
+#[derive(Debug, Clone)]
+pub struct Workspace {
+    apps: Vec<AppCache>,
+    xi: Vec<Vector6<f64>>,
+    wf: Vec<Vector6<f64>>,
+    u: Vec<Vector6<f64>>,
+    /// `Q_rr` and the Schur complement's part from the fixed hinges (constant).
+    Qc: Vec<f64>,
+    Sc: Vec<f64>,
+    constant_ready: bool,
+    Qrr: Vec<f64>,
+    S: Vec<f64>,
+    b: Vec<f64>,
+    inv_diag: Vec<f64>,
+}
+
+/// The six rows of `P` stored row by row, each of length `len`.
+#[inline(always)]
+fn rows6(Pr: &[f64], len: usize) -> [&[f64]; 6] {
+    let (p0, rest) = Pr.split_at(len);
+    let (p1, rest) = rest.split_at(len);
+    let (p2, rest) = rest.split_at(len);
+    let (p3, rest) = rest.split_at(len);
+    let (p4, p5) = rest.split_at(len);
+    [p0, p1, p2, p3, p4, &p5[..len]]
+}
+
+/// `(P a, P b)` for `P` stored as 6 rows of `a.len()`; four partial sums per
+/// row so that the loop vectorises across modes.
+#[inline(always)]
+fn project2(Pr: &[f64], a: &[f64], b: &[f64]) -> (Vector6<f64>, Vector6<f64>) {
+    let len = a.len();
+    let b = &b[..len];
+    let rows = rows6(Pr, len);
+    let mut sa = [[0.0f64; 4]; 6];
+    let mut sb = [[0.0f64; 4]; 6];
+    let nc = len - len % 4;
+    let mut i = 0;
+    while i < nc {
+        let x = &a[i..i + 4];
+        let y = &b[i..i + 4];
+        for r in 0..6 {
+            let p = &rows[r][i..i + 4];
+            for l in 0..4 {
+                sa[r][l] += p[l] * x[l];
+                sb[r][l] += p[l] * y[l];
+            }
+        }
+        i += 4;
+    }
+    let mut pa = Vector6::zeros();
+    let mut pb = Vector6::zeros();
+    for r in 0..6 {
+        let mut ta = (sa[r][0] + sa[r][1]) + (sa[r][2] + sa[r][3]);
+        let mut tb = (sb[r][0] + sb[r][1]) + (sb[r][2] + sb[r][3]);
+        for k in nc..len {
+            ta += rows[r][k] * a[k];
+            tb += rows[r][k] * b[k];
+        }
+        pa[r] = ta;
+        pb[r] = tb;
+    }
+    (pa, pb)
+}
+
+/// `out = f - P^T y` for `P` stored as 6 rows of `out.len()`.
+#[inline(always)]
+fn back2(Pr: &[f64], y: &Vector6<f64>, f: &[f64], out: &mut [f64]) {
+    let len = out.len();
+    if len == 0 {
+        return;
+    }
+    let f = &f[..len];
+    let [p0, p1, p2, p3, p4, p5] = rows6(Pr, len);
+    let (y0, y1, y2, y3, y4, y5) = (y[0], y[1], y[2], y[3], y[4], y[5]);
+    for i in 0..len {
+        out[i] = f[i]
+            - (((p0[i] * y0 + p1[i] * y1) + (p2[i] * y2 + p3[i] * y3)) + (p4[i] * y4 + p5[i] * y5));
+    }
+}
+
+/// Solve `A x = b` in place (`A` SPD, `m x m` column-major, overwritten by its
+/// Cholesky factor; `inv` gets the reciprocals of its diagonal); `false`
+/// when `A` is not positive definite.
+#[inline(always)]
+fn cholesky_solve(A: &mut [f64], b: &mut [f64], inv: &mut [f64], m: usize) -> bool {
+    for j in 0..m {
+        let (done, rest) = A.split_at_mut(j * m);
+        let col = &mut rest[..m];
+        // col[i] -= sum_k L_ik L_jk over the finished columns k < j
+        for k in 0..j {
+            let ck = &done[k * m..(k + 1) * m];
+            let ljk = ck[j];
+            for i in j..m {
+                col[i] -= ck[i] * ljk;
+            }
+        }
+        let d = col[j];
+        if !(d > 0.0) || !d.is_finite() {
+            return false;
+        }
+        let d = d.sqrt();
+        let r = 1.0 / d;
+        inv[j] = r;
+        col[j] = d;
+        for x in &mut col[j + 1..m] {
+            *x *= r;
+        }
+    }
+    for i in 0..m {
+        let s = b[i] * inv[i];
+        b[i] = s;
+        let ci = &A[i * m..(i + 1) * m];
+        for k in i + 1..m {
+            b[k] -= ci[k] * s;
+        }
+    }
+    for i in (0..m).rev() {
+        let ci = &A[i * m..(i + 1) * m];
+        let mut s = b[i];
+        for k in i + 1..m {
+            s -= ci[k] * b[k];
+        }
+        b[i] = s * inv[i];
+    }
+    true
+}
+
+fn e_h(a: &AppDyn) -> Vector6<f64> {
+    Vector6::new(0.0, 0.0, 0.0, a.h[0], a.h[1], a.h[2])
+}
+
+/// `M[.., ..] += s * B` on the 6 x 6 top-left block of the `m x m` column-major `M`.
+#[inline(always)]
+fn add_top6(M: &mut [f64], m: usize, B: &Matrix6<f64>, s: f64) {
+    for c in 0..6 {
+        let col = &mut M[c * m..c * m + 6];
+        for r in 0..6 {
+            col[r] += s * B[(r, c)];
+        }
+    }
+}
+
+/// [`Dynamics::accelerations`]'s arguments, so that pulp compiles the fast
+/// path inline at each SIMD level.
+struct FastCall<'a> {
+    dy: &'a Dynamics,
+    fp: &'a FastPath,
+    theta: &'a [f64],
+    nu: &'a [f64],
+    f: &'a mut [f64],
+    driven: &'a [(usize, f64)],
+    work: &'a mut Workspace,
+    nudot: &'a mut [f64],
+}
+
+impl pulp::WithSimd for FastCall<'_> {
+    type Output = Result<()>;
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _simd: S) -> Result<()> {
+        let c = self;
+        c.dy.fast_accelerations(c.fp, c.theta, c.nu, c.f, c.driven, c.work, c.nudot)
+    }
+}
+
+impl Dynamics {
+    fn build_fast(&self) -> Option<FastPath> {
+        if self.apps.iter().any(|a| a.beta.is_some()) {
+            return None;
+        }
+        let mut blocks = Vec::new();
+        let rows = |P: &Matrix6xX<f64>| -> Vec<f64> {
+            let n = P.ncols();
+            let mut v = Vec::with_capacity(6 * n);
+            for r in 0..6 {
+                v.extend((0..n).map(|c| P[(r, c)]));
+            }
+            v
+        };
+        let g6 = |o: usize| -> Matrix6<f64> { self.G.fixed_view::<6, 6>(o, o).into_owned() };
+        if let Some((o, P)) = &self.p0 {
+            blocks.push(FastBlock {
+                start: self.body_start,
+                len: P.ncols(),
+                Pr: rows(P),
+                G: g6(*o),
+                app: None,
+            });
+        }
+        let mut app_block = Vec::new();
+        for (i, a) in self.apps.iter().enumerate() {
+            app_block.push(a.alpha.as_ref().map(|(o, P, s)| {
+                blocks.push(FastBlock {
+                    start: *s,
+                    len: P.ncols(),
+                    Pr: rows(P),
+                    G: g6(*o),
+                    app: Some(i),
+                });
+                blocks.len() - 1
+            }));
+        }
+        Some(FastPath { blocks, app_block })
+    }
+
+    /// Work buffers for [`Dynamics::accelerations`].
+    pub fn workspace(&self) -> Workspace {
+        let nb = self.fast.as_ref().map_or(0, |f| f.blocks.len());
+        let m = self.m;
+        let z = FastApp {
+            GRG: Matrix6::zeros(),
+            GR_e: Vector6::zeros(),
+            GX: Matrix6::zeros(),
+        };
+        Workspace {
+            apps: vec![
+                AppCache {
+                    theta: f64::NAN,
+                    q: z,
+                    dq: z,
+                    SGS: Matrix6::zeros(),
+                    SGe: Vector6::zeros(),
+                    eGe: 0.0,
+                };
+                self.apps.len()
+            ],
+            xi: vec![Vector6::zeros(); nb],
+            wf: vec![Vector6::zeros(); nb],
+            u: vec![Vector6::zeros(); nb],
+            Qc: vec![0.0; m * m],
+            Sc: vec![0.0; m * m],
+            constant_ready: false,
+            Qrr: vec![0.0; m * m],
+            S: vec![0.0; m * m],
+            b: vec![0.0; m],
+            inv_diag: vec![0.0; m],
+        }
+    }
+
+    /// Refresh the cached blocks of appendage `i` at angle `th`.
+    #[inline(always)]
+    fn refresh(&self, fp: &FastPath, i: usize, th: f64, c: &mut AppCache) {
+        let a = &self.apps[i];
+        let C = a.C0 * rotation_about(&a.h, th);
+        c.q = fast_blocks(a, &C, false);
+        if self.equations == Equations::Full && a.hinge.is_some() {
+            c.dq = fast_blocks(a, &C, true);
+        }
+        if let Some(bi) = fp.app_block[i] {
+            let G = &fp.blocks[bi].G;
+            let SG = c.q.GX * G;
+            c.SGS = SG * c.q.GX.transpose();
+            let e = e_h(a);
+            c.SGe = SG * e;
+            c.eGe = e.dot(&(G * e));
+        }
+        c.theta = th;
+    }
+
+    /// `nudot` from the same inputs as [`Dynamics::evaluate`] into `nudot`
+    /// (length `n`), without allocating when no appendage hangs on the
+    /// flexible body (otherwise through [`Dynamics::evaluate`]). `f` is
+    /// overwritten with the total generalised force (gyroscopic and
+    /// `dT/dtheta` terms added). Cost: two passes over the six projection
+    /// rows of the modes plus 6 x 6 block algebra per turning hinge; the
+    /// blocks of fixed hinges are computed once and kept in `work`.
+    pub fn accelerations(
+        &self,
+        theta: &[f64],
+        nu: &[f64],
+        f: &mut [f64],
+        driven: &[(usize, f64)],
+        work: &mut Workspace,
+        nudot: &mut [f64],
+    ) -> Result<()> {
+        let n = self.n;
+        let Some(fp) = &self.fast else {
+            let ev = self.evaluate(
+                theta,
+                &DVector::from_column_slice(nu),
+                &DVector::from_column_slice(f),
+                driven,
+            )?;
+            nudot[..n].copy_from_slice(ev.nudot.as_slice());
+            return Ok(());
+        };
+        // compiled for the best SIMD level this CPU has (AVX2/AVX-512 when
+        // present), chosen at run time
+        self.arch.dispatch(FastCall {
+            dy: self,
+            fp,
+            theta,
+            nu,
+            f,
+            driven,
+            work,
+            nudot,
+        })
+    }
+
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
+    fn fast_accelerations(
+        &self,
+        fp: &FastPath,
+        theta: &[f64],
+        nu: &[f64],
+        f: &mut [f64],
+        driven: &[(usize, f64)],
+        work: &mut Workspace,
+        nudot: &mut [f64],
+    ) -> Result<()> {
+        let m = self.m;
+        // Q_rr and S from the fixed hinges and the body, once
+        if !work.constant_ready {
+            let Qc = &mut work.Qc;
+            Qc.fill(0.0);
+            add_top6(Qc, m, &self.R0, 1.0);
+            for (i, a) in self.apps.iter().enumerate() {
+                if a.hinge.is_none() {
+                    self.refresh(fp, i, a.angle0, &mut work.apps[i]);
+                    add_top6(Qc, m, &work.apps[i].q.GRG, 1.0);
+                }
+            }
+            work.Sc.copy_from_slice(Qc);
+            for blk in &fp.blocks {
+                match blk.app {
+                    None => add_top6(&mut work.Sc, m, &blk.G, -1.0),
+                    Some(i) if self.apps[i].hinge.is_none() => {
+                        add_top6(&mut work.Sc, m, &work.apps[i].SGS, -1.0)
+                    }
+                    Some(_) => {}
+                }
+            }
+            work.constant_ready = true;
+        }
+        // the turning hinges: Q_rr = Q_c + sum Q_a, S = S_c + sum (Q_a - Sigma_ra G_a Sigma_ar)
+        work.Qrr.copy_from_slice(&work.Qc);
+        work.S.copy_from_slice(&work.Sc);
+        for (i, a) in self.apps.iter().enumerate() {
+            let Some(j) = a.hinge else { continue };
+            let th = theta[i];
+            if work.apps[i].theta.to_bits() != th.to_bits() {
+                self.refresh(fp, i, th, &mut work.apps[i]);
+            }
+            let c = &work.apps[i];
+            let (Qrr, S) = (&mut work.Qrr, &mut work.S);
+            add_top6(Qrr, m, &c.q.GRG, 1.0);
+            add_top6(S, m, &c.q.GRG, 1.0);
+            add_top6(S, m, &c.SGS, -1.0);
+            for r in 0..6 {
+                let v = c.q.GR_e[r];
+                Qrr[r + j * m] += v;
+                Qrr[j + r * m] += v;
+                S[r + j * m] += v - c.SGe[r];
+                S[j + r * m] += v - c.SGe[r];
+            }
+            Qrr[j + j * m] += a.hJh;
+            S[j + j * m] += a.hJh - c.eGe;
+        }
+        // first pass over the modes: xi_b = P_b etadot_b, P_b f_b
+        for (k, b) in fp.blocks.iter().enumerate() {
+            let r = b.start..b.start + b.len;
+            let (x, w) = project2(&b.Pr, &nu[r.clone()], &f[r]);
+            work.xi[k] = x;
+            work.wf[k] = w;
+            work.u[k] = Vector6::zeros();
+        }
+        let Qrr = &work.Qrr;
+        let nu6 = Vector6::from_column_slice(&nu[0..6]);
+        let v = Vector3::new(nu[0], nu[1], nu[2]);
+        let w = Vector3::new(nu[3], nu[4], nu[5]);
+        match self.equations {
+            Equations::Full => {
+                // momentum rows 0-5: Q_rr nu_r + sum_b Sigma_rb xi_b
+                let mut pi6 = Vector6::zeros();
+                for (c, x) in nu[..m].iter().enumerate() {
+                    let col = &Qrr[c * m..c * m + 6];
+                    for r in 0..6 {
+                        pi6[r] += col[r] * x;
+                    }
+                }
+                for (k, b) in fp.blocks.iter().enumerate() {
+                    match b.app {
+                        None => pi6 += work.xi[k],
+                        Some(i) => pi6 += work.apps[i].q.GX * work.xi[k],
+                    }
+                }
+                let p = Vector3::new(pi6[0], pi6[1], pi6[2]);
+                let h = Vector3::new(pi6[3], pi6[4], pi6[5]);
+                let fv = w.cross(&p);
+                let fw = w.cross(&h) + v.cross(&p);
+                for i in 0..3 {
+                    f[i] -= fv[i];
+                    f[3 + i] -= fw[i];
+                }
+                // -Mdot nu + dT/dtheta, hinge by hinge
+                for (i, a) in self.apps.iter().enumerate() {
+                    let Some(j) = a.hinge else { continue };
+                    let d = &work.apps[i].dq;
+                    let rate = nu[j];
+                    let dn = d.GRG * nu6;
+                    let mut r6 = dn + d.GR_e * rate;
+                    let rj = d.GR_e.dot(&nu6);
+                    let mut quad = nu6.dot(&dn) + 2.0 * rate * rj;
+                    if let Some(bi) = fp.app_block[i] {
+                        let gx = d.GX * work.xi[bi];
+                        r6 += gx;
+                        quad += 2.0 * nu6.dot(&gx);
+                        work.u[bi] += (d.GX.transpose() * nu6) * rate;
+                    }
+                    for k in 0..6 {
+                        f[k] -= rate * r6[k];
+                    }
+                    f[j] -= rate * rj;
+                    f[j] += 0.5 * quad;
+                }
+            }
+            Equations::Paper => {
+                let mut Is = Matrix3::zeros();
+                for c in 0..3 {
+                    for r in 0..3 {
+                        Is[(r, c)] = Qrr[3 + r + (3 + c) * m];
+                    }
+                }
+                let fw = w.cross(&(Is * w));
+                for i in 0..3 {
+                    f[3 + i] -= fw[i];
+                }
+            }
+        }
+        // b_r = f_r - Q_rr a (driven accelerations a), u_b += Sigma_br a
+        let b = &mut work.b;
+        b.copy_from_slice(&f[..m]);
+        for &(j, acc) in driven {
+            for (r, x) in b.iter_mut().enumerate() {
+                *x -= Qrr[r + j * m] * acc;
+            }
+            for (i, a) in self.apps.iter().enumerate() {
+                if let (true, Some(bi)) = (a.hinge == Some(j), fp.app_block[i]) {
+                    work.u[bi] += e_h(a) * acc;
+                }
+            }
+        }
+        // right side of the Schur complement: b_r - sum_b Sigma_rb W_b^T b_e
+        for (k, blk) in fp.blocks.iter().enumerate() {
+            let wtb = work.wf[k] - blk.G * work.u[k];
+            match blk.app {
+                None => {
+                    for c in 0..6 {
+                        b[c] -= wtb[c];
+                    }
+                }
+                Some(i) => {
+                    let s6 = work.apps[i].q.GX * wtb;
+                    for c in 0..6 {
+                        b[c] -= s6[c];
+                    }
+                    if let Some(j) = self.apps[i].hinge {
+                        b[j] -= e_h(&self.apps[i]).dot(&wtb);
+                    }
+                }
+            }
+        }
+        let S = &mut work.S;
+        for &(j, _) in driven {
+            for r in 0..m {
+                S[r + j * m] = 0.0;
+                S[j + r * m] = 0.0;
+            }
+            S[j + j * m] = 1.0;
+            b[j] = 0.0;
+        }
+        if !cholesky_solve(S, b, &mut work.inv_diag, m) {
+            return Err(Error::numerical(
+                "equations of motion",
+                "the mass matrix became singular",
+            ));
+        }
+        // second pass over the modes: x_e = f_e - P_b^T (u_b + Sigma_br x_r)
+        let x6 = Vector6::from_column_slice(&b[0..6]);
+        for (k, blk) in fp.blocks.iter().enumerate() {
+            let mut y = work.u[k];
+            match blk.app {
+                None => y += x6,
+                Some(i) => {
+                    y += work.apps[i].q.GX.transpose() * x6;
+                    if let Some(j) = self.apps[i].hinge {
+                        y += e_h(&self.apps[i]) * b[j];
+                    }
+                }
+            }
+            let r = blk.start..blk.start + blk.len;
+            back2(&blk.Pr, &y, &f[r.clone()], &mut nudot[r]);
+        }
+        nudot[..m].copy_from_slice(b);
+        for &(j, acc) in driven {
+            nudot[j] = acc;
+        }
+        Ok(())
+    }
 }

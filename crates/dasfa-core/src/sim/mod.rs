@@ -16,7 +16,7 @@ mod profile;
 mod scenario;
 
 pub use control::{PdController, Slew};
-pub use dynamics::{Dynamics, Equations, Evaluation};
+pub use dynamics::{Dynamics, Equations, Evaluation, Workspace};
 pub use integrate::{integrate, Method, OdeSystem, Stats};
 pub use log::{input_hash, McapSink, SCHEMAS};
 pub use profile::{HingeProfile, Profile};
@@ -77,8 +77,9 @@ impl Sink for Vec<Sample> {
 
 #[derive(Debug, Clone)]
 enum Channel {
-    /// A fixed generalised-force direction (force / torque at O, hinge torque).
-    Fixed(DVector<f64>),
+    /// A fixed generalised-force direction (force / torque at O, hinge
+    /// torque): its non-zero entries `(nu index, value)`.
+    Fixed(Vec<(usize, f64)>),
     /// A node force / torque: row of the node Jacobian (updated with the hinge angles).
     Node(NodeRef, usize),
 }
@@ -108,6 +109,17 @@ pub struct Simulation {
     y0: Vec<f64>,
     /// The highest natural frequency of the assembled model at the initial angles, Hz.
     pub max_frequency_hz: f64,
+}
+
+/// Buffers of one right-hand-side evaluation.
+#[derive(Debug, Clone)]
+struct RhsWork {
+    nu: Vec<f64>,
+    f: Vec<f64>,
+    theta: Vec<f64>,
+    driven: Vec<(usize, f64)>,
+    input_values: Vec<f64>,
+    dynamics: dynamics::Workspace,
 }
 
 struct Extras {
@@ -218,7 +230,14 @@ impl Simulation {
             let channel = match (&c.kind, &c.node, c.axis) {
                 (InputKind::NodeForce(_), Some(nd), Some(a)) => Channel::Node(nd.clone(), a),
                 (InputKind::NodeTorque(_), Some(nd), Some(a)) => Channel::Node(nd.clone(), 3 + a),
-                _ => Channel::Fixed(c.column.clone()),
+                _ => Channel::Fixed(
+                    c.column
+                        .iter()
+                        .enumerate()
+                        .filter(|(_, v)| **v != 0.0)
+                        .map(|(j, v)| (j, *v))
+                        .collect(),
+                ),
             };
             inputs.push(SimInput {
                 name: c.name,
@@ -335,66 +354,97 @@ impl Simulation {
         &self.y0
     }
 
-    fn eval(&self, t: f64, y: &[f64]) -> Result<Extras> {
+    /// Work buffers for [`Simulation::forces`] and the fast right-hand side.
+    fn work(&self) -> RhsWork {
+        let n = self.dynamics.n();
+        RhsWork {
+            nu: vec![0.0; n],
+            f: vec![0.0; n],
+            theta: vec![0.0; self.names.len()],
+            driven: Vec::with_capacity(self.driven.len()),
+            input_values: Vec::with_capacity(self.inputs.len()),
+            dynamics: self.dynamics.workspace(),
+        }
+    }
+
+    /// Fill `w` at `(t, y)`: `nu` (driven rates imposed), the hinge angles,
+    /// the driven accelerations and the generalised forces
+    /// `-K (q - q0) - D nu + inputs + controller`; returns the controller torque.
+    fn forces(&self, t: f64, y: &[f64], w: &mut RhsWork) -> Vector3<f64> {
         let dy = &self.dynamics;
         let n = dy.n();
         let nu0 = n + 1;
-        let mut nu = DVector::from_column_slice(&y[nu0..nu0 + n]);
-        let mut driven_acc = Vec::with_capacity(self.driven.len());
-        let mut theta_dof = |j: usize| y[j + 1];
-        let mut overrides = Vec::new();
-        for (_, j, p) in &self.driven {
+        w.nu.copy_from_slice(&y[nu0..nu0 + n]);
+        for (i, th) in w.theta.iter_mut().enumerate() {
+            *th = match dy.model.layout.hinge[i] {
+                Some(j) => y[j + 1],
+                None => dy.neutral_angle(i),
+            };
+        }
+        // generalised forces: -K (q - q0) - D nu
+        w.f[..6.min(n)].fill(0.0);
+        for ((((f, k), c), (q, q0)), v) in w.f[6..]
+            .iter_mut()
+            .zip(&dy.k_diag.as_slice()[6..])
+            .zip(&dy.c_diag.as_slice()[6..])
+            .zip(y[7..n + 1].iter().zip(&self.pos0.as_slice()[6..]))
+            .zip(&w.nu[6..])
+        {
+            *f = -k * (q - q0) - c * v;
+        }
+        w.driven.clear();
+        for (i, j, p) in &self.driven {
             let (th, rate, acc) = p.at(t);
-            nu[*j] = rate;
-            driven_acc.push((*j, acc));
-            overrides.push((*j, th));
+            w.nu[*j] = rate;
+            w.theta[*i] = th;
+            w.driven.push((*j, acc));
+            w.f[*j] = -dy.k_diag[*j] * (th - self.pos0[*j]) - dy.c_diag[*j] * rate;
         }
-        let theta = dy.angles(|j| {
-            overrides
-                .iter()
-                .find(|(k, _)| *k == j)
-                .map_or_else(|| theta_dof(j), |(_, a)| *a)
-        });
-        let _ = &mut theta_dof;
-        // generalised forces: -K (q - q0) - D nu + inputs
-        let mut f = DVector::zeros(n);
-        for j in 6..n {
-            let qj = overrides
-                .iter()
-                .find(|(k, _)| *k == j)
-                .map_or(y[j + 1], |(_, a)| *a);
-            f[j] = -dy.k_diag[j] * (qj - self.pos0[j]) - dy.c_diag[j] * nu[j];
-        }
-        let mut input_values = Vec::with_capacity(self.inputs.len());
+        // inputs
+        w.input_values.clear();
         let mut Cs: Option<Vec<Matrix3<f64>>> = None;
         for inp in &self.inputs {
             let u = inp.profile.value(t);
-            input_values.push(u);
+            w.input_values.push(u);
             if u == 0.0 {
                 continue;
             }
             match &inp.channel {
-                Channel::Fixed(c) => f.axpy(u, c, 1.0),
+                Channel::Fixed(c) => {
+                    for &(j, v) in c {
+                        w.f[j] += u * v;
+                    }
+                }
                 Channel::Node(nd, row) => {
-                    let cs = Cs.get_or_insert_with(|| dy.rotations(&theta));
+                    let cs = Cs.get_or_insert_with(|| dy.rotations(&w.theta));
                     let J = nd.jacobian_with(&dy.model, cs);
-                    f.axpy(u, &J.row(*row).transpose(), 1.0);
+                    for j in 0..n {
+                        w.f[j] += u * J[(*row, j)];
+                    }
                 }
             }
         }
         let mut control = Vector3::zeros();
         if let Some(c) = &self.scenario.controller {
-            let w = Vector3::new(nu[3], nu[4], nu[5]);
-            control = c.torque(t, [y[3], y[4], y[5], y[6]], &w);
+            let om = Vector3::new(w.nu[3], w.nu[4], w.nu[5]);
+            control = c.torque(t, [y[3], y[4], y[5], y[6]], &om);
             for d in 0..3 {
-                f[3 + d] += control[d];
+                w.f[3 + d] += control[d];
             }
         }
-        let eval = dy.evaluate(&theta, &nu, &f, &driven_acc)?;
+        control
+    }
+
+    fn eval(&self, t: f64, y: &[f64]) -> Result<Extras> {
+        let mut w = self.work();
+        let control = self.forces(t, y, &mut w);
+        let nu = DVector::from_column_slice(&w.nu);
+        let f = DVector::from_column_slice(&w.f);
+        let eval = self.dynamics.evaluate(&w.theta, &nu, &f, &w.driven)?;
         Ok(Extras {
-            theta,
+            theta: w.theta,
             nu,
-            input_values,
+            input_values: w.input_values,
             control,
             eval,
         })
@@ -512,7 +562,7 @@ impl Simulation {
         let method = self.scenario.method;
         let (dur, dt) = (self.scenario.duration, self.scenario.log_interval);
         let me: &Simulation = self;
-        let mut sys = Rhs { sim: me };
+        let mut sys = Rhs::new(me);
         let mut out = |t: f64, y: &[f64]| -> Result<bool> {
             let s = me.sample(t, y)?;
             sink.sample(&s)?;
@@ -523,34 +573,53 @@ impl Simulation {
     }
 }
 
-/// The right-hand side as an ODE system (for benches and custom drivers).
+/// The right-hand side as an ODE system (for benches and custom drivers),
+/// with its work buffers: an evaluation allocates nothing (unless an input
+/// acts at a node, or an appendage hangs on the flexible body).
 pub struct Rhs<'a> {
     /// The simulation.
     pub sim: &'a Simulation,
+    work: RhsWork,
+}
+
+impl<'a> Rhs<'a> {
+    /// The right-hand side of `sim`.
+    pub fn new(sim: &'a Simulation) -> Rhs<'a> {
+        Rhs {
+            sim,
+            work: sim.work(),
+        }
+    }
 }
 
 impl OdeSystem for Rhs<'_> {
     fn rhs(&mut self, t: f64, y: &[f64], out: &mut [f64]) -> Result<()> {
         let sim = self.sim;
-        let n = sim.dynamics.n();
-        let ex = sim.eval(t, y)?;
-        let nu = &ex.nu;
+        let dy = &sim.dynamics;
+        let n = dy.n();
+        let w = &mut self.work;
+        sim.forces(t, y, w);
+        dy.accelerations(
+            &w.theta,
+            &w.nu,
+            &mut w.f,
+            &w.driven,
+            &mut w.dynamics,
+            &mut out[n + 1..2 * n + 1],
+        )?;
+        let nu = &w.nu;
+        // Xdot = R_NB v
+        let (qw, qx, qy, qz) = (y[3], y[4], y[5], y[6]);
         let q = q_of(y);
         let v = q.transform_vector(&Vector3::new(nu[0], nu[1], nu[2]));
         out[0..3].copy_from_slice(v.as_slice());
         // qdot = 1/2 q (x) [0, omega]
-        let (w, x, yq, z) = (y[3], y[4], y[5], y[6]);
         let (p, qq, r) = (nu[3], nu[4], nu[5]);
-        out[3] = 0.5 * (-x * p - yq * qq - z * r);
-        out[4] = 0.5 * (w * p + yq * r - z * qq);
-        out[5] = 0.5 * (w * qq + z * p - x * r);
-        out[6] = 0.5 * (w * r + x * qq - yq * p);
-        for j in 6..n {
-            out[j + 1] = nu[j];
-        }
-        for j in 0..n {
-            out[n + 1 + j] = ex.eval.nudot[j];
-        }
+        out[3] = 0.5 * (-qx * p - qy * qq - qz * r);
+        out[4] = 0.5 * (qw * p + qy * r - qz * qq);
+        out[5] = 0.5 * (qw * qq + qz * p - qx * r);
+        out[6] = 0.5 * (qw * r + qx * qq - qy * p);
+        out[7..n + 1].copy_from_slice(&nu[6..n]);
         Ok(())
     }
 
