@@ -5,26 +5,15 @@
 
 use dasfa_core::assembly::Assembler;
 use dasfa_core::linear::{
-    frequency_response, write_mat, InputSpec, LinearOptions, MatValue, NodeRef, OutputSpec,
-    SecondOrderModel, Translation,
+    frequency_response, write_mat, LinearOptions, MatValue, NodeRef, SecondOrderModel, Translation,
 };
 use dasfa_core::model::{HingeKind, Reference};
 use dasfa_core::sim::{Dynamics, Equations};
-use dasfa_tests::spacecraft::composite_spacecraft;
+use dasfa_tests::spacecraft::{composite_spacecraft, linear_options};
 use nalgebra::{DMatrix, Matrix3};
 
 fn opts(inputs: &[&str], outputs: &[&str], t: Translation) -> LinearOptions {
-    LinearOptions {
-        inputs: inputs
-            .iter()
-            .map(|s| InputSpec::parse(s).unwrap())
-            .collect(),
-        outputs: outputs
-            .iter()
-            .map(|s| OutputSpec::parse(s).unwrap())
-            .collect(),
-        translation: t,
-    }
+    linear_options(inputs, outputs, t)
 }
 
 /// With translation eliminated, the linear model's frequencies are the free

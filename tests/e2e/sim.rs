@@ -6,39 +6,17 @@
 use std::collections::BTreeMap;
 
 use dasfa_core::assembly::Assembler;
-use dasfa_core::linear::{InputSpec, LinearOptions, OutputSpec, SecondOrderModel, Translation};
-use dasfa_core::modal::{GridId, ModalData, ModeShapes};
-use dasfa_core::model::{
-    Appendage, Hinge, HingeKind, ModeSelection, Mount, Reference, RigidCore, Spacecraft,
-};
+use dasfa_core::linear::{SecondOrderModel, Translation};
+use dasfa_core::model::{HingeKind, Mount};
 use dasfa_core::sim::{
     integrate, Equations, HingeProfile, McapSink, Method, OdeSystem, Profile, Sample, Scenario,
     Simulation, Sink,
 };
-use dasfa_tests::spacecraft::composite_spacecraft;
-use nalgebra::{DMatrix, DVector, Matrix3, UnitQuaternion, Vector3};
-
-/// The composite test spacecraft with the first `k` modes of each component,
-/// their frequencies replaced by `freq(component, mode)` (Hz) when given.
-fn reduced(k: usize, freq: Option<&dyn Fn(usize, usize) -> f64>) -> Spacecraft {
-    let mut sc = composite_spacecraft(true).spacecraft;
-    let keep: Vec<usize> = (0..k).collect();
-    if let Some(b) = &mut sc.body {
-        b.data = b.data.select_modes(&keep);
-        if let Some(f) = freq {
-            b.data.frequencies_hz = (0..k).map(|m| f(0, m)).collect();
-        }
-        b.damping = vec![0.0; k];
-    }
-    for (i, a) in sc.appendages.iter_mut().enumerate() {
-        a.data = a.data.select_modes(&keep);
-        if let Some(f) = freq {
-            a.data.frequencies_hz = (0..k).map(|m| f(i + 1, m)).collect();
-        }
-        a.damping = vec![0.0; k];
-    }
-    sc
-}
+use dasfa_tests::spacecraft::{
+    composite_spacecraft, linear_options, reduced_composite, two_body_paddle, PADDLE_CORE_J,
+    PADDLE_J,
+};
+use nalgebra::{DMatrix, DVector, UnitQuaternion, Vector3};
 
 fn rel(a: &[f64; 3], b: &[f64; 3]) -> f64 {
     let d = ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt();
@@ -72,8 +50,14 @@ fn drift(samples: &[Sample]) -> Drift {
 
 fn conservation_case(eq: Equations, duration: f64, rtol: f64) -> (Drift, u64) {
     let f = |c: usize, m: usize| 0.05 + 0.04 * c as f64 + 0.07 * m as f64;
-    let mut sc = reduced(2, Some(&f));
+    let mut sc = reduced_composite(2, Some(&f));
     sc.appendages[0].hinge.kind = HingeKind::Free;
+    // the other two appendages rigid (one on the flexible body, one on the
+    // core): every coupling term stays, the small system shrinks from 43 to 31
+    for a in &mut sc.appendages[1..] {
+        a.data = a.data.select_modes(&[]);
+        a.damping.clear();
+    }
     let asm = Assembler::new(&sc).unwrap();
     let mut s = Scenario::new(duration);
     s.equations = eq;
@@ -93,7 +77,7 @@ fn conservation_case(eq: Equations, duration: f64, rtol: f64) -> (Drift, u64) {
     s.initial.modes.insert("module".into(), vec![0.01]);
     s.initial
         .mode_rates
-        .insert("antenna".into(), vec![0.0, 0.01]);
+        .insert("module".into(), vec![0.0, 0.01]);
     let mut sim = Simulation::new(&asm, &s).unwrap();
     let mut out: Vec<Sample> = Vec::new();
     let st = sim.run(&mut out, &mut |_, _| {}).unwrap();
@@ -150,7 +134,7 @@ impl OdeSystem for LinSys<'_> {
 /// (attitude, a gyro on the module, a free hinge, modal coordinates).
 #[test]
 fn small_inputs_match_the_linear_model() {
-    let mut sc = reduced(3, None);
+    let mut sc = reduced_composite(3, None);
     sc.appendages[1].hinge.kind = HingeKind::Free;
     sc.appendages[1].hinge.stiffness = 40.0;
     let asm = Assembler::new(&sc).unwrap();
@@ -167,17 +151,7 @@ fn small_inputs_match_the_linear_model() {
         "hinge_angle:array_my",
         "modes:array_py",
     ];
-    let opts = LinearOptions {
-        inputs: inputs
-            .iter()
-            .map(|s| InputSpec::parse(s).unwrap())
-            .collect(),
-        outputs: outputs
-            .iter()
-            .map(|s| OutputSpec::parse(s).unwrap())
-            .collect(),
-        translation: Translation::Eliminate,
-    };
+    let opts = linear_options(&inputs, &outputs, Translation::Eliminate);
     let so = SecondOrderModel::from_system(&sc, &model, &opts).unwrap();
     let ss = so.to_state_space().unwrap();
     let amp = [2e-3, -1e-3, 5e-4, 1e-3];
@@ -281,50 +255,8 @@ fn small_inputs_match_the_linear_model() {
 /// `omega = -J_a thetadot / (J_a + J_c)`, and the angular momentum stays zero.
 #[test]
 fn driven_hinge_torque_balances_the_body() {
-    let data = ModalData {
-        name: "paddle".into(),
-        origin: "test".into(),
-        node_ids: vec![GridId(1), GridId(2), GridId(3)],
-        positions: vec![
-            Vector3::zeros(),
-            Vector3::new(1.0, 0.0, 0.0),
-            Vector3::new(-1.0, 0.0, 0.0),
-        ],
-        masses: Some(vec![0.0, 5.0, 5.0]),
-        clamped: vec![GridId(1)],
-        shapes: Some(ModeShapes::zeros(0, 3)),
-        ..Default::default()
-    };
-    let Jc = 70.0;
-    let sc = Spacecraft {
-        name: "two-body".into(),
-        hinge_rotation: true,
-        reference: Reference::Point(Vector3::zeros()),
-        core: RigidCore {
-            mass: 100.0,
-            center_of_mass: Vector3::zeros(),
-            inertia: Matrix3::from_diagonal(&Vector3::new(50.0, 60.0, Jc)),
-        },
-        body: None,
-        appendages: vec![Appendage {
-            name: "paddle".into(),
-            data,
-            clamp: GridId(1),
-            mount: Mount::Core(Vector3::zeros()),
-            R_BA0: Matrix3::identity(),
-            hinge: Hinge {
-                axis: Vector3::z(),
-                kind: HingeKind::Driven,
-                angle: 0.0,
-                stiffness: 0.0,
-                damping: 0.0,
-                rate: 0.0,
-            },
-            damping: vec![],
-            selection: ModeSelection::default(),
-        }],
-    };
-    let Ja = 10.0;
+    let sc = two_body_paddle();
+    let (Ja, Jc) = (PADDLE_J, PADDLE_CORE_J);
     let asm = Assembler::new(&sc).unwrap();
     let mut s = Scenario::new(12.0);
     s.log_interval = 0.25;
@@ -365,7 +297,7 @@ fn driven_hinge_torque_balances_the_body() {
 /// naming the mode and the Nyquist limit.
 #[test]
 fn rk4_refuses_a_mode_above_nyquist() {
-    let sc = reduced(3, None);
+    let sc = reduced_composite(3, None);
     let asm = Assembler::new(&sc).unwrap();
     let mut s = Scenario::new(1.0);
     s.method = Method::Rk4 { step: 0.5 };
@@ -408,7 +340,7 @@ fn mcap_log_reads_back_in_python() {
         eprintln!("SKIPPED mcap_log_reads_back_in_python: the `mcap` Python package is not importable (pip install mcap)");
         return;
     }
-    let mut sc = reduced(2, None);
+    let mut sc = reduced_composite(2, None);
     sc.appendages[0].hinge.kind = HingeKind::Driven;
     sc.appendages[0].hinge.rate = 0.01;
     let asm = Assembler::new(&sc).unwrap();

@@ -5,7 +5,8 @@
 use std::collections::HashMap;
 
 use dasfa_core::frame::{euler_intrinsic, rotation_about};
-use dasfa_core::modal::GridId;
+use dasfa_core::linear::{InputSpec, LinearOptions, OutputSpec, Translation};
+use dasfa_core::modal::{GridId, ModalData, ModeShapes};
 use dasfa_core::model::{
     Appendage, FlexBody, Hinge, HingeKind, ModeSelection, Mount, Reference, RigidCore, Spacecraft,
 };
@@ -199,5 +200,96 @@ pub fn composite_spacecraft(hinge_rotation: bool) -> FeSpacecraft {
     FeSpacecraft {
         spacecraft,
         reference_hz,
+    }
+}
+
+/// The composite test spacecraft (hinge rotation on) with the first `k`
+/// modes of each component, undamped, their frequencies replaced by
+/// `freq(component, mode)` (Hz; component 0 is the body, then the
+/// appendages) when given.
+pub fn reduced_composite(k: usize, freq: Option<&dyn Fn(usize, usize) -> f64>) -> Spacecraft {
+    let mut sc = composite_spacecraft(true).spacecraft;
+    let keep: Vec<usize> = (0..k).collect();
+    if let Some(b) = &mut sc.body {
+        b.data = b.data.select_modes(&keep);
+        if let Some(f) = freq {
+            b.data.frequencies_hz = (0..k).map(|m| f(0, m)).collect();
+        }
+        b.damping = vec![0.0; k];
+    }
+    for (i, a) in sc.appendages.iter_mut().enumerate() {
+        a.data = a.data.select_modes(&keep);
+        if let Some(f) = freq {
+            a.data.frequencies_hz = (0..k).map(|m| f(i + 1, m)).collect();
+        }
+        a.damping = vec![0.0; k];
+    }
+    sc
+}
+
+/// Linear-model options from channel strings (`docs/linear.md`).
+pub fn linear_options(inputs: &[&str], outputs: &[&str], t: Translation) -> LinearOptions {
+    LinearOptions {
+        inputs: inputs
+            .iter()
+            .map(|s| InputSpec::parse(s).unwrap())
+            .collect(),
+        outputs: outputs
+            .iter()
+            .map(|s| OutputSpec::parse(s).unwrap())
+            .collect(),
+        translation: t,
+    }
+}
+
+/// Polar moments about z of [`two_body_paddle`]: the paddle (two 5 kg
+/// masses 1 m either side of the hinge) and the core, kg m^2.
+pub const PADDLE_J: f64 = 10.0;
+pub const PADDLE_CORE_J: f64 = 70.0;
+
+/// A rigid paddle on a driven hinge about z through the centre of mass of a
+/// rigid core, everything on one axis: the analytical two-body case.
+pub fn two_body_paddle() -> Spacecraft {
+    let data = ModalData {
+        name: "paddle".into(),
+        origin: "test".into(),
+        node_ids: vec![GridId(1), GridId(2), GridId(3)],
+        positions: vec![
+            Vector3::zeros(),
+            Vector3::new(1.0, 0.0, 0.0),
+            Vector3::new(-1.0, 0.0, 0.0),
+        ],
+        masses: Some(vec![0.0, 5.0, 5.0]),
+        clamped: vec![GridId(1)],
+        shapes: Some(ModeShapes::zeros(0, 3)),
+        ..Default::default()
+    };
+    Spacecraft {
+        name: "two-body".into(),
+        hinge_rotation: true,
+        reference: Reference::Point(Vector3::zeros()),
+        core: RigidCore {
+            mass: 100.0,
+            center_of_mass: Vector3::zeros(),
+            inertia: Matrix3::from_diagonal(&Vector3::new(50.0, 60.0, PADDLE_CORE_J)),
+        },
+        body: None,
+        appendages: vec![Appendage {
+            name: "paddle".into(),
+            data,
+            clamp: GridId(1),
+            mount: Mount::Core(Vector3::zeros()),
+            R_BA0: Matrix3::identity(),
+            hinge: Hinge {
+                axis: Vector3::z(),
+                kind: HingeKind::Driven,
+                angle: 0.0,
+                stiffness: 0.0,
+                damping: 0.0,
+                rate: 0.0,
+            },
+            damping: vec![],
+            selection: ModeSelection::default(),
+        }],
     }
 }

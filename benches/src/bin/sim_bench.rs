@@ -109,6 +109,17 @@ fn main() {
         *v += 1e-3 * (1.0 + (k % 7) as f64);
     }
     let mut dy = vec![0.0; y0.len()];
+    // SIM_BENCH_RHS_ONLY=N: exactly N evaluations, then exit (for `perf stat`)
+    if let Some(k) = std::env::var("SIM_BENCH_RHS_ONLY")
+        .ok()
+        .and_then(|s| s.parse::<u64>().ok())
+    {
+        for _ in 0..k / 2 {
+            rhs.rhs(0.1, &y0, &mut dy).expect("rhs");
+            rhs.rhs(0.1, &y1, &mut dy).expect("rhs");
+        }
+        return;
+    }
     let mut count = 0u64;
     let t0 = Instant::now();
     let c0 = cpu_time();

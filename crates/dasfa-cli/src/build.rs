@@ -5,6 +5,7 @@ use std::path::PathBuf;
 use clap::Args;
 use dasfa_core::assembly::{hinge_rotation_effect, system_modes, Assembler};
 use dasfa_core::io::write_atomic;
+use dasfa_core::linear::{linear_json, LinearConfig, SecondOrderModel};
 use dasfa_core::model::load_model;
 use dasfa_core::reduction::{
     format_report, parse_options, parse_spec, reduce_assembled, reduction_json,
@@ -18,10 +19,11 @@ pub const LONG_ABOUT: &str = "\
 Assemble the hybrid-coordinate model described by MODEL (a model.toml) and
 write OUT/model.json: mass, stiffness and damping matrices with their DOF
 names, the paper's named coupling coefficients per appendage, component and
-system modes, effective masses and completeness, and, when MODEL has a
-[reduction] table, the reduced model with its report (channels: the inputs,
+system modes, effective masses and completeness, when MODEL has a
+[reduction] table the reduced model with its report (channels: the inputs,
 outputs and translation of [reduction], else of [linear], else torque at O in
-and attitude and rate out). A readable summary is
+and attitude and rate out), and when it has a [linear] table the linear model
+`dasfa linearize MODEL` writes (key `linear`). A readable summary is
 printed. Nothing is written when the run fails.
 
 Example:
@@ -50,6 +52,7 @@ pub fn run(args: &BuildArgs) -> Result<(), CliError> {
     let doc = load_model(&args.model)?;
     let sc = &doc.spacecraft;
     let mut angles = sc.default_angles();
+    let mut overrides = Vec::new();
     for a in &args.angles {
         let (name, deg) = a
             .split_once('=')
@@ -62,6 +65,7 @@ pub fn run(args: &BuildArgs) -> Result<(), CliError> {
             .parse()
             .map_err(|_| usage(format!("--angle `{a}`: `{deg}` is not a number of degrees")))?;
         angles[i] = d.to_radians();
+        overrides.push((sc.appendages[i].name.clone(), d.to_radians()));
     }
     for f in &args.format {
         if f != "json" {
@@ -84,6 +88,28 @@ pub fn run(args: &BuildArgs) -> Result<(), CliError> {
             Some(red)
         }
     };
+    if doc.linear.is_some() {
+        // the model `dasfa linearize MODEL` writes, with this command's --angle overrides
+        let mut cfg = LinearConfig::from_table(doc.linear.as_ref(), &doc.path)?;
+        for (name, a) in &overrides {
+            cfg.angles.retain(|(n, _)| n != name);
+            cfg.angles.push((name.clone(), *a));
+        }
+        let la = cfg.angles_for(sc)?;
+        let other;
+        let lmodel = if la == angles {
+            &model
+        } else {
+            other = asm.assemble_at(&la)?;
+            &other
+        };
+        let so = SecondOrderModel::from_system(sc, lmodel, &cfg.options)?;
+        let ss = so.to_state_space()?;
+        let lj = linear_json(&ss, &so, lmodel, sc, cfg.options.translation)?;
+        if let serde_json::Value::Object(o) = &mut json {
+            o.insert("linear".into(), lj);
+        }
+    }
     let text = serde_json::to_string_pretty(&json).map_err(|e| usage(e.to_string()))?;
     let path = args.out.join("model.json");
     write_atomic(&path, |w| w.write_all(text.as_bytes()))?;

@@ -246,3 +246,319 @@ fn build_applies_reduction_and_reduce_compares_methods() {
     assert_eq!(o.status.code(), Some(1));
     assert!(stderr.contains("reduction.ordr"), "{stderr}");
 }
+
+fn json_file(p: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap()
+}
+
+fn matrix(v: &serde_json::Value) -> Vec<Vec<f64>> {
+    v.as_array()
+        .unwrap()
+        .iter()
+        .map(|r| {
+            r.as_array()
+                .unwrap()
+                .iter()
+                .map(|x| x.as_f64().unwrap())
+                .collect()
+        })
+        .collect()
+}
+
+fn python_has(modules: &str) -> bool {
+    Command::new("python3")
+        .args(["-c", &format!("import {modules}")])
+        .status()
+        .map(|s| s.success())
+        .unwrap_or(false)
+}
+
+/// `dasfa linearize` writes linear.json and linear.mat with the requested
+/// named channels, and the same matrices as a direct library call.
+#[test]
+fn linearize_writes_named_channels_equal_to_the_library() {
+    use dasfa_core::assembly::Assembler;
+    use dasfa_core::linear::{InputSpec, LinearOptions, OutputSpec, SecondOrderModel, Translation};
+    let out = tempfile::tempdir().unwrap();
+    let model = examples().join("dasfa2/model.toml");
+    let o = dasfa()
+        .arg("linearize")
+        .arg(&model)
+        .args([
+            "--angle",
+            "array_py=40",
+            "--input",
+            "torque_z",
+            "--input",
+            "force_z@array_py:106",
+            "--output",
+            "attitude",
+            "--output",
+            "rate@truss_module:120",
+            "--bode",
+            "torque_z:attitude_z",
+            "--bode-range",
+            "0.01,10,20",
+            "--quiet",
+            "-o",
+        ])
+        .arg(out.path())
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let j = json_file(&out.path().join("linear.json"));
+    assert_eq!(j["schema"], "dasfa-linear");
+    let names = |k: &str| -> Vec<String> {
+        j[k].as_array()
+            .unwrap()
+            .iter()
+            .map(|v| v.as_str().unwrap().to_string())
+            .collect()
+    };
+    assert_eq!(names("input_names"), ["torque_z", "force_z@array_py:106"]);
+    let outputs = names("output_names");
+    for n in ["attitude_x", "attitude_z", "rate_y@truss_module:120"] {
+        assert!(outputs.iter().any(|o| o == n), "{n} not in {outputs:?}");
+    }
+    // the same model from the library
+    let doc = dasfa_core::model::load_model(&model).unwrap();
+    let sc = &doc.spacecraft;
+    let mut angles = sc.default_angles();
+    angles[sc.appendage_index("array_py").unwrap()] = 40f64.to_radians();
+    let asm = Assembler::new(sc).unwrap();
+    let m = asm.assemble_at(&angles).unwrap();
+    let opts = LinearOptions {
+        inputs: ["torque_z", "force_z@array_py:106"]
+            .iter()
+            .map(|s| InputSpec::parse(s).unwrap())
+            .collect(),
+        outputs: ["attitude", "rate@truss_module:120"]
+            .iter()
+            .map(|s| OutputSpec::parse(s).unwrap())
+            .collect(),
+        translation: Translation::Eliminate,
+    };
+    let ss = SecondOrderModel::from_system(sc, &m, &opts)
+        .unwrap()
+        .to_state_space()
+        .unwrap();
+    assert_eq!(outputs, ss.output_names);
+    for (k, lib) in [("A", &ss.A), ("B", &ss.B), ("C", &ss.C), ("D", &ss.D)] {
+        let cli = matrix(&j[k]);
+        assert_eq!(cli.len(), lib.nrows(), "{k} rows");
+        for (r, row) in cli.iter().enumerate() {
+            assert_eq!(row.len(), lib.ncols(), "{k} columns");
+            for (c, x) in row.iter().enumerate() {
+                assert_eq!(*x, lib[(r, c)], "{k}[{r}][{c}]");
+            }
+        }
+    }
+    let bode = std::fs::read_to_string(out.path().join("bode.csv")).unwrap();
+    assert!(bode.starts_with("frequency_hz,torque_z->attitude_z magnitude_db"));
+    assert_eq!(bode.lines().count(), 21);
+    let mat = out.path().join("linear.mat");
+    let head = std::fs::read(&mat).unwrap();
+    assert!(head.starts_with(b"MATLAB 5.0 MAT-file"));
+    if python_has("scipy.io, numpy") {
+        let script = r#"
+import json, sys
+import numpy as np, scipy.io
+m = scipy.io.loadmat(sys.argv[1])
+j = json.load(open(sys.argv[2]))
+for k in "ABCD":
+    assert np.array_equal(m[k], np.array(j[k], dtype=float).reshape(m[k].shape)), k
+assert [str(x[0]) for x in m["input_names"].ravel()] == j["input_names"]
+assert [str(x[0]) for x in m["output_names"].ravel()] == j["output_names"]
+print("ok")
+"#;
+        let p = Command::new("python3")
+            .args(["-c", script])
+            .arg(&mat)
+            .arg(out.path().join("linear.json"))
+            .output()
+            .unwrap();
+        assert!(p.status.success(), "{}", String::from_utf8_lossy(&p.stderr));
+    } else {
+        eprintln!("scipy not importable: linear.mat checked by its header only");
+    }
+}
+
+/// `dasfa build` embeds the linear model when model.toml has a `[linear]`
+/// table: the same document `dasfa linearize` writes.
+#[test]
+fn build_embeds_the_linear_model() {
+    let dir = tempfile::tempdir().unwrap();
+    copy_dir(&examples().join("dasfa2"), dir.path());
+    let model = dir.path().join("model.toml");
+    let mut text = std::fs::read_to_string(&model).unwrap();
+    text.push_str(
+        "\n[linear]\nangles = { array_py = 45.0 }\ninputs = [\"torque\", \"force_x@array_my:106\"]\noutputs = [\"attitude\", \"rate\", \"modes:antenna\"]\n",
+    );
+    std::fs::write(&model, &text).unwrap();
+    let out = dir.path().join("out");
+    let o = dasfa()
+        .arg("build")
+        .arg(&model)
+        .args(["--quiet", "-o"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let j = json_file(&out.join("model.json"));
+    let lin = &j["linear"];
+    assert_eq!(lin["schema"], "dasfa-linear");
+    assert_eq!(lin["input_names"][3], "force_x@array_my:106");
+    let o = dasfa()
+        .arg("linearize")
+        .arg(&model)
+        .args(["--quiet", "-o"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let l = json_file(&out.join("linear.json"));
+    for k in [
+        "A",
+        "B",
+        "C",
+        "D",
+        "input_names",
+        "output_names",
+        "frequencies_hz",
+    ] {
+        assert_eq!(lin[k], l[k], "{k}");
+    }
+    assert!((lin["hinge_angles_deg"][0].as_f64().unwrap() - 45.0).abs() < 1e-12);
+    // no [linear] table: no key
+    let o = dasfa()
+        .arg("build")
+        .arg(examples().join("dasfa2/model.toml"))
+        .args(["--quiet", "-o"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(o.status.success());
+    assert!(json_file(&out.join("model.json")).get("linear").is_none());
+}
+
+const MCAP_MAGIC: &[u8] = b"\x89MCAP0\r\n";
+
+/// Check a log with the `mcap` Python package (when importable): the
+/// channels, `n` attitude samples, monotone time, and the final status.
+fn check_mcap(path: &Path, n: usize, status: &str, message: &str) {
+    let bytes = std::fs::read(path).unwrap();
+    assert!(
+        bytes.starts_with(MCAP_MAGIC) && bytes.ends_with(MCAP_MAGIC),
+        "not a complete MCAP file"
+    );
+    if !python_has("mcap.reader") {
+        eprintln!(
+            "the `mcap` Python package is not importable: {} checked by its magic only",
+            path.display()
+        );
+        return;
+    }
+    let script = r#"
+import json, sys
+from mcap.reader import make_reader
+with open(sys.argv[1], "rb") as f:
+    r = make_reader(f)
+    topics = sorted(c.topic for c in r.get_summary().channels.values())
+    att, status, last = 0, [], -1
+    for schema, channel, message in r.iter_messages():
+        if channel.topic == "/attitude":
+            att += 1
+            assert message.log_time >= last
+            last = message.log_time
+        if channel.topic == "/status":
+            status.append(json.loads(message.data))
+    md = {m.name: m.metadata for m in r.iter_metadata()}
+assert topics == sorted(["/attitude", "/rates", "/hinges", "/modes", "/inputs", "/nodes", "/energy", "/status"]), topics
+assert att == int(sys.argv[2]), att
+assert len(status) == 1 and status[0]["level"] == sys.argv[3], status
+assert sys.argv[4] in status[0]["message"], status
+assert md["dasfa"]["model"] == "dasfa2_example", md
+assert md["result"]["status"] == sys.argv[3], md
+print("ok")
+"#;
+    let p = Command::new("python3")
+        .args(["-c", script])
+        .arg(path)
+        .args([n.to_string(), status.to_string(), message.to_string()])
+        .output()
+        .unwrap();
+    assert!(
+        p.status.success(),
+        "{}{}",
+        String::from_utf8_lossy(&p.stdout),
+        String::from_utf8_lossy(&p.stderr)
+    );
+}
+
+/// `dasfa simulate`: a short run writes a complete, readable log; a run that
+/// stops on an error exits 1, names the error and still leaves a complete
+/// log with the error as its last status.
+#[test]
+fn simulate_writes_a_complete_log_also_on_error() {
+    let dir = tempfile::tempdir().unwrap();
+    let scen = dir.path().join("short.toml");
+    std::fs::write(
+        &scen,
+        r#"name = "short"
+duration = 0.5
+log_interval = 0.05
+outputs = ["rate@truss_module:120"]
+[integrator]
+method = "dopri5"
+rtol = 1e-6
+atol = 1e-8
+[initial]
+rate_deg_s = [0.0, 0.0, 0.2]
+[[input]]
+channel = "torque_z"
+profile = "pulse"
+value = 5.0
+start = 0.1
+duration = 0.2
+"#,
+    )
+    .unwrap();
+    let log = dir.path().join("run.mcap");
+    let o = dasfa()
+        .arg("simulate")
+        .arg(examples().join("dasfa2/model.toml"))
+        .arg("--scenario")
+        .arg(&scen)
+        .arg("-o")
+        .arg(&log)
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(stdout.contains("0.5 s simulated"), "{stdout}");
+    check_mcap(&log, 11, "ok", "completed");
+    // tolerances that cannot be met: the integrator gives up after the first sample
+    let bad = dir.path().join("bad.toml");
+    let text = std::fs::read_to_string(&scen)
+        .unwrap()
+        .replace("rtol = 1e-6", "rtol = 1e-300")
+        .replace("atol = 1e-8", "atol = 1e-300");
+    std::fs::write(&bad, text).unwrap();
+    let log = dir.path().join("bad.mcap");
+    let o = dasfa()
+        .arg("simulate")
+        .arg(examples().join("dasfa2/model.toml"))
+        .arg("--scenario")
+        .arg(&bad)
+        .args(["--quiet", "-o"])
+        .arg(&log)
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{stderr}");
+    assert!(
+        stderr.contains("step size fell") && stderr.contains("the log up to the error is in"),
+        "{stderr}"
+    );
+    check_mcap(&log, 1, "error", "step size fell");
+}

@@ -47,6 +47,9 @@ struct AppDyn {
     s_A: Vector3<f64>,
     J_A: Matrix3<f64>,
     hJh: f64,
+    /// `C0 h~` and `C0 h~ h~` (the rotation's Rodrigues terms)
+    C0k: Matrix3<f64>,
+    C0kk: Matrix3<f64>,
     /// nu (= xi) index of the hinge, if a DOF
     hinge: Option<usize>,
     kind: HingeKind,
@@ -161,7 +164,10 @@ impl Dynamics {
             } else {
                 None
             };
+            let hk = skew(&a.hinge.axis.normalize());
             apps.push(AppDyn {
+                C0k: a.R_BA0 * hk,
+                C0kk: a.R_BA0 * (hk * hk),
                 C0: a.R_BA0,
                 h: a.hinge.axis.normalize(),
                 r: pl.r,
@@ -677,8 +683,14 @@ struct FastBlock {
     len: usize,
     /// `P` row by row (6 rows of `len`).
     Pr: Vec<f64>,
-    /// `G_b = P P^T`.
+    /// `G_b = P P^T`, its 3 x 3 blocks and, with the appendage's hinge axis
+    /// `h`, `G12 h` and `G22 h`.
     G: Matrix6<f64>,
+    G11: Matrix3<f64>,
+    G12: Matrix3<f64>,
+    G22: Matrix3<f64>,
+    G12h: Vector3<f64>,
+    G22h: Vector3<f64>,
     /// The appendage whose `[L; H]` this is (`None`: the body's `P_0`).
     app: Option<usize>,
 }
@@ -701,26 +713,46 @@ struct FastApp {
     GX: Matrix6<f64>,
 }
 
-/// [`app_blocks`] without the blocks of a body-mounted appendage (same formulas).
+/// [`app_blocks`] without the blocks of a body-mounted appendage (same
+/// formulas) into `q`, and with `dq` the derivative's blocks too.
 #[inline(always)]
-fn fast_blocks(a: &AppDyn, C: &Matrix3<f64>, deriv: bool) -> FastApp {
+fn fast_blocks(a: &AppDyn, C: &Matrix3<f64>, q: &mut FastApp, dq: Option<&mut FastApp>) {
     let Ch = C * a.h;
     let S0 = C * a.s_A;
-    let JB = C * a.J_A * C.transpose();
-    let (mm, S, D, Xc) = if deriv {
-        let k = skew(&Ch);
-        (0.0, Ch.cross(&S0), k * JB - JB * k, k * C)
-    } else {
-        (a.m_A, S0, JB, *C)
-    };
-    let St = skew(&S);
+    let JB = C * (a.J_A * C.transpose());
     let Xr = -skew(&a.r);
+    fast_fill(q, a.m_A, &S0, &JB, C, &Ch, &Xr);
+    if let Some(dq) = dq {
+        let k = skew(&Ch);
+        fast_fill(
+            dq,
+            0.0,
+            &Ch.cross(&S0),
+            &(k * JB - JB * k),
+            &(k * C),
+            &Ch,
+            &Xr,
+        );
+    }
+}
+
+#[inline(always)]
+fn fast_fill(
+    out: &mut FastApp,
+    mm: f64,
+    S: &Vector3<f64>,
+    D: &Matrix3<f64>,
+    Xc: &Matrix3<f64>,
+    Ch: &Vector3<f64>,
+    Xr: &Matrix3<f64>,
+) {
     let Xrt = Xr.transpose();
+    let St = skew(S);
     let g11 = Matrix3::identity() * mm;
     let g12 = -St;
     let g21 = Xrt * mm + St;
     let g22 = Xrt * g12 + D;
-    let mut GRG = Matrix6::zeros();
+    let GRG = &mut out.GRG;
     GRG.fixed_view_mut::<3, 3>(0, 0).copy_from(&g11);
     GRG.fixed_view_mut::<3, 3>(0, 3)
         .copy_from(&(g11 * Xr + g12));
@@ -729,12 +761,11 @@ fn fast_blocks(a: &AppDyn, C: &Matrix3<f64>, deriv: bool) -> FastApp {
         .copy_from(&(g21 * Xr + g22));
     let top = g12 * Ch;
     let bot = g22 * Ch;
-    let GR_e = Vector6::new(top[0], top[1], top[2], bot[0], bot[1], bot[2]);
-    let mut GX = Matrix6::zeros();
-    GX.fixed_view_mut::<3, 3>(0, 0).copy_from(&Xc);
-    GX.fixed_view_mut::<3, 3>(3, 3).copy_from(&Xc);
+    out.GR_e = Vector6::new(top[0], top[1], top[2], bot[0], bot[1], bot[2]);
+    let GX = &mut out.GX;
+    GX.fixed_view_mut::<3, 3>(0, 0).copy_from(Xc);
+    GX.fixed_view_mut::<3, 3>(3, 3).copy_from(Xc);
     GX.fixed_view_mut::<3, 3>(3, 0).copy_from(&(Xrt * Xc));
-    FastApp { GRG, GR_e, GX }
 }
 
 /// An appendage's angle-dependent blocks, kept until its hinge angle changes.
@@ -833,37 +864,34 @@ fn back2(Pr: &[f64], y: &Vector6<f64>, f: &[f64], out: &mut [f64]) {
     }
 }
 
-/// Solve `A x = b` in place (`A` SPD, `m x m` column-major, overwritten by its
-/// Cholesky factor; `inv` gets the reciprocals of its diagonal); `false`
-/// when `A` is not positive definite.
+/// Solve `A x = b` in place (`A` SPD, `m x m` column-major, overwritten by
+/// its `L D L^T` factors; `inv` gets `1 / D`); `false` when `A` is not
+/// positive definite.
 #[inline(always)]
-fn cholesky_solve(A: &mut [f64], b: &mut [f64], inv: &mut [f64], m: usize) -> bool {
+fn ldlt_solve(A: &mut [f64], b: &mut [f64], inv: &mut [f64], m: usize) -> bool {
     for j in 0..m {
         let (done, rest) = A.split_at_mut(j * m);
         let col = &mut rest[..m];
-        // col[i] -= sum_k L_ik L_jk over the finished columns k < j
+        // col[i] -= L_ik D_k L_jk over the finished columns k < j
         for k in 0..j {
             let ck = &done[k * m..(k + 1) * m];
-            let ljk = ck[j];
+            let w = ck[j] * ck[k];
             for i in j..m {
-                col[i] -= ck[i] * ljk;
+                col[i] -= ck[i] * w;
             }
         }
         let d = col[j];
         if !(d > 0.0) || !d.is_finite() {
             return false;
         }
-        let d = d.sqrt();
         let r = 1.0 / d;
         inv[j] = r;
-        col[j] = d;
         for x in &mut col[j + 1..m] {
             *x *= r;
         }
     }
     for i in 0..m {
-        let s = b[i] * inv[i];
-        b[i] = s;
+        let s = b[i];
         let ci = &A[i * m..(i + 1) * m];
         for k in i + 1..m {
             b[k] -= ci[k] * s;
@@ -871,11 +899,11 @@ fn cholesky_solve(A: &mut [f64], b: &mut [f64], inv: &mut [f64], m: usize) -> bo
     }
     for i in (0..m).rev() {
         let ci = &A[i * m..(i + 1) * m];
-        let mut s = b[i];
+        let mut s = b[i] * inv[i];
         for k in i + 1..m {
             s -= ci[k] * b[k];
         }
-        b[i] = s * inv[i];
+        b[i] = s;
     }
     true
 }
@@ -932,25 +960,32 @@ impl Dynamics {
             v
         };
         let g6 = |o: usize| -> Matrix6<f64> { self.G.fixed_view::<6, 6>(o, o).into_owned() };
-        if let Some((o, P)) = &self.p0 {
-            blocks.push(FastBlock {
-                start: self.body_start,
+        let block = |start: usize, P: &Matrix6xX<f64>, o: usize, app: Option<usize>| {
+            let G = g6(o);
+            let h = app.map_or_else(Vector3::zeros, |i| self.apps[i].h);
+            let G11 = G.fixed_view::<3, 3>(0, 0).into_owned();
+            let G12 = G.fixed_view::<3, 3>(0, 3).into_owned();
+            let G22 = G.fixed_view::<3, 3>(3, 3).into_owned();
+            FastBlock {
+                start,
                 len: P.ncols(),
                 Pr: rows(P),
-                G: g6(*o),
-                app: None,
-            });
+                G,
+                G11,
+                G12,
+                G22,
+                G12h: G12 * h,
+                G22h: G22 * h,
+                app,
+            }
+        };
+        if let Some((o, P)) = &self.p0 {
+            blocks.push(block(self.body_start, P, *o, None));
         }
         let mut app_block = Vec::new();
         for (i, a) in self.apps.iter().enumerate() {
             app_block.push(a.alpha.as_ref().map(|(o, P, s)| {
-                blocks.push(FastBlock {
-                    start: *s,
-                    len: P.ncols(),
-                    Pr: rows(P),
-                    G: g6(*o),
-                    app: Some(i),
-                });
+                blocks.push(block(*s, P, *o, Some(i)));
                 blocks.len() - 1
             }));
         }
@@ -995,18 +1030,36 @@ impl Dynamics {
     #[inline(always)]
     fn refresh(&self, fp: &FastPath, i: usize, th: f64, c: &mut AppCache) {
         let a = &self.apps[i];
-        let C = a.C0 * rotation_about(&a.h, th);
-        c.q = fast_blocks(a, &C, false);
-        if self.equations == Equations::Full && a.hinge.is_some() {
-            c.dq = fast_blocks(a, &C, true);
-        }
+        // C = C0 Rot(h, th) = C0 + sin(th) C0 h~ + (1 - cos(th)) C0 h~ h~
+        let (sn, cs) = th.sin_cos();
+        let C = a.C0 + a.C0k * sn + a.C0kk * (1.0 - cs);
+        let deriv = self.equations == Equations::Full && a.hinge.is_some();
+        fast_blocks(a, &C, &mut c.q, deriv.then_some(&mut c.dq));
         if let Some(bi) = fp.app_block[i] {
-            let G = &fp.blocks[bi].G;
-            let SG = c.q.GX * G;
-            c.SGS = SG * c.q.GX.transpose();
-            let e = e_h(a);
-            c.SGe = SG * e;
-            c.eGe = e.dot(&(G * e));
+            // GX G GX^T = Gamma^T (X G X^T) Gamma by 3 x 3 blocks, X = diag(C, C),
+            // Gamma = [[I, Xr], [0, I]], Xr = -r~
+            let blk = &fp.blocks[bi];
+            let Ct = C.transpose();
+            let A11 = C * (blk.G11 * Ct);
+            let A12 = C * (blk.G12 * Ct);
+            let A22 = C * (blk.G22 * Ct);
+            let Xr = -skew(&a.r);
+            let Xrt = Xr.transpose();
+            let B21 = Xrt * A11 + A12.transpose();
+            let B22 = Xrt * A12 + A22;
+            c.SGS.fixed_view_mut::<3, 3>(0, 0).copy_from(&A11);
+            c.SGS
+                .fixed_view_mut::<3, 3>(0, 3)
+                .copy_from(&(A11 * Xr + A12));
+            c.SGS.fixed_view_mut::<3, 3>(3, 0).copy_from(&B21);
+            c.SGS
+                .fixed_view_mut::<3, 3>(3, 3)
+                .copy_from(&(B21 * Xr + B22));
+            // GX G e_h = Gamma^T X [G12 h; G22 h]
+            let c1 = C * blk.G12h;
+            let c2 = C * blk.G22h + Xrt * c1;
+            c.SGe = Vector6::new(c1[0], c1[1], c1[2], c2[0], c2[1], c2[2]);
+            c.eGe = a.h.dot(&blk.G22h);
         }
         c.theta = th;
     }
@@ -1225,7 +1278,7 @@ impl Dynamics {
             S[j + j * m] = 1.0;
             b[j] = 0.0;
         }
-        if !cholesky_solve(S, b, &mut work.inv_diag, m) {
+        if !ldlt_solve(S, b, &mut work.inv_diag, m) {
             return Err(Error::numerical(
                 "equations of motion",
                 "the mass matrix became singular",

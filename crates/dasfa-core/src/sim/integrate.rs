@@ -179,9 +179,7 @@ pub fn integrate(
                         std::mem::swap(&mut y, &mut ytmp);
                         sys.project(&mut y);
                         check_finite(&y, t)?;
-                        let k6 = std::mem::take(&mut k[6]);
-                        k[0] = k6;
-                        k[6] = vec![0.0; n];
+                        k.swap(0, 6);
                         fsal = true;
                         stats.steps += 1;
                         let fac = if err == 0.0 {
@@ -257,24 +255,35 @@ fn dopri_stages(
 ) -> Result<f64> {
     let n = y.len();
     for s in 1..7 {
-        for i in 0..n {
-            let mut acc = 0.0;
-            for (j, kj) in k.iter().enumerate().take(s) {
-                acc += A[s][j] * kj[i];
-            }
-            ynew[i] = y[i] + h * acc;
-        }
+        // ynew = y + h sum_j A[s][j] k_j, one contiguous pass per stage
         let (head, tail) = k.split_at_mut(s);
-        let _ = head;
+        let ynew = &mut ynew[..n];
+        ynew.copy_from_slice(&y[..n]);
+        for (j, kj) in head.iter().enumerate() {
+            let a = h * A[s][j];
+            if a != 0.0 {
+                for (yi, ki) in ynew.iter_mut().zip(&kj[..n]) {
+                    *yi += a * ki;
+                }
+            }
+        }
         sys.rhs(t + C[s] * h, ynew, &mut tail[0])?;
     }
     // ynew holds the stage-7 argument = the 5th-order solution (FSAL)
     let mut sum = 0.0;
+    let (k0, k2, k3, k4, k5, k6) = (
+        &k[0][..n],
+        &k[2][..n],
+        &k[3][..n],
+        &k[4][..n],
+        &k[5][..n],
+        &k[6][..n],
+    );
+    let ynew = &ynew[..n];
     for i in 0..n {
-        let mut e = 0.0;
-        for (j, kj) in k.iter().enumerate() {
-            e += E[j] * kj[i];
-        }
+        // E[1] = 0
+        let e =
+            E[0] * k0[i] + E[2] * k2[i] + E[3] * k3[i] + E[4] * k4[i] + E[5] * k5[i] + E[6] * k6[i];
         let sc = atol + rtol * y[i].abs().max(ynew[i].abs());
         let r = h * e / sc;
         sum += r * r;

@@ -370,6 +370,7 @@ impl Simulation {
     /// Fill `w` at `(t, y)`: `nu` (driven rates imposed), the hinge angles,
     /// the driven accelerations and the generalised forces
     /// `-K (q - q0) - D nu + inputs + controller`; returns the controller torque.
+    #[inline(always)]
     fn forces(&self, t: f64, y: &[f64], w: &mut RhsWork) -> Vector3<f64> {
         let dy = &self.dynamics;
         let n = dy.n();
@@ -580,6 +581,7 @@ pub struct Rhs<'a> {
     /// The simulation.
     pub sim: &'a Simulation,
     work: RhsWork,
+    arch: pulp::Arch,
 }
 
 impl<'a> Rhs<'a> {
@@ -588,16 +590,33 @@ impl<'a> Rhs<'a> {
         Rhs {
             sim,
             work: sim.work(),
+            arch: pulp::Arch::new(),
         }
     }
 }
 
-impl OdeSystem for Rhs<'_> {
-    fn rhs(&mut self, t: f64, y: &[f64], out: &mut [f64]) -> Result<()> {
-        let sim = self.sim;
+/// One right-hand-side evaluation, compiled by pulp for each SIMD level.
+struct RhsCall<'a, 'b> {
+    sim: &'a Simulation,
+    work: &'b mut RhsWork,
+    t: f64,
+    y: &'b [f64],
+    out: &'b mut [f64],
+}
+
+impl pulp::WithSimd for RhsCall<'_, '_> {
+    type Output = Result<()>;
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _simd: S) -> Result<()> {
+        let RhsCall {
+            sim,
+            work: w,
+            t,
+            y,
+            out,
+        } = self;
         let dy = &sim.dynamics;
         let n = dy.n();
-        let w = &mut self.work;
         sim.forces(t, y, w);
         dy.accelerations(
             &w.theta,
@@ -621,6 +640,18 @@ impl OdeSystem for Rhs<'_> {
         out[6] = 0.5 * (qw * r + qx * qq - qy * p);
         out[7..n + 1].copy_from_slice(&nu[6..n]);
         Ok(())
+    }
+}
+
+impl OdeSystem for Rhs<'_> {
+    fn rhs(&mut self, t: f64, y: &[f64], out: &mut [f64]) -> Result<()> {
+        self.arch.dispatch(RhsCall {
+            sim: self.sim,
+            work: &mut self.work,
+            t,
+            y,
+            out,
+        })
     }
 
     fn project(&mut self, y: &mut [f64]) {
