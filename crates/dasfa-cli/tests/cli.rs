@@ -428,7 +428,7 @@ fn build_embeds_the_linear_model() {
     ] {
         assert_eq!(lin[k], l[k], "{k}");
     }
-    assert!((lin["hinge_angles_deg"][0].as_f64().unwrap() - 45.0).abs() < 1e-12);
+    assert!((lin["hinge_angles_deg"]["array_py"].as_f64().unwrap() - 45.0).abs() < 1e-12);
     // no [linear] table: no key
     let o = dasfa()
         .arg("build")

@@ -319,7 +319,8 @@ fn first_step(
         .sum::<f64>()
         / n as f64)
         .sqrt();
-    let h0 = if d0 < 1e-5 || d1 < 1e-5 {
+    // (tolerances near the underflow limit make d0, d1 overflow: fall back to 1e-6 s)
+    let h0 = if d0 < 1e-5 || d1 < 1e-5 || !(d0 / d1).is_finite() {
         1e-6
     } else {
         0.01 * d0 / d1
@@ -343,7 +344,8 @@ fn first_step(
     } else {
         (0.01 / d1.max(d2)).powf(0.2)
     };
-    Ok((100.0 * h0).min(h1))
+    let h = (100.0 * h0).min(h1);
+    Ok(if h > 0.0 && h.is_finite() { h } else { h0 })
 }
 
 #[cfg(test)]
