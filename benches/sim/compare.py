@@ -213,25 +213,33 @@ def main():
         y0 = np.array(d["y0"])
         dy = mdl.rhs(0.1, y0)
         agree = np.abs(dy - np.array(d["dy0"])).max() / np.abs(dy).max()
-        # RHS evaluations per second
-        cnt, t0 = 0, time.perf_counter()
+        # RHS evaluations per second (wall clock and CPU time of this thread)
+        cnt, t0, c0 = 0, time.perf_counter(), time.thread_time()
         while time.perf_counter() - t0 < 1.0:
             mdl.rhs(0.1, y0)
             cnt += 1
         py_rhs = cnt / (time.perf_counter() - t0)
-        t0 = time.perf_counter()
+        py_rhs_cpu = cnt / (time.thread_time() - c0)
+        t0, c0 = time.perf_counter(), time.thread_time()
         sol = solve_ivp(mdl.rhs, (0, d["duration"]), y0, method="RK45", rtol=d["rtol"], atol=d["atol"])
         wall = time.perf_counter() - t0
+        cpu = time.thread_time() - c0
         steps = len(sol.t) - 1
         yend = sol.y[:, -1]
         ye = np.array(d["y_end"])
         nu0 = d["n"] + 1
         traj = np.abs(yend[nu0:] - ye[nu0:]).max() / np.abs(ye[nu0:]).max()
         rs = d["rust"]
-        rows.append((nm, rs["rhs_per_s"], py_rhs, rs["steps_per_s"], steps / wall, rs["steps"], steps, agree, traj))
+        rows.append((nm, rs["rhs_per_s"], py_rhs, rs["steps_per_s"], steps / wall, rs["steps"], steps, agree, traj,
+                     rs.get("rhs_per_cpu_s") or float("nan"), py_rhs_cpu, rs.get("steps_per_cpu_s") or float("nan"), steps / cpu))
+    print("wall clock:")
     print(f"{'modes':>6} {'RHS/s dasfa':>12} {'RHS/s scipy':>12} {'ratio':>7} {'steps/s dasfa':>14} {'steps/s scipy':>14} {'ratio':>7} {'steps d/s':>10} {'RHS agree':>10} {'final nu':>9}")
-    for nm, rr, pr, rsps, psps, rst, pst, ag, tr in rows:
+    for nm, rr, pr, rsps, psps, rst, pst, ag, tr, *_ in rows:
         print(f"{nm:>6} {rr:>12.3e} {pr:>12.3e} {rr / pr:>7.1f} {rsps:>14.3e} {psps:>14.3e} {rsps / psps:>7.1f} {rst:>5}/{pst:<5} {ag:>10.1e} {tr:>9.1e}")
+    print("per CPU second of the running thread (robust on a shared machine):")
+    print(f"{'modes':>6} {'RHS/s dasfa':>12} {'RHS/s scipy':>12} {'ratio':>7} {'steps/s dasfa':>14} {'steps/s scipy':>14} {'ratio':>7}")
+    for nm, *_, rc, pc, rsc, psc in rows:
+        print(f"{nm:>6} {rc:>12.3e} {pc:>12.3e} {rc / pc:>7.1f} {rsc:>14.3e} {psc:>14.3e} {rsc / psc:>7.1f}")
 
 
 if __name__ == "__main__":

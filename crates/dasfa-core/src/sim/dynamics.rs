@@ -881,7 +881,7 @@ fn ldlt_solve(A: &mut [f64], b: &mut [f64], inv: &mut [f64], m: usize) -> bool {
             }
         }
         let d = col[j];
-        if !(d > 0.0) || !d.is_finite() {
+        if d <= 0.0 || !d.is_finite() {
             return false;
         }
         let r = 1.0 / d;
