@@ -258,7 +258,7 @@ fn closed_loop(
         let t1 = ((k + 1) as f64 * h).min(dur);
         let me: &Simulation = sim;
         let s = py.detach(|| {
-            let mut rhs = Rhs { sim: me };
+            let mut rhs = Rhs::new(me);
             integrate(&mut rhs, method, &y, t, t1, t1 - t, &mut |_, yy| {
                 y_next.copy_from_slice(yy);
                 Ok(true)
