@@ -256,17 +256,20 @@ fn beam_modes_pch_without_eigenvectors_is_a_missing_table() {
 #[test]
 fn tenbar_pch_and_op2_agree_with_generalized_masses_from_the_f06() {
     // NORM=MAX and no LAMA in the op2: the generalized masses come from modes.f06
+    // (scalar CMASS1 masses only: no invariant route, so load + to_modal)
     let bdf = Some(fx("cofe_tenbar_msc2013/Modes.dat"));
-    let p = read_modal(&ModalSource {
+    let modal = |s: ModalSource| {
+        let (r, d) = nastran::load(&s, None).unwrap();
+        nastran::to_modal(&r, d.as_ref(), &s).unwrap()
+    };
+    let p = modal(ModalSource {
         bdf: bdf.clone(),
         ..src("cofe_tenbar_msc2013/modes.pch", None)
-    })
-    .unwrap();
-    let o = read_modal(&ModalSource {
+    });
+    let o = modal(ModalSource {
         bdf,
         ..src("cofe_tenbar_msc2013/modes.op2", None)
-    })
-    .unwrap();
+    });
     assert_eq!(p.n_modes(), 8);
     assert!(
         p.notes
@@ -360,11 +363,107 @@ fn satk_op2_with_large_field_deck_in_mm_kg() {
         "{:?}",
         d.frequencies_hz
     );
-    // CONM2 7 at grid 3, 5 kg (glued field `05.000000`); grid 3 at x = 100 mm
+    // The CONM2 (5 kg) miss the bar's own mass (RBMASSS: 5.076652 kg), so
+    // the nodal masses are dropped for the GPWG + participation route.
+    assert!(d.masses.is_none(), "{:?}", d.notes);
     let j = node(&d, 3);
-    assert!(close(d.masses.as_ref().unwrap()[j], 5.0, 1e-12));
     assert!((d.positions[j] - Vector3::new(0.1, 0.0, 0.0)).norm() < 1e-12);
     assert_eq!(d.mode_ids, vec![1, 2, 3]);
+    // CONM2 7 at grid 3, 5 kg (glued field `05.000000`), kept by to_modal
+    let (res, deck) = nastran::load(
+        &src("pynastran_satk_nx2022/pn_mwe_s-solution_1.op2", None),
+        None,
+    )
+    .unwrap();
+    let full = nastran::to_modal(
+        &res,
+        deck.as_ref(),
+        &src("pynastran_satk_nx2022/pn_mwe_s-solution_1.op2", None),
+    )
+    .unwrap();
+    assert!(close(full.masses.as_ref().unwrap()[j], 5.0, 1e-12));
+}
+
+/// MEFFMASS matrices of the NX 2022 op2 (FORMATS.md g.9): the invariants
+/// from the op2 alone. References: the values pyNastran 1.4.1 reads from the
+/// same file (MPFACS, RBMASSS), the file's own MEFMASS = MPFACS^2 (unit
+/// generalized mass), and the lumped estimate 5 kg x phi at grid 3.
+#[test]
+fn satk_op2_participation_and_rigid_mass_from_meffmass_matrices() {
+    let p = "pynastran_satk_nx2022/pn_mwe_s-solution_1.op2";
+    let r = nastran::op2::read_op2(&fx(p), None).unwrap();
+    for t in ["MPFACS", "MEFMASS", "RBMASSS", "EFMASSS", "EFMFACS"] {
+        assert!(r.matrix(t).is_some(), "{t}: {:?}", r.tables);
+    }
+    let mp = r.matrix("MPFACS").unwrap();
+    let me = r.matrix("MEFMASS").unwrap();
+    assert_eq!((mp.nrows, mp.ncols, me.nrows, me.ncols), (6, 3, 6, 3));
+    assert_eq!(r.matrix("EFMFACS").unwrap().nrows, 5); // FORMATS.md: 5 rows, not 6
+                                                       // pyNastran: MPFACS[2,0] = 2.230050, MPFACS[4,0] = -222.6441, MPFACS[0,2] = -2.248622
+    assert!(close(mp.at(2, 0), 2.230050, 1e-6), "{}", mp.at(2, 0));
+    assert!(close(mp.at(4, 0), -222.6441, 1e-6), "{}", mp.at(4, 0));
+    assert!(close(mp.at(0, 2), -2.248622, 1e-6), "{}", mp.at(0, 2));
+    // the file's effective masses are the squared factors (generalized mass 1)
+    for i in 0..6 {
+        for k in 0..3 {
+            let (g, e) = (mp.at(i, k), me.at(i, k));
+            assert!(
+                (g * g - e).abs() <= 1e-9 * e.abs().max(1e-20),
+                "({i},{k}): {g}^2 vs {e}"
+            );
+        }
+    }
+    // RBMASSS: 5.076652 kg, m x_cg = 504.2584 kg mm (pyNastran)
+    let g = r.gpwg.as_ref().unwrap();
+    assert!(close(g.mo[(0, 0)], 5.076652, 1e-6) && close(g.mo[(1, 5)], 504.2584, 1e-6));
+    // The route from the op2 alone (the deck only gives positions)
+    let d = read(p, None);
+    let (rm, pf) = (
+        d.rigid_mass.as_ref().unwrap(),
+        d.participation.as_ref().unwrap(),
+    );
+    assert!(close(rm.matrix[(0, 0)], 5.076652, 1e-6));
+    // SI: phi^T M D with unit generalized mass, kg^0.5 (R rows kg^0.5 m)
+    assert!(close(pf.factors[(2, 0)], 2.230050, 1e-6), "{}", pf.factors);
+    assert!(
+        close(pf.factors[(4, 0)], -0.2226441, 1e-6),
+        "{}",
+        pf.factors
+    );
+    let inv = d.invariants_from_participation(&Vector3::zeros()).unwrap();
+    assert!(close(inv.m, 5.076652, 1e-6));
+    // sign and size against the lumped estimate 5 kg x T3(grid 3) = 2.2156
+    // (the bar adds 1.5 % of mass): same sign, within 2 %
+    let (res, deck) = nastran::load(&src(p, None), None).unwrap();
+    let full = nastran::to_modal(&res, deck.as_ref(), &src(p, None)).unwrap();
+    let lumped = 5.0 * full.shapes.as_ref().unwrap().at(0, node(&full, 3))[2];
+    assert!(close(lumped, 5.0 * 4.431216e-1, 1e-6), "{lumped}");
+    assert!(
+        close(pf.factors[(2, 0)], lumped, 0.02),
+        "{} vs {lumped}",
+        pf.factors[(2, 0)]
+    );
+    // both routes compared: the mass discrepancy is the bar's 0.0767 kg
+    let c = check_invariants(&full, &Vector3::zeros()).unwrap().unwrap();
+    let dm = c.discrepancies.iter().find(|x| x.quantity == "m").unwrap();
+    assert!(close(dm.absolute, 5.076652 - 5.0, 1e-4), "{dm:?}");
+}
+
+#[test]
+fn op2_without_meffmass_or_conm2_names_the_request() {
+    let s = ModalSource {
+        bdf: Some(fx("cofe_tenbar_msc2013/Modes.dat")),
+        ..src("cofe_tenbar_msc2013/modes.op2", None)
+    };
+    let e = read_modal(&s).unwrap_err();
+    let m = e.to_string();
+    assert!(
+        matches!(e, Error::MissingTable { .. })
+            && m.contains("MEFFMASS(ALL)=YES")
+            && m.contains("PARAM,POST,-1")
+            && m.contains("modes.op2"),
+        "{m}"
+    );
 }
 
 #[test]
@@ -738,4 +837,101 @@ mod mutation {
         "pynastran_satk_nx2022/pn_mwe_s-solution_1.dat",
         "bdf"
     );
+}
+
+/// Every text fixture under `tests/data/nastran/`, recursively.
+fn text_fixtures() -> Vec<PathBuf> {
+    fn walk(d: &Path, out: &mut Vec<PathBuf>) {
+        for e in std::fs::read_dir(d).unwrap().flatten() {
+            let p = e.path();
+            if p.is_dir() {
+                walk(&p, out);
+            } else if p
+                .extension()
+                .map(|x| x.to_string_lossy().to_ascii_lowercase())
+                .is_some_and(|x| x == "f06" || x == "pch")
+            {
+                out.push(p);
+            }
+        }
+    }
+    let mut v = Vec::new();
+    walk(&fx(""), &mut v);
+    // DASFA_NASTRAN_FIXTURES=/path/to/shared/fixtures/nastran adds the files
+    // not copied into the repository (svanberg msc2019).
+    if let Some(d) = std::env::var_os("DASFA_NASTRAN_FIXTURES") {
+        walk(Path::new(&d), &mut v);
+    }
+    v.sort();
+    v
+}
+
+/// The fast fixed-field real parser against `str::parse::<f64>` (the
+/// reference) on every whitespace token of every f06 and pch fixture, and on
+/// the fixed fields of every punch data line: equal bits whenever the fast
+/// path accepts, and it must accept every fixed field of the data lines.
+#[test]
+fn fixed_field_parser_round_trips_every_fixture_number() {
+    use dasfa_core::io::nastran::num::{parse_fixed_real, parse_real};
+    let files = text_fixtures();
+    assert!(files.len() >= 8, "{files:?}");
+    let (mut checked, mut fields) = (0usize, 0usize);
+    for f in &files {
+        let bytes = std::fs::read(f).unwrap();
+        let mut in_vec = false; // inside a punch $EIGENVECTOR block
+        for (ln, line) in bytes.split(|c| *c == b'\n').enumerate() {
+            let line = line.strip_suffix(b"\r").unwrap_or(line);
+            if line.starts_with(b"$EIGENVECTOR") {
+                in_vec = true;
+            } else if line.starts_with(b"$ELEMENT") || line.starts_with(b"$DISPLACEMENT") {
+                in_vec = false;
+            }
+            for t in line.split(|c| *c == b' ').filter(|t| !t.is_empty()) {
+                let Ok(s) = std::str::from_utf8(t) else {
+                    continue;
+                };
+                let std_form = s.replace(['D', 'd'], "E");
+                let Ok(want) = std_form.parse::<f64>() else {
+                    continue;
+                };
+                if !want.is_finite() {
+                    continue;
+                }
+                if let Some(got) = parse_fixed_real(t) {
+                    assert_eq!(
+                        got.to_bits(),
+                        want.to_bits(),
+                        "{}:{}: `{s}`",
+                        f.display(),
+                        ln + 1
+                    );
+                    checked += 1;
+                }
+                let slow = parse_real(t).unwrap();
+                assert_eq!(
+                    slow.to_bits(),
+                    want.to_bits(),
+                    "{}:{}: `{s}`",
+                    f.display(),
+                    ln + 1
+                );
+            }
+            let is_pch = f.extension().is_some_and(|x| x.eq_ignore_ascii_case("pch"));
+            let data =
+                line.len() >= 72 && (line.get(17) == Some(&b'G') || line.starts_with(b"-CONT-"));
+            if is_pch && in_vec && data && line.first() != Some(&b'$') {
+                for (a, b) in [(18, 36), (36, 54), (54, 72)] {
+                    let fld = &line[a..b];
+                    let want: f64 = std::str::from_utf8(fld).unwrap().trim().parse().unwrap();
+                    let got = parse_fixed_real(fld).unwrap_or_else(|| {
+                        panic!("{}:{}: field {a}..{b} refused", f.display(), ln + 1)
+                    });
+                    assert_eq!(got.to_bits(), want.to_bits(), "{}:{}", f.display(), ln + 1);
+                    fields += 1;
+                }
+            }
+        }
+    }
+    assert!(checked > 20_000, "only {checked} numbers checked");
+    assert!(fields > 3_000, "only {fields} punch fields checked");
 }

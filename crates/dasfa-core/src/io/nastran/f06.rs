@@ -7,7 +7,7 @@ use std::path::Path;
 use nalgebra::Matrix6;
 
 use super::lines::{find, Lines, Progress};
-use super::num::{cols, parse_int, parse_real, tokens, trim};
+use super::num::{cols, parse_fixed_real, parse_fixed_uint, parse_int, parse_real, tokens, trim};
 use super::results::{
     push_vector, EigenvalueRow, Eigenvector, Format, GridPointWeight, NastranResults,
     ParticipationTable, PointKind,
@@ -55,6 +55,12 @@ pub fn read_f06(path: &Path, progress: Option<Progress<'_>>) -> Result<NastranRe
     };
     let mut state = State::Idle;
     while let Some((ln, line)) = lines.next_line()? {
+        // Fast path: a data row of the current eigenvector block (no move of the state).
+        if let State::Vector(v) = &mut state {
+            if p.vector_row(line, ln, v)? {
+                continue;
+            }
+        }
         state = p.line(line, ln, state)?;
     }
     p.finish(state);
@@ -86,6 +92,7 @@ impl F06<'_> {
                 self.res.gpwg = Some(GridPointWeight {
                     reference_grid: reference,
                     mo: Matrix6::from_fn(|i, j| rows[i][j]),
+                    wtmass_applied: false,
                 });
             }
             State::Part(t) if !t.modes.is_empty() => {
@@ -97,16 +104,7 @@ impl F06<'_> {
     }
 
     fn line(&mut self, line: &[u8], ln: usize, state: State) -> Result<State> {
-        // Fast path: a data row of the current eigenvector block.
-        let state = match state {
-            State::Vector(mut v) => {
-                if self.vector_row(line, ln, &mut v)? {
-                    return Ok(State::Vector(v));
-                }
-                State::Vector(v)
-            }
-            s => s,
-        };
+        // (The caller has tried `vector_row` on the line when in a vector block.)
         // Page header: `1` in column 1, then subtitle and label lines.
         if line.first() == Some(&b'1') && find(line, b"PAGE").is_some() {
             self.page_header(line);
@@ -227,6 +225,7 @@ impl F06<'_> {
                     self.res.gpwg = Some(GridPointWeight {
                         reference_grid: reference,
                         mo: Matrix6::from_fn(|i, j| rows[i][j]),
+                        wtmass_applied: false,
                     });
                     return Ok(State::Idle);
                 }
@@ -404,6 +403,15 @@ impl F06<'_> {
 
     /// Parse an eigenvector data row into `v`; `false` when the line is not one.
     fn vector_row(&self, line: &[u8], ln: usize, v: &mut Eigenvector) -> Result<bool> {
+        // Fast path: the MSC/NX fixed layout with all six values present.
+        if v.cd.is_none() {
+            if let Some((id, x)) = fixed_grid_row(line) {
+                v.ids.push(id);
+                v.kinds.push(PointKind::Grid);
+                v.values.push(x);
+                return Ok(true);
+            }
+        }
         let mut it = tokens(line);
         let Some(t0) = it.next() else {
             return Ok(false);
@@ -555,4 +563,32 @@ fn eig_row(line: &[u8]) -> Option<EigenvalueRow> {
         generalized_mass: v[3],
         generalized_stiffness: v[4],
     })
+}
+
+/// An MSC/NX eigenvector row of a grid in the fixed print layout: point id
+/// ending in column 14, `G` in column 21, six values in the 15-character
+/// fields from column 25 (FORMATS.md b). `None` for anything else (blank
+/// rotation columns, scalar points, MYSTRAN, odd spacing): the token path
+/// then reads the line.
+#[inline]
+fn fixed_grid_row(line: &[u8]) -> Option<(u32, [f64; 6])> {
+    if line.len() <= 100 || line.len() > 115 || line[20] != b'G' {
+        return None;
+    }
+    if line[14..20].iter().any(|c| *c != b' ') || line[21..24].iter().any(|c| *c != b' ') {
+        return None;
+    }
+    let id = parse_fixed_uint(&line[..14])?;
+    let f = |a: usize, b: usize| parse_fixed_real(cols(line, a, b));
+    Some((
+        id,
+        [
+            f(24, 40)?,
+            f(40, 55)?,
+            f(55, 70)?,
+            f(70, 85)?,
+            f(85, 100)?,
+            f(100, 115)?,
+        ],
+    ))
 }

@@ -1,6 +1,6 @@
 //! Streaming line reader over bytes (bounded memory), with byte progress.
 
-use std::io::{BufRead, BufReader, Read};
+use std::io::Read;
 use std::path::Path;
 
 use crate::error::{Error, Result};
@@ -8,10 +8,18 @@ use crate::error::{Error, Result};
 /// Progress callback: `(bytes done, bytes total)`.
 pub type Progress<'a> = &'a mut dyn FnMut(u64, u64);
 
-/// Reads a file line by line into a reused buffer.
+/// Reads a file line by line out of one large reused buffer: lines are
+/// found with `memchr` and handed out as slices of that buffer (no copy, no
+/// allocation per line). Memory is bounded by the buffer (1 MiB, grown only
+/// for a longer line).
 pub struct Lines<'p> {
-    r: BufReader<std::fs::File>,
+    f: std::fs::File,
     buf: Vec<u8>,
+    /// Start of the unread part of `buf`.
+    start: usize,
+    /// End of the valid bytes in `buf`.
+    end: usize,
+    eof: bool,
     /// 1-based number of the current line.
     pub line_no: usize,
     done: u64,
@@ -21,14 +29,19 @@ pub struct Lines<'p> {
     path: std::path::PathBuf,
 }
 
+const CHUNK: usize = 1 << 20;
+
 impl<'p> Lines<'p> {
     /// Open `path`.
     pub fn open(path: &Path, progress: Option<Progress<'p>>) -> Result<Self> {
         let f = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
         let total = f.metadata().map(|m| m.len()).unwrap_or(0);
         Ok(Lines {
-            r: BufReader::with_capacity(1 << 20, f),
-            buf: Vec::with_capacity(256),
+            f,
+            buf: vec![0; CHUNK],
+            start: 0,
+            end: 0,
+            eof: false,
             line_no: 0,
             done: 0,
             total,
@@ -38,32 +51,67 @@ impl<'p> Lines<'p> {
         })
     }
 
+    /// Move the unread tail to the front and read more; grows the buffer
+    /// when a single line fills it.
+    fn refill(&mut self) -> Result<()> {
+        if self.start > 0 {
+            self.buf.copy_within(self.start..self.end, 0);
+            self.end -= self.start;
+            self.start = 0;
+        }
+        if self.end == self.buf.len() {
+            let n = self.buf.len();
+            self.buf.resize(2 * n, 0);
+        }
+        loop {
+            match self.f.read(&mut self.buf[self.end..]) {
+                Ok(0) => {
+                    self.eof = true;
+                    return Ok(());
+                }
+                Ok(k) => {
+                    self.end += k;
+                    return Ok(());
+                }
+                Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
+                Err(e) => return Err(Error::io(&self.path, e)),
+            }
+        }
+    }
+
     /// The next line without its end (CR/LF), or `None` at the end of the file.
     pub fn next_line(&mut self) -> Result<Option<(usize, &[u8])>> {
-        self.buf.clear();
-        let n = self
-            .r
-            .read_until(b'\n', &mut self.buf)
-            .map_err(|e| Error::io(&self.path, e))?;
-        if n == 0 {
-            if let Some(p) = self.progress.as_mut() {
-                p(self.total, self.total);
+        let (a, b, next) = loop {
+            if let Some(k) = memchr::memchr(b'\n', &self.buf[self.start..self.end]) {
+                let a = self.start;
+                break (a, a + k, a + k + 1);
             }
-            return Ok(None);
-        }
+            if self.eof {
+                if self.start == self.end {
+                    if let Some(p) = self.progress.as_mut() {
+                        p(self.total, self.total);
+                    }
+                    return Ok(None);
+                }
+                // last line without a newline
+                break (self.start, self.end, self.end);
+            }
+            self.refill()?;
+        };
         self.line_no += 1;
-        self.done += n as u64;
+        self.done += (next - a) as u64;
+        self.start = next;
         if self.done - self.last_report > (8 << 20) {
             self.last_report = self.done;
             if let Some(p) = self.progress.as_mut() {
                 p(self.done, self.total);
             }
         }
-        let mut end = self.buf.len();
-        while end > 0 && matches!(self.buf[end - 1], b'\n' | b'\r') {
-            end -= 1;
+        let mut e = b;
+        while e > a && matches!(self.buf[e - 1], b'\n' | b'\r') {
+            e -= 1;
         }
-        Ok(Some((self.line_no, &self.buf[..end])))
+        Ok(Some((self.line_no, &self.buf[a..e])))
     }
 }
 
@@ -86,23 +134,10 @@ pub fn read_exact_or_eof<R: Read>(r: &mut R, buf: &mut [u8]) -> std::io::Result<
 
 /// Position of `needle` in `hay`.
 pub fn find(hay: &[u8], needle: &[u8]) -> Option<usize> {
-    if needle.is_empty() || hay.len() < needle.len() {
+    if needle.is_empty() {
         return None;
     }
-    let first = needle[0];
-    let last = hay.len() - needle.len();
-    let mut i = 0;
-    while i <= last {
-        match hay[i..=last].iter().position(|&c| c == first) {
-            Some(k) => {
-                i += k;
-                if &hay[i..i + needle.len()] == needle {
-                    return Some(i);
-                }
-                i += 1;
-            }
-            None => return None,
-        }
-    }
-    None
+    // Short needles on short lines: candidates by their first byte.
+    let (first, rest) = (needle[0], &needle[1..]);
+    memchr::memchr_iter(first, hay).find(|&i| hay[i + 1..].starts_with(rest))
 }

@@ -25,8 +25,8 @@ use nalgebra::{Matrix3, Matrix6, Vector3};
 
 pub use lines::Progress;
 pub use results::{
-    EigenvalueRow, Eigenvector, Format, GridPointWeight, NastranResults, ParticipationTable,
-    PointKind, Subcase,
+    EigenvalueRow, Eigenvector, Format, GridPointWeight, NastranResults, Op2Matrix,
+    ParticipationTable, PointKind, Subcase,
 };
 
 use self::bdf::Deck;
@@ -117,7 +117,28 @@ pub fn read_nastran(src: &ModalSource, progress: Option<Progress<'_>>) -> Result
     let (res, deck) = load(src, progress)?;
     let mut data = to_modal(&res, deck.as_ref(), src)?;
     drop_incomplete_lumped_masses(&mut data);
+    require_invariant_route(&data, &res)?;
     Ok(data)
+}
+
+/// The modal invariants need nodal masses (CONM2) or the rigid mass matrix
+/// with the participation factors: a [`Error::MissingTable`] naming the
+/// request that writes what is missing when neither route is complete.
+pub fn require_invariant_route(data: &ModalData, res: &NastranResults) -> Result<()> {
+    if data.masses.is_some() || (data.rigid_mass.is_some() && data.participation.is_some()) {
+        return Ok(());
+    }
+    let what = match (data.rigid_mass.is_some(), data.participation.is_some()) {
+        (true, false) => "participation factors (the file has the rigid mass matrix but no MEFFMASS output) or CONM2 nodal masses in the bdf",
+        (false, true) => "the rigid mass matrix (grid point weight generator) to go with the participation factors, or CONM2 nodal masses in the bdf",
+        _ => "nodal masses (CONM2 in the bdf) or the rigid mass matrix with participation factors",
+    };
+    let request = match res.format {
+        Format::Op2 => "MEFFMASS(ALL)=YES with PARAM,POST,-1 (op2 matrices MPFACS and RBMASSS) and PARAM,GRDPNT,0",
+        Format::F06 => "MEFFMASS(PRINT,PARTFAC)=YES (MSC/NX) or MPFACTOR=ALL (MYSTRAN), and PARAM,GRDPNT,0",
+        Format::Pch => "MEFFMASS(ALL)=YES and PARAM,GRDPNT,0 with the f06 or op2 (a punch file holds neither table)",
+    };
+    Err(missing(&res.path, what, request))
 }
 
 /// Read the results file and its deck (given, found beside it, or carried in the op2).
@@ -505,9 +526,10 @@ pub fn to_modal(res: &NastranResults, deck: Option<&Deck>, src: &ModalSource) ->
                     "non-finite rigid mass matrix".into(),
                 ));
             }
+            let scale = if g.wtmass_applied { 1.0 } else { wtmass };
             Some(RigidMass {
                 reference_point: p,
-                matrix: symmetric_mo(&g.mo) * wtmass,
+                matrix: symmetric_mo(&g.mo) * scale,
             })
         }
         None => None,

@@ -116,6 +116,215 @@ pub fn parse_real(s: &[u8]) -> Option<f64> {
     })
 }
 
+/// Fast path for one fixed-width field holding a real as NASTRAN prints it
+/// (`  -1.234567E+01`, `0.0`, `1.5-3`, `8.6D+07`): blanks, optional sign,
+/// at most 19 digits around an optional point, an optional exponent (`E`/`D`
+/// with optional sign, or a bare sign), blanks. The value is correctly
+/// rounded, as `str::parse` gives it: exact arithmetic when the mantissa is
+/// below 2^53 and |exponent| <= 22 (Clinger's fast path), else the standard
+/// parser on a stack buffer. `None` when the field is anything else (empty,
+/// two numbers, more digits, an overflow): the caller then takes the
+/// tolerant path ([`parse_real`] on tokens), which reports bad numbers.
+#[inline]
+pub fn parse_fixed_real(f: &[u8]) -> Option<f64> {
+    let n = f.len();
+    let mut i = 0;
+    while i < n && f[i] == b' ' {
+        i += 1;
+    }
+    if let Some(v) = e13(&f[i..]) {
+        return Some(v);
+    }
+    let neg = match f.get(i) {
+        Some(b'-') => {
+            i += 1;
+            true
+        }
+        Some(b'+') => {
+            i += 1;
+            false
+        }
+        Some(_) => false,
+        None => return None,
+    };
+    let mut mant: u64 = 0;
+    let d0 = i;
+    while i < n && f[i].is_ascii_digit() {
+        mant = mant.wrapping_mul(10).wrapping_add(u64::from(f[i] - b'0'));
+        i += 1;
+    }
+    let mut nd = i - d0;
+    let mut frac = 0usize;
+    if i < n && f[i] == b'.' {
+        i += 1;
+        let f0 = i;
+        while i < n && f[i].is_ascii_digit() {
+            mant = mant.wrapping_mul(10).wrapping_add(u64::from(f[i] - b'0'));
+            i += 1;
+        }
+        frac = i - f0;
+        nd += frac;
+    }
+    if nd == 0 || nd > 19 {
+        return None;
+    }
+    let mut e: i32 = 0;
+    if i < n && f[i] != b' ' {
+        let c = f[i];
+        let mut eneg = false;
+        if matches!(c, b'E' | b'e' | b'D' | b'd') {
+            i += 1;
+            if i < n && (f[i] == b'+' || f[i] == b'-') {
+                eneg = f[i] == b'-';
+                i += 1;
+            }
+        } else if c == b'+' || c == b'-' {
+            eneg = c == b'-';
+            i += 1;
+        } else {
+            return None;
+        }
+        let e0 = i;
+        while i < n && f[i].is_ascii_digit() && i - e0 < 3 {
+            e = e * 10 + i32::from(f[i] - b'0');
+            i += 1;
+        }
+        if i == e0 {
+            return None;
+        }
+        if eneg {
+            e = -e;
+        }
+    }
+    while i < n && f[i] == b' ' {
+        i += 1;
+    }
+    if i != n {
+        return None;
+    }
+    let e10 = e - frac as i32;
+    let v = if mant == 0 {
+        0.0
+    } else if mant < (1u64 << 53) && (-22..=22).contains(&e10) {
+        let m = mant as f64;
+        if e10 >= 0 {
+            m * POW10[e10 as usize]
+        } else {
+            m / POW10[(-e10) as usize]
+        }
+    } else {
+        // Tiny or huge (numerical zeros such as 1.624511E-17 are common):
+        // the standard library's correctly rounded parser on `<mant>e<e10>`
+        // written into a stack buffer, still without allocation.
+        std_parse(mant, e10)?
+    };
+    Some(if neg { -v } else { v })
+}
+
+/// `mant * 10^e10` correctly rounded, by `str::parse` on a stack buffer.
+fn std_parse(mant: u64, e10: i32) -> Option<f64> {
+    let mut b = [0u8; 32];
+    let mut n = 0;
+    let mut digits = [0u8; 20];
+    let mut k = 0;
+    let mut m = mant;
+    loop {
+        digits[k] = b'0' + (m % 10) as u8;
+        k += 1;
+        m /= 10;
+        if m == 0 {
+            break;
+        }
+    }
+    while k > 0 {
+        k -= 1;
+        b[n] = digits[k];
+        n += 1;
+    }
+    b[n] = b'e';
+    n += 1;
+    if e10 < 0 {
+        b[n] = b'-';
+        n += 1;
+    }
+    let mut e = e10.unsigned_abs();
+    let mut ed = [0u8; 10];
+    let mut j = 0;
+    loop {
+        ed[j] = b'0' + (e % 10) as u8;
+        j += 1;
+        e /= 10;
+        if e == 0 {
+            break;
+        }
+    }
+    while j > 0 {
+        j -= 1;
+        b[n] = ed[j];
+        n += 1;
+    }
+    let v: f64 = std::str::from_utf8(&b[..n]).ok()?.parse().ok()?;
+    v.is_finite().then_some(v)
+}
+
+/// The commonest printed form, `-1.234567E+01` / `1.234567E-01` (7
+/// significant digits, two-digit exponent) then blanks, by fixed positions.
+#[inline]
+fn e13(t: &[u8]) -> Option<f64> {
+    let (neg, t) = match t.first() {
+        Some(b'-') => (true, &t[1..]),
+        _ => (false, t),
+    };
+    if t.len() < 12 || t[1] != b'.' || t[8] != b'E' || t[12..].iter().any(|c| *c != b' ') {
+        return None;
+    }
+    let d = |c: u8| -> Option<u64> {
+        let v = c.wrapping_sub(b'0');
+        (v < 10).then_some(u64::from(v))
+    };
+    let mut m = d(t[0])?;
+    for &c in &t[2..8] {
+        m = m * 10 + d(c)?;
+    }
+    let e = (d(t[10])? * 10 + d(t[11])?) as i32;
+    let e10 = match t[9] {
+        b'+' => e - 6,
+        b'-' => -e - 6,
+        _ => return None,
+    };
+    if !(-22..=22).contains(&e10) {
+        return None;
+    }
+    let v = if e10 >= 0 {
+        m as f64 * POW10[e10 as usize]
+    } else {
+        m as f64 / POW10[(-e10) as usize]
+    };
+    Some(if neg { -v } else { v })
+}
+
+/// Fast path for a right-justified unsigned integer field (`       123`):
+/// blanks then 1..=9 digits. `None` for anything else.
+#[inline]
+pub fn parse_fixed_uint(f: &[u8]) -> Option<u32> {
+    let mut i = 0;
+    while i < f.len() && f[i] == b' ' {
+        i += 1;
+    }
+    let d = &f[i..];
+    if d.is_empty() || d.len() > 9 {
+        return None;
+    }
+    let mut v: u32 = 0;
+    for &c in d {
+        if !c.is_ascii_digit() {
+            return None;
+        }
+        v = v * 10 + u32::from(c - b'0');
+    }
+    Some(v)
+}
+
 fn slow(s: &[u8]) -> Option<f64> {
     // Normalise to Rust syntax: D -> E, bare exponent sign -> E sign.
     let mut t = String::with_capacity(s.len() + 1);
@@ -227,6 +436,27 @@ mod tests {
             let want: f64 = s.parse().unwrap();
             assert_eq!(p(s), Some(want), "{s}");
         }
+    }
+
+    #[test]
+    fn fixed_fields() {
+        let q = |s: &str| parse_fixed_real(s.as_bytes());
+        assert_eq!(q("     -2.585101E-01"), Some(-0.2585101));
+        assert_eq!(q("      0.0      "), Some(0.0));
+        assert_eq!(q(" 8.698882D+07"), Some(8.698882e7));
+        assert_eq!(q("1.5-3"), Some(1.5e-3));
+        assert_eq!(q("-0.0").map(f64::to_bits), Some((-0.0f64).to_bits()));
+        assert_eq!(q("   "), None);
+        assert_eq!(q("1.0 2.0"), None);
+        assert_eq!(q("1.0E"), None);
+        assert_eq!(q("NaN"), None);
+        assert_eq!(q("1.624511E-17"), Some(1.624511E-17));
+        assert_eq!(q("-2.388141E-17"), Some(-2.388141E-17));
+        assert_eq!(q("1.0E+300"), Some(1e300));
+        assert_eq!(q("1.0E+999"), None); // overflows: the token path reports it
+        assert_eq!(parse_fixed_uint(b"       123"), Some(123));
+        assert_eq!(parse_fixed_uint(b"  -1"), None);
+        assert_eq!(parse_fixed_uint(b"    "), None);
     }
 
     #[test]

@@ -14,7 +14,8 @@ use super::bdf::{Conm2, Deck};
 use super::coord::{CoordCard, CoordDef, CoordKind, GridCard};
 use super::lines::{read_exact_or_eof, Progress};
 use super::results::{
-    push_vector, EigenvalueRow, Eigenvector, Format, GridPointWeight, NastranResults, PointKind,
+    push_vector, EigenvalueRow, Eigenvector, Format, GridPointWeight, NastranResults, Op2Matrix,
+    ParticipationTable, PointKind,
 };
 use crate::error::{Error, Result};
 
@@ -166,6 +167,16 @@ fn name_of(b: &[u8]) -> String {
 
 const OUG_NAMES: [&str; 6] = ["OUGV1", "OUG1", "BOUGV1", "OPHIG", "BOPHIG", "OUGV2"];
 
+/// The MEFFMASS matrices (FORMATS.md g.9): participation factors 6 x N,
+/// effective mass 6 x N, rigid-body mass 6 x 6, effective mass 6 x 6,
+/// fractions, effective weight. Read as dense matrices.
+const MEFF_MATRICES: [&str; 7] = [
+    "MPFACS", "MEFMASS", "RBMASSS", "EFMASSS", "EFMFACS", "EFMFSMS", "MEFWTS",
+];
+
+/// Largest matrix read (entries): the MEFFMASS matrices are 6 x modes.
+const MAX_MATRIX: usize = 1 << 26;
+
 /// Read an op2 file.
 pub fn read_op2(path: &Path, progress: Option<Progress<'_>>) -> Result<NastranResults> {
     let f = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
@@ -275,8 +286,11 @@ pub fn read_op2(path: &Path, progress: Option<Progress<'_>>) -> Result<NastranRe
         let _ = op.marker(&mut buf)?; // -1
         let _ = op.marker(&mut buf)?; // 7
         op.record(&mut aux)?; // trailer
+        let trailer = aux.clone();
         let _ = op.marker(&mut buf)?; // -2
-        let kind = if name == "LAMA" {
+        let kind = if MEFF_MATRICES.contains(&name.as_str()) {
+            8
+        } else if name == "LAMA" {
             1
         } else if OUG_NAMES.contains(&name.as_str()) {
             2
@@ -298,6 +312,11 @@ pub fn read_op2(path: &Path, progress: Option<Progress<'_>>) -> Result<NastranRe
         }
         let mut s = 0usize; // subtable number (0 = the subtable-name record)
         let mut header: Vec<u8> = Vec::new();
+        let mut matrix = if kind == 8 {
+            Some(matrix_of(&op, &name, &trailer)?)
+        } else {
+            None
+        };
         loop {
             let _one = op.marker(&mut buf)?;
             let _zero = op.marker(&mut buf)?;
@@ -314,7 +333,10 @@ pub fn read_op2(path: &Path, progress: Option<Progress<'_>>) -> Result<NastranRe
             let mut data = Vec::new();
             let next = loop {
                 op.record(&mut aux)?;
-                if kind != 0 || s == 0 {
+                if let (Some(m), true) = (matrix.as_mut(), s > 0) {
+                    // each record of a matrix column is one string
+                    matrix_string(&op, m, s - 1, &aux)?;
+                } else if kind != 0 || s == 0 {
                     data.extend_from_slice(&aux);
                 }
                 let m = op.marker(&mut buf)?;
@@ -342,10 +364,14 @@ pub fn read_op2(path: &Path, progress: Option<Progress<'_>>) -> Result<NastranRe
             }
             s += 1;
         }
+        if let Some((m, _)) = matrix {
+            res.matrices.push(m);
+        }
     }
     if let Some(p) = op.progress.as_mut() {
         p(total, total);
     }
+    meffmass(&mut res)?;
     if have_geo || !geo.params.is_empty() {
         res.geometry = Some(geo);
     }
@@ -461,7 +487,153 @@ fn ogpwg(op: &Op2, h: &[u8], d: &[u8], res: &mut NastranResults) -> Result<()> {
     res.gpwg = Some(GridPointWeight {
         reference_grid: u32::try_from(reference).unwrap_or(0),
         mo,
+        wtmass_applied: false,
     });
+    Ok(())
+}
+
+/// An empty matrix sized by its 7-word trailer (number, ncols, nrows, form,
+/// type, ...), with whether its values are float64.
+fn matrix_of(op: &Op2, name: &str, trailer: &[u8]) -> Result<(Op2Matrix, bool)> {
+    let (Some(ncols), Some(nrows), Some(ty)) =
+        (op.int(trailer, 1), op.int(trailer, 2), op.int(trailer, 4))
+    else {
+        return Err(op.err(format!(
+            "{name}: matrix trailer of {} bytes, expected 7 words",
+            trailer.len()
+        )));
+    };
+    let (Ok(nc), Ok(nr)) = (usize::try_from(ncols), usize::try_from(nrows)) else {
+        return Err(op.err(format!(
+            "{name}: matrix trailer gives {nrows} rows x {ncols} columns"
+        )));
+    };
+    if nc.checked_mul(nr).is_none_or(|n| n > MAX_MATRIX) {
+        return Err(op.err(format!(
+            "{name}: {nr} x {nc} is too large for a MEFFMASS matrix"
+        )));
+    }
+    if !matches!(ty, 1 | 2) {
+        return Err(op.err(format!(
+            "{name}: matrix type {ty}; expected real single (1) or real double (2)"
+        )));
+    }
+    let m = Op2Matrix {
+        name: name.to_string(),
+        nrows: nr,
+        ncols: nc,
+        values: vec![0.0; nr * nc],
+    };
+    Ok((m, ty == 2 || op.w == 8))
+}
+
+/// One string of column `j` (0-based): the 1-based first row, then
+/// consecutive values (float64 for double matrices and 64-bit files, else float32).
+fn matrix_string(op: &Op2, m: &mut (Op2Matrix, bool), j: usize, rec: &[u8]) -> Result<()> {
+    let (m, double) = (&mut m.0, m.1);
+    let err = |msg: String| op.err(format!("{}: column {}: {msg}", m.name, j + 1));
+    if j >= m.ncols {
+        return Err(err(format!(
+            "column beyond the {} columns of the trailer",
+            m.ncols
+        )));
+    }
+    let row = op
+        .int(rec, 0)
+        .ok_or_else(|| err("empty string record".into()))?;
+    let body = &rec[op.w..];
+    let size = if double { 8 } else { 4 };
+    if body.len() % size != 0 {
+        return Err(err(format!(
+            "string of {} bytes is not a whole number of {size}-byte values",
+            body.len()
+        )));
+    }
+    let n = body.len() / size;
+    let first = usize::try_from(row - 1).map_err(|_| err(format!("start row {row}")))?;
+    if first + n > m.nrows {
+        return Err(err(format!(
+            "rows {row}..{} beyond the {} rows of the trailer",
+            first + n,
+            m.nrows
+        )));
+    }
+    for k in 0..n {
+        let x = if double {
+            op.real64_at(body, 8 * k)
+        } else {
+            op.real32(body, k).map(f64::from)
+        }
+        .ok_or_else(|| err("short string record".into()))?;
+        if !x.is_finite() {
+            return Err(err(format!("row {}: {x} is not finite", first + k + 1)));
+        }
+        m.values[j * m.nrows + first + k] = x;
+    }
+    Ok(())
+}
+
+/// MPFACS -> the participation factors of the subcase with eigenvectors;
+/// RBMASSS -> the rigid mass matrix when the file has no OGPWG (FORMATS.md d, g.9).
+fn meffmass(res: &mut NastranResults) -> Result<()> {
+    if res.gpwg.is_none() {
+        if let Some(rb) = res
+            .matrix("RBMASSS")
+            .filter(|m| m.nrows == 6 && m.ncols == 6)
+        {
+            let mo = Matrix6::from_fn(|i, j| rb.at(i, j));
+            res.gpwg = Some(GridPointWeight {
+                reference_grid: 0,
+                mo,
+                wtmass_applied: true,
+            });
+            res.notes.push(
+                "rigid mass matrix from the MEFFMASS matrix RBMASSS (no OGPWG in the file)".into(),
+            );
+        }
+    }
+    let Some(mp) = res.matrix("MPFACS") else {
+        return Ok(());
+    };
+    if mp.nrows != 6 {
+        return Err(Error::parse(
+            &res.path,
+            "MPFACS",
+            format!("{} rows, expected 6 (T1 T2 T3 R1 R2 R3)", mp.nrows),
+        ));
+    }
+    // Columns are the modes in LAMA order.
+    let lama: Vec<u32> = res
+        .subcases
+        .iter()
+        .flat_map(|s| s.eigenvalues.iter().map(|r| r.mode))
+        .collect();
+    let modes: Vec<u32> = if lama.len() == mp.ncols {
+        lama
+    } else {
+        (1..=mp.ncols as u32).collect()
+    };
+    let table = ParticipationTable {
+        reference_grid: None,
+        modes,
+        factors: (0..mp.ncols)
+            .map(|j| std::array::from_fn(|i| mp.at(i, j)))
+            .collect(),
+    };
+    let with_vectors: Vec<usize> = (0..res.subcases.len())
+        .filter(|&i| !res.subcases[i].vectors.is_empty())
+        .collect();
+    let i = with_vectors.first().copied().unwrap_or(0);
+    if with_vectors.len() > 1 {
+        let id = res.subcases[i].id;
+        res.notes.push(format!(
+            "MPFACS carries no subcase id: attributed to subcase {id}, the first with eigenvectors"
+        ));
+    }
+    if res.subcases.is_empty() {
+        res.subcase_mut(1);
+    }
+    res.subcases[i].participation = Some(table);
     Ok(())
 }
 

@@ -5,7 +5,7 @@
 use std::path::Path;
 
 use super::lines::{find, Lines, Progress};
-use super::num::{cols, parse_int, parse_real, tokens, trim};
+use super::num::{cols, parse_fixed_real, parse_fixed_uint, parse_int, parse_real, tokens, trim};
 use super::results::{push_vector, Eigenvector, Format, NastranResults, PointKind};
 use crate::error::{Error, Result};
 
@@ -80,11 +80,21 @@ pub fn read_pch(path: &Path, progress: Option<Progress<'_>>) -> Result<NastranRe
                     .and_then(|i| tokens(&rest[i + 6..]).next().and_then(parse_int))
                     .and_then(|m| u32::try_from(m).ok())
                     .ok_or_else(|| err(ln, "$EIGENVALUE line without `MODE = n`".into()))?;
-                cur = Some(Eigenvector {
+                let mut v = Eigenvector {
                     mode,
                     eigenvalue: ev,
                     ..Default::default()
-                });
+                };
+                // Every mode lists the same points: size for the previous one.
+                let cap = res
+                    .subcase_mut(subcase)
+                    .vectors
+                    .last()
+                    .map_or(0, |p| p.ids.len());
+                v.ids.reserve(cap);
+                v.kinds.reserve(cap);
+                v.values.reserve(cap);
+                cur = Some(v);
                 continue;
             }
             // Any other `$` line names a result type.
@@ -108,6 +118,24 @@ pub fn read_pch(path: &Path, progress: Option<Progress<'_>>) -> Result<NastranRe
             }
             continue;
         };
+        // Fast path: the fixed 80-column layout (FORMATS.md e): id in
+        // columns 1-10, type letter in 18, three 18-character real fields in
+        // 19-72. Anything else takes the tolerant token path below.
+        if want_cont {
+            if let Some(x) = fixed_cont(line) {
+                if let Some(last) = v.values.last_mut() {
+                    last[3..].copy_from_slice(&x);
+                    want_cont = false;
+                    continue;
+                }
+            }
+        } else if let Some((id, x)) = fixed_grid(line) {
+            v.ids.push(id);
+            v.kinds.push(PointKind::Grid);
+            v.values.push([x[0], x[1], x[2], 0.0, 0.0, 0.0]);
+            want_cont = true;
+            continue;
+        }
         if let Some(rest) = body.strip_prefix(b"-CONT-") {
             if !want_cont {
                 return Err(err(ln, "-CONT- line without a preceding G line".into()));
@@ -186,4 +214,32 @@ pub fn read_pch(path: &Path, progress: Option<Progress<'_>>) -> Result<NastranRe
         push_vector(res.subcase_mut(subcase), v);
     }
     Ok(res)
+}
+
+/// The three values of fixed field columns 19-36, 37-54, 55-72.
+#[inline]
+fn fixed3(line: &[u8]) -> Option<[f64; 3]> {
+    Some([
+        parse_fixed_real(line.get(18..36)?)?,
+        parse_fixed_real(line.get(36..54)?)?,
+        parse_fixed_real(line.get(54..72)?)?,
+    ])
+}
+
+/// A `G` data line in the exact punch layout: `(id, [T1, T2, T3])`.
+#[inline]
+fn fixed_grid(line: &[u8]) -> Option<(u32, [f64; 3])> {
+    if line.len() < 72 || line[17] != b'G' || line[10..17].iter().any(|c| *c != b' ') {
+        return None;
+    }
+    Some((parse_fixed_uint(&line[..10])?, fixed3(line)?))
+}
+
+/// A `-CONT-` line in the exact punch layout: `[R1, R2, R3]`.
+#[inline]
+fn fixed_cont(line: &[u8]) -> Option<[f64; 3]> {
+    if line.len() < 72 || !line.starts_with(b"-CONT-") || line[6..18].iter().any(|c| *c != b' ') {
+        return None;
+    }
+    fixed3(line)
 }

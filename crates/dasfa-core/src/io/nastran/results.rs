@@ -88,6 +88,30 @@ pub struct GridPointWeight {
     pub reference_grid: u32,
     /// MO: the 6x6 rigid-body mass matrix about the reference point, basic axes.
     pub mo: Matrix6<f64>,
+    /// True when `mo` already includes PARAM,WTMASS (the op2 MEFFMASS matrix
+    /// RBMASSS, built from the scaled mass matrix); false for GPWG output.
+    pub wtmass_applied: bool,
+}
+
+/// A DMAP matrix read from an op2 (the MEFFMASS matrices MPFACS, MEFMASS,
+/// RBMASSS, EFMASSS, ...): dense, column-major, in the file's units.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Op2Matrix {
+    /// Matrix name.
+    pub name: String,
+    /// Number of rows.
+    pub nrows: usize,
+    /// Number of columns.
+    pub ncols: usize,
+    /// `nrows * ncols` values, column after column (missing terms are zero).
+    pub values: Vec<f64>,
+}
+
+impl Op2Matrix {
+    /// Entry `(i, j)`, 0-based.
+    pub fn at(&self, i: usize, j: usize) -> f64 {
+        self.values[j * self.nrows + i]
+    }
 }
 
 /// MODAL PARTICIPATION FACTORS (MEFFMASS / MPFACTOR output) of one subcase.
@@ -137,6 +161,8 @@ pub struct NastranResults {
     pub geometry: Option<Deck>,
     /// Remarks made while reading.
     pub notes: Vec<String>,
+    /// The MEFFMASS matrices of an op2 (MPFACS, MEFMASS, RBMASSS, ...), by name.
+    pub matrices: Vec<Op2Matrix>,
 }
 
 impl NastranResults {
@@ -153,6 +179,7 @@ impl NastranResults {
             vectors_in_basic: false,
             geometry: None,
             notes: Vec::new(),
+            matrices: Vec::new(),
         }
     }
 
@@ -169,6 +196,11 @@ impl NastranResults {
             }
         };
         &mut self.subcases[i]
+    }
+
+    /// The matrix `name`, if read.
+    pub fn matrix(&self, name: &str) -> Option<&Op2Matrix> {
+        self.matrices.iter().find(|m| m.name == name)
     }
 
     /// Record a table name once.
