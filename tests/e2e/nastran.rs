@@ -32,6 +32,7 @@ fn src(p: &str, units: Option<UnitSystem>) -> ModalSource {
         bdf: None,
         subcase: None,
         units,
+        default_units: None,
     }
 }
 
@@ -934,4 +935,110 @@ fn fixed_field_parser_round_trips_every_fixture_number() {
     }
     assert!(checked > 20_000, "only {checked} numbers checked");
     assert!(fields > 3_000, "only {fields} punch fields checked");
+}
+
+// ---------------------------------------------------------------- units and clamps
+
+const SATK: &str = "pynastran_satk_nx2022/pn_mwe_s-solution_1.op2";
+
+#[test]
+fn deck_declared_units_win_over_model_units_and_lose_to_explicit_ones() {
+    // the Simcenter deck declares mm / kg (banner and PARAM UNITSYS MN-MM)
+    let inch = UnitSystem {
+        length: LengthUnit::Inch,
+        mass: MassUnit::Slinch,
+        wtmass: 1.0,
+    };
+    // [model].units (default) in inches: the deck's own mm win, with a note
+    let d = read_modal(&ModalSource {
+        default_units: Some(inch),
+        ..src(SATK, None)
+    })
+    .unwrap();
+    let j = node(&d, 3);
+    assert!(
+        (d.positions[j] - Vector3::new(0.1, 0.0, 0.0)).norm() < 1e-12,
+        "{}",
+        d.positions[j]
+    );
+    assert!(
+        d.notes
+            .iter()
+            .any(|n| n.contains("[model].units in/slinch not applied")),
+        "{:?}",
+        d.notes
+    );
+    // explicit modal.units that agree: fine
+    let mm_kg = UnitSystem {
+        length: LengthUnit::Millimetre,
+        mass: MassUnit::Kilogram,
+        wtmass: 1.0,
+    };
+    let e = read_modal(&src(SATK, Some(mm_kg))).unwrap();
+    assert_eq!(e.positions, d.positions);
+    // explicit modal.units that contradict the deck: an error naming both
+    let err = read_modal(&src(SATK, Some(UnitSystem::SI)))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("m/kg") && err.contains("mm/kg") && err.contains("pn_mwe_s-solution_1.dat"),
+        "{err}"
+    );
+    // a deck that declares nothing takes [model].units (the MYSTRAN boom, mm / t)
+    let b = read_modal(&ModalSource {
+        default_units: Some(MM_T),
+        ..src("mystran_antenna_boom_mm_t/antenna_boom.F06", None)
+    })
+    .unwrap();
+    let a = read("mystran_antenna_boom_mm_t/antenna_boom.F06", Some(MM_T));
+    assert_eq!(a.positions, b.positions);
+    assert_eq!(a.masses, b.masses);
+}
+
+#[test]
+fn clamped_grids_come_from_spcadd_not_from_an_unconnected_all_zero_grid() {
+    // satk: SPC = 100 -> SPCADD 100 = sets 1 (grid 1, 456) + 2 (grid 1, 123).
+    // Grid 2 (x = 100 mm, no element, no mass) has zero rows in every mode
+    // too, but it is not part of the structure.
+    let (res, deck) = nastran::load(&src(SATK, None), None).unwrap();
+    let d = nastran::to_modal(&res, deck.as_ref(), &src(SATK, None)).unwrap();
+    let s = d.shapes.as_ref().unwrap();
+    let zero = |g: u32| (0..d.n_modes()).all(|k| s.at(k, node(&d, g)).iter().all(|x| *x == 0.0));
+    assert!(
+        zero(1) && zero(2),
+        "grids 1 and 2 print all-zero rows in the op2"
+    );
+    assert_eq!(d.clamped, vec![GridId(1)]);
+    // The same deck without its SPC cards: the all-zero fallback keeps grid 1
+    // (CBAR 2 connects it) and leaves out the unconnected grid 2.
+    let dir = tempfile::tempdir().unwrap();
+    let op2 = copy_to(dir.path(), SATK, "satk.op2");
+    let dat = copy_to(
+        dir.path(),
+        "pynastran_satk_nx2022/pn_mwe_s-solution_1.dat",
+        "satk.dat",
+    );
+    edit(&dat, |b| {
+        let t = String::from_utf8_lossy(&b).to_string();
+        t.lines()
+            .filter(|l| !l.starts_with("SPC"))
+            .collect::<Vec<_>>()
+            .join("\n")
+            .into_bytes()
+    });
+    let s2 = ModalSource {
+        path: op2,
+        ..Default::default()
+    };
+    let (res, deck) = nastran::load(&s2, None).unwrap();
+    assert!(!deck.as_ref().unwrap().has_constraints());
+    let d = nastran::to_modal(&res, deck.as_ref(), &s2).unwrap();
+    assert_eq!(d.clamped, vec![GridId(1)], "{:?}", d.notes);
+    assert!(
+        d.notes
+            .iter()
+            .any(|n| n.contains("1 other all-zero grid(s) not clamped")),
+        "{:?}",
+        d.notes
+    );
 }

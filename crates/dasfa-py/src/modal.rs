@@ -637,7 +637,8 @@ pub fn read_nastran(
         path,
         bdf,
         subcase,
-        units,
+        default_units: units,
+        ..Default::default()
     };
     let data = py.detach(|| io::read_modal(&src))?;
     Ok(PyModalData::new(data))

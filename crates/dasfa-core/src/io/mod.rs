@@ -20,10 +20,15 @@ pub struct ModalSource {
     pub bdf: Option<std::path::PathBuf>,
     /// NASTRAN subcase id; the first SOL 103 subcase when `None`.
     pub subcase: Option<u32>,
-    /// Units of the file when it does not say (NASTRAN decks); model.toml
-    /// passes `modal.units`, or `[model].units` when that is absent. The open
-    /// format ignores it (its files state their units).
+    /// Units of a NASTRAN deck given explicitly (model.toml `modal.units`):
+    /// they win over the deck's own declaration, and an error names both
+    /// when the deck declares other units. The open format ignores it (its
+    /// files state their units).
     pub units: Option<crate::units::UnitSystem>,
+    /// Units to assume when neither `units` is given nor the deck declares
+    /// them (model.toml passes `[model].units`). Precedence: `units` >
+    /// deck-declared (Simcenter banner, `PARAM,UNITSYS`) > `default_units` > SI.
+    pub default_units: Option<crate::units::UnitSystem>,
 }
 
 /// Read modal data, choosing the reader by extension (case-insensitive):

@@ -206,6 +206,8 @@ struct Ctx<'a> {
     src: TomlSource<'a>,
     dir: PathBuf,
     units: UnitSystem,
+    /// `[model].units` was given (else `units` is the SI default).
+    units_given: bool,
 }
 
 impl<'a> std::ops::Deref for Ctx<'a> {
@@ -229,10 +231,12 @@ pub fn parse_model(text: &str, path: &Path) -> Result<ModelDocument> {
         src,
         dir: path.parent().map(Path::to_path_buf).unwrap_or_default(),
         units: UnitSystem::SI,
+        units_given: false,
     };
     let model = doc.model.get_ref();
     if let Some(u) = &model.units {
         ctx.units = units_of(&ctx, u.get_ref(), "model.units")?;
+        ctx.units_given = true;
     }
     let fl = ctx.units.length_factor();
     let fm = ctx.units.mass_factor();
@@ -496,7 +500,7 @@ fn load_component(ctx: &Ctx, key: &str, v: &Spanned<toml::Value>) -> Result<Moda
     let src = match v.get_ref() {
         toml::Value::String(p) => ModalSource {
             path: ctx.dir.join(p),
-            units: Some(ctx.units),
+            default_units: ctx.units_given.then_some(ctx.units),
             ..Default::default()
         },
         toml::Value::Table(t) => {
@@ -522,8 +526,9 @@ fn load_component(ctx: &Ctx, key: &str, v: &Spanned<toml::Value>) -> Result<Moda
                         };
                         Some(units_of(ctx, &u, &format!("{key}.units"))?)
                     }
-                    None => Some(ctx.units),
+                    None => None,
                 },
+                default_units: ctx.units_given.then_some(ctx.units),
             }
         }
         _ => {

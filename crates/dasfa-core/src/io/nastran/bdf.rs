@@ -1,9 +1,10 @@
 //! Bulk-data deck (.bdf / .dat) reader: the cards dasfa needs (GRID, GRDSET,
-//! CORD2R/C/S, CORD1R/C/S, CONM2, CONM1, PARAM, SPC, SPC1, EIGRL, EIGR,
-//! INCLUDE) in small-field, large-field and free-field form (FORMATS.md f).
-//! Every other card is skipped.
+//! CORD2R/C/S, CORD1R/C/S, CONM2, CONM1, PARAM, SPC, SPC1, SPCADD, EIGRL,
+//! EIGR, INCLUDE) in small-field, large-field and free-field form (FORMATS.md
+//! f), and the grids of common element cards (connectivity only). Every
+//! other card is skipped.
 
-use std::collections::HashMap;
+use std::collections::{HashMap, HashSet};
 use std::path::{Path, PathBuf};
 
 use super::coord::{CoordCard, CoordDef, CoordKind, GridCard};
@@ -52,6 +53,13 @@ pub struct Deck {
     pub permanent_spc: Vec<(u32, String)>,
     /// The case-control `SPC = n`, if present.
     pub spc_case: Option<u32>,
+    /// SPCADD: set id -> the SPC sets it combines.
+    pub spcadd: HashMap<u32, Vec<u32>>,
+    /// Grids that an element card connects (CBAR, CQUAD4, RBE2, ...; see
+    /// [`element_grids`]); empty when the deck has no element cards read.
+    pub connected: HashSet<u32>,
+    /// Number of element cards whose grids were read into `connected`.
+    pub elements: usize,
     /// The eigenvector normalisation (EIGRL / EIGR NORM), upper case.
     pub eig_norm: Option<String>,
     /// `SOL` of the executive section.
@@ -89,8 +97,9 @@ impl Deck {
                 }
             }
         };
+        let sets = self.spc_sets();
         for (sid, g, c) in &self.spcs {
-            if self.spc_case.is_none_or(|s| s == *sid) {
+            if sets.as_ref().is_none_or(|s| s.contains(sid)) {
                 add(*g, c);
             }
         }
@@ -105,6 +114,48 @@ impl Deck {
         out.sort_unstable();
         out
     }
+
+    /// True when the deck constrains anything (SPC, SPC1 or a GRID PS field).
+    pub fn has_constraints(&self) -> bool {
+        !self.spcs.is_empty() || !self.permanent_spc.is_empty()
+    }
+
+    /// The SPC set ids selected by the case control `SPC = n`, through
+    /// SPCADD (nested, cycles ignored); `None` when no set is selected.
+    fn spc_sets(&self) -> Option<HashSet<u32>> {
+        let top = self.spc_case?;
+        let mut out = HashSet::new();
+        let mut todo = vec![top];
+        while let Some(s) = todo.pop() {
+            if out.insert(s) {
+                if let Some(v) = self.spcadd.get(&s) {
+                    todo.extend(v.iter().copied());
+                }
+            }
+        }
+        Some(out)
+    }
+}
+
+/// The field indices (0 = NASTRAN field 2) holding grid ids in an element
+/// card, for the common structural elements; `None` for other cards.
+/// Orientation grids (CBAR/CBEAM G0, CBUSH GO) are deliberately left out:
+/// they do not connect the grid to the structure.
+pub fn element_grids(name: &str) -> Option<std::ops::Range<usize>> {
+    Some(match name {
+        "CBAR" | "CBEAM" | "CROD" | "CTUBE" | "CBUSH" | "CGAP" | "CVISC" | "CBEND" | "CBUSH1D" => {
+            2..4
+        }
+        "CONROD" | "RBAR" | "RROD" => 1..3,
+        "CTRIA3" | "CTRIAR" => 2..5,
+        "CQUAD4" | "CQUADR" | "CSHEAR" => 2..6,
+        "CTRIA6" => 2..8,
+        "CQUAD8" => 2..10,
+        "CTETRA" => 2..12,
+        "CPENTA" => 2..17,
+        "CHEXA" => 2..22,
+        _ => return None,
+    })
 }
 
 /// One card: its name, fields 2.. (index 0 = NASTRAN field 2), file and line.
@@ -582,9 +633,69 @@ impl Reader {
                 let n = self.field(c, 8).to_ascii_uppercase();
                 self.deck.eig_norm = Some(if n.is_empty() { "MASS".into() } else { n });
             }
-            _ => {}
+            "SPCADD" => {
+                let sid = self.uint(c, 0, None)?;
+                let mut sets = Vec::new();
+                for f in c.fields.iter().skip(1).filter(|f| !f.is_empty()) {
+                    let s = parse_int(f.as_bytes())
+                        .and_then(|v| u32::try_from(v).ok())
+                        .ok_or_else(|| self.err(c, format!("SPCADD set `{f}` is not a set id")))?;
+                    sets.push(s);
+                }
+                self.deck.spcadd.entry(sid).or_default().extend(sets);
+            }
+            "CELAS1" | "CELAS2" | "CDAMP1" | "CDAMP2" | "CMASS1" | "CMASS2" => {
+                // EID, PID or value, G1, C1, G2, C2
+                self.connect(c, [2usize, 4].into_iter());
+            }
+            "RBE2" => {
+                // EID, GN, CM, GM1, ... (then ALPHA, a real)
+                let n = c.fields.len();
+                self.connect(c, std::iter::once(1).chain(3..n));
+            }
+            "RBE3" => {
+                // EID, blank, REFGRID, REFC, then groups WT C G...; UM ...
+                let mut idx = vec![2];
+                let mut k = 4;
+                let mut after_weight = 0;
+                while k < c.fields.len() {
+                    let f = self.field(c, k);
+                    if f.eq_ignore_ascii_case("UM") || f.eq_ignore_ascii_case("ALPHA") {
+                        break;
+                    }
+                    if f.contains('.') {
+                        after_weight = 1; // the next field is the components
+                    } else if after_weight == 1 {
+                        after_weight = 0;
+                    } else {
+                        idx.push(k);
+                    }
+                    k += 1;
+                }
+                self.connect(c, idx.into_iter());
+            }
+            name => {
+                if let Some(r) = element_grids(name) {
+                    self.connect(c, r);
+                }
+            }
         }
         Ok(())
+    }
+
+    /// Record the integer grid ids of `c` at field indices `idx` (blanks and
+    /// non-integers skipped: an element card is only read for its connectivity).
+    fn connect(&mut self, c: &Card, idx: impl Iterator<Item = usize>) {
+        self.deck.elements += 1;
+        for i in idx {
+            if let Some(g) =
+                parse_int(self.field(c, i).as_bytes()).and_then(|v| u32::try_from(v).ok())
+            {
+                if g > 0 {
+                    self.deck.connected.insert(g);
+                }
+            }
+        }
     }
 
     fn grdset(&self) -> (u32, u32, String) {

@@ -417,25 +417,12 @@ pub fn to_modal(res: &NastranResults, deck: Option<&Deck>, src: &ModalSource) ->
         ));
     };
     // 6. Units and WTMASS.
+    let units = resolve_units(src, deck, &mut notes)?;
     let wtmass = deck
         .wtmass()
         .or_else(|| res.geometry.as_ref().and_then(Deck::wtmass))
-        .or(src.units.map(|u| u.wtmass).filter(|w| *w != 1.0))
+        .or(Some(units.wtmass).filter(|w| *w != 1.0))
         .unwrap_or(1.0);
-    let units = match (src.units, deck.units) {
-        (Some(u), _) => u,
-        (None, Some(u)) => {
-            notes.push(format!(
-                "deck units {}/{}/s from {deck_name}",
-                u.length, u.mass
-            ));
-            u
-        }
-        (None, None) => {
-            notes.push("units not given (model.toml `units = {length, mass}`) nor stated in the deck: taken as m/kg/s".into());
-            UnitSystem::SI
-        }
-    };
     let consistent = UnitSystem {
         wtmass: 1.0,
         ..units
@@ -578,13 +565,33 @@ pub fn to_modal(res: &NastranResults, deck: Option<&Deck>, src: &ModalSource) ->
         .filter(|g| index.contains_key(g))
         .map(GridId)
         .collect();
-    if clamped.is_empty() {
-        clamped = (0..nn)
-            .filter(|&j| (0..n).all(|k| shapes.at(k, j).iter().all(|x| *x == 0.0)))
-            .map(|j| GridId(node_ids[j]))
-            .collect();
-        if !clamped.is_empty() {
-            notes.push("clamped grids: those whose eigenvector rows are zero in every mode (no SPC in the deck)".into());
+    if !deck.has_constraints() {
+        // No SPC/SPC1/PS: a grid whose rows are zero in every mode is
+        // clamped only if it belongs to the structure (connected or carrying
+        // mass); an unconnected grid (a CBAR orientation point) is not.
+        let by_connection = deck.elements > 0;
+        let zero = |j: usize| (0..n).all(|k| shapes.at(k, j).iter().all(|x| *x == 0.0));
+        let mut skipped = 0;
+        for j in 0..nn {
+            if !zero(j) {
+                continue;
+            }
+            let g = node_ids[j];
+            if masses[j] > 0.0 || (by_connection && deck.connected.contains(&g)) {
+                clamped.push(GridId(g));
+            } else {
+                skipped += 1;
+            }
+        }
+        if !clamped.is_empty() || skipped > 0 {
+            notes.push(format!(
+                "no SPC in the deck: clamped grids are those whose eigenvector rows are zero in every mode and that {}; {skipped} other all-zero grid(s) not clamped",
+                if by_connection {
+                    "an element connects or that carry mass"
+                } else {
+                    "carry mass (element connectivity not read from this deck)"
+                }
+            ));
         }
     }
     let mut data = ModalData {
@@ -621,6 +628,43 @@ pub fn to_modal(res: &NastranResults, deck: Option<&Deck>, src: &ModalSource) ->
     }
     data.convert_to_si(&consistent);
     Ok(data)
+}
+
+/// The deck's units: model.toml `modal.units` (explicit) > the deck's own
+/// declaration (Simcenter banner `... LENGTH : mm`, `PARAM,UNITSYS`) >
+/// `[model].units` > SI. Explicit units that contradict the deck are an error.
+fn resolve_units(src: &ModalSource, deck: &Deck, notes: &mut Vec<String>) -> Result<UnitSystem> {
+    let name = deck.path.display();
+    match (src.units, deck.units) {
+        (Some(u), Some(d)) if (u.length, u.mass) != (d.length, d.mass) => Err(Error::parse(
+            &deck.path,
+            "units",
+            format!(
+                "model.toml `modal.units` says {}/{} but the deck declares {}/{} (Simcenter banner or PARAM,UNITSYS); \
+                 remove `modal.units` or correct it",
+                u.length, u.mass, d.length, d.mass
+            ),
+        )),
+        (Some(u), _) => Ok(u),
+        (None, Some(d)) => {
+            let wtmass = src.default_units.map_or(1.0, |u| u.wtmass);
+            notes.push(format!("deck units {}/{}/s declared in {name}", d.length, d.mass));
+            if let Some(m) = src.default_units.filter(|m| (m.length, m.mass) != (d.length, d.mass)) {
+                notes.push(format!(
+                    "[model].units {}/{} not applied to {name}: the deck declares its own",
+                    m.length, m.mass
+                ));
+            }
+            Ok(UnitSystem { wtmass, ..d })
+        }
+        (None, None) => match src.default_units {
+            Some(u) => Ok(u),
+            None => {
+                notes.push("units not given (model.toml `units = {length, mass}`) nor declared in the deck: taken as m/kg/s".into());
+                Ok(UnitSystem::SI)
+            }
+        },
+    }
 }
 
 fn format_name(f: Format) -> &'static str {
