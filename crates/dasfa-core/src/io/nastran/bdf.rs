@@ -245,7 +245,6 @@ impl Reader {
             });
         let mut in_bulk = !has_begin;
         let mut cur: Option<Card> = None;
-        let mut large = false;
         for (ln0, raw) in text.lines().enumerate() {
             let line_no = ln0 + 1;
             let raw = raw.trim_end_matches(['\r', '\n']);
@@ -310,20 +309,9 @@ impl Reader {
                 };
                 let fields = if line.contains(',') {
                     free_fields(&line).1
-                } else if first == '*' || large {
-                    if first == '*' {
-                        (0..4)
-                            .map(|k| fixed(&line, 8 + 16 * k, 24 + 16 * k))
-                            .collect()
-                    } else {
-                        (0..8)
-                            .map(|k| fixed(&line, 8 + 8 * k, 16 + 8 * k))
-                            .collect()
-                    }
                 } else {
-                    (0..8)
-                        .map(|k| fixed(&line, 8 + 8 * k, 16 + 8 * k))
-                        .collect()
+                    // `*` continues in large field, anything else in small field
+                    fixed_fields(&line, first == '*')
                 };
                 c.fields.extend(fields);
                 continue;
@@ -332,22 +320,11 @@ impl Reader {
                 self.cards.push(c);
             }
             let (name, fields) = if line.contains(',') {
-                let (n, f) = free_fields(&line);
-                large = n.ends_with('*');
-                (n, f)
+                free_fields(&line)
             } else {
                 let n = fixed(&line, 0, 8).to_ascii_uppercase();
-                large = n.ends_with('*');
-                let f = if large {
-                    (0..4)
-                        .map(|k| fixed(&line, 8 + 16 * k, 24 + 16 * k))
-                        .collect()
-                } else {
-                    (0..8)
-                        .map(|k| fixed(&line, 8 + 8 * k, 16 + 8 * k))
-                        .collect()
-                };
-                (n, f)
+                let large = n.ends_with('*');
+                (n, fixed_fields(&line, large))
             };
             cur = Some(Card {
                 name: name.trim_end_matches('*').to_string(),
@@ -722,6 +699,15 @@ impl Reader {
         }
         Ok(())
     }
+}
+
+/// The data fields of a fixed-format line after its 8-column name field:
+/// four 16-column fields (large field) or eight 8-column fields.
+fn fixed_fields(line: &str, large: bool) -> Vec<String> {
+    let (n, w) = if large { (4, 16) } else { (8, 8) };
+    (0..n)
+        .map(|k| fixed(line, 8 + w * k, 8 + w * (k + 1)))
+        .collect()
 }
 
 fn kind_of(name: &str) -> CoordKind {

@@ -95,17 +95,9 @@ pub fn parse_real(s: &[u8]) -> Option<f64> {
         exp = if eneg { -e } else { e };
     }
     let e10 = exp.saturating_sub(frac_digits).saturating_add(dropped);
-    let v = if mant == 0 {
-        0.0
-    } else if mant < (1u64 << 53) && (-22..=22).contains(&e10) {
-        let m = mant as f64;
-        if e10 >= 0 {
-            m * POW10[e10 as usize]
-        } else {
-            m / POW10[(-e10) as usize]
-        }
-    } else {
-        slow(s)?
+    let v = match exact(mant, e10) {
+        Some(v) => v,
+        None => slow(s)?,
     };
     Some(if neg && mant != 0 {
         -v
@@ -203,20 +195,12 @@ pub fn parse_fixed_real(f: &[u8]) -> Option<f64> {
         return None;
     }
     let e10 = e - frac as i32;
-    let v = if mant == 0 {
-        0.0
-    } else if mant < (1u64 << 53) && (-22..=22).contains(&e10) {
-        let m = mant as f64;
-        if e10 >= 0 {
-            m * POW10[e10 as usize]
-        } else {
-            m / POW10[(-e10) as usize]
-        }
-    } else {
+    let v = match exact(mant, e10) {
+        Some(v) => v,
         // Tiny or huge (numerical zeros such as 1.624511E-17 are common):
         // the standard library's correctly rounded parser on `<mant>e<e10>`
         // written into a stack buffer, still without allocation.
-        std_parse(mant, e10)?
+        None => std_parse(mant, e10)?,
     };
     Some(if neg { -v } else { v })
 }
@@ -224,47 +208,34 @@ pub fn parse_fixed_real(f: &[u8]) -> Option<f64> {
 /// `mant * 10^e10` correctly rounded, by `str::parse` on a stack buffer.
 fn std_parse(mant: u64, e10: i32) -> Option<f64> {
     let mut b = [0u8; 32];
-    let mut n = 0;
-    let mut digits = [0u8; 20];
-    let mut k = 0;
-    let mut m = mant;
-    loop {
-        digits[k] = b'0' + (m % 10) as u8;
-        k += 1;
-        m /= 10;
-        if m == 0 {
-            break;
-        }
-    }
-    while k > 0 {
-        k -= 1;
-        b[n] = digits[k];
-        n += 1;
-    }
+    let mut n = put_digits(&mut b, 0, mant);
     b[n] = b'e';
     n += 1;
     if e10 < 0 {
         b[n] = b'-';
         n += 1;
     }
-    let mut e = e10.unsigned_abs();
-    let mut ed = [0u8; 10];
-    let mut j = 0;
+    n = put_digits(&mut b, n, u64::from(e10.unsigned_abs()));
+    let v: f64 = std::str::from_utf8(&b[..n]).ok()?.parse().ok()?;
+    v.is_finite().then_some(v)
+}
+
+/// Write the decimal digits of `v` at `b[n..]`; the new end.
+fn put_digits(b: &mut [u8; 32], n: usize, mut v: u64) -> usize {
+    let mut d = [0u8; 20];
+    let mut k = 0;
     loop {
-        ed[j] = b'0' + (e % 10) as u8;
-        j += 1;
-        e /= 10;
-        if e == 0 {
+        d[k] = b'0' + (v % 10) as u8;
+        k += 1;
+        v /= 10;
+        if v == 0 {
             break;
         }
     }
-    while j > 0 {
-        j -= 1;
-        b[n] = ed[j];
-        n += 1;
+    for (i, c) in d[..k].iter().rev().enumerate() {
+        b[n + i] = *c;
     }
-    let v: f64 = std::str::from_utf8(&b[..n]).ok()?.parse().ok()?;
-    v.is_finite().then_some(v)
+    n + k
 }
 
 /// The commonest printed form, `-1.234567E+01` / `1.234567E-01` (7
@@ -292,14 +263,7 @@ fn e13(t: &[u8]) -> Option<f64> {
         b'-' => -e - 6,
         _ => return None,
     };
-    if !(-22..=22).contains(&e10) {
-        return None;
-    }
-    let v = if e10 >= 0 {
-        m as f64 * POW10[e10 as usize]
-    } else {
-        m as f64 / POW10[(-e10) as usize]
-    };
+    let v = exact(m, e10)?;
     Some(if neg { -v } else { v })
 }
 
@@ -323,6 +287,24 @@ pub fn parse_fixed_uint(f: &[u8]) -> Option<u32> {
         v = v * 10 + u32::from(c - b'0');
     }
     Some(v)
+}
+
+/// `mant * 10^e10` when one IEEE operation gives it exactly rounded
+/// (Clinger's fast path: mantissa < 2^53, |e10| <= 22); `None` otherwise.
+#[inline]
+fn exact(mant: u64, e10: i32) -> Option<f64> {
+    if mant == 0 {
+        return Some(0.0);
+    }
+    if mant >= (1u64 << 53) || !(-22..=22).contains(&e10) {
+        return None;
+    }
+    let m = mant as f64;
+    Some(if e10 >= 0 {
+        m * POW10[e10 as usize]
+    } else {
+        m / POW10[(-e10) as usize]
+    })
 }
 
 fn slow(s: &[u8]) -> Option<f64> {

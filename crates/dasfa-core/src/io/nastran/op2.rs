@@ -42,11 +42,20 @@ impl Op2<'_> {
     }
 
     fn u32_of(&self, b: [u8; 4]) -> u32 {
-        if self.le {
-            u32::from_le_bytes(b)
-        } else {
-            u32::from_be_bytes(b)
+        u32::from_le_bytes(self.to_le(b))
+    }
+
+    /// `N` bytes in little-endian order (reversed in a big-endian file).
+    fn to_le<const N: usize>(&self, mut a: [u8; N]) -> [u8; N] {
+        if !self.le {
+            a.reverse();
         }
+        a
+    }
+
+    /// The `N` bytes at byte offset `at` of `b`, little-endian.
+    fn bytes<const N: usize>(&self, b: &[u8], at: usize) -> Option<[u8; N]> {
+        Some(self.to_le(b.get(at..at + N)?.try_into().ok()?))
     }
 
     /// Read one Fortran record into `buf`; `false` at a clean end of file.
@@ -88,46 +97,32 @@ impl Op2<'_> {
         Ok(true)
     }
 
+    /// Word `i` as an integer (int32 or int64 by word size).
     fn int(&self, b: &[u8], i: usize) -> Option<i64> {
-        let o = i * self.w;
-        let s = b.get(o..o + self.w)?;
-        Some(match (self.w, self.le) {
-            (4, true) => i64::from(i32::from_le_bytes(s.try_into().ok()?)),
-            (4, false) => i64::from(i32::from_be_bytes(s.try_into().ok()?)),
-            (_, true) => i64::from_le_bytes(s.try_into().ok()?),
-            (_, false) => i64::from_be_bytes(s.try_into().ok()?),
+        Some(if self.w == 4 {
+            i64::from(i32::from_le_bytes(self.bytes(b, 4 * i)?))
+        } else {
+            i64::from_le_bytes(self.bytes(b, 8 * i)?)
         })
     }
 
+    /// Word `i` as a real (float32 or float64 by word size).
     fn real(&self, b: &[u8], i: usize) -> Option<f64> {
-        let o = i * self.w;
-        let s = b.get(o..o + self.w)?;
-        Some(match (self.w, self.le) {
-            (4, true) => f64::from(f32::from_le_bytes(s.try_into().ok()?)),
-            (4, false) => f64::from(f32::from_be_bytes(s.try_into().ok()?)),
-            (_, true) => f64::from_le_bytes(s.try_into().ok()?),
-            (_, false) => f64::from_be_bytes(s.try_into().ok()?),
+        Some(if self.w == 4 {
+            f64::from(self.real32(b, i)?)
+        } else {
+            self.real64_at(b, 8 * i)?
         })
     }
 
     /// Word `i` as float32 (32-bit files).
     fn real32(&self, b: &[u8], i: usize) -> Option<f32> {
-        let s: [u8; 4] = b.get(4 * i..4 * i + 4)?.try_into().ok()?;
-        Some(if self.le {
-            f32::from_le_bytes(s)
-        } else {
-            f32::from_be_bytes(s)
-        })
+        Some(f32::from_le_bytes(self.bytes(b, 4 * i)?))
     }
 
-    /// A float64 stored in two 4-byte words of a 32-bit file (NX GRID record).
+    /// A float64 at byte offset `byte` (also two 4-byte words of a 32-bit file, NX GRID record).
     fn real64_at(&self, b: &[u8], byte: usize) -> Option<f64> {
-        let s: [u8; 8] = b.get(byte..byte + 8)?.try_into().ok()?;
-        Some(if self.le {
-            f64::from_le_bytes(s)
-        } else {
-            f64::from_be_bytes(s)
-        })
+        Some(f64::from_le_bytes(self.bytes(b, byte)?))
     }
 
     fn marker(&mut self, buf: &mut Vec<u8>) -> Result<i64> {
@@ -637,16 +632,17 @@ fn meffmass(res: &mut NastranResults) -> Result<()> {
     Ok(())
 }
 
+/// The 3-word record key of a GEOM table record (FORMATS.md g.8); `None`
+/// for a record shorter than the key.
+fn geom_key(op: &Op2, d: &[u8]) -> Option<(i64, i64, i64)> {
+    Some((op.int(d, 0)?, op.int(d, 1)?, op.int(d, 2)?))
+}
+
 fn geom1(op: &Op2, d: &[u8], geo: &mut Deck) -> Result<()> {
     let nw = op.words(d);
-    if nw < 3 {
+    let Some(key) = geom_key(op, d) else {
         return Ok(());
-    }
-    let key = (
-        op.int(d, 0).unwrap_or(0),
-        op.int(d, 1).unwrap_or(0),
-        op.int(d, 2).unwrap_or(0),
-    );
+    };
     let body = 3;
     let uid = |x: Option<i64>| x.and_then(|v| u32::try_from(v).ok()).unwrap_or(0);
     match key {
@@ -750,14 +746,9 @@ fn geom1(op: &Op2, d: &[u8], geo: &mut Deck) -> Result<()> {
 
 fn geom2(op: &Op2, d: &[u8], geo: &mut Deck) -> Result<()> {
     let nw = op.words(d);
-    if nw < 3 {
+    let Some(key) = geom_key(op, d) else {
         return Ok(());
-    }
-    let key = (
-        op.int(d, 0).unwrap_or(0),
-        op.int(d, 1).unwrap_or(0),
-        op.int(d, 2).unwrap_or(0),
-    );
+    };
     if key == (1501, 15, 64) {
         for k in 0..(nw - 3) / 13 {
             let b = 3 + 13 * k;
@@ -785,14 +776,9 @@ fn geom2(op: &Op2, d: &[u8], geo: &mut Deck) -> Result<()> {
 /// G1 ... -1), for the clamped grids.
 fn geom4(op: &Op2, d: &[u8], geo: &mut Deck) {
     let nw = op.words(d);
-    if nw < 3 {
+    let Some(key) = geom_key(op, d) else {
         return;
-    }
-    let key = (
-        op.int(d, 0).unwrap_or(0),
-        op.int(d, 1).unwrap_or(0),
-        op.int(d, 2).unwrap_or(0),
-    );
+    };
     let u = |x: i64| u32::try_from(x).unwrap_or(0);
     match key {
         (5501, 55, 16) => {
