@@ -1042,3 +1042,107 @@ fn clamped_grids_come_from_spcadd_not_from_an_unconnected_all_zero_grid() {
         d.notes
     );
 }
+
+/// The femap op2 (2.8 MB, not copied into the repository): read from
+/// `DASFA_NASTRAN_FIXTURES` or the shared fixture folder beside the
+/// checkout; skipped (with a message) when neither exists.
+fn femap_op2() -> Option<PathBuf> {
+    let dirs = [
+        std::env::var_os("DASFA_NASTRAN_FIXTURES").map(PathBuf::from),
+        Some(Path::new(env!("CARGO_MANIFEST_DIR")).join("../../shared/fixtures/nastran")),
+    ];
+    let p = dirs
+        .into_iter()
+        .flatten()
+        .map(|d| d.join("pynastran_femap_modal_nx8/modal_example.op2"))
+        .find(|p| p.exists());
+    if p.is_none() {
+        eprintln!(
+            "femap fixture not found: set DASFA_NASTRAN_FIXTURES to the shared fixtures folder"
+        );
+    }
+    p
+}
+
+/// NX 8 FEMAP op2, 4472 grids, eigenvectors in rotated CORD2R / CORD2C CD
+/// frames, geometry from its own GEOM1. References: the LAMA cycles and the
+/// OUGV1 / GEOM1 numbers as pyNastran 1.4.1 reads them from the file, rotated
+/// to basic by hand (numpy) from the CORD2R 36 and CORD2C 30 definition points.
+#[test]
+fn femap_op2_cd_frames_by_hand() {
+    let Some(p) = femap_op2() else { return };
+    let s = ModalSource {
+        path: p,
+        ..Default::default()
+    };
+    let (res, deck) = nastran::load(&s, None).unwrap();
+    assert!(res.tables.iter().any(|t| t == "MEFF"), "{:?}", res.tables);
+    let d = nastran::to_modal(&res, deck.as_ref(), &s).unwrap();
+    assert_eq!((d.n_modes(), d.node_ids.len()), (10, 4472));
+    let f = [3.5024507, 71.9576, 93.66592, 166.83867];
+    for (k, want) in [0, 1, 2, 9].into_iter().zip(f) {
+        assert!(
+            close(d.frequencies_hz[k], want, 1e-6),
+            "mode {}: {}",
+            k + 1,
+            d.frequencies_hz[k]
+        );
+    }
+    let sh = d.shapes.as_ref().unwrap();
+    let check = |g: u32, want: [f64; 6], pos: [f64; 3]| {
+        let j = node(&d, g);
+        let v = sh.at(0, j);
+        for c in 0..6 {
+            assert!(
+                (v[c] - want[c]).abs() < 2e-6 * (1.0 + want[c].abs()),
+                "grid {g} comp {}: {v:?} vs {want:?}",
+                c + 1
+            );
+        }
+        let p = d.positions[j];
+        assert!((p - Vector3::from(pos)).norm() < 1e-4, "grid {g}: {p}");
+    };
+    // CD 0: the printed values; CD 36 (rotated CORD2R); CD 30 (rotated CORD2C, axes at the grid)
+    check(
+        15130,
+        [
+            0.19403906,
+            1.7313622,
+            -2.4820611,
+            -0.5763704,
+            -0.06346432,
+            -0.08735246,
+        ],
+        [-76.0373, 16.622, -23.319],
+    );
+    check(
+        15146,
+        [
+            -0.610485788,
+            4.657749195,
+            0.712704347,
+            -0.575006679,
+            -0.063214107,
+            -0.086890301,
+        ],
+        [-61.5732, 12.6562, -16.0456],
+    );
+    check(
+        14166,
+        [
+            -0.498174611,
+            2.453421255,
+            1.569846354,
+            -0.57505798,
+            -0.06323972,
+            -0.086730758,
+        ],
+        [-59.8093, 11.3591, -19.6125],
+    );
+    // no CONM2 and no decoded MEFFMASS matrices: no invariant route, named
+    let e = read_modal(&s).unwrap_err().to_string();
+    assert!(
+        e.contains("MEFFMASS(ALL)=YES") && e.contains("modal_example.op2"),
+        "{e}"
+    );
+}

@@ -440,31 +440,38 @@ fn oug(op: &Op2, name: &str, h: &[u8], d: &[u8], res: &mut NastranResults) -> Re
         v.values.reserve(n);
     }
     v.kinds.reserve(n);
-    for k in 0..n {
-        let b = k * 8;
-        let idf = op.int(d, b).unwrap_or(0);
+    let point = |idf: i64, t: i64| -> Result<(u32, PointKind)> {
         let id =
             u32::try_from(idf / 10).map_err(|_| op.err(format!("{name}: point field {idf}")))?;
-        let kind = match op.int(d, b + 1).unwrap_or(0) {
+        let kind = match t {
             1 => PointKind::Grid,
             2 => PointKind::Scalar,
             t => PointKind::Other(u8::try_from(t).unwrap_or(255)),
         };
-        if op.w == 4 {
-            let mut vals = [0f32; 6];
-            for (i, x) in vals.iter_mut().enumerate() {
-                *x = op.real32(d, b + 2 + i).unwrap_or(f32::NAN);
-            }
-            v.values32.push(vals);
-        } else {
-            let mut vals = [0.0; 6];
-            for (i, x) in vals.iter_mut().enumerate() {
-                *x = op.real(d, b + 2 + i).unwrap_or(f64::NAN);
-            }
-            v.values.push(vals);
+        Ok((id, kind))
+    };
+    if op.w == 4 {
+        // 32 bytes per point: two int32 and six float32, kept as float32
+        for c in d.chunks_exact(32) {
+            let word = |i: usize| op.to_le([c[4 * i], c[4 * i + 1], c[4 * i + 2], c[4 * i + 3]]);
+            let (id, kind) = point(
+                i64::from(i32::from_le_bytes(word(0))),
+                i64::from(i32::from_le_bytes(word(1))),
+            )?;
+            let x = |i: usize| f32::from_le_bytes(word(i));
+            v.values32.push([x(2), x(3), x(4), x(5), x(6), x(7)]);
+            v.ids.push(id);
+            v.kinds.push(kind);
         }
-        v.ids.push(id);
-        v.kinds.push(kind);
+    } else {
+        for k in 0..n {
+            let b = k * 8;
+            let (id, kind) = point(op.int(d, b).unwrap_or(0), op.int(d, b + 1).unwrap_or(0))?;
+            let x = |i: usize| op.real(d, b + i).unwrap_or(f64::NAN);
+            v.values.push([x(2), x(3), x(4), x(5), x(6), x(7)]);
+            v.ids.push(id);
+            v.kinds.push(kind);
+        }
     }
     push_vector(res.subcase_mut(subcase), v);
     Ok(())
