@@ -838,6 +838,98 @@ mod mutation {
         "pynastran_satk_nx2022/pn_mwe_s-solution_1.dat",
         "bdf"
     );
+
+    /// The whole build step (parse results and deck, CD -> basic, units,
+    /// renormalisation, clamps, invariant route) on a results file and its
+    /// deck with one of the two mutated: an error or finite `ModalData`, never
+    /// a panic.
+    fn survive_build(
+        results: &str,
+        deck: &str,
+        mutate_deck: bool,
+        units: Option<UnitSystem>,
+        edits: &[(usize, u8)],
+        cut: usize,
+    ) {
+        let dir = tempfile::tempdir().unwrap();
+        let r = copy_to(
+            dir.path(),
+            results,
+            Path::new(results).file_name().unwrap().to_str().unwrap(),
+        );
+        let d = copy_to(
+            dir.path(),
+            deck,
+            Path::new(deck).file_name().unwrap().to_str().unwrap(),
+        );
+        edit(if mutate_deck { &d } else { &r }, |mut b| {
+            for (i, v) in edits {
+                let n = b.len();
+                if n > 0 {
+                    b[i % n] = *v;
+                }
+            }
+            let n = b.len();
+            b.truncate(n - cut % n.max(1) / 8); // mostly keep the file whole
+            b
+        });
+        let s = ModalSource {
+            path: r,
+            bdf: Some(d),
+            units,
+            ..Default::default()
+        };
+        if let Ok(m) = read_modal(&s) {
+            assert!(m.frequencies_hz.iter().all(|f| f.is_finite()));
+            assert!(
+                m.positions.iter().all(|p| p.iter().all(|x| x.is_finite())),
+                "{:?}",
+                m.positions
+            );
+            assert!(m
+                .shapes
+                .as_ref()
+                .unwrap()
+                .as_slice()
+                .iter()
+                .all(|x| x.is_finite()));
+            if let Some(ms) = &m.masses {
+                assert!(ms.iter().all(|x| x.is_finite()));
+            }
+        }
+    }
+
+    macro_rules! fuzz_build {
+        ($name:ident, $results:expr, $deck:expr, $mutate_deck:expr, $units:expr) => {
+            proptest! {
+                #![proptest_config(ProptestConfig { cases: cases(), ..ProptestConfig::default() })]
+                #[test]
+                fn $name(edits in proptest::collection::vec((any::<usize>(), any::<u8>()), 0..12), cut in any::<usize>()) {
+                    survive_build($results, $deck, $mutate_deck, $units, &edits, cut);
+                }
+            }
+        };
+    }
+
+    const BOOM: &str = "mystran_antenna_boom_mm_t/antenna_boom.F06";
+    const BOOM_BDF: &str = "mystran_antenna_boom_mm_t/antenna_boom.bdf";
+    const SATK_DAT: &str = "pynastran_satk_nx2022/pn_mwe_s-solution_1.dat";
+    fuzz_build!(
+        build_f06_mutated_never_panics,
+        BOOM,
+        BOOM_BDF,
+        false,
+        Some(MM_T)
+    );
+    fuzz_build!(
+        build_bdf_mutated_never_panics,
+        BOOM,
+        BOOM_BDF,
+        true,
+        Some(MM_T)
+    );
+    fuzz_build!(build_op2_mutated_never_panics, SATK, SATK_DAT, false, None);
+    fuzz_build!(build_dat_mutated_never_panics, SATK, SATK_DAT, true, None);
 }
 
 /// Every text fixture under `tests/data/nastran/`, recursively.
