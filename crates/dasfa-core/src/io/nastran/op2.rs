@@ -545,7 +545,7 @@ fn matrix_string(op: &Op2, m: &mut (Op2Matrix, bool), j: usize, rec: &[u8]) -> R
         .ok_or_else(|| err("empty string record".into()))?;
     let body = &rec[op.w..];
     let size = if double { 8 } else { 4 };
-    if body.len() % size != 0 {
+    if !body.len().is_multiple_of(size) {
         return Err(err(format!(
             "string of {} bytes is not a whole number of {size}-byte values",
             body.len()
