@@ -143,9 +143,10 @@ pub fn summarize(res: &NastranResults, deck: Option<&Deck>, src: &ModalSource) -
     let mut coordinate_systems = Vec::new();
     let mut clamped = Vec::new();
     let (mut deck_grids, mut conm2) = (0, (0, 0.0));
-    let mut units = match src.units {
-        Some(u) => format!("{u} (model.toml)"),
-        None => {
+    let mut units = match (src.units, src.default_units) {
+        (Some(u), _) => format!("{u} (model.toml modal.units)"),
+        (None, Some(u)) => format!("{u} (model.toml [model].units)"),
+        (None, None) => {
             "not stated: give `units = {length = \"mm\", mass = \"t\"}` in model.toml".to_string()
         }
     };
@@ -176,7 +177,7 @@ pub fn summarize(res: &NastranResults, deck: Option<&Deck>, src: &ModalSource) -
                 }
             }
             if clamped.is_empty() {
-                missing.push("clamped (interface) grids: no SPC/SPC1 with 123456 in the deck; dasfa takes the grids whose eigenvectors are zero".into());
+                missing.push("clamped (interface) grids: no SPC/SPC1/PS with 123456 in the deck; without any SPC dasfa takes the grids whose eigenvectors are zero and that an element connects or that carry mass".into());
             }
         }
     }
