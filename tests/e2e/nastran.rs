@@ -32,6 +32,7 @@ fn src(p: &str, units: Option<UnitSystem>) -> ModalSource {
         bdf: None,
         subcase: None,
         units,
+        default_units: None,
     }
 }
 
@@ -256,17 +257,20 @@ fn beam_modes_pch_without_eigenvectors_is_a_missing_table() {
 #[test]
 fn tenbar_pch_and_op2_agree_with_generalized_masses_from_the_f06() {
     // NORM=MAX and no LAMA in the op2: the generalized masses come from modes.f06
+    // (scalar CMASS1 masses only: no invariant route, so load + to_modal)
     let bdf = Some(fx("cofe_tenbar_msc2013/Modes.dat"));
-    let p = read_modal(&ModalSource {
+    let modal = |s: ModalSource| {
+        let (r, d) = nastran::load(&s, None).unwrap();
+        nastran::to_modal(&r, d.as_ref(), &s).unwrap()
+    };
+    let p = modal(ModalSource {
         bdf: bdf.clone(),
         ..src("cofe_tenbar_msc2013/modes.pch", None)
-    })
-    .unwrap();
-    let o = read_modal(&ModalSource {
+    });
+    let o = modal(ModalSource {
         bdf,
         ..src("cofe_tenbar_msc2013/modes.op2", None)
-    })
-    .unwrap();
+    });
     assert_eq!(p.n_modes(), 8);
     assert!(
         p.notes
@@ -360,11 +364,107 @@ fn satk_op2_with_large_field_deck_in_mm_kg() {
         "{:?}",
         d.frequencies_hz
     );
-    // CONM2 7 at grid 3, 5 kg (glued field `05.000000`); grid 3 at x = 100 mm
+    // The CONM2 (5 kg) miss the bar's own mass (RBMASSS: 5.076652 kg), so
+    // the nodal masses are dropped for the GPWG + participation route.
+    assert!(d.masses.is_none(), "{:?}", d.notes);
     let j = node(&d, 3);
-    assert!(close(d.masses.as_ref().unwrap()[j], 5.0, 1e-12));
     assert!((d.positions[j] - Vector3::new(0.1, 0.0, 0.0)).norm() < 1e-12);
     assert_eq!(d.mode_ids, vec![1, 2, 3]);
+    // CONM2 7 at grid 3, 5 kg (glued field `05.000000`), kept by to_modal
+    let (res, deck) = nastran::load(
+        &src("pynastran_satk_nx2022/pn_mwe_s-solution_1.op2", None),
+        None,
+    )
+    .unwrap();
+    let full = nastran::to_modal(
+        &res,
+        deck.as_ref(),
+        &src("pynastran_satk_nx2022/pn_mwe_s-solution_1.op2", None),
+    )
+    .unwrap();
+    assert!(close(full.masses.as_ref().unwrap()[j], 5.0, 1e-12));
+}
+
+/// MEFFMASS matrices of the NX 2022 op2 (FORMATS.md g.9): the invariants
+/// from the op2 alone. References: the values pyNastran 1.4.1 reads from the
+/// same file (MPFACS, RBMASSS), the file's own MEFMASS = MPFACS^2 (unit
+/// generalized mass), and the lumped estimate 5 kg x phi at grid 3.
+#[test]
+fn satk_op2_participation_and_rigid_mass_from_meffmass_matrices() {
+    let p = "pynastran_satk_nx2022/pn_mwe_s-solution_1.op2";
+    let r = nastran::op2::read_op2(&fx(p), None).unwrap();
+    for t in ["MPFACS", "MEFMASS", "RBMASSS", "EFMASSS", "EFMFACS"] {
+        assert!(r.matrix(t).is_some(), "{t}: {:?}", r.tables);
+    }
+    let mp = r.matrix("MPFACS").unwrap();
+    let me = r.matrix("MEFMASS").unwrap();
+    assert_eq!((mp.nrows, mp.ncols, me.nrows, me.ncols), (6, 3, 6, 3));
+    assert_eq!(r.matrix("EFMFACS").unwrap().nrows, 5); // FORMATS.md: 5 rows, not 6
+                                                       // pyNastran: MPFACS[2,0] = 2.230050, MPFACS[4,0] = -222.6441, MPFACS[0,2] = -2.248622
+    assert!(close(mp.at(2, 0), 2.230050, 1e-6), "{}", mp.at(2, 0));
+    assert!(close(mp.at(4, 0), -222.6441, 1e-6), "{}", mp.at(4, 0));
+    assert!(close(mp.at(0, 2), -2.248622, 1e-6), "{}", mp.at(0, 2));
+    // the file's effective masses are the squared factors (generalized mass 1)
+    for i in 0..6 {
+        for k in 0..3 {
+            let (g, e) = (mp.at(i, k), me.at(i, k));
+            assert!(
+                (g * g - e).abs() <= 1e-9 * e.abs().max(1e-20),
+                "({i},{k}): {g}^2 vs {e}"
+            );
+        }
+    }
+    // RBMASSS: 5.076652 kg, m x_cg = 504.2584 kg mm (pyNastran)
+    let g = r.gpwg.as_ref().unwrap();
+    assert!(close(g.mo[(0, 0)], 5.076652, 1e-6) && close(g.mo[(1, 5)], 504.2584, 1e-6));
+    // The route from the op2 alone (the deck only gives positions)
+    let d = read(p, None);
+    let (rm, pf) = (
+        d.rigid_mass.as_ref().unwrap(),
+        d.participation.as_ref().unwrap(),
+    );
+    assert!(close(rm.matrix[(0, 0)], 5.076652, 1e-6));
+    // SI: phi^T M D with unit generalized mass, kg^0.5 (R rows kg^0.5 m)
+    assert!(close(pf.factors[(2, 0)], 2.230050, 1e-6), "{}", pf.factors);
+    assert!(
+        close(pf.factors[(4, 0)], -0.2226441, 1e-6),
+        "{}",
+        pf.factors
+    );
+    let inv = d.invariants_from_participation(&Vector3::zeros()).unwrap();
+    assert!(close(inv.m, 5.076652, 1e-6));
+    // sign and size against the lumped estimate 5 kg x T3(grid 3) = 2.2156
+    // (the bar adds 1.5 % of mass): same sign, within 2 %
+    let (res, deck) = nastran::load(&src(p, None), None).unwrap();
+    let full = nastran::to_modal(&res, deck.as_ref(), &src(p, None)).unwrap();
+    let lumped = 5.0 * full.shapes.as_ref().unwrap().at(0, node(&full, 3))[2];
+    assert!(close(lumped, 5.0 * 4.431216e-1, 1e-6), "{lumped}");
+    assert!(
+        close(pf.factors[(2, 0)], lumped, 0.02),
+        "{} vs {lumped}",
+        pf.factors[(2, 0)]
+    );
+    // both routes compared: the mass discrepancy is the bar's 0.0767 kg
+    let c = check_invariants(&full, &Vector3::zeros()).unwrap().unwrap();
+    let dm = c.discrepancies.iter().find(|x| x.quantity == "m").unwrap();
+    assert!(close(dm.absolute, 5.076652 - 5.0, 1e-4), "{dm:?}");
+}
+
+#[test]
+fn op2_without_meffmass_or_conm2_names_the_request() {
+    let s = ModalSource {
+        bdf: Some(fx("cofe_tenbar_msc2013/Modes.dat")),
+        ..src("cofe_tenbar_msc2013/modes.op2", None)
+    };
+    let e = read_modal(&s).unwrap_err();
+    let m = e.to_string();
+    assert!(
+        matches!(e, Error::MissingTable { .. })
+            && m.contains("MEFFMASS(ALL)=YES")
+            && m.contains("PARAM,POST,-1")
+            && m.contains("modes.op2"),
+        "{m}"
+    );
 }
 
 #[test]
@@ -737,5 +837,404 @@ mod mutation {
         bdf_mutations_never_panic,
         "pynastran_satk_nx2022/pn_mwe_s-solution_1.dat",
         "bdf"
+    );
+
+    /// The whole build step (parse results and deck, CD -> basic, units,
+    /// renormalisation, clamps, invariant route) on a results file and its
+    /// deck with one of the two mutated: an error or finite `ModalData`, never
+    /// a panic.
+    fn survive_build(
+        results: &str,
+        deck: &str,
+        mutate_deck: bool,
+        units: Option<UnitSystem>,
+        edits: &[(usize, u8)],
+        cut: usize,
+    ) {
+        let dir = tempfile::tempdir().unwrap();
+        let r = copy_to(
+            dir.path(),
+            results,
+            Path::new(results).file_name().unwrap().to_str().unwrap(),
+        );
+        let d = copy_to(
+            dir.path(),
+            deck,
+            Path::new(deck).file_name().unwrap().to_str().unwrap(),
+        );
+        edit(if mutate_deck { &d } else { &r }, |mut b| {
+            for (i, v) in edits {
+                let n = b.len();
+                if n > 0 {
+                    b[i % n] = *v;
+                }
+            }
+            let n = b.len();
+            b.truncate(n - cut % n.max(1) / 8); // mostly keep the file whole
+            b
+        });
+        let s = ModalSource {
+            path: r,
+            bdf: Some(d),
+            units,
+            ..Default::default()
+        };
+        if let Ok(m) = read_modal(&s) {
+            assert!(m.frequencies_hz.iter().all(|f| f.is_finite()));
+            assert!(
+                m.positions.iter().all(|p| p.iter().all(|x| x.is_finite())),
+                "{:?}",
+                m.positions
+            );
+            assert!(m
+                .shapes
+                .as_ref()
+                .unwrap()
+                .as_slice()
+                .iter()
+                .all(|x| x.is_finite()));
+            if let Some(ms) = &m.masses {
+                assert!(ms.iter().all(|x| x.is_finite()));
+            }
+        }
+    }
+
+    macro_rules! fuzz_build {
+        ($name:ident, $results:expr, $deck:expr, $mutate_deck:expr, $units:expr) => {
+            proptest! {
+                #![proptest_config(ProptestConfig { cases: cases(), ..ProptestConfig::default() })]
+                #[test]
+                fn $name(edits in proptest::collection::vec((any::<usize>(), any::<u8>()), 0..12), cut in any::<usize>()) {
+                    survive_build($results, $deck, $mutate_deck, $units, &edits, cut);
+                }
+            }
+        };
+    }
+
+    const BOOM: &str = "mystran_antenna_boom_mm_t/antenna_boom.F06";
+    const BOOM_BDF: &str = "mystran_antenna_boom_mm_t/antenna_boom.bdf";
+    const SATK_DAT: &str = "pynastran_satk_nx2022/pn_mwe_s-solution_1.dat";
+    fuzz_build!(
+        build_f06_mutated_never_panics,
+        BOOM,
+        BOOM_BDF,
+        false,
+        Some(MM_T)
+    );
+    fuzz_build!(
+        build_bdf_mutated_never_panics,
+        BOOM,
+        BOOM_BDF,
+        true,
+        Some(MM_T)
+    );
+    fuzz_build!(build_op2_mutated_never_panics, SATK, SATK_DAT, false, None);
+    fuzz_build!(build_dat_mutated_never_panics, SATK, SATK_DAT, true, None);
+}
+
+/// Every text fixture under `tests/data/nastran/`, recursively.
+fn text_fixtures() -> Vec<PathBuf> {
+    fn walk(d: &Path, out: &mut Vec<PathBuf>) {
+        for e in std::fs::read_dir(d).unwrap().flatten() {
+            let p = e.path();
+            if p.is_dir() {
+                walk(&p, out);
+            } else if p
+                .extension()
+                .map(|x| x.to_string_lossy().to_ascii_lowercase())
+                .is_some_and(|x| x == "f06" || x == "pch")
+            {
+                out.push(p);
+            }
+        }
+    }
+    let mut v = Vec::new();
+    walk(&fx(""), &mut v);
+    // DASFA_NASTRAN_FIXTURES=/path/to/shared/fixtures/nastran adds the files
+    // not copied into the repository (svanberg msc2019).
+    if let Some(d) = std::env::var_os("DASFA_NASTRAN_FIXTURES") {
+        walk(Path::new(&d), &mut v);
+    }
+    v.sort();
+    v
+}
+
+/// The fast fixed-field real parser against `str::parse::<f64>` (the
+/// reference) on every whitespace token of every f06 and pch fixture, and on
+/// the fixed fields of every punch data line: equal bits whenever the fast
+/// path accepts, and it must accept every fixed field of the data lines.
+#[test]
+fn fixed_field_parser_round_trips_every_fixture_number() {
+    use dasfa_core::io::nastran::num::{parse_fixed_real, parse_real};
+    let files = text_fixtures();
+    assert!(files.len() >= 8, "{files:?}");
+    let (mut checked, mut fields) = (0usize, 0usize);
+    for f in &files {
+        let bytes = std::fs::read(f).unwrap();
+        let mut in_vec = false; // inside a punch $EIGENVECTOR block
+        for (ln, line) in bytes.split(|c| *c == b'\n').enumerate() {
+            let line = line.strip_suffix(b"\r").unwrap_or(line);
+            if line.starts_with(b"$EIGENVECTOR") {
+                in_vec = true;
+            } else if line.starts_with(b"$ELEMENT") || line.starts_with(b"$DISPLACEMENT") {
+                in_vec = false;
+            }
+            for t in line.split(|c| *c == b' ').filter(|t| !t.is_empty()) {
+                let Ok(s) = std::str::from_utf8(t) else {
+                    continue;
+                };
+                let std_form = s.replace(['D', 'd'], "E");
+                let Ok(want) = std_form.parse::<f64>() else {
+                    continue;
+                };
+                if !want.is_finite() {
+                    continue;
+                }
+                if let Some(got) = parse_fixed_real(t) {
+                    assert_eq!(
+                        got.to_bits(),
+                        want.to_bits(),
+                        "{}:{}: `{s}`",
+                        f.display(),
+                        ln + 1
+                    );
+                    checked += 1;
+                }
+                let slow = parse_real(t).unwrap();
+                assert_eq!(
+                    slow.to_bits(),
+                    want.to_bits(),
+                    "{}:{}: `{s}`",
+                    f.display(),
+                    ln + 1
+                );
+            }
+            let is_pch = f.extension().is_some_and(|x| x.eq_ignore_ascii_case("pch"));
+            let data =
+                line.len() >= 72 && (line.get(17) == Some(&b'G') || line.starts_with(b"-CONT-"));
+            if is_pch && in_vec && data && line.first() != Some(&b'$') {
+                for (a, b) in [(18, 36), (36, 54), (54, 72)] {
+                    let fld = &line[a..b];
+                    let want: f64 = std::str::from_utf8(fld).unwrap().trim().parse().unwrap();
+                    let got = parse_fixed_real(fld).unwrap_or_else(|| {
+                        panic!("{}:{}: field {a}..{b} refused", f.display(), ln + 1)
+                    });
+                    assert_eq!(got.to_bits(), want.to_bits(), "{}:{}", f.display(), ln + 1);
+                    fields += 1;
+                }
+            }
+        }
+    }
+    assert!(checked > 20_000, "only {checked} numbers checked");
+    assert!(fields > 3_000, "only {fields} punch fields checked");
+}
+
+// ---------------------------------------------------------------- units and clamps
+
+const SATK: &str = "pynastran_satk_nx2022/pn_mwe_s-solution_1.op2";
+
+#[test]
+fn deck_declared_units_win_over_model_units_and_lose_to_explicit_ones() {
+    // the Simcenter deck declares mm / kg (banner and PARAM UNITSYS MN-MM)
+    let inch = UnitSystem {
+        length: LengthUnit::Inch,
+        mass: MassUnit::Slinch,
+        wtmass: 1.0,
+    };
+    // [model].units (default) in inches: the deck's own mm win, with a note
+    let d = read_modal(&ModalSource {
+        default_units: Some(inch),
+        ..src(SATK, None)
+    })
+    .unwrap();
+    let j = node(&d, 3);
+    assert!(
+        (d.positions[j] - Vector3::new(0.1, 0.0, 0.0)).norm() < 1e-12,
+        "{}",
+        d.positions[j]
+    );
+    assert!(
+        d.notes
+            .iter()
+            .any(|n| n.contains("[model].units in/slinch not applied")),
+        "{:?}",
+        d.notes
+    );
+    // explicit modal.units that agree: fine
+    let mm_kg = UnitSystem {
+        length: LengthUnit::Millimetre,
+        mass: MassUnit::Kilogram,
+        wtmass: 1.0,
+    };
+    let e = read_modal(&src(SATK, Some(mm_kg))).unwrap();
+    assert_eq!(e.positions, d.positions);
+    // explicit modal.units that contradict the deck: an error naming both
+    let err = read_modal(&src(SATK, Some(UnitSystem::SI)))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("m/kg") && err.contains("mm/kg") && err.contains("pn_mwe_s-solution_1.dat"),
+        "{err}"
+    );
+    // a deck that declares nothing takes [model].units (the MYSTRAN boom, mm / t)
+    let b = read_modal(&ModalSource {
+        default_units: Some(MM_T),
+        ..src("mystran_antenna_boom_mm_t/antenna_boom.F06", None)
+    })
+    .unwrap();
+    let a = read("mystran_antenna_boom_mm_t/antenna_boom.F06", Some(MM_T));
+    assert_eq!(a.positions, b.positions);
+    assert_eq!(a.masses, b.masses);
+}
+
+#[test]
+fn clamped_grids_come_from_spcadd_not_from_an_unconnected_all_zero_grid() {
+    // satk: SPC = 100 -> SPCADD 100 = sets 1 (grid 1, 456) + 2 (grid 1, 123).
+    // Grid 2 (x = 100 mm, no element, no mass) has zero rows in every mode
+    // too, but it is not part of the structure.
+    let (res, deck) = nastran::load(&src(SATK, None), None).unwrap();
+    let d = nastran::to_modal(&res, deck.as_ref(), &src(SATK, None)).unwrap();
+    let s = d.shapes.as_ref().unwrap();
+    let zero = |g: u32| (0..d.n_modes()).all(|k| s.at(k, node(&d, g)).iter().all(|x| *x == 0.0));
+    assert!(
+        zero(1) && zero(2),
+        "grids 1 and 2 print all-zero rows in the op2"
+    );
+    assert_eq!(d.clamped, vec![GridId(1)]);
+    // The same deck without its SPC cards: the all-zero fallback keeps grid 1
+    // (CBAR 2 connects it) and leaves out the unconnected grid 2.
+    let dir = tempfile::tempdir().unwrap();
+    let op2 = copy_to(dir.path(), SATK, "satk.op2");
+    let dat = copy_to(
+        dir.path(),
+        "pynastran_satk_nx2022/pn_mwe_s-solution_1.dat",
+        "satk.dat",
+    );
+    edit(&dat, |b| {
+        let t = String::from_utf8_lossy(&b).to_string();
+        t.lines()
+            .filter(|l| !l.starts_with("SPC"))
+            .collect::<Vec<_>>()
+            .join("\n")
+            .into_bytes()
+    });
+    let s2 = ModalSource {
+        path: op2,
+        ..Default::default()
+    };
+    let (res, deck) = nastran::load(&s2, None).unwrap();
+    assert!(!deck.as_ref().unwrap().has_constraints());
+    let d = nastran::to_modal(&res, deck.as_ref(), &s2).unwrap();
+    assert_eq!(d.clamped, vec![GridId(1)], "{:?}", d.notes);
+    assert!(
+        d.notes
+            .iter()
+            .any(|n| n.contains("1 other all-zero grid(s) not clamped")),
+        "{:?}",
+        d.notes
+    );
+}
+
+/// The femap op2 (2.8 MB, not copied into the repository): read from
+/// `DASFA_NASTRAN_FIXTURES` or the shared fixture folder beside the
+/// checkout; skipped (with a message) when neither exists.
+fn femap_op2() -> Option<PathBuf> {
+    let dirs = [
+        std::env::var_os("DASFA_NASTRAN_FIXTURES").map(PathBuf::from),
+        Some(Path::new(env!("CARGO_MANIFEST_DIR")).join("../../shared/fixtures/nastran")),
+    ];
+    let p = dirs
+        .into_iter()
+        .flatten()
+        .map(|d| d.join("pynastran_femap_modal_nx8/modal_example.op2"))
+        .find(|p| p.exists());
+    if p.is_none() {
+        eprintln!(
+            "femap fixture not found: set DASFA_NASTRAN_FIXTURES to the shared fixtures folder"
+        );
+    }
+    p
+}
+
+/// NX 8 FEMAP op2, 4472 grids, eigenvectors in rotated CORD2R / CORD2C CD
+/// frames, geometry from its own GEOM1. References: the LAMA cycles and the
+/// OUGV1 / GEOM1 numbers as pyNastran 1.4.1 reads them from the file, rotated
+/// to basic by hand (numpy) from the CORD2R 36 and CORD2C 30 definition points.
+#[test]
+fn femap_op2_cd_frames_by_hand() {
+    let Some(p) = femap_op2() else { return };
+    let s = ModalSource {
+        path: p,
+        ..Default::default()
+    };
+    let (res, deck) = nastran::load(&s, None).unwrap();
+    assert!(res.tables.iter().any(|t| t == "MEFF"), "{:?}", res.tables);
+    let d = nastran::to_modal(&res, deck.as_ref(), &s).unwrap();
+    assert_eq!((d.n_modes(), d.node_ids.len()), (10, 4472));
+    let f = [3.5024507, 71.9576, 93.66592, 166.83867];
+    for (k, want) in [0, 1, 2, 9].into_iter().zip(f) {
+        assert!(
+            close(d.frequencies_hz[k], want, 1e-6),
+            "mode {}: {}",
+            k + 1,
+            d.frequencies_hz[k]
+        );
+    }
+    let sh = d.shapes.as_ref().unwrap();
+    let check = |g: u32, want: [f64; 6], pos: [f64; 3]| {
+        let j = node(&d, g);
+        let v = sh.at(0, j);
+        for c in 0..6 {
+            assert!(
+                (v[c] - want[c]).abs() < 2e-6 * (1.0 + want[c].abs()),
+                "grid {g} comp {}: {v:?} vs {want:?}",
+                c + 1
+            );
+        }
+        let p = d.positions[j];
+        assert!((p - Vector3::from(pos)).norm() < 1e-4, "grid {g}: {p}");
+    };
+    // CD 0: the printed values; CD 36 (rotated CORD2R); CD 30 (rotated CORD2C, axes at the grid)
+    check(
+        15130,
+        [
+            0.19403906,
+            1.7313622,
+            -2.4820611,
+            -0.5763704,
+            -0.06346432,
+            -0.08735246,
+        ],
+        [-76.0373, 16.622, -23.319],
+    );
+    check(
+        15146,
+        [
+            -0.610485788,
+            4.657749195,
+            0.712704347,
+            -0.575006679,
+            -0.063214107,
+            -0.086890301,
+        ],
+        [-61.5732, 12.6562, -16.0456],
+    );
+    check(
+        14166,
+        [
+            -0.498174611,
+            2.453421255,
+            1.569846354,
+            -0.57505798,
+            -0.06323972,
+            -0.086730758,
+        ],
+        [-59.8093, 11.3591, -19.6125],
+    );
+    // no CONM2 and no decoded MEFFMASS matrices: no invariant route, named
+    let e = read_modal(&s).unwrap_err().to_string();
+    assert!(
+        e.contains("MEFFMASS(ALL)=YES") && e.contains("modal_example.op2"),
+        "{e}"
     );
 }

@@ -14,7 +14,8 @@ use super::bdf::{Conm2, Deck};
 use super::coord::{CoordCard, CoordDef, CoordKind, GridCard};
 use super::lines::{read_exact_or_eof, Progress};
 use super::results::{
-    push_vector, EigenvalueRow, Eigenvector, Format, GridPointWeight, NastranResults, PointKind,
+    push_vector, EigenvalueRow, Eigenvector, Format, GridPointWeight, NastranResults, Op2Matrix,
+    ParticipationTable, PointKind,
 };
 use crate::error::{Error, Result};
 
@@ -41,11 +42,20 @@ impl Op2<'_> {
     }
 
     fn u32_of(&self, b: [u8; 4]) -> u32 {
-        if self.le {
-            u32::from_le_bytes(b)
-        } else {
-            u32::from_be_bytes(b)
+        u32::from_le_bytes(self.to_le(b))
+    }
+
+    /// `N` bytes in little-endian order (reversed in a big-endian file).
+    fn to_le<const N: usize>(&self, mut a: [u8; N]) -> [u8; N] {
+        if !self.le {
+            a.reverse();
         }
+        a
+    }
+
+    /// The `N` bytes at byte offset `at` of `b`, little-endian.
+    fn bytes<const N: usize>(&self, b: &[u8], at: usize) -> Option<[u8; N]> {
+        Some(self.to_le(b.get(at..at + N)?.try_into().ok()?))
     }
 
     /// Read one Fortran record into `buf`; `false` at a clean end of file.
@@ -87,46 +97,32 @@ impl Op2<'_> {
         Ok(true)
     }
 
+    /// Word `i` as an integer (int32 or int64 by word size).
     fn int(&self, b: &[u8], i: usize) -> Option<i64> {
-        let o = i * self.w;
-        let s = b.get(o..o + self.w)?;
-        Some(match (self.w, self.le) {
-            (4, true) => i64::from(i32::from_le_bytes(s.try_into().ok()?)),
-            (4, false) => i64::from(i32::from_be_bytes(s.try_into().ok()?)),
-            (_, true) => i64::from_le_bytes(s.try_into().ok()?),
-            (_, false) => i64::from_be_bytes(s.try_into().ok()?),
+        Some(if self.w == 4 {
+            i64::from(i32::from_le_bytes(self.bytes(b, 4 * i)?))
+        } else {
+            i64::from_le_bytes(self.bytes(b, 8 * i)?)
         })
     }
 
+    /// Word `i` as a real (float32 or float64 by word size).
     fn real(&self, b: &[u8], i: usize) -> Option<f64> {
-        let o = i * self.w;
-        let s = b.get(o..o + self.w)?;
-        Some(match (self.w, self.le) {
-            (4, true) => f64::from(f32::from_le_bytes(s.try_into().ok()?)),
-            (4, false) => f64::from(f32::from_be_bytes(s.try_into().ok()?)),
-            (_, true) => f64::from_le_bytes(s.try_into().ok()?),
-            (_, false) => f64::from_be_bytes(s.try_into().ok()?),
+        Some(if self.w == 4 {
+            f64::from(self.real32(b, i)?)
+        } else {
+            self.real64_at(b, 8 * i)?
         })
     }
 
     /// Word `i` as float32 (32-bit files).
     fn real32(&self, b: &[u8], i: usize) -> Option<f32> {
-        let s: [u8; 4] = b.get(4 * i..4 * i + 4)?.try_into().ok()?;
-        Some(if self.le {
-            f32::from_le_bytes(s)
-        } else {
-            f32::from_be_bytes(s)
-        })
+        Some(f32::from_le_bytes(self.bytes(b, 4 * i)?))
     }
 
-    /// A float64 stored in two 4-byte words of a 32-bit file (NX GRID record).
+    /// A float64 at byte offset `byte` (also two 4-byte words of a 32-bit file, NX GRID record).
     fn real64_at(&self, b: &[u8], byte: usize) -> Option<f64> {
-        let s: [u8; 8] = b.get(byte..byte + 8)?.try_into().ok()?;
-        Some(if self.le {
-            f64::from_le_bytes(s)
-        } else {
-            f64::from_be_bytes(s)
-        })
+        Some(f64::from_le_bytes(self.bytes(b, byte)?))
     }
 
     fn marker(&mut self, buf: &mut Vec<u8>) -> Result<i64> {
@@ -165,6 +161,16 @@ fn name_of(b: &[u8]) -> String {
 }
 
 const OUG_NAMES: [&str; 6] = ["OUGV1", "OUG1", "BOUGV1", "OPHIG", "BOPHIG", "OUGV2"];
+
+/// The MEFFMASS matrices (FORMATS.md g.9): participation factors 6 x N,
+/// effective mass 6 x N, rigid-body mass 6 x 6, effective mass 6 x 6,
+/// fractions, effective weight. Read as dense matrices.
+const MEFF_MATRICES: [&str; 7] = [
+    "MPFACS", "MEFMASS", "RBMASSS", "EFMASSS", "EFMFACS", "EFMFSMS", "MEFWTS",
+];
+
+/// Largest matrix read (entries): the MEFFMASS matrices are 6 x modes.
+const MAX_MATRIX: usize = 1 << 26;
 
 /// Read an op2 file.
 pub fn read_op2(path: &Path, progress: Option<Progress<'_>>) -> Result<NastranResults> {
@@ -275,8 +281,11 @@ pub fn read_op2(path: &Path, progress: Option<Progress<'_>>) -> Result<NastranRe
         let _ = op.marker(&mut buf)?; // -1
         let _ = op.marker(&mut buf)?; // 7
         op.record(&mut aux)?; // trailer
+        let trailer = aux.clone();
         let _ = op.marker(&mut buf)?; // -2
-        let kind = if name == "LAMA" {
+        let kind = if MEFF_MATRICES.contains(&name.as_str()) {
+            8
+        } else if name == "LAMA" {
             1
         } else if OUG_NAMES.contains(&name.as_str()) {
             2
@@ -298,6 +307,11 @@ pub fn read_op2(path: &Path, progress: Option<Progress<'_>>) -> Result<NastranRe
         }
         let mut s = 0usize; // subtable number (0 = the subtable-name record)
         let mut header: Vec<u8> = Vec::new();
+        let mut matrix = if kind == 8 {
+            Some(matrix_of(&op, &name, &trailer)?)
+        } else {
+            None
+        };
         loop {
             let _one = op.marker(&mut buf)?;
             let _zero = op.marker(&mut buf)?;
@@ -314,7 +328,10 @@ pub fn read_op2(path: &Path, progress: Option<Progress<'_>>) -> Result<NastranRe
             let mut data = Vec::new();
             let next = loop {
                 op.record(&mut aux)?;
-                if kind != 0 || s == 0 {
+                if let (Some(m), true) = (matrix.as_mut(), s > 0) {
+                    // each record of a matrix column is one string
+                    matrix_string(&op, m, s - 1, &aux)?;
+                } else if kind != 0 || s == 0 {
                     data.extend_from_slice(&aux);
                 }
                 let m = op.marker(&mut buf)?;
@@ -342,10 +359,14 @@ pub fn read_op2(path: &Path, progress: Option<Progress<'_>>) -> Result<NastranRe
             }
             s += 1;
         }
+        if let Some((m, _)) = matrix {
+            res.matrices.push(m);
+        }
     }
     if let Some(p) = op.progress.as_mut() {
         p(total, total);
     }
+    meffmass(&mut res)?;
     if have_geo || !geo.params.is_empty() {
         res.geometry = Some(geo);
     }
@@ -419,31 +440,38 @@ fn oug(op: &Op2, name: &str, h: &[u8], d: &[u8], res: &mut NastranResults) -> Re
         v.values.reserve(n);
     }
     v.kinds.reserve(n);
-    for k in 0..n {
-        let b = k * 8;
-        let idf = op.int(d, b).unwrap_or(0);
+    let point = |idf: i64, t: i64| -> Result<(u32, PointKind)> {
         let id =
             u32::try_from(idf / 10).map_err(|_| op.err(format!("{name}: point field {idf}")))?;
-        let kind = match op.int(d, b + 1).unwrap_or(0) {
+        let kind = match t {
             1 => PointKind::Grid,
             2 => PointKind::Scalar,
             t => PointKind::Other(u8::try_from(t).unwrap_or(255)),
         };
-        if op.w == 4 {
-            let mut vals = [0f32; 6];
-            for (i, x) in vals.iter_mut().enumerate() {
-                *x = op.real32(d, b + 2 + i).unwrap_or(f32::NAN);
-            }
-            v.values32.push(vals);
-        } else {
-            let mut vals = [0.0; 6];
-            for (i, x) in vals.iter_mut().enumerate() {
-                *x = op.real(d, b + 2 + i).unwrap_or(f64::NAN);
-            }
-            v.values.push(vals);
+        Ok((id, kind))
+    };
+    if op.w == 4 {
+        // 32 bytes per point: two int32 and six float32, kept as float32
+        for c in d.chunks_exact(32) {
+            let word = |i: usize| op.to_le([c[4 * i], c[4 * i + 1], c[4 * i + 2], c[4 * i + 3]]);
+            let (id, kind) = point(
+                i64::from(i32::from_le_bytes(word(0))),
+                i64::from(i32::from_le_bytes(word(1))),
+            )?;
+            let x = |i: usize| f32::from_le_bytes(word(i));
+            v.values32.push([x(2), x(3), x(4), x(5), x(6), x(7)]);
+            v.ids.push(id);
+            v.kinds.push(kind);
         }
-        v.ids.push(id);
-        v.kinds.push(kind);
+    } else {
+        for k in 0..n {
+            let b = k * 8;
+            let (id, kind) = point(op.int(d, b).unwrap_or(0), op.int(d, b + 1).unwrap_or(0))?;
+            let x = |i: usize| op.real(d, b + i).unwrap_or(f64::NAN);
+            v.values.push([x(2), x(3), x(4), x(5), x(6), x(7)]);
+            v.ids.push(id);
+            v.kinds.push(kind);
+        }
     }
     push_vector(res.subcase_mut(subcase), v);
     Ok(())
@@ -461,20 +489,167 @@ fn ogpwg(op: &Op2, h: &[u8], d: &[u8], res: &mut NastranResults) -> Result<()> {
     res.gpwg = Some(GridPointWeight {
         reference_grid: u32::try_from(reference).unwrap_or(0),
         mo,
+        wtmass_applied: false,
     });
     Ok(())
 }
 
+/// An empty matrix sized by its 7-word trailer (number, ncols, nrows, form,
+/// type, ...), with whether its values are float64.
+fn matrix_of(op: &Op2, name: &str, trailer: &[u8]) -> Result<(Op2Matrix, bool)> {
+    let (Some(ncols), Some(nrows), Some(ty)) =
+        (op.int(trailer, 1), op.int(trailer, 2), op.int(trailer, 4))
+    else {
+        return Err(op.err(format!(
+            "{name}: matrix trailer of {} bytes, expected 7 words",
+            trailer.len()
+        )));
+    };
+    let (Ok(nc), Ok(nr)) = (usize::try_from(ncols), usize::try_from(nrows)) else {
+        return Err(op.err(format!(
+            "{name}: matrix trailer gives {nrows} rows x {ncols} columns"
+        )));
+    };
+    if nc.checked_mul(nr).is_none_or(|n| n > MAX_MATRIX) {
+        return Err(op.err(format!(
+            "{name}: {nr} x {nc} is too large for a MEFFMASS matrix"
+        )));
+    }
+    if !matches!(ty, 1 | 2) {
+        return Err(op.err(format!(
+            "{name}: matrix type {ty}; expected real single (1) or real double (2)"
+        )));
+    }
+    let m = Op2Matrix {
+        name: name.to_string(),
+        nrows: nr,
+        ncols: nc,
+        values: vec![0.0; nr * nc],
+    };
+    Ok((m, ty == 2 || op.w == 8))
+}
+
+/// One string of column `j` (0-based): the 1-based first row, then
+/// consecutive values (float64 for double matrices and 64-bit files, else float32).
+fn matrix_string(op: &Op2, m: &mut (Op2Matrix, bool), j: usize, rec: &[u8]) -> Result<()> {
+    let (m, double) = (&mut m.0, m.1);
+    let err = |msg: String| op.err(format!("{}: column {}: {msg}", m.name, j + 1));
+    if j >= m.ncols {
+        return Err(err(format!(
+            "column beyond the {} columns of the trailer",
+            m.ncols
+        )));
+    }
+    let row = op
+        .int(rec, 0)
+        .ok_or_else(|| err("empty string record".into()))?;
+    let body = &rec[op.w..];
+    let size = if double { 8 } else { 4 };
+    if !body.len().is_multiple_of(size) {
+        return Err(err(format!(
+            "string of {} bytes is not a whole number of {size}-byte values",
+            body.len()
+        )));
+    }
+    let n = body.len() / size;
+    let first = usize::try_from(row - 1).map_err(|_| err(format!("start row {row}")))?;
+    if first + n > m.nrows {
+        return Err(err(format!(
+            "rows {row}..{} beyond the {} rows of the trailer",
+            first + n,
+            m.nrows
+        )));
+    }
+    for k in 0..n {
+        let x = if double {
+            op.real64_at(body, 8 * k)
+        } else {
+            op.real32(body, k).map(f64::from)
+        }
+        .ok_or_else(|| err("short string record".into()))?;
+        if !x.is_finite() {
+            return Err(err(format!("row {}: {x} is not finite", first + k + 1)));
+        }
+        m.values[j * m.nrows + first + k] = x;
+    }
+    Ok(())
+}
+
+/// MPFACS -> the participation factors of the subcase with eigenvectors;
+/// RBMASSS -> the rigid mass matrix when the file has no OGPWG (FORMATS.md d, g.9).
+fn meffmass(res: &mut NastranResults) -> Result<()> {
+    if res.gpwg.is_none() {
+        if let Some(rb) = res
+            .matrix("RBMASSS")
+            .filter(|m| m.nrows == 6 && m.ncols == 6)
+        {
+            let mo = Matrix6::from_fn(|i, j| rb.at(i, j));
+            res.gpwg = Some(GridPointWeight {
+                reference_grid: 0,
+                mo,
+                wtmass_applied: true,
+            });
+            res.notes.push(
+                "rigid mass matrix from the MEFFMASS matrix RBMASSS (no OGPWG in the file)".into(),
+            );
+        }
+    }
+    let Some(mp) = res.matrix("MPFACS") else {
+        return Ok(());
+    };
+    if mp.nrows != 6 {
+        return Err(Error::parse(
+            &res.path,
+            "MPFACS",
+            format!("{} rows, expected 6 (T1 T2 T3 R1 R2 R3)", mp.nrows),
+        ));
+    }
+    // Columns are the modes in LAMA order.
+    let lama: Vec<u32> = res
+        .subcases
+        .iter()
+        .flat_map(|s| s.eigenvalues.iter().map(|r| r.mode))
+        .collect();
+    let modes: Vec<u32> = if lama.len() == mp.ncols {
+        lama
+    } else {
+        (1..=mp.ncols as u32).collect()
+    };
+    let table = ParticipationTable {
+        reference_grid: None,
+        modes,
+        factors: (0..mp.ncols)
+            .map(|j| std::array::from_fn(|i| mp.at(i, j)))
+            .collect(),
+    };
+    let with_vectors: Vec<usize> = (0..res.subcases.len())
+        .filter(|&i| !res.subcases[i].vectors.is_empty())
+        .collect();
+    let i = with_vectors.first().copied().unwrap_or(0);
+    if with_vectors.len() > 1 {
+        let id = res.subcases[i].id;
+        res.notes.push(format!(
+            "MPFACS carries no subcase id: attributed to subcase {id}, the first with eigenvectors"
+        ));
+    }
+    if res.subcases.is_empty() {
+        res.subcase_mut(1);
+    }
+    res.subcases[i].participation = Some(table);
+    Ok(())
+}
+
+/// The 3-word record key of a GEOM table record (FORMATS.md g.8); `None`
+/// for a record shorter than the key.
+fn geom_key(op: &Op2, d: &[u8]) -> Option<(i64, i64, i64)> {
+    Some((op.int(d, 0)?, op.int(d, 1)?, op.int(d, 2)?))
+}
+
 fn geom1(op: &Op2, d: &[u8], geo: &mut Deck) -> Result<()> {
     let nw = op.words(d);
-    if nw < 3 {
+    let Some(key) = geom_key(op, d) else {
         return Ok(());
-    }
-    let key = (
-        op.int(d, 0).unwrap_or(0),
-        op.int(d, 1).unwrap_or(0),
-        op.int(d, 2).unwrap_or(0),
-    );
+    };
     let body = 3;
     let uid = |x: Option<i64>| x.and_then(|v| u32::try_from(v).ok()).unwrap_or(0);
     match key {
@@ -578,14 +753,9 @@ fn geom1(op: &Op2, d: &[u8], geo: &mut Deck) -> Result<()> {
 
 fn geom2(op: &Op2, d: &[u8], geo: &mut Deck) -> Result<()> {
     let nw = op.words(d);
-    if nw < 3 {
+    let Some(key) = geom_key(op, d) else {
         return Ok(());
-    }
-    let key = (
-        op.int(d, 0).unwrap_or(0),
-        op.int(d, 1).unwrap_or(0),
-        op.int(d, 2).unwrap_or(0),
-    );
+    };
     if key == (1501, 15, 64) {
         for k in 0..(nw - 3) / 13 {
             let b = 3 + 13 * k;
@@ -613,14 +783,9 @@ fn geom2(op: &Op2, d: &[u8], geo: &mut Deck) -> Result<()> {
 /// G1 ... -1), for the clamped grids.
 fn geom4(op: &Op2, d: &[u8], geo: &mut Deck) {
     let nw = op.words(d);
-    if nw < 3 {
+    let Some(key) = geom_key(op, d) else {
         return;
-    }
-    let key = (
-        op.int(d, 0).unwrap_or(0),
-        op.int(d, 1).unwrap_or(0),
-        op.int(d, 2).unwrap_or(0),
-    );
+    };
     let u = |x: i64| u32::try_from(x).unwrap_or(0);
     match key {
         (5501, 55, 16) => {
