@@ -489,6 +489,63 @@ fn gpsc_cylindrical_cp_and_wtmass_from_pvt0() {
     assert_eq!(d.n_modes(), 17);
 }
 
+#[test]
+fn gpsc_wtmass_deck_in_pounds_or_slinch_gives_the_same_si_model() {
+    // An in / lbf / s deck with WTMASS = 0.00259: naming its mass unit lbm
+    // (the input weights) or slinch (the solver's lbf s^2/in) is the same
+    // physics. The 3 CONM2 weigh 875 lb = 396.89 kg; the grid point weight
+    // generator's 5712.47 lb are the whole structure.
+    let unit = |mass| UnitSystem {
+        length: LengthUnit::Inch,
+        mass,
+        wtmass: 1.0,
+    };
+    let lbm = read(
+        "pynastran_gpsc_spacecraft_nx8/gpsc1.op2",
+        Some(unit(MassUnit::PoundMass)),
+    );
+    let slinch = read(
+        "pynastran_gpsc_spacecraft_nx8/gpsc1.op2",
+        Some(unit(MassUnit::Slinch)),
+    );
+    let m: f64 = lbm.masses.as_ref().unwrap().iter().sum();
+    assert!(close(m, 875.0 * 0.453_592_37, 1e-6), "{m}");
+    // slinch: 875 x 0.00259 slinch = 875 x 0.00259 x 175.127 kg (WTMASS is 1/386.1, not 1/386.09)
+    let m2: f64 = slinch.masses.as_ref().unwrap().iter().sum();
+    assert!(
+        close(m2, 875.0 * 0.00259 * 175.126_835_246_476_37, 1e-6),
+        "{m2}"
+    );
+    assert!(close(m, m2, 1e-3), "{m} vs {m2}");
+    let gp = lbm.rigid_mass.as_ref().unwrap().matrix[(0, 0)];
+    assert!(close(gp, 5712.471 * 0.453_592_37, 1e-5), "{gp}");
+    // mode shapes per unit modal coordinate in kg^-1/2 m: the same to WTMASS's rounding
+    let (a, b) = (
+        lbm.shapes.as_ref().unwrap(),
+        slinch.shapes.as_ref().unwrap(),
+    );
+    let scale = b.as_slice().iter().fold(0.0f64, |x, v| x.max(v.abs()));
+    let diff = a
+        .as_slice()
+        .iter()
+        .zip(b.as_slice())
+        .fold(0.0f64, |x, (p, q)| x.max((p - q).abs()));
+    assert!(diff < 1e-3 * scale, "{diff} vs {scale}");
+    assert!(
+        lbm.notes.iter().any(|n| n.contains("lbm/WTMASS")),
+        "{:?}",
+        lbm.notes
+    );
+    // the CONM2 miss most of the structure and no participation factors exist: said loudly
+    assert!(
+        lbm.notes
+            .iter()
+            .any(|n| n.starts_with("WARNING") && n.contains("MEFFMASS(ALL)=YES")),
+        "{:?}",
+        lbm.notes
+    );
+}
+
 // ---------------------------------------------------------------- decks
 
 #[test]

@@ -28,6 +28,7 @@ pub fn print_summary(
             &comps[k].1,
             &b.selection.criterion,
             b.selection.dropped.len(),
+            &b.data.notes,
         );
         k += 1;
     }
@@ -39,6 +40,7 @@ pub fn print_summary(
             &comps[k].1,
             &a.selection.criterion,
             a.selection.dropped.len(),
+            &a.data.notes,
         );
         k += 1;
     }
@@ -90,11 +92,15 @@ fn component(
     c: &dasfa_core::modal::Completeness,
     crit: &str,
     dropped: usize,
+    notes: &[String],
 ) {
     println!(
         "{kind} `{name}`: {} modes kept ({crit}; {dropped} dropped)",
         f.len()
     );
+    for n in notes {
+        println!("   note: {n}");
+    }
     println!("   mode   freq [Hz]   eff. mass fraction  Tx     Ty     Tz     Rx     Ry     Rz");
     for (k, (fk, m)) in f.iter().zip(&c.mode_fractions).enumerate().take(12) {
         println!(

@@ -36,7 +36,7 @@ use crate::error::{Error, Result};
 use crate::modal::{
     GridId, Invariants, Matrix6xX, ModalData, ModeShapes, Participation, RigidMass,
 };
-use crate::units::UnitSystem;
+use crate::units::{MassUnit, UnitSystem};
 
 /// The format of `path` by its extension (case-insensitive), if NASTRAN.
 pub fn format_of(path: &Path) -> Option<Format> {
@@ -158,12 +158,24 @@ pub fn load(
 /// When the CONM2 masses miss part of the GPWG mass (structural mass) and the
 /// participation factors are available, the lumped route would be wrong:
 /// drop the nodal masses so that the invariants come from GPWG + MEFFMASS.
+/// Without participation factors the lumped route is all there is: say
+/// loudly that its invariants miss the structural mass.
 fn drop_incomplete_lumped_masses(d: &mut ModalData) {
-    let (Some(m), Some(rm), Some(_)) = (&d.masses, &d.rigid_mass, &d.participation) else {
+    let (Some(m), Some(rm)) = (&d.masses, &d.rigid_mass) else {
         return;
     };
     let lumped: f64 = m.iter().sum();
     let gp = rm.matrix[(0, 0)];
+    if d.participation.is_none() {
+        if gp > 0.0 && ((lumped - gp) / gp).abs() > 1e-3 {
+            d.notes.push(format!(
+                "WARNING: the nodal (CONM2) masses sum to {lumped:.6e} kg but the grid point weight generator gives {gp:.6e} kg: \
+                 the structure's own mass is not in the nodal masses, so the invariants (m, s, J, L, H) and the coupling computed \
+                 from them are wrong; add MEFFMASS(ALL)=YES (op2: with PARAM,POST,-1) so that dasfa uses GPWG + participation factors"
+            ));
+        }
+        return;
+    }
     if gp > 0.0 && ((lumped - gp) / gp).abs() > 1e-3 {
         d.notes.push(format!(
             "the nodal (CONM2) masses sum to {lumped:.6e} kg but the grid point weight generator gives {gp:.6e} kg: \
@@ -423,9 +435,25 @@ pub fn to_modal(res: &NastranResults, deck: Option<&Deck>, src: &ModalSource) ->
         .or_else(|| res.geometry.as_ref().and_then(Deck::wtmass))
         .or(Some(units.wtmass).filter(|w| *w != 1.0))
         .unwrap_or(1.0);
-    let consistent = UnitSystem {
-        wtmass: 1.0,
-        ..units
+    // The solver's consistent mass unit. With WTMASS the deck's masses are
+    // weights: WTMASS turns them into force * s^2 / length. When the user
+    // names the deck's mass unit as pounds (the usual in / lbf / s deck with
+    // WTMASS = 1/386.09), those are the input masses, so the solver's unit is
+    // lbm / WTMASS (= lbf s^2/in); for any other unit it is the unit named.
+    let consistent = if units.mass == MassUnit::PoundMass && wtmass != 1.0 {
+        notes.push(format!(
+            "mass unit lbm with PARAM,WTMASS = {wtmass}: the deck's masses are taken as pounds and the solver's mass unit as lbm/WTMASS = {:.6} kg",
+            MassUnit::PoundMass.to_si() / wtmass
+        ));
+        UnitSystem {
+            wtmass: 1.0 / wtmass,
+            ..units
+        }
+    } else {
+        UnitSystem {
+            wtmass: 1.0,
+            ..units
+        }
     };
     if wtmass != 1.0 {
         notes.push(format!(
