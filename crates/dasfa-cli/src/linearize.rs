@@ -6,12 +6,12 @@ use clap::Args;
 use dasfa_core::assembly::Assembler;
 use dasfa_core::io::write_atomic;
 use dasfa_core::linear::{
-    frequency_response, linear_json, log_grid, write_mat, InputSpec, LinearConfig, MatValue,
-    OutputSpec, SecondOrderModel, Translation,
+    frequency_response, linear_json, log_grid, write_mat, LinearConfig, MatValue, SecondOrderModel,
 };
 use dasfa_core::model::load_model;
 use nalgebra::DMatrix;
 
+use crate::channels::ChannelArgs;
 use crate::CliError;
 
 pub const LONG_ABOUT: &str = "\
@@ -42,15 +42,8 @@ pub struct LinearizeArgs {
     /// Hinge angle: NAME=DEGREES (repeatable; overrides [linear].angles).
     #[arg(long = "angle", value_name = "NAME=DEG")]
     pub angles: Vec<String>,
-    /// Input channel group (repeatable; replaces [linear].inputs).
-    #[arg(long = "input", value_name = "CHANNEL")]
-    pub inputs: Vec<String>,
-    /// Output channel group (repeatable; replaces [linear].outputs).
-    #[arg(long = "output", value_name = "CHANNEL")]
-    pub outputs: Vec<String>,
-    /// Keep or eliminate the translation of O: keep | eliminate.
-    #[arg(long)]
-    pub translation: Option<String>,
+    #[command(flatten)]
+    pub channels: ChannelArgs,
     /// Frequency response of INPUT:OUTPUT channel names (repeatable): printed and written to OUT/bode.csv.
     #[arg(long = "bode", value_name = "INPUT:OUTPUT")]
     pub bode: Vec<String>,
@@ -81,23 +74,7 @@ pub fn run(args: &LinearizeArgs) -> Result<(), CliError> {
         cfg.angles.retain(|(n, _)| n != name.trim());
         cfg.angles.push((name.trim().to_string(), d.to_radians()));
     }
-    if !args.inputs.is_empty() {
-        cfg.options.inputs = args
-            .inputs
-            .iter()
-            .map(|s| InputSpec::parse(s))
-            .collect::<Result<_, _>>()?;
-    }
-    if !args.outputs.is_empty() {
-        cfg.options.outputs = args
-            .outputs
-            .iter()
-            .map(|s| OutputSpec::parse(s))
-            .collect::<Result<_, _>>()?;
-    }
-    if let Some(t) = &args.translation {
-        cfg.options.translation = Translation::parse(t)?;
-    }
+    args.channels.apply(&mut cfg.options)?;
     let angles = cfg.angles_for(sc)?;
     let asm = Assembler::new(sc)?;
     let model = asm.assemble_at(&angles)?;

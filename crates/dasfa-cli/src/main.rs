@@ -5,6 +5,7 @@
 //! (the message says which file, line and key); 2 bad command-line usage.
 
 mod build;
+mod channels;
 mod inspect;
 mod linearize;
 mod reduce;

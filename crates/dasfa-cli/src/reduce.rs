@@ -4,13 +4,14 @@ use std::path::PathBuf;
 
 use clap::Args;
 use dasfa_core::assembly::Assembler;
-use dasfa_core::linear::{InputSpec, OutputSpec, SecondOrderModel, Translation};
+use dasfa_core::linear::SecondOrderModel;
 use dasfa_core::model::load_model;
 use dasfa_core::reduction::{
     format_report, modal_system, parse_options, parse_spec, reduce, Cut, Method, Reduction,
     ReductionSpec,
 };
 
+use crate::channels::ChannelArgs;
 use crate::CliError;
 
 pub const LONG_ABOUT: &str = "\
@@ -48,15 +49,8 @@ pub struct ReduceArgs {
     /// subsystem_balanced: relative frequency gap that links neighbouring modes.
     #[arg(long)]
     pub cluster_tolerance: Option<f64>,
-    /// Input channel group (repeatable; replaces the model file's inputs), e.g. torque, hinge_torque:NAME, force_z@COMPONENT:GRID.
-    #[arg(long = "input", value_name = "CHANNEL")]
-    pub inputs: Vec<String>,
-    /// Output channel group (repeatable; replaces the model file's outputs), e.g. attitude, rate, disp@COMPONENT:GRID.
-    #[arg(long = "output", value_name = "CHANNEL")]
-    pub outputs: Vec<String>,
-    /// Keep or eliminate the translation of O: keep | eliminate.
-    #[arg(long)]
-    pub translation: Option<String>,
+    #[command(flatten)]
+    pub channels: ChannelArgs,
     /// Print each method's full report (ranked values with the cut, errors per pair).
     #[arg(short, long)]
     pub verbose: bool,
@@ -110,23 +104,7 @@ pub fn run(args: &ReduceArgs) -> Result<(), CliError> {
     let asm = Assembler::new(sc)?;
     let model = asm.assemble()?;
     let mut opts = parse_options(doc.reduction.as_ref(), doc.linear.as_ref(), &doc.path)?;
-    if !args.inputs.is_empty() {
-        opts.inputs = args
-            .inputs
-            .iter()
-            .map(|s| InputSpec::parse(s))
-            .collect::<Result<_, _>>()?;
-    }
-    if !args.outputs.is_empty() {
-        opts.outputs = args
-            .outputs
-            .iter()
-            .map(|s| OutputSpec::parse(s))
-            .collect::<Result<_, _>>()?;
-    }
-    if let Some(t) = &args.translation {
-        opts.translation = Translation::parse(t)?;
-    }
+    args.channels.apply(&mut opts)?;
     let som = SecondOrderModel::from_system(sc, &model, &opts)?;
     let sys = modal_system(&som)?;
     let mut results: Vec<(Method, Result<Reduction, dasfa_core::Error>)> = Vec::new();

@@ -7,6 +7,20 @@ fn dasfa() -> Command {
     Command::new(env!("CARGO_BIN_EXE_dasfa"))
 }
 
+/// `dasfa build MODEL -o OUT`.
+fn build(
+    model: impl AsRef<std::ffi::OsStr>,
+    out: impl AsRef<std::ffi::OsStr>,
+) -> std::process::Output {
+    dasfa()
+        .arg("build")
+        .arg(model)
+        .arg("-o")
+        .arg(out)
+        .output()
+        .unwrap()
+}
+
 fn examples() -> std::path::PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples")
 }
@@ -85,13 +99,7 @@ fn failed_run_writes_nothing_and_names_the_problem() {
         std::fs::copy(examples().join("dasfa2").join(f), dir.path().join(f)).unwrap();
     }
     let out = dir.path().join("out");
-    let o = dasfa()
-        .arg("build")
-        .arg(dir.path().join("model.toml"))
-        .arg("-o")
-        .arg(&out)
-        .output()
-        .unwrap();
+    let o = build(dir.path().join("model.toml"), &out);
     assert_eq!(o.status.code(), Some(1));
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(
@@ -138,13 +146,7 @@ fn build_applies_reduction_and_reduce_compares_methods() {
     text.push_str("\n[reduction]\nmethod = \"balanced\"\norder = 26\nresidualize = true\n");
     std::fs::write(&model, &text).unwrap();
     let out = dir.path().join("out");
-    let o = dasfa()
-        .arg("build")
-        .arg(&model)
-        .arg("-o")
-        .arg(&out)
-        .output()
-        .unwrap();
+    let o = build(&model, &out);
     let stdout = String::from_utf8_lossy(&o.stdout);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert!(
@@ -223,25 +225,13 @@ fn build_applies_reduction_and_reduce_compares_methods() {
         chan.replace("rate@array_my:106", "rate@array_my:9999"),
     )
     .unwrap();
-    let o = dasfa()
-        .arg("build")
-        .arg(&model)
-        .arg("-o")
-        .arg(&out)
-        .output()
-        .unwrap();
+    let o = build(&model, &out);
     let stderr = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(1));
     assert!(stderr.contains("9999"), "{stderr}");
     // a bad key is an error naming it
     std::fs::write(&model, text.replace("order = 26", "ordr = 26")).unwrap();
-    let o = dasfa()
-        .arg("build")
-        .arg(&model)
-        .arg("-o")
-        .arg(&out)
-        .output()
-        .unwrap();
+    let o = build(&model, &out);
     let stderr = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(1));
     assert!(stderr.contains("reduction.ordr"), "{stderr}");
