@@ -1192,25 +1192,10 @@ fn clamped_grids_come_from_spcadd_not_from_an_unconnected_all_zero_grid() {
     );
 }
 
-/// The femap op2 (2.8 MB, not copied into the repository): read from
-/// `DASFA_NASTRAN_FIXTURES` or the shared fixture folder beside the
-/// checkout; skipped (with a message) when neither exists.
-fn femap_op2() -> Option<PathBuf> {
-    let dirs = [
-        std::env::var_os("DASFA_NASTRAN_FIXTURES").map(PathBuf::from),
-        Some(Path::new(env!("CARGO_MANIFEST_DIR")).join("../../shared/fixtures/nastran")),
-    ];
-    let p = dirs
-        .into_iter()
-        .flatten()
-        .map(|d| d.join("pynastran_femap_modal_nx8/modal_example.op2"))
-        .find(|p| p.exists());
-    if p.is_none() {
-        eprintln!(
-            "femap fixture not found: set DASFA_NASTRAN_FIXTURES to the shared fixtures folder"
-        );
-    }
-    p
+/// The femap op2 (2.8 MB), copied into `tests/data/nastran/`.
+fn femap_op2() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("data/nastran/pynastran_femap_modal_nx8/modal_example.op2")
 }
 
 /// NX 8 FEMAP op2, 4472 grids, eigenvectors in rotated CORD2R / CORD2C CD
@@ -1219,9 +1204,8 @@ fn femap_op2() -> Option<PathBuf> {
 /// to basic by hand (numpy) from the CORD2R 36 and CORD2C 30 definition points.
 #[test]
 fn femap_op2_cd_frames_by_hand() {
-    let Some(p) = femap_op2() else { return };
     let s = ModalSource {
-        path: p,
+        path: femap_op2(),
         ..Default::default()
     };
     let (res, deck) = nastran::load(&s, None).unwrap();
@@ -1288,10 +1272,86 @@ fn femap_op2_cd_frames_by_hand() {
         ],
         [-59.8093, 11.3591, -19.6125],
     );
-    // no CONM2 and no decoded MEFFMASS matrices: no invariant route, named
-    let e = read_modal(&s).unwrap_err().to_string();
+    // No CONM2: the invariants come from OGPWG + the INTMOD participation factors.
+    let d = read_modal(&s).unwrap();
+    assert!(d.masses.is_none());
+    let m = d.rigid_mass.as_ref().unwrap().matrix[(0, 0)];
+    assert!(close(m, 27.43 * 0.00259, 2e-3), "{m}");
+    let inv = d
+        .invariants(&d.rigid_mass.as_ref().unwrap().reference_point)
+        .unwrap();
+    assert!(close(inv.m, m, 1e-12) && inv.L.iter().all(|x| x.is_finite()));
+}
+
+/// NX 8 INTMOD / MEFF of the femap op2 (modes x 6, float32). Reference: the
+/// words of the file's INTMOD and MEFF column records, decoded by hand
+/// (python `struct`); pyNastran 1.4 skips both tables. Independent checks:
+/// MEFF = INTMOD^2 / WTMASS for every entry (the solver wrote both), and
+/// with 10 modes each direction's effective weight sum stays below the
+/// OGPWG weight 27.43 (Hughes).
+#[test]
+fn femap_op2_intmod_meff() {
+    let s = ModalSource {
+        path: femap_op2(),
+        ..Default::default()
+    };
+    let (res, _) = nastran::load(&s, None).unwrap();
+    let intmod = res.matrix("INTMOD").unwrap();
+    let meff = res.matrix("MEFF").unwrap();
+    assert_eq!(
+        (intmod.nrows, intmod.ncols, meff.nrows, meff.ncols),
+        (10, 6, 10, 6)
+    );
+    // INTMOD T1 modes 1, 5, 9; T2 mode 9; MEFF T1 mode 5, R1 mode 1 (lbf, lbf in^2)
+    for (got, want) in [
+        (intmod.at(0, 0), -0.01541),
+        (intmod.at(4, 0), -0.16792),
+        (intmod.at(8, 1), -0.17339),
+        (meff.at(4, 0), 10.887128),
+        (meff.at(0, 3), 1941.662598),
+    ] {
+        assert!(close(got, want, 5e-4), "{got} vs {want}");
+    }
+    let wtmass = 0.00259;
+    let weight = res.gpwg.as_ref().unwrap().mo[(0, 0)];
+    assert!(close(weight, 27.43, 2e-3), "{weight}");
+    for a in 0..3 {
+        let mut sum = 0.0;
+        for k in 0..10 {
+            let g = intmod.at(k, a);
+            assert!(
+                close(g * g / wtmass, meff.at(k, a), 1e-4),
+                "mode {} dir {a}",
+                k + 1
+            );
+            sum += meff.at(k, a);
+        }
+        assert!(
+            sum > 0.0 && sum < weight,
+            "direction {a}: {sum} vs {weight}"
+        );
+    }
+    for a in 3..6 {
+        for k in 0..10 {
+            let g = intmod.at(k, a);
+            assert!(
+                close(g * g / wtmass, meff.at(k, a), 1e-4),
+                "mode {} dir {a}",
+                k + 1
+            );
+        }
+    }
+    // The participation table is INTMOD, mode by mode.
+    let t = res
+        .subcases
+        .iter()
+        .find_map(|c| c.participation.as_ref())
+        .unwrap();
+    assert_eq!(t.modes, (1..=10).collect::<Vec<u32>>());
+    assert_eq!(t.factors[4][0], intmod.at(4, 0));
     assert!(
-        e.contains("MEFFMASS(ALL)=YES") && e.contains("modal_example.op2"),
-        "{e}"
+        res.notes.iter().any(|n| n.contains("INTMOD")),
+        "{:?}",
+        res.notes
     );
 }

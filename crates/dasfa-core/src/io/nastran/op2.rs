@@ -164,9 +164,11 @@ const OUG_NAMES: [&str; 6] = ["OUGV1", "OUG1", "BOUGV1", "OPHIG", "BOPHIG", "OUG
 
 /// The MEFFMASS matrices (FORMATS.md g.9): participation factors 6 x N,
 /// effective mass 6 x N, rigid-body mass 6 x 6, effective mass 6 x 6,
-/// fractions, effective weight. Read as dense matrices.
-const MEFF_MATRICES: [&str; 7] = [
-    "MPFACS", "MEFMASS", "RBMASSS", "EFMASSS", "EFMFACS", "EFMFSMS", "MEFWTS",
+/// fractions, effective weight; and NX 8's modes x 6 pair INTMOD
+/// (participation factors, signed) and MEFF (effective weights, the squares
+/// of INTMOD divided by WTMASS). Read as dense matrices.
+const MEFF_MATRICES: [&str; 9] = [
+    "MPFACS", "MEFMASS", "RBMASSS", "EFMASSS", "EFMFACS", "EFMFSMS", "MEFWTS", "INTMOD", "MEFF",
 ];
 
 /// Largest matrix read (entries): the MEFFMASS matrices are 6 x modes.
@@ -575,7 +577,7 @@ fn matrix_string(op: &Op2, m: &mut (Op2Matrix, bool), j: usize, rec: &[u8]) -> R
     Ok(())
 }
 
-/// MPFACS -> the participation factors of the subcase with eigenvectors;
+/// MPFACS (or NX 8's INTMOD) -> the participation factors of the subcase with eigenvectors;
 /// RBMASSS -> the rigid mass matrix when the file has no OGPWG (FORMATS.md d, g.9).
 fn meffmass(res: &mut NastranResults) -> Result<()> {
     if res.gpwg.is_none() {
@@ -594,33 +596,56 @@ fn meffmass(res: &mut NastranResults) -> Result<()> {
             );
         }
     }
-    let Some(mp) = res.matrix("MPFACS") else {
+    // MPFACS (MSC, Simcenter): 6 x modes. INTMOD (NX 8, e.g. FEMAP's
+    // modal_example.op2): modes x 6, the same Gamma = phi^T M D / m_gen in
+    // the solver's (WTMASS-scaled) mass unit; its companion MEFF holds
+    // Gamma^2 m_gen / WTMASS (effective weights, no sign), which cannot give
+    // the factors' signs and so is not used for them.
+    let (name, factors) = if let Some(mp) = res.matrix("MPFACS") {
+        if mp.nrows != 6 {
+            return Err(Error::parse(
+                &res.path,
+                "MPFACS",
+                format!("{} rows, expected 6 (T1 T2 T3 R1 R2 R3)", mp.nrows),
+            ));
+        }
+        let f: Vec<[f64; 6]> = (0..mp.ncols)
+            .map(|j| std::array::from_fn(|i| mp.at(i, j)))
+            .collect();
+        ("MPFACS", f)
+    } else if let Some(im) = res.matrix("INTMOD") {
+        if im.ncols != 6 {
+            return Err(Error::parse(
+                &res.path,
+                "INTMOD",
+                format!(
+                    "{} columns, expected 6 (T1 T2 T3 R1 R2 R3; one row per mode)",
+                    im.ncols
+                ),
+            ));
+        }
+        let f: Vec<[f64; 6]> = (0..im.nrows)
+            .map(|k| std::array::from_fn(|a| im.at(k, a)))
+            .collect();
+        ("INTMOD", f)
+    } else {
         return Ok(());
     };
-    if mp.nrows != 6 {
-        return Err(Error::parse(
-            &res.path,
-            "MPFACS",
-            format!("{} rows, expected 6 (T1 T2 T3 R1 R2 R3)", mp.nrows),
-        ));
-    }
-    // Columns are the modes in LAMA order.
+    // One column (MPFACS) / row (INTMOD) per mode, in LAMA order.
     let lama: Vec<u32> = res
         .subcases
         .iter()
         .flat_map(|s| s.eigenvalues.iter().map(|r| r.mode))
         .collect();
-    let modes: Vec<u32> = if lama.len() == mp.ncols {
+    let modes: Vec<u32> = if lama.len() == factors.len() {
         lama
     } else {
-        (1..=mp.ncols as u32).collect()
+        (1..=factors.len() as u32).collect()
     };
     let table = ParticipationTable {
         reference_grid: None,
         modes,
-        factors: (0..mp.ncols)
-            .map(|j| std::array::from_fn(|i| mp.at(i, j)))
-            .collect(),
+        factors,
     };
     let with_vectors: Vec<usize> = (0..res.subcases.len())
         .filter(|&i| !res.subcases[i].vectors.is_empty())
@@ -629,11 +654,17 @@ fn meffmass(res: &mut NastranResults) -> Result<()> {
     if with_vectors.len() > 1 {
         let id = res.subcases[i].id;
         res.notes.push(format!(
-            "MPFACS carries no subcase id: attributed to subcase {id}, the first with eigenvectors"
+            "{name} carries no subcase id: attributed to subcase {id}, the first with eigenvectors"
         ));
     }
     if res.subcases.is_empty() {
         res.subcase_mut(1);
+    }
+    if name == "INTMOD" {
+        res.notes.push(
+            "participation factors from the NX matrix INTMOD (MEFF, its effective weights, is unsigned)"
+                .into(),
+        );
     }
     res.subcases[i].participation = Some(table);
     Ok(())
