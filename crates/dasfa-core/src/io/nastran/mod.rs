@@ -134,7 +134,7 @@ pub fn require_invariant_route(data: &ModalData, res: &NastranResults) -> Result
         _ => "nodal masses (CONM2 in the bdf) or the rigid mass matrix with participation factors",
     };
     let request = match res.format {
-        Format::Op2 => "MEFFMASS(ALL)=YES with PARAM,POST,-1 (op2 matrices MPFACS and RBMASSS) and PARAM,GRDPNT,0",
+        Format::Op2 => "MEFFMASS(ALL)=YES with PARAM,POST,-1 (op2 matrices MPFACS, or NX 8 INTMOD, and RBMASSS or OGPWG) and PARAM,GRDPNT,0",
         Format::F06 => "MEFFMASS(PRINT,PARTFAC)=YES (MSC/NX) or MPFACTOR=ALL (MYSTRAN), and PARAM,GRDPNT,0",
         Format::Pch => "MEFFMASS(ALL)=YES and PARAM,GRDPNT,0 with the f06 or op2 (a punch file holds neither table)",
     };
