@@ -1285,7 +1285,8 @@ fn femap_op2_cd_frames_by_hand() {
 
 /// NX 8 INTMOD / MEFF of the femap op2 (modes x 6, float32). Reference: the
 /// words of the file's INTMOD and MEFF column records, decoded by hand
-/// (python `struct`); pyNastran 1.4 skips both tables. Independent checks:
+/// (python `struct`), and pyNastran 1.4.1's `matrices["MEFF"]` (10 x 6;
+/// its column sums below; it skips INTMOD). Independent checks:
 /// MEFF = INTMOD^2 / WTMASS for every entry (the solver wrote both), and
 /// with 10 modes each direction's effective weight sum stays below the
 /// OGPWG weight 27.43 (Hughes).
@@ -1330,6 +1331,14 @@ fn femap_op2_intmod_meff() {
             sum > 0.0 && sum < weight,
             "direction {a}: {sum} vs {weight}"
         );
+    }
+    // pyNastran 1.4.1: read_op2(...).matrices["MEFF"].data.sum(axis=0)
+    let sums = [
+        22.283947, 25.303741, 23.96801, 3870.2373, 16147.454, 11815.976,
+    ];
+    for (a, want) in sums.into_iter().enumerate() {
+        let got: f64 = (0..10).map(|k| meff.at(k, a)).sum();
+        assert!(close(got, want, 1e-6), "MEFF column {a}: {got} vs {want}");
     }
     for a in 3..6 {
         for k in 0..10 {
