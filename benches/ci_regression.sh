@@ -4,7 +4,7 @@
 # compared with the committed baseline benches/baseline/ci_regression.json.
 #
 #   benches/ci_regression.sh            run and compare; exit 1 on a rise of
-#                                       more than the baseline's tolerance (3 %)
+#                                       more than the baseline's tolerance (5 %)
 #   benches/ci_regression.sh --update   run and write the baseline (commit it)
 #
 # Needs valgrind and gungraun-runner of the same version as the gungraun
