@@ -5,7 +5,8 @@
 
 use dasfa_core::assembly::Assembler;
 use dasfa_core::linear::{
-    frequency_response, write_mat, LinearOptions, MatValue, NodeRef, SecondOrderModel, Translation,
+    frequency_response, write_state_space_mat, LinearOptions, NodeRef, SecondOrderModel,
+    Translation,
 };
 use dasfa_core::model::{HingeKind, Reference};
 use dasfa_core::sim::{Dynamics, Equations};
@@ -221,22 +222,7 @@ fn mat_export_reads_back_in_scipy() {
     let dir = tempfile::tempdir().unwrap();
     let mat = dir.path().join("lin.mat");
     let freqs = so.frequencies_hz().unwrap();
-    write_mat(
-        &mat,
-        &[
-            ("A", MatValue::Matrix(ss.A.clone())),
-            ("B", MatValue::Matrix(ss.B.clone())),
-            ("C", MatValue::Matrix(ss.C.clone())),
-            ("D", MatValue::Matrix(ss.D.clone())),
-            ("input_names", MatValue::Strings(ss.input_names.clone())),
-            ("output_names", MatValue::Strings(ss.output_names.clone())),
-            (
-                "frequencies",
-                MatValue::Matrix(DMatrix::from_column_slice(freqs.len(), 1, &freqs)),
-            ),
-        ],
-    )
-    .unwrap();
+    write_state_space_mat(&mat, &ss, &freqs).unwrap();
     let grid = [0.03, 0.7, 2.1, 9.0];
     let pairs: Vec<(usize, usize)> = (0..ss.n_inputs())
         .flat_map(|i| (0..ss.n_outputs()).map(move |o| (i, o)))

@@ -6,10 +6,10 @@ use clap::Args;
 use dasfa_core::assembly::Assembler;
 use dasfa_core::io::write_atomic;
 use dasfa_core::linear::{
-    frequency_response, linear_json, log_grid, write_mat, LinearConfig, MatValue, SecondOrderModel,
+    frequency_response, linear_json, log_grid, write_state_space_mat, LinearConfig,
+    SecondOrderModel,
 };
 use dasfa_core::model::load_model;
-use nalgebra::DMatrix;
 
 use crate::channels::ChannelArgs;
 use crate::CliError;
@@ -86,20 +86,7 @@ pub fn run(args: &LinearizeArgs) -> Result<(), CliError> {
     let jpath = args.out.join("linear.json");
     write_atomic(&jpath, |w| w.write_all(text.as_bytes()))?;
     let mpath = args.out.join("linear.mat");
-    let fcol = DMatrix::from_column_slice(freqs.len(), 1, &freqs);
-    write_mat(
-        &mpath,
-        &[
-            ("A", MatValue::Matrix(ss.A.clone())),
-            ("B", MatValue::Matrix(ss.B.clone())),
-            ("C", MatValue::Matrix(ss.C.clone())),
-            ("D", MatValue::Matrix(ss.D.clone())),
-            ("input_names", MatValue::Strings(ss.input_names.clone())),
-            ("output_names", MatValue::Strings(ss.output_names.clone())),
-            ("state_names", MatValue::Strings(ss.state_names.clone())),
-            ("frequencies", MatValue::Matrix(fcol)),
-        ],
-    )?;
+    write_state_space_mat(&mpath, &ss, &freqs)?;
     if !args.quiet {
         println!(
             "{}: {} states, {} inputs, {} outputs at hinge angles [{}] deg",

@@ -120,6 +120,30 @@ pub fn write_mat(path: &Path, vars: &[(&str, MatValue)]) -> Result<()> {
     write_atomic(path, |w| w.write_all(&buf))
 }
 
+/// Write a state-space model to `path` atomically, as `dasfa linearize`
+/// exports it: `A`, `B`, `C`, `D`, `input_names`, `output_names`,
+/// `state_names` and `frequencies` (the natural frequencies, Hz, a column).
+pub fn write_state_space_mat(
+    path: &Path,
+    ss: &super::StateSpace,
+    frequencies_hz: &[f64],
+) -> Result<()> {
+    let fcol = DMatrix::from_column_slice(frequencies_hz.len(), 1, frequencies_hz);
+    write_mat(
+        path,
+        &[
+            ("A", MatValue::Matrix(ss.A.clone())),
+            ("B", MatValue::Matrix(ss.B.clone())),
+            ("C", MatValue::Matrix(ss.C.clone())),
+            ("D", MatValue::Matrix(ss.D.clone())),
+            ("input_names", MatValue::Strings(ss.input_names.clone())),
+            ("output_names", MatValue::Strings(ss.output_names.clone())),
+            ("state_names", MatValue::Strings(ss.state_names.clone())),
+            ("frequencies", MatValue::Matrix(fcol)),
+        ],
+    )
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

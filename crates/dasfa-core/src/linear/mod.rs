@@ -89,7 +89,7 @@ pub use channels::{
     OutputKind, OutputSpec,
 };
 pub use config::{apply_channel_key, LinearConfig};
-pub use mat::{write_mat, MatValue};
+pub use mat::{write_mat, write_state_space_mat, MatValue};
 pub use node::{NodeKind, NodeRef};
 
 use crate::assembly::SystemModel;
