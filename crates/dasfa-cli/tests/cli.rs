@@ -1,5 +1,7 @@
 //! The `dasfa` command line, run as a user would.
 
+mod golden;
+
 use std::path::Path;
 use std::process::Command;
 
