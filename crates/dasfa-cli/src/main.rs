@@ -2,7 +2,8 @@
 //! dasfa-core, and user-facing messages.
 //!
 //! Exit codes: 0 success; 1 the input was rejected or a computation failed
-//! (the message says which file, line and key); 2 bad command-line usage.
+//! (the message says which file, line and key); 2 bad command-line usage;
+//! 130 `dasfa simulate` interrupted (SIGINT / SIGTERM; the log is complete).
 
 mod build;
 mod channels;
@@ -25,7 +26,8 @@ Example:
     dasfa build examples/dasfa1/model.toml -o out/
     python3 -c \"import json; m = json.load(open('out/model.json')); print(m['system_modes']['frequencies_hz'][:10])\"
 
-Exit codes: 0 success, 1 input rejected or computation failed, 2 usage error.
+Exit codes: 0 success, 1 input rejected or computation failed, 2 usage error,
+130 interrupted (simulate: the log is complete, with /status \"interrupted\").
 Documentation: docs/user-guide.md, docs/model-toml.md, docs/modal-format.md.";
 
 #[derive(Parser)]
@@ -66,8 +68,12 @@ fn main() -> ExitCode {
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
+            let code = match e.0 {
+                dasfa_core::Error::Interrupted { .. } => 130,
+                _ => 1,
+            };
             eprintln!("{:?}", miette::Report::new(e));
-            ExitCode::from(1)
+            ExitCode::from(code)
         }
     }
 }
@@ -84,7 +90,11 @@ impl std::fmt::Display for CliError {
 
 impl std::error::Error for CliError {
     fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
-        std::error::Error::source(&self.0)
+        match &self.0 {
+            // the message already ends with the OS error: no "Caused by" repeat
+            dasfa_core::Error::Io { .. } => None,
+            e => std::error::Error::source(e),
+        }
     }
 }
 

@@ -11,6 +11,10 @@ use dasfa_core::reduction::{
     ReductionSpec,
 };
 
+use dasfa_core::io::linear_json::{eigen_frequencies_hz, reduced_linear_json};
+use dasfa_core::io::mat::state_space_mat_bytes;
+use dasfa_core::io::{check_output_dir, json, OutputSet};
+
 use crate::channels::ChannelArgs;
 use crate::CliError;
 
@@ -28,7 +32,12 @@ come from the command line, else from MODEL's [reduction] table.
 Example:
     dasfa reduce model.toml --order 20
     dasfa reduce model.toml --method balanced,subsystem_balanced --tolerance 1e-3 --residualize
-    dasfa reduce model.toml --order 12 --input hinge_torque:array_py --output rate_z@array_py:108";
+    dasfa reduce model.toml --order 12 --input hinge_torque:array_py --output rate_z@array_py:108
+    dasfa reduce examples/dasfa2/model.toml --order 20 --method balanced -o out/
+
+With -o OUT and one --method, the reduced model is also written as
+OUT/linear.json and OUT/linear.mat (the format of `dasfa linearize`; both
+renamed into place together once complete).";
 
 #[derive(Args)]
 pub struct ReduceArgs {
@@ -54,6 +63,9 @@ pub struct ReduceArgs {
     /// Print each method's full report (ranked values with the cut, errors per pair).
     #[arg(short, long)]
     pub verbose: bool,
+    /// Write the reduced model (one --method) to OUT/linear.json and OUT/linear.mat, as `dasfa linearize` does.
+    #[arg(short, long, value_name = "OUT")]
+    pub out: Option<PathBuf>,
 }
 
 fn usage(msg: String) -> CliError {
@@ -95,6 +107,20 @@ pub fn run(args: &ReduceArgs) -> Result<(), CliError> {
             })
             .collect::<Result<_, _>>()?
     };
+    if let Some(dir) = &args.out {
+        if methods.len() != 1 {
+            return Err(usage(format!(
+                "-o writes one reduced model: give one --method (now {}: {})",
+                methods.len(),
+                methods
+                    .iter()
+                    .map(|m| m.name())
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            )));
+        }
+        check_output_dir(dir)?;
+    }
     if let Some(t) = args.cluster_tolerance {
         if !(t.is_finite() && t >= 0.0) {
             return Err(usage(format!("--cluster-tolerance {t}: expected >= 0")));
@@ -224,6 +250,22 @@ pub fn run(args: &ReduceArgs) -> Result<(), CliError> {
             Err(e) => println!("{}: {e}", m.name()),
             Ok(r) if args.verbose => print!("\n{}", format_report(&r.report)),
             Ok(_) => {}
+        }
+    }
+    if let Some(dir) = &args.out {
+        match results.into_iter().next() {
+            Some((_, Ok(r))) => {
+                let doc = reduced_linear_json(&r, &model, sc, opts.translation);
+                let freqs = eigen_frequencies_hz(&r.model.A);
+                let (jpath, mpath) = (dir.join("linear.json"), dir.join("linear.mat"));
+                let mut outputs = OutputSet::new();
+                outputs.write_bytes(&jpath, json::to_text(&jpath, &doc)?.as_bytes())?;
+                outputs.write_bytes(&mpath, &state_space_mat_bytes(&r.model, &freqs)?)?;
+                outputs.commit()?;
+                println!("wrote {} and {}", jpath.display(), mpath.display());
+            }
+            Some((_, Err(e))) => return Err(CliError(e)),
+            None => {}
         }
     }
     Ok(())

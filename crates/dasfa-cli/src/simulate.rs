@@ -1,12 +1,16 @@
 //! `dasfa simulate`: nonlinear time simulation with an MCAP log.
 
 use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::Arc;
 
 use clap::Args;
 use dasfa_core::assembly::Assembler;
+use dasfa_core::io::check_output_file;
 use dasfa_core::model::load_model;
 use dasfa_core::sim::{
-    input_hash, load_scenario, run_metadata, work_metadata, Equations, McapSink, Simulation,
+    input_hash, load_scenario, run_metadata, work_metadata, Equations, McapSink, RunEnd, RunStatus,
+    Simulation,
 };
 
 use crate::CliError;
@@ -18,7 +22,10 @@ quaternion PD attitude controller) and log the run as MCAP: one JSON channel per
 signal group with its JSON schema (open it in Foxglove), metadata with the model
 name, a hash of the inputs, units and the dasfa version. The log is complete
 also when the run stops on an error; the error is its last /status message.
-Keys are described in docs/simulation.md.
+Ctrl-C (SIGINT) or SIGTERM stops the run at the next log sample and closes the
+log the same way, with /status \"interrupted\" (exit code 130); a second Ctrl-C
+quits at once. The output path is checked before the work. Keys are described
+in docs/simulation.md.
 
 Example:
     dasfa simulate examples/dasfa2/model.toml --scenario examples/dasfa2/slew.toml -o run.mcap";
@@ -42,6 +49,7 @@ pub struct SimulateArgs {
 }
 
 pub fn run(args: &SimulateArgs) -> Result<(), CliError> {
+    check_output_file(&args.out)?;
     let doc = load_model(&args.model)?;
     let mut scen = load_scenario(&args.scenario)?;
     match args.equations.as_deref() {
@@ -81,6 +89,8 @@ pub fn run(args: &SimulateArgs) -> Result<(), CliError> {
         "input_hash_fnv1a64".to_string(),
         input_hash(parts.iter().map(|p| p.as_slice())),
     );
+    // the handler before the log: a signal from here on closes the log
+    let stop = Stop::install()?;
     let mut sink = McapSink::create(&args.out, md)?;
     let bar = if args.quiet {
         indicatif::ProgressBar::hidden()
@@ -95,14 +105,18 @@ pub fn run(args: &SimulateArgs) -> Result<(), CliError> {
         b
     };
     let start = std::time::Instant::now();
-    let result = sim.run(&mut sink, &mut |t, d| {
-        bar.set_position((1000.0 * t / d) as u64);
-        bar.set_message(format!("{t:.2}"));
-    });
+    let result = sim.run_cancellable(
+        &mut sink,
+        &mut |t, d| {
+            bar.set_position((1000.0 * t / d) as u64);
+            bar.set_message(format!("{t:.2}"));
+        },
+        &stop.flag,
+    );
     bar.finish_and_clear();
     let wall = start.elapsed().as_secs_f64();
     match result {
-        Ok(stats) => {
+        Ok((stats, RunEnd::Completed)) => {
             let extra = work_metadata(wall, Some(&stats));
             sink.finish(None, extra)?;
             if !args.quiet {
@@ -119,11 +133,58 @@ pub fn run(args: &SimulateArgs) -> Result<(), CliError> {
             }
             Ok(())
         }
+        Ok((stats, RunEnd::Cancelled { t })) => {
+            let msg = format!("interrupted by {} at t = {t} s", stop.signal_name());
+            let status = RunStatus::Interrupted(msg.clone());
+            sink.close(&status, work_metadata(wall, Some(&stats)))?;
+            eprintln!(
+                "the log up to the interruption is in {}",
+                args.out.display()
+            );
+            Err(CliError(dasfa_core::Error::Interrupted { what: msg }))
+        }
         Err(e) => {
             let msg = e.to_string();
             sink.finish(Some(&msg), work_metadata(wall, None))?;
             eprintln!("the log up to the error is in {}", args.out.display());
             Err(CliError(e))
+        }
+    }
+}
+
+/// SIGINT / SIGTERM set `flag` (the simulation stops at its next sample);
+/// `which` records the last signal. A second signal of the same kind, once
+/// the flag is set, ends the process at once (the usual double Ctrl-C).
+struct Stop {
+    flag: Arc<AtomicBool>,
+    which: Arc<AtomicUsize>,
+}
+
+impl Stop {
+    fn install() -> Result<Stop, CliError> {
+        use signal_hook::consts::{SIGINT, SIGTERM};
+        let flag = Arc::new(AtomicBool::new(false));
+        let which = Arc::new(AtomicUsize::new(0));
+        let err = |e: std::io::Error| {
+            CliError(dasfa_core::Error::invalid(
+                "signal handler",
+                format!("cannot install the SIGINT / SIGTERM handler: {e}"),
+            ))
+        };
+        for sig in [SIGINT, SIGTERM] {
+            // order matters: the shutdown check runs before the flag is set
+            signal_hook::flag::register_conditional_shutdown(sig, 130, flag.clone())
+                .map_err(err)?;
+            signal_hook::flag::register(sig, flag.clone()).map_err(err)?;
+            signal_hook::flag::register_usize(sig, which.clone(), sig as usize).map_err(err)?;
+        }
+        Ok(Stop { flag, which })
+    }
+
+    fn signal_name(&self) -> &'static str {
+        match self.which.load(Ordering::Relaxed) as i32 {
+            signal_hook::consts::SIGTERM => "SIGTERM",
+            _ => "SIGINT",
         }
     }
 }

@@ -1,6 +1,7 @@
 //! The `dasfa` command line, run as a user would.
 
 mod golden;
+mod outputs;
 
 use std::path::Path;
 use std::process::Command;

@@ -69,6 +69,13 @@ pub enum Error {
         /// What went wrong.
         message: String,
     },
+    /// A run was stopped on request (its cancel flag; SIGINT / SIGTERM in
+    /// the CLI) after closing its outputs.
+    #[error("{what}")]
+    Interrupted {
+        /// What stopped and when, e.g. `interrupted by SIGINT at t = 3.2 s`.
+        what: String,
+    },
 }
 
 impl Error {

@@ -8,6 +8,7 @@ use serde_json::{json, Map, Value};
 use crate::assembly::{
     AppendageCoefficients, Assembler, HingeRotationEffect, SystemModel, SystemModes,
 };
+use crate::io::json::matrix;
 use crate::model::Mount;
 
 /// The `schema` value of model.json.
@@ -15,13 +16,10 @@ pub const SCHEMA: &str = "dasfa-model";
 /// The schema version written.
 pub const SCHEMA_VERSION: u32 = 1;
 
-/// A matrix as JSON rows.
+/// A matrix as JSON rows (kept for callers of `report::mat`; the one
+/// helper is [`crate::io::json::matrix`]).
 pub fn mat(m: &DMatrix<f64>) -> Value {
-    Value::Array(
-        (0..m.nrows())
-            .map(|i| Value::from((0..m.ncols()).map(|j| m[(i, j)]).collect::<Vec<_>>()))
-            .collect(),
-    )
+    crate::io::json::matrix(m)
 }
 
 fn m3(m: &Matrix3<f64>) -> Value {
@@ -36,25 +34,15 @@ fn v3(v: &Vector3<f64>) -> Value {
     json!([v.x, v.y, v.z])
 }
 
-fn mx<R: nalgebra::Dim, C: nalgebra::Dim, S: nalgebra::storage::Storage<f64, R, C>>(
-    m: &nalgebra::Matrix<f64, R, C, S>,
-) -> Value {
-    Value::Array(
-        (0..m.nrows())
-            .map(|i| Value::from((0..m.ncols()).map(|j| m[(i, j)]).collect::<Vec<_>>()))
-            .collect(),
-    )
-}
-
 fn app_coeffs(c: &AppendageCoefficients) -> Map<String, Value> {
     let mut o = Map::new();
-    o.insert("F_tai".into(), mat(&c.F_tai));
-    o.insert("F_sai".into(), mat(&c.F_sai));
-    o.insert("R_sai".into(), mat(&c.R_sai));
-    o.insert("I_ai".into(), mat(&c.I_ai));
-    o.insert("F_ai".into(), mat(&c.F_ai));
-    o.insert("F_aib".into(), mat(&c.F_aib));
-    o.insert("F_fai".into(), mat(&c.F_fai));
+    o.insert("F_tai".into(), matrix(&c.F_tai));
+    o.insert("F_sai".into(), matrix(&c.F_sai));
+    o.insert("R_sai".into(), matrix(&c.R_sai));
+    o.insert("I_ai".into(), matrix(&c.I_ai));
+    o.insert("F_ai".into(), matrix(&c.F_ai));
+    o.insert("F_aib".into(), matrix(&c.F_aib));
+    o.insert("F_fai".into(), matrix(&c.F_fai));
     o
 }
 
@@ -68,12 +56,12 @@ pub fn model_json(
     let sc = &asm.spacecraft;
     let sysc = &model.coefficients.system;
     let mut system_coeffs = Map::new();
-    system_coeffs.insert("m_s".into(), mat(&sysc.m_s));
-    system_coeffs.insert("S_vw".into(), mat(&sysc.S_vw));
-    system_coeffs.insert("I_s".into(), mat(&sysc.I_s));
-    system_coeffs.insert("F_tb".into(), mat(&sysc.F_tb));
-    system_coeffs.insert("F_sb".into(), mat(&sysc.F_sb));
-    system_coeffs.insert("F_b".into(), mat(&sysc.F_b));
+    system_coeffs.insert("m_s".into(), matrix(&sysc.m_s));
+    system_coeffs.insert("S_vw".into(), matrix(&sysc.S_vw));
+    system_coeffs.insert("I_s".into(), matrix(&sysc.I_s));
+    system_coeffs.insert("F_tb".into(), matrix(&sysc.F_tb));
+    system_coeffs.insert("F_sb".into(), matrix(&sysc.F_sb));
+    system_coeffs.insert("F_b".into(), matrix(&sysc.F_b));
 
     let mut components = Vec::new();
     let comp = asm.completeness();
@@ -93,8 +81,8 @@ pub fn model_json(
             "mass": inv.m,
             "first_moment": v3(&inv.s),
             "inertia": m3(&inv.J),
-            "L": mx(&inv.L),
-            "H": mx(&inv.H),
+            "L": matrix(&inv.L),
+            "H": matrix(&inv.H),
             "invariants_from": inv.source,
             "completeness": {"translation": c.translation, "rotation": c.rotation, "about": "interface_grid"},
             "effective_mass_fraction": c.mode_fractions,
@@ -118,8 +106,8 @@ pub fn model_json(
             "mass": inv.m,
             "first_moment": v3(&inv.s),
             "inertia": m3(&inv.J),
-            "L": mx(&inv.L),
-            "H": mx(&inv.H),
+            "L": matrix(&inv.L),
+            "H": matrix(&inv.H),
             "invariants_from": inv.source,
             "completeness": {"translation": c.translation, "rotation": c.rotation, "about": "clamp_grid"},
             "effective_mass_fraction": c.mode_fractions,
@@ -182,18 +170,18 @@ pub fn model_json(
         "dof_names": model.dof_names,
         "hinge_angles": Value::Object(angles),
         "hinge_angles_deg": Value::Object(angles_deg),
-        "mass_matrix": mat(&model.mass_matrix),
-        "stiffness_matrix": mat(&model.stiffness_matrix),
-        "damping_matrix": mat(&model.damping_matrix),
+        "mass_matrix": matrix(&model.mass_matrix),
+        "stiffness_matrix": matrix(&model.stiffness_matrix),
+        "damping_matrix": matrix(&model.damping_matrix),
         "system_modes": {
             "frequencies_hz": modes.frequencies_hz,
             "n_rigid": modes.n_rigid,
             "dofs": modes.dofs,
-            "shapes": mat(&modes.shapes),
+            "shapes": matrix(&modes.shapes),
             "core_fixed": {
                 "frequencies_hz": cm.frequencies_hz,
-                "effective_mass": mat(&cm.effective_mass),
-                "effective_mass_fraction": mat(&cm.effective_mass_fraction),
+                "effective_mass": matrix(&cm.effective_mass),
+                "effective_mass_fraction": matrix(&cm.effective_mass_fraction),
             },
         },
         "hinge_rotation_effect": effect,

@@ -1,4 +1,5 @@
-//! `Model.simulate` and `read_log` (the core's `sim` module).
+//! `Model.simulate` and `read_log` (the core's `sim` module; the log reader
+//! is the core's `io::mcap_log`, wrapped here as numpy arrays).
 //!
 //! A Python controller closes the loop as a sampled controller with a
 //! zero-order hold: at `t_k = k h` (`h` = `control_interval`, default the
@@ -13,6 +14,9 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 use dasfa_core::assembly::Assembler;
+use dasfa_core::io::mcap_log::{
+    read_log_metadata as core_read_log_metadata, read_log_topics, LogColumn,
+};
 use dasfa_core::sim::{
     input_hash, integrate, load_scenario, parse_scenario, run_metadata, work_metadata, McapSink,
     Method, Rhs, Sample, Scenario, Simulation, Sink, Stats,
@@ -403,121 +407,6 @@ fn histories<'py>(py: Python<'py>, s: &[Sample]) -> PyResult<Bound<'py, PyDict>>
     Ok(d)
 }
 
-/// One field of a channel over all its messages.
-enum Column {
-    Num(Vec<f64>, Option<usize>),
-    Str(Vec<String>),
-}
-
-fn bad(path: &Path, what: String) -> dasfa_core::Error {
-    dasfa_core::Error::Parse {
-        path: path.to_path_buf(),
-        location: "MCAP message".into(),
-        message: what,
-    }
-}
-
-/// Append the leaves of one JSON message to `cols` (`a.b` for nested objects).
-fn flatten(
-    path: &Path,
-    topic: &str,
-    prefix: &str,
-    v: &serde_json::Value,
-    cols: &mut BTreeMap<String, Column>,
-) -> dasfa_core::Result<()> {
-    use serde_json::Value;
-    let obj = match v {
-        Value::Object(o) => o,
-        _ => return Err(bad(path, format!("{topic}: expected a JSON object"))),
-    };
-    for (k, x) in obj {
-        let key = if prefix.is_empty() {
-            k.clone()
-        } else {
-            format!("{prefix}.{k}")
-        };
-        let mismatch = || {
-            bad(
-                path,
-                format!("{topic}: field `{key}` changes type or length"),
-            )
-        };
-        match x {
-            Value::Object(_) => flatten(path, topic, &key, x, cols)?,
-            Value::Number(n) => {
-                let e = cols
-                    .entry(key.clone())
-                    .or_insert_with(|| Column::Num(Vec::new(), None));
-                match e {
-                    Column::Num(d, None) => d.push(n.as_f64().unwrap_or(f64::NAN)),
-                    _ => return Err(mismatch()),
-                }
-            }
-            Value::Null => {
-                let e = cols
-                    .entry(key.clone())
-                    .or_insert_with(|| Column::Num(Vec::new(), None));
-                match e {
-                    Column::Num(d, None) => d.push(f64::NAN),
-                    _ => return Err(mismatch()),
-                }
-            }
-            Value::String(s) => {
-                let e = cols
-                    .entry(key.clone())
-                    .or_insert_with(|| Column::Str(Vec::new()));
-                match e {
-                    Column::Str(d) => d.push(s.clone()),
-                    _ => return Err(mismatch()),
-                }
-            }
-            Value::Bool(b) => {
-                let e = cols
-                    .entry(key.clone())
-                    .or_insert_with(|| Column::Num(Vec::new(), None));
-                match e {
-                    Column::Num(d, None) => d.push(if *b { 1.0 } else { 0.0 }),
-                    _ => return Err(mismatch()),
-                }
-            }
-            Value::Array(a) => {
-                let vals: Option<Vec<f64>> = a.iter().map(|e| e.as_f64()).collect();
-                let vals = vals.ok_or_else(|| {
-                    bad(
-                        path,
-                        format!("{topic}: field `{key}` is not an array of numbers"),
-                    )
-                })?;
-                let e = cols
-                    .entry(key.clone())
-                    .or_insert_with(|| Column::Num(Vec::new(), Some(vals.len())));
-                match e {
-                    Column::Num(d, Some(w)) if *w == vals.len() => d.extend(vals),
-                    _ => return Err(mismatch()),
-                }
-            }
-        }
-    }
-    Ok(())
-}
-
-type Channels = BTreeMap<String, BTreeMap<String, Column>>;
-
-fn read_channels(path: &Path) -> dasfa_core::Result<Channels> {
-    let bytes = std::fs::read(path).map_err(|e| dasfa_core::Error::io(path, e))?;
-    let mut out: Channels = BTreeMap::new();
-    let stream = mcap::MessageStream::new(&bytes).map_err(|e| bad(path, e.to_string()))?;
-    for m in stream {
-        let m = m.map_err(|e| bad(path, e.to_string()))?;
-        let topic = m.channel.topic.clone();
-        let v: serde_json::Value = serde_json::from_slice(&m.data)
-            .map_err(|e| bad(path, format!("{topic}: message is not JSON: {e}")))?;
-        let cols = out.entry(topic.clone()).or_default();
-        flatten(path, &topic, "", &v, cols)?;
-    }
-    Ok(out)
-}
-
 /// Read an MCAP log written by dasfa (`dasfa simulate`, `Model.simulate`):
 /// `{topic: {field: array}}`, one entry per message along the first axis
 /// (`t` `(n,)`, `quaternion` `(n, 4)`, nested fields as `name.field`, e.g.
@@ -525,22 +414,23 @@ fn read_channels(path: &Path) -> dasfa_core::Result<Channels> {
 /// Every array is a new float64 C-contiguous array. GIL released while reading.
 #[pyfunction]
 pub fn read_log<'py>(py: Python<'py>, path: PathBuf) -> BindResult<Bound<'py, PyDict>> {
-    let chans = py.detach(|| read_channels(&path))?;
+    let chans = py.detach(|| read_log_topics(&path))?;
     let np = py.import("numpy")?;
     let d = PyDict::new(py);
     for (topic, cols) in chans {
         let c = PyDict::new(py);
         for (k, col) in cols {
+            let rows = col.rows();
             match col {
-                Column::Num(v, None) => {
-                    let n = v.len();
-                    c.set_item(k, array(py, &[n], v)?)?;
-                }
-                Column::Num(v, Some(w)) => {
-                    let n = v.len().checked_div(w).unwrap_or(0);
-                    c.set_item(k, array(py, &[n, w], v)?)?;
-                }
-                Column::Str(s) => {
+                LogColumn::Numbers {
+                    values,
+                    width: None,
+                } => c.set_item(k, array(py, &[rows], values)?)?,
+                LogColumn::Numbers {
+                    values,
+                    width: Some(w),
+                } => c.set_item(k, array(py, &[rows, w], values)?)?,
+                LogColumn::Text(s) => {
                     c.set_item(k, np.getattr("array")?.call1((PyList::new(py, s)?,))?)?;
                 }
             }
@@ -554,20 +444,7 @@ pub fn read_log<'py>(py: Python<'py>, path: PathBuf) -> BindResult<Bound<'py, Py
 /// (`dasfa`: model, units, integrator, ...; `result`: status, message, work).
 #[pyfunction]
 pub fn read_log_metadata<'py>(py: Python<'py>, path: PathBuf) -> BindResult<Bound<'py, PyDict>> {
-    let recs = py.detach(
-        || -> dasfa_core::Result<Vec<(String, BTreeMap<String, String>)>> {
-            let bytes = std::fs::read(&path).map_err(|e| dasfa_core::Error::io(&path, e))?;
-            let summary = mcap::Summary::read(&bytes)
-                .map_err(|e| bad(&path, e.to_string()))?
-                .ok_or_else(|| bad(&path, "no summary section (an incomplete log)".into()))?;
-            let mut out = Vec::new();
-            for idx in &summary.metadata_indexes {
-                let m = mcap::read::metadata(&bytes, idx).map_err(|e| bad(&path, e.to_string()))?;
-                out.push((m.name, m.metadata));
-            }
-            Ok(out)
-        },
-    )?;
+    let recs = py.detach(|| core_read_log_metadata(&path))?;
     let d = PyDict::new(py);
     for (name, md) in recs {
         d.set_item(name, md)?;

@@ -1,12 +1,22 @@
 //! Readers and writers of external formats. Each parses into plain data
 //! ([`crate::modal::ModalData`]); no physics here.
+//!
+//! Inputs: [`open`] (the open modal format), [`npy`], [`nastran`].
+//! Outputs, all through the one atomic writer of [`output`]: [`json`]
+//! (matrices as JSON rows), [`linear_json`] (linear.json, written and read), [`mat`] (MATLAB .mat), [`csv`] (bode.csv),
+//! [`mcap_log`] (simulation logs, written and read back).
 
+pub mod csv;
+pub mod json;
+pub mod linear_json;
+pub mod mat;
+pub mod mcap_log;
 pub mod nastran;
 pub mod npy;
 pub mod open;
+pub mod output;
 
-use std::io::Write;
-use std::path::Path;
+pub use output::{check_output_dir, check_output_file, write_atomic, OutputSet};
 
 use crate::error::{Error, Result};
 use crate::modal::ModalData;
@@ -48,35 +58,6 @@ pub fn read_modal(src: &ModalSource) -> Result<ModalData> {
             format!("unknown modal file extension `.{ext}`; expected .json (open format), .f06, .pch or .op2"),
         )),
     }
-}
-
-/// Write a file atomically: into a temporary file in the same directory,
-/// then renamed into place, so a failure never leaves half a file.
-pub fn write_atomic(
-    path: &Path,
-    f: impl FnOnce(&mut dyn Write) -> std::io::Result<()>,
-) -> Result<()> {
-    let dir = match path.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
-        _ => std::path::PathBuf::from("."),
-    };
-    std::fs::create_dir_all(&dir).map_err(|e| Error::io(&dir, e))?;
-    let mut tmp = tempfile::NamedTempFile::new_in(&dir).map_err(|e| Error::io(&dir, e))?;
-    {
-        let mut w = std::io::BufWriter::new(tmp.as_file_mut());
-        f(&mut w).map_err(|e| Error::io(path, e))?;
-        w.flush().map_err(|e| Error::io(path, e))?;
-    }
-    #[cfg(unix)]
-    {
-        use std::os::unix::fs::PermissionsExt;
-        // NamedTempFile is created 0600; a result file is an ordinary file.
-        let _ = tmp
-            .as_file()
-            .set_permissions(std::fs::Permissions::from_mode(0o644));
-    }
-    tmp.persist(path).map_err(|e| Error::io(path, e.error))?;
-    Ok(())
 }
 
 /// [`read_modal`] with a progress callback `(bytes done, bytes total)` for

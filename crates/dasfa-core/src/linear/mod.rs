@@ -80,16 +80,18 @@ pub struct SecondOrderModel {
 mod bode;
 mod channels;
 mod config;
-mod mat;
 mod node;
 
+/// linear.json is written (and read) with the other outputs, in [`crate::io::linear_json`].
+pub use crate::io::linear_json::linear_json;
+/// The MAT-file writer lives with the other outputs in [`crate::io::mat`].
+pub use crate::io::mat::{write_mat, write_state_space_mat, MatValue};
 pub use bode::{frequency_response, log_grid, FrequencyResponse};
 pub use channels::{
     input_channels, output_channels, InputChannel, InputKind, InputSpec, Level, OutputChannel,
     OutputKind, OutputSpec,
 };
 pub use config::{apply_channel_key, LinearConfig};
-pub use mat::{write_mat, write_state_space_mat, MatValue};
 pub use node::{NodeKind, NodeRef};
 
 use crate::assembly::SystemModel;
@@ -301,44 +303,4 @@ impl SecondOrderModel {
             state_names,
         })
     }
-}
-
-/// linear.json: the state space with its channel names, frequencies and the
-/// conditions it was linearised at (`docs/linear.md`).
-pub fn linear_json(
-    ss: &StateSpace,
-    so: &SecondOrderModel,
-    model: &SystemModel,
-    sc: &Spacecraft,
-    translation: Translation,
-) -> Result<serde_json::Value> {
-    let mat = crate::report::mat;
-    let angles: serde_json::Map<String, serde_json::Value> = sc
-        .appendages
-        .iter()
-        .zip(&model.angles)
-        .map(|(a, t)| (a.name.clone(), serde_json::Value::from(t.to_degrees())))
-        .collect();
-    Ok(serde_json::json!({
-        "schema": "dasfa-linear",
-        "schema_version": 1,
-        "dasfa_version": crate::VERSION,
-        "model": model.name,
-        "hinge_angles_deg": angles,
-        "translation": match translation { Translation::Keep => "keep", Translation::Eliminate => "eliminate" },
-        "n_rigid": so.n_rigid,
-        "frequencies_hz": so.frequencies_hz()?,
-        "dof_names": so.dof_names,
-        "state_names": ss.state_names,
-        "input_names": ss.input_names,
-        "output_names": ss.output_names,
-        "A": mat(&ss.A),
-        "B": mat(&ss.B),
-        "C": mat(&ss.C),
-        "D": mat(&ss.D),
-        "second_order": {
-            "M": mat(&so.M), "D": mat(&so.D), "K": mat(&so.K), "B_u": mat(&so.B_u),
-            "C_q": mat(&so.C_q), "C_v": mat(&so.C_v), "C_a": mat(&so.C_a),
-        },
-    }))
 }

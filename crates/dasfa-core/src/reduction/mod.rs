@@ -332,10 +332,10 @@ pub fn reduction_json(r: &Reduction) -> Value {
         o.insert(
             "reduced_model".into(),
             json!({
-                "A": crate::report::mat(&r.model.A),
-                "B": crate::report::mat(&r.model.B),
-                "C": crate::report::mat(&r.model.C),
-                "D": crate::report::mat(&r.model.D),
+                "A": crate::io::json::matrix(&r.model.A),
+                "B": crate::io::json::matrix(&r.model.B),
+                "C": crate::io::json::matrix(&r.model.C),
+                "D": crate::io::json::matrix(&r.model.D),
                 "state_names": r.model.state_names,
                 "input_names": r.model.input_names,
                 "output_names": r.model.output_names,

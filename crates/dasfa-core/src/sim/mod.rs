@@ -11,16 +11,20 @@
 mod control;
 mod dynamics;
 mod integrate;
-mod log;
 mod profile;
 mod scenario;
 
+/// The MCAP log (writer and reader) lives with the other outputs in [`crate::io::mcap_log`].
+pub use crate::io::mcap_log::{
+    input_hash, run_metadata, work_metadata, McapSink, RunStatus, SCHEMAS,
+};
 pub use control::{PdController, Slew};
 pub use dynamics::{Dynamics, Equations, Evaluation, Workspace};
 pub use integrate::{integrate, Method, OdeSystem, Stats};
-pub use log::{input_hash, run_metadata, work_metadata, McapSink, SCHEMAS};
 pub use profile::{HingeProfile, Profile};
 pub use scenario::{load_scenario, parse_scenario, Initial, InputProfile, Scenario};
+
+use std::sync::atomic::{AtomicBool, Ordering};
 
 use nalgebra::{DVector, Matrix3, Quaternion, UnitQuaternion, Vector3};
 
@@ -571,19 +575,56 @@ impl Simulation {
         sink: &mut dyn Sink,
         progress: &mut dyn FnMut(f64, f64),
     ) -> Result<Stats> {
+        let never = AtomicBool::new(false);
+        self.run_cancellable(sink, progress, &never)
+            .map(|(stats, _)| stats)
+    }
+
+    /// [`Simulation::run`] with a cancel flag (the CLI sets it from SIGINT /
+    /// SIGTERM): `cancel` is polled after each log sample has been sent,
+    /// and once it is set the run stops there with [`RunEnd::Cancelled`]
+    /// and the work so far. The flag only decides where to stop; the
+    /// integration up to that sample is the one [`Simulation::run`] does.
+    pub fn run_cancellable(
+        &mut self,
+        sink: &mut dyn Sink,
+        progress: &mut dyn FnMut(f64, f64),
+        cancel: &AtomicBool,
+    ) -> Result<(Stats, RunEnd)> {
         let y0 = self.y0.clone();
         let method = self.scenario.method;
         let (dur, dt) = (self.scenario.duration, self.scenario.log_interval);
         let me: &Simulation = self;
         let mut sys = Rhs::new(me);
+        let mut stopped = None;
         let mut out = |t: f64, y: &[f64]| -> Result<bool> {
             let s = me.sample(t, y)?;
             sink.sample(&s)?;
             progress(t, dur);
+            if cancel.load(Ordering::Relaxed) {
+                stopped = Some(t);
+                return Ok(false);
+            }
             Ok(true)
         };
-        integrate(&mut sys, method, &y0, 0.0, dur, dt, &mut out)
+        let stats = integrate(&mut sys, method, &y0, 0.0, dur, dt, &mut out)?;
+        Ok(match stopped {
+            Some(t) => (stats, RunEnd::Cancelled { t }),
+            None => (stats, RunEnd::Completed),
+        })
     }
+}
+
+/// How [`Simulation::run_cancellable`] ended.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum RunEnd {
+    /// At the scenario's end time.
+    Completed,
+    /// On the cancel flag, after the sample at `t` (s).
+    Cancelled {
+        /// Time of the last sample sent, s.
+        t: f64,
+    },
 }
 
 /// The right-hand side as an ODE system (for benches and custom drivers),

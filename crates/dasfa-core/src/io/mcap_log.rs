@@ -12,6 +12,10 @@
 //! `potential`, `total` J, `momentum_n` kg m/s, `angular_momentum_n`
 //! kg m^2/s), `/status` (`level`, `message`). Every message has `t` (s);
 //! the log time is `t` in nanoseconds.
+//!
+//! [`McapSink`] writes a log (through a temporary file renamed into place
+//! when it is closed, with the mode of any new file); [`read_log`] reads one
+//! back (messages as columns, metadata records).
 
 use std::collections::BTreeMap;
 use std::io::{BufWriter, Seek, Write};
@@ -19,8 +23,8 @@ use std::path::{Path, PathBuf};
 
 use serde_json::{json, Map, Value};
 
-use super::{Sample, Sink};
 use crate::error::{Error, Result};
+use crate::sim::{Sample, Sink};
 
 /// The topics written, in order.
 pub const SCHEMAS: [&str; 8] = [
@@ -172,6 +176,38 @@ fn mcap_err(path: &Path, e: mcap::McapError) -> Error {
     Error::io(path, std::io::Error::other(e.to_string()))
 }
 
+/// How a run ended: the `/status` level and message of its log.
+#[derive(Debug, Clone, PartialEq)]
+pub enum RunStatus {
+    /// The run reached its end time (`level` "ok", message "run completed").
+    Completed,
+    /// The run stopped on an error (`level` "error", the error's message).
+    Error(String),
+    /// The run was stopped by its cancel flag (`level` "interrupted"; the
+    /// message says by what and when, e.g. "interrupted by SIGINT at t = 3.2 s").
+    Interrupted(String),
+}
+
+impl RunStatus {
+    /// The `/status` `level` and the `result` record's `status`: "ok",
+    /// "error" or "interrupted".
+    pub fn level(&self) -> &'static str {
+        match self {
+            RunStatus::Completed => "ok",
+            RunStatus::Error(_) => "error",
+            RunStatus::Interrupted(_) => "interrupted",
+        }
+    }
+
+    /// The `/status` `message`.
+    pub fn message(&self) -> String {
+        match self {
+            RunStatus::Completed => "run completed".to_string(),
+            RunStatus::Error(m) | RunStatus::Interrupted(m) => m.clone(),
+        }
+    }
+}
+
 /// An MCAP log being written to a temporary file next to its destination;
 /// [`McapSink::finish`] completes it (summary, index) and renames it into
 /// place, also after an error, so that the log up to the error is readable.
@@ -189,13 +225,15 @@ impl McapSink {
     /// Start a log at `path` with the `dasfa` metadata record `metadata`
     /// (model name, input hash, units, version, ...).
     pub fn create(path: &Path, metadata: BTreeMap<String, String>) -> Result<McapSink> {
+        super::check_output_file(path)?;
         let dir = match path.parent() {
             Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
             _ => PathBuf::from("."),
         };
-        std::fs::create_dir_all(&dir).map_err(|e| Error::io(&dir, e))?;
-        let tmp = tempfile::NamedTempFile::new_in(&dir).map_err(|e| Error::io(&dir, e))?;
-        let file = tmp.reopen().map_err(|e| Error::io(path, e))?;
+        let tmp = super::output::temp_in(&dir, path)?;
+        let file = tmp
+            .reopen()
+            .map_err(|e| Error::io(path, super::output::os_error(e)))?;
         let writer = mcap::WriteOptions::new()
             .compression(None)
             .profile("")
@@ -265,8 +303,21 @@ impl McapSink {
 
     /// Complete the log: a `/status` message and the `result` metadata
     /// (`status` = ok / error, `message`, `extra`), the summary, and the rename
-    /// into place.
-    pub fn finish(mut self, error: Option<&str>, extra: BTreeMap<String, String>) -> Result<()> {
+    /// into place. `error` is the message of an error stop.
+    pub fn finish(self, error: Option<&str>, extra: BTreeMap<String, String>) -> Result<()> {
+        let status = match error {
+            Some(e) => RunStatus::Error(e.to_string()),
+            None => RunStatus::Completed,
+        };
+        self.close(&status, extra)
+    }
+
+    /// Complete the log with `status` (the same path for a completed run, an
+    /// error stop and an interruption): a last `/status` message
+    /// `{level, message}` with `level` = [`RunStatus::level`], the `result`
+    /// metadata (`status` = that level, `message`, `extra`), the summary and
+    /// the rename into place. A log closed this way is a complete MCAP file.
+    pub fn close(mut self, status: &RunStatus, extra: BTreeMap<String, String>) -> Result<()> {
         if self.channels.is_empty() {
             self.setup(&Sample::default())?;
         }
@@ -275,10 +326,7 @@ impl McapSink {
         } else {
             0.0
         };
-        let (level, message) = match error {
-            Some(e) => ("error", e.to_string()),
-            None => ("ok", "run completed".to_string()),
-        };
+        let (level, message) = (status.level(), status.message());
         self.write(7, t, &json!({"t": t, "level": level, "message": message}))?;
         let mut md = extra;
         md.insert("status".into(), level.into());
@@ -299,7 +347,8 @@ impl McapSink {
         let _ = inner.stream_position();
         drop(inner);
         if let Some(tmp) = self.tmp.take() {
-            tmp.persist(&path).map_err(|e| Error::io(&path, e.error))?;
+            tmp.persist(&path)
+                .map_err(|e| Error::io(&path, super::output::os_error(e.error)))?;
         }
         Ok(())
     }
@@ -327,10 +376,10 @@ impl Sink for McapSink {
 /// frequency, Hz). Callers add the file names and the input hash.
 pub fn run_metadata(
     model: &str,
-    scen: &super::Scenario,
+    scen: &crate::sim::Scenario,
     max_frequency_hz: f64,
 ) -> BTreeMap<String, String> {
-    use super::Method;
+    use crate::sim::Method;
     let mut md = BTreeMap::new();
     md.insert("model".to_string(), model.to_string());
     md.insert("scenario".to_string(), scen.name.clone());
@@ -357,7 +406,10 @@ pub fn run_metadata(
 
 /// The work entries of a run's `result` metadata record: `wall_time_s`
 /// and, for a completed run, `rhs_evaluations`, `steps`, `rejected_steps`.
-pub fn work_metadata(wall_time_s: f64, stats: Option<&super::Stats>) -> BTreeMap<String, String> {
+pub fn work_metadata(
+    wall_time_s: f64,
+    stats: Option<&crate::sim::Stats>,
+) -> BTreeMap<String, String> {
     let mut md = BTreeMap::new();
     md.insert("wall_time_s".to_string(), format!("{wall_time_s:.3}"));
     if let Some(s) = stats {
@@ -380,5 +432,283 @@ pub fn input_hash<'a>(parts: impl IntoIterator<Item = &'a [u8]>) -> String {
     format!("{h:016x}")
 }
 
+/// One field of a topic over all its messages, in message order.
+#[derive(Debug, Clone, PartialEq)]
+pub enum LogColumn {
+    /// Numbers: a scalar per message (`width` `None`, e.g. `t`), or an array
+    /// of `width` per message stored row after row (`quaternion`: width 4).
+    /// `null` reads as NaN, booleans as 0 / 1.
+    Numbers {
+        /// The values, `rows * width` of them.
+        values: Vec<f64>,
+        /// Entries per message, `None` for scalars.
+        width: Option<usize>,
+    },
+    /// Text, one per message (`/status` `level`, `/hinges` `NAME.kind`).
+    Text(Vec<String>),
+}
+
+impl LogColumn {
+    /// Number of messages (rows).
+    pub fn rows(&self) -> usize {
+        match self {
+            LogColumn::Numbers { values, width } => match width {
+                Some(w) => values.len().checked_div(*w).unwrap_or(0),
+                None => values.len(),
+            },
+            LogColumn::Text(t) => t.len(),
+        }
+    }
+
+    /// The numbers, if this is a numeric column.
+    pub fn numbers(&self) -> Option<&[f64]> {
+        match self {
+            LogColumn::Numbers { values, .. } => Some(values),
+            LogColumn::Text(_) => None,
+        }
+    }
+}
+
+/// The fields of one topic: `field -> column` (nested fields as
+/// `NAME.field`, e.g. `/hinges` `array_py.angle_deg`).
+pub type LogTopic = BTreeMap<String, LogColumn>;
+
+/// A simulation log read back ([`read_log`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Log {
+    /// `topic -> fields`, e.g. `log.topics["/attitude"]["quaternion"]`.
+    pub topics: BTreeMap<String, LogTopic>,
+    /// The metadata records in file order: `dasfa` (model, units,
+    /// integrator, input hash, ...) and `result` (`status`, `message`, work).
+    pub metadata: Vec<(String, BTreeMap<String, String>)>,
+}
+
+impl Log {
+    /// The value of `key` in metadata record `record` (`("result", "status")`).
+    pub fn meta(&self, record: &str, key: &str) -> Option<&str> {
+        self.metadata
+            .iter()
+            .find(|(n, _)| n == record)
+            .and_then(|(_, m)| m.get(key))
+            .map(|s| s.as_str())
+    }
+}
+
+fn bad(path: &Path, what: String) -> Error {
+    Error::parse(path, "MCAP message", what)
+}
+
+/// Append the leaves of one JSON message to `cols` (`a.b` for nested objects).
+fn flatten(path: &Path, topic: &str, prefix: &str, v: &Value, cols: &mut LogTopic) -> Result<()> {
+    let obj = match v {
+        Value::Object(o) => o,
+        _ => return Err(bad(path, format!("{topic}: expected a JSON object"))),
+    };
+    for (k, x) in obj {
+        let key = if prefix.is_empty() {
+            k.clone()
+        } else {
+            format!("{prefix}.{k}")
+        };
+        let mismatch = || {
+            bad(
+                path,
+                format!("{topic}: field `{key}` changes type or length"),
+            )
+        };
+        let scalar = |cols: &mut LogTopic, x: f64| -> Result<()> {
+            match cols
+                .entry(key.clone())
+                .or_insert_with(|| LogColumn::Numbers {
+                    values: Vec::new(),
+                    width: None,
+                }) {
+                LogColumn::Numbers {
+                    values,
+                    width: None,
+                } => {
+                    values.push(x);
+                    Ok(())
+                }
+                _ => Err(mismatch()),
+            }
+        };
+        match x {
+            Value::Object(_) => flatten(path, topic, &key, x, cols)?,
+            Value::Number(n) => scalar(cols, n.as_f64().unwrap_or(f64::NAN))?,
+            Value::Null => scalar(cols, f64::NAN)?,
+            Value::Bool(b) => scalar(cols, if *b { 1.0 } else { 0.0 })?,
+            Value::String(s) => match cols
+                .entry(key.clone())
+                .or_insert_with(|| LogColumn::Text(Vec::new()))
+            {
+                LogColumn::Text(d) => d.push(s.clone()),
+                _ => return Err(mismatch()),
+            },
+            Value::Array(a) => {
+                let vals: Option<Vec<f64>> = a.iter().map(|e| e.as_f64()).collect();
+                let vals = vals.ok_or_else(|| {
+                    bad(
+                        path,
+                        format!("{topic}: field `{key}` is not an array of numbers"),
+                    )
+                })?;
+                match cols
+                    .entry(key.clone())
+                    .or_insert_with(|| LogColumn::Numbers {
+                        values: Vec::new(),
+                        width: Some(vals.len()),
+                    }) {
+                    LogColumn::Numbers {
+                        values,
+                        width: Some(w),
+                    } if *w == vals.len() => values.extend(vals),
+                    _ => return Err(mismatch()),
+                }
+            }
+        }
+    }
+    Ok(())
+}
+
+fn read_bytes(path: &Path) -> Result<Vec<u8>> {
+    std::fs::read(path).map_err(|e| Error::io(path, e))
+}
+
+fn topics_of(path: &Path, bytes: &[u8]) -> Result<BTreeMap<String, LogTopic>> {
+    let mut out: BTreeMap<String, LogTopic> = BTreeMap::new();
+    let stream = mcap::MessageStream::new(bytes).map_err(|e| bad(path, e.to_string()))?;
+    for m in stream {
+        let m = m.map_err(|e| bad(path, e.to_string()))?;
+        let topic = m.channel.topic.clone();
+        let v: Value = serde_json::from_slice(&m.data)
+            .map_err(|e| bad(path, format!("{topic}: message is not JSON: {e}")))?;
+        let cols = out.entry(topic.clone()).or_default();
+        flatten(path, &topic, "", &v, cols)?;
+    }
+    Ok(out)
+}
+
+fn metadata_of(path: &Path, bytes: &[u8]) -> Result<Vec<(String, BTreeMap<String, String>)>> {
+    let summary = mcap::Summary::read(bytes)
+        .map_err(|e| bad(path, e.to_string()))?
+        .ok_or_else(|| bad(path, "no summary section (an incomplete log)".into()))?;
+    let mut out = Vec::new();
+    for idx in &summary.metadata_indexes {
+        let m = mcap::read::metadata(bytes, idx).map_err(|e| bad(path, e.to_string()))?;
+        out.push((m.name, m.metadata));
+    }
+    Ok(out)
+}
+
+/// The messages of a log written by dasfa (`dasfa simulate`,
+/// `Model.simulate`): `topic -> field -> column`, one row per message.
+/// Errors name the file ("MCAP message": what is wrong).
+pub fn read_log_topics(path: &Path) -> Result<BTreeMap<String, LogTopic>> {
+    topics_of(path, &read_bytes(path)?)
+}
+
+/// The metadata records of a complete log, in file order: `dasfa` and
+/// `result` (see the module docs). An incomplete log (no summary) is an error.
+pub fn read_log_metadata(path: &Path) -> Result<Vec<(String, BTreeMap<String, String>)>> {
+    metadata_of(path, &read_bytes(path)?)
+}
+
+/// A complete log read back: its messages ([`read_log_topics`]) and its
+/// metadata ([`read_log_metadata`]).
+pub fn read_log(path: &Path) -> Result<Log> {
+    let bytes = read_bytes(path)?;
+    Ok(Log {
+        topics: topics_of(path, &bytes)?,
+        metadata: metadata_of(path, &bytes)?,
+    })
+}
+
 #[allow(dead_code)]
 fn _assert_seek<W: Write + Seek>() {}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn sample(t: f64) -> Sample {
+        Sample {
+            t,
+            quaternion: [1.0, 0.0, 0.0, 0.0],
+            omega: [0.0, 0.0, t],
+            hinges: vec![("array".into(), t, 1.0, 0.0, crate::model::HingeKind::Fixed)],
+            modes: vec![("array".into(), vec![t, 2.0 * t], vec![0.0, 0.0])],
+            ..Sample::default()
+        }
+    }
+
+    /// What the sink writes, the reader gives back: per topic one row per
+    /// sample, arrays with their width, nested fields as `NAME.field`, the
+    /// status and both metadata records; no temporary file remains.
+    #[test]
+    fn a_log_reads_back_what_was_written() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("run.mcap");
+        let md = BTreeMap::from([("model".to_string(), "m".to_string())]);
+        let mut sink = McapSink::create(&p, md).unwrap();
+        for k in 0..3 {
+            sink.sample(&sample(0.5 * k as f64)).unwrap();
+        }
+        let status = RunStatus::Interrupted("interrupted by SIGINT at t = 1 s".into());
+        sink.close(&status, BTreeMap::new()).unwrap();
+        assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1);
+        let log = read_log(&p).unwrap();
+        let topics: Vec<&str> = log.topics.keys().map(|s| s.as_str()).collect();
+        let mut want = SCHEMAS.to_vec();
+        want.sort();
+        assert_eq!(topics, want);
+        let att = &log.topics["/attitude"];
+        assert_eq!(att["t"].numbers().unwrap(), [0.0, 0.5, 1.0]);
+        assert_eq!(
+            att["quaternion"],
+            LogColumn::Numbers {
+                values: [1.0, 0.0, 0.0, 0.0].repeat(3),
+                width: Some(4)
+            }
+        );
+        let rates = &log.topics["/rates"];
+        assert_eq!(rates["omega_deg_s"].rows(), 3);
+        assert!((rates["omega_deg_s"].numbers().unwrap()[8] - 57.29577951308232).abs() < 1e-12);
+        assert_eq!(
+            log.topics["/hinges"]["array.angle_deg"].numbers().unwrap()[2],
+            1f64.to_degrees()
+        );
+        assert_eq!(log.topics["/modes"]["array.eta"].rows(), 3);
+        assert_eq!(
+            log.topics["/status"]["level"],
+            LogColumn::Text(vec!["interrupted".into()])
+        );
+        assert_eq!(log.meta("dasfa", "model"), Some("m"));
+        assert_eq!(log.meta("result", "status"), Some("interrupted"));
+        assert_eq!(
+            log.meta("result", "message"),
+            Some("interrupted by SIGINT at t = 1 s")
+        );
+    }
+
+    /// A log dropped without being closed leaves nothing behind; a
+    /// directory as the log path is refused before anything is written.
+    #[test]
+    fn an_unclosed_log_leaves_no_file_and_a_directory_is_refused() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("run.mcap");
+        let mut sink = McapSink::create(&p, BTreeMap::new()).unwrap();
+        sink.sample(&sample(0.0)).unwrap();
+        drop(sink);
+        assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0);
+        let e = McapSink::create(dir.path(), BTreeMap::new())
+            .err()
+            .unwrap()
+            .to_string();
+        assert!(e.contains("is a directory"), "{e}");
+        let e = read_log_metadata(&dir.path().join("none.mcap"))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("none.mcap"), "{e}");
+    }
+}

@@ -13,6 +13,7 @@ use nalgebra::DMatrix;
 
 use crate::error::{Error, Result};
 use crate::io::write_atomic;
+use crate::linear::StateSpace;
 
 const MI_INT8: u32 = 1;
 const MI_UINT16: u32 = 4;
@@ -91,9 +92,9 @@ fn encode(name: &str, v: &MatValue) -> Result<Vec<u8>> {
     }
 }
 
-/// Write `vars` (name, value) to `path` atomically. Names must be valid
-/// MATLAB identifiers (letters, digits, `_`, starting with a letter).
-pub fn write_mat(path: &Path, vars: &[(&str, MatValue)]) -> Result<()> {
+/// The bytes of a MAT-file holding `vars` (name, value). Names must be
+/// valid MATLAB identifiers (letters, digits, `_`, starting with a letter).
+pub fn mat_bytes(vars: &[(&str, MatValue)]) -> Result<Vec<u8>> {
     let mut buf = Vec::new();
     let mut text = format!(
         "MATLAB 5.0 MAT-file, Platform: dasfa {}, Created by: dasfa",
@@ -117,31 +118,37 @@ pub fn write_mat(path: &Path, vars: &[(&str, MatValue)]) -> Result<()> {
         }
         buf.extend(encode(name, v)?);
     }
+    Ok(buf)
+}
+
+/// Write `vars` (name, value) to `path` atomically (see [`mat_bytes`]).
+pub fn write_mat(path: &Path, vars: &[(&str, MatValue)]) -> Result<()> {
+    let buf = mat_bytes(vars)?;
     write_atomic(path, |w| w.write_all(&buf))
 }
 
-/// Write a state-space model to `path` atomically, as `dasfa linearize`
-/// exports it: `A`, `B`, `C`, `D`, `input_names`, `output_names`,
-/// `state_names` and `frequencies` (the natural frequencies, Hz, a column).
-pub fn write_state_space_mat(
-    path: &Path,
-    ss: &super::StateSpace,
-    frequencies_hz: &[f64],
-) -> Result<()> {
+/// The MAT-file of a state-space model as `dasfa linearize` and
+/// `dasfa reduce -o` export it: `A`, `B`, `C`, `D`, `input_names`,
+/// `output_names`, `state_names` and `frequencies` (the natural
+/// frequencies, Hz, a column).
+pub fn state_space_mat_bytes(ss: &StateSpace, frequencies_hz: &[f64]) -> Result<Vec<u8>> {
     let fcol = DMatrix::from_column_slice(frequencies_hz.len(), 1, frequencies_hz);
-    write_mat(
-        path,
-        &[
-            ("A", MatValue::Matrix(ss.A.clone())),
-            ("B", MatValue::Matrix(ss.B.clone())),
-            ("C", MatValue::Matrix(ss.C.clone())),
-            ("D", MatValue::Matrix(ss.D.clone())),
-            ("input_names", MatValue::Strings(ss.input_names.clone())),
-            ("output_names", MatValue::Strings(ss.output_names.clone())),
-            ("state_names", MatValue::Strings(ss.state_names.clone())),
-            ("frequencies", MatValue::Matrix(fcol)),
-        ],
-    )
+    mat_bytes(&[
+        ("A", MatValue::Matrix(ss.A.clone())),
+        ("B", MatValue::Matrix(ss.B.clone())),
+        ("C", MatValue::Matrix(ss.C.clone())),
+        ("D", MatValue::Matrix(ss.D.clone())),
+        ("input_names", MatValue::Strings(ss.input_names.clone())),
+        ("output_names", MatValue::Strings(ss.output_names.clone())),
+        ("state_names", MatValue::Strings(ss.state_names.clone())),
+        ("frequencies", MatValue::Matrix(fcol)),
+    ])
+}
+
+/// Write a state-space model to `path` atomically ([`state_space_mat_bytes`]).
+pub fn write_state_space_mat(path: &Path, ss: &StateSpace, frequencies_hz: &[f64]) -> Result<()> {
+    let buf = state_space_mat_bytes(ss, frequencies_hz)?;
+    write_atomic(path, |w| w.write_all(&buf))
 }
 
 #[cfg(test)]
