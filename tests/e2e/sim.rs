@@ -49,6 +49,16 @@ fn drift(samples: &[Sample]) -> Drift {
 }
 
 fn conservation_case(eq: Equations, duration: f64, rtol: f64) -> (Drift, u64) {
+    let method = Method::Dopri5 {
+        rtol,
+        atol: rtol * 1e-3,
+        initial_step: 0.0,
+        max_step: 0.0,
+    };
+    conservation_case_with(eq, duration, method)
+}
+
+fn conservation_case_with(eq: Equations, duration: f64, method: Method) -> (Drift, u64) {
     let f = |c: usize, m: usize| 0.05 + 0.04 * c as f64 + 0.07 * m as f64;
     let mut sc = reduced_composite(2, Some(&f));
     sc.appendages[0].hinge.kind = HingeKind::Free;
@@ -61,12 +71,7 @@ fn conservation_case(eq: Equations, duration: f64, rtol: f64) -> (Drift, u64) {
     let asm = Assembler::new(&sc).unwrap();
     let mut s = Scenario::new(duration);
     s.equations = eq;
-    s.method = Method::Dopri5 {
-        rtol,
-        atol: rtol * 1e-3,
-        initial_step: 0.0,
-        max_step: 0.0,
-    };
+    s.method = method;
     s.log_interval = duration / 50.0;
     s.initial.rate = Vector3::new(0.02, -0.035, 0.05);
     s.initial.velocity = Vector3::new(0.1, -0.05, 0.02);
@@ -504,4 +509,336 @@ fn fast_right_hand_side_equals_reference() {
             }
         }
     }
+}
+
+/// The DASFA 2.0 example (examples/dasfa2) and its README slew scenario,
+/// cut to `duration` s and run with `method`.
+fn dasfa2_slew(method: Method, duration: f64) -> (Vec<Sample>, dasfa_core::sim::Stats) {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../examples/dasfa2");
+    let doc = dasfa_core::model::load_model(&root.join("model.toml")).unwrap();
+    let mut s = dasfa_core::sim::load_scenario(&root.join("slew.toml")).unwrap();
+    s.duration = duration;
+    s.method = method;
+    let asm = Assembler::new(&doc.spacecraft).unwrap();
+    let mut sim = Simulation::new(&asm, &s).unwrap();
+    let mut out: Vec<Sample> = Vec::new();
+    let st = sim.run(&mut out, &mut |_, _| {}).unwrap();
+    (out, st)
+}
+
+/// Largest differences of two runs of the slew: attitude (deg), body rate
+/// (rad/s), node acceleration (of its peak) and hinge drive torque (of its peak).
+fn slew_errors(a: &[Sample], r: &[Sample]) -> [f64; 4] {
+    assert_eq!(a.len(), r.len());
+    let mut e = [0.0f64; 4];
+    let (mut acc_peak, mut tau_peak) = (0.0f64, 0.0f64);
+    for (x, y) in a.iter().zip(r) {
+        assert!((x.t - y.t).abs() < 1e-12);
+        let qa = UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
+            x.quaternion[0],
+            x.quaternion[1],
+            x.quaternion[2],
+            x.quaternion[3],
+        ));
+        let qr = UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
+            y.quaternion[0],
+            y.quaternion[1],
+            y.quaternion[2],
+            y.quaternion[3],
+        ));
+        e[0] = e[0].max(qa.angle_to(&qr).to_degrees());
+        for d in 0..3 {
+            e[1] = e[1].max((x.omega[d] - y.omega[d]).abs());
+        }
+        // acc@array_py:106 is the third node output of slew.toml
+        let (na, nr) = (x.nodes[2].1, y.nodes[2].1);
+        for d in 0..3 {
+            e[2] = e[2].max((na[d] - nr[d]).abs());
+            acc_peak = acc_peak.max(nr[d].abs());
+        }
+        e[3] = e[3].max((x.hinges[0].3 - y.hinges[0].3).abs());
+        tau_peak = tau_peak.max(y.hinges[0].3.abs());
+    }
+    e[2] /= acc_peak;
+    e[3] /= tau_peak;
+    e
+}
+
+/// Accuracy stated per method on the DASFA 2.0 slew (the README scenario's
+/// first 25 s: the slew starts at 5 s), against dopri5 at rtol 1e-10: the
+/// scenario's dopri5 (rtol 1e-7) and rosw at the same tolerance agree with
+/// it to 1e-6 deg in attitude and 1e-3 of the peak node acceleration and
+/// drive torque; rosw takes a fraction of dopri5's right-hand sides (its
+/// step is not bound by the 57 Hz mode).
+#[test]
+fn rosw_matches_tight_dopri5_on_the_dasfa2_slew() {
+    let T = 25.0;
+    let adaptive = |rosw: bool, rtol: f64| {
+        let (rtol, atol, initial_step, max_step) = (rtol, rtol * 1e-2, 0.0, 0.0);
+        if rosw {
+            Method::Rosw {
+                rtol,
+                atol,
+                initial_step,
+                max_step,
+            }
+        } else {
+            Method::Dopri5 {
+                rtol,
+                atol,
+                initial_step,
+                max_step,
+            }
+        }
+    };
+    let (r, rs) = dasfa2_slew(adaptive(false, 1e-10), T);
+    let (d, ds) = dasfa2_slew(adaptive(false, 1e-7), T);
+    let (w, ws) = dasfa2_slew(adaptive(true, 1e-7), T);
+    let ed = slew_errors(&d, &r);
+    let ew = slew_errors(&w, &r);
+    for (name, e, st) in [
+        ("dopri5 1e-7", ed, ds),
+        ("rosw 1e-7", ew, ws),
+        ("dopri5 1e-10", [0.0; 4], rs),
+    ] {
+        eprintln!(
+            "{name}: attitude {:.2e} deg, rate {:.2e} rad/s, node acc {:.2e} of peak, drive torque {:.2e} of peak; {} steps, {} rejected, {} RHS",
+            e[0], e[1], e[2], e[3], st.steps, st.rejected, st.rhs_evaluations
+        );
+    }
+    for (name, e) in [("dopri5", ed), ("rosw", ew)] {
+        assert!(e[0] < 1e-6, "{name}: attitude error {:e} deg", e[0]);
+        assert!(
+            e[2] < 1e-3,
+            "{name}: node acceleration error {:e} of peak",
+            e[2]
+        );
+        assert!(e[3] < 1e-3, "{name}: drive torque error {:e} of peak", e[3]);
+    }
+    assert!(
+        ws.rhs_evaluations * 5 < ds.rhs_evaluations,
+        "rosw {} RHS, dopri5 {}",
+        ws.rhs_evaluations,
+        ds.rhs_evaluations
+    );
+}
+
+/// Conservation per method (torque-free, free hinge, full form, 100 s):
+/// rosw at rtol 1e-8 keeps momentum and energy to 1e-7 (it is not a
+/// conservative scheme; the drift is reported beside dopri5's).
+#[test]
+fn conservation_per_method() {
+    let (d, nd) = conservation_case(Equations::Full, 100.0, 1e-8);
+    let (w, nw) = conservation_case_with(
+        Equations::Full,
+        100.0,
+        Method::Rosw {
+            rtol: 1e-8,
+            atol: 1e-11,
+            initial_step: 0.0,
+            max_step: 0.0,
+        },
+    );
+    for (name, x, n) in [("dopri5", &d, nd), ("rosw", &w, nw)] {
+        eprintln!(
+            "{name} rtol 1e-8, 100 s: |dH_N|/|H_N| = {:.2e}, |dP_N|/|P_N| = {:.2e}, |dE|/E = {:.2e}, {n} RHS",
+            x.h, x.p, x.e
+        );
+    }
+    assert!(w.hinge_turn > 0.1, "the hinge must turn: {}", w.hinge_turn);
+    assert!(
+        w.h < 1e-7 && w.p < 1e-7 && w.e < 1e-7,
+        "rosw drift H {:.2e} P {:.2e} E {:.2e}",
+        w.h,
+        w.p,
+        w.e
+    );
+}
+
+/// The built-in PD (continuous, then sampled at 50 ms) and an equivalent
+/// trait-object controller give the same log to 1e-12 with equal gains.
+#[test]
+fn trait_object_controller_equals_the_built_in_pd() {
+    use dasfa_core::sim::{ControlLoop, FnController, PdController, PD_ACTUATORS, PD_SENSORS};
+    let sc = reduced_composite(2, None);
+    let asm = Assembler::new(&sc).unwrap();
+    let mut s = Scenario::new(4.0);
+    s.log_interval = 0.1;
+    s.method = Method::Rosw {
+        rtol: 1e-8,
+        atol: 1e-10,
+        initial_step: 0.0,
+        max_step: 0.0,
+    };
+    s.initial.attitude = UnitQuaternion::from_euler_angles(0.0, 0.0, 0.2);
+    let (kp, kd) = (60.0, 400.0);
+    let pd = PdController {
+        kp: Vector3::repeat(kp),
+        kd: Vector3::repeat(kd),
+        torque_limit: Some(5.0),
+        target: UnitQuaternion::identity(),
+        slew: None,
+    };
+    for interval in [None, Some(0.05)] {
+        let mut s = s.clone();
+        s.controller = Some(pd.clone());
+        s.control_interval = interval;
+        let mut sim = Simulation::new(&asm, &s).unwrap();
+        let mut builtin: Vec<Sample> = Vec::new();
+        sim.run(&mut builtin, &mut |_, _| {}).unwrap();
+        // the same law, written out: e = 2 sign(q_w) q_xyz, tau = sat(-kp e - kd w)
+        let f = move |_t: f64, y: &[f64], u: &mut [f64]| {
+            let sg = if y[0] < 0.0 { -2.0 } else { 2.0 };
+            for d in 0..3 {
+                u[d] = (-kp * (sg * y[1 + d]) - kd * y[4 + d]).clamp(-5.0, 5.0);
+            }
+            Ok(())
+        };
+        let c = FnController::new(&PD_SENSORS, &PD_ACTUATORS, interval, f);
+        let mut s2 = s.clone();
+        s2.controller = None;
+        let mut sim2 = Simulation::new(&asm, &s2).unwrap();
+        let lp = ControlLoop::new(&asm, &sim2, Box::new(c)).unwrap();
+        let mut other: Vec<Sample> = Vec::new();
+        sim2.run_with(&mut other, &mut |_, _| {}, Some(lp)).unwrap();
+        assert_eq!(builtin.len(), other.len());
+        assert_eq!(builtin.len(), 41);
+        let mut worst = 0.0f64;
+        for (a, b) in builtin.iter().zip(&other) {
+            for d in 0..4 {
+                worst = worst.max((a.quaternion[d] - b.quaternion[d]).abs());
+            }
+            for d in 0..3 {
+                worst = worst.max((a.omega[d] - b.omega[d]).abs());
+                worst = worst.max((a.control_torque[d] - b.control_torque[d]).abs() / 5.0);
+            }
+        }
+        assert!(worst < 1e-12, "{interval:?}: differ by {worst:e}");
+        // the loop closed: the attitude error shrinks
+        let last = builtin.last().unwrap();
+        assert!(
+            last.quaternion[3].abs() < 0.9 * 0.1f64.sin(),
+            "{:?}",
+            last.quaternion
+        );
+    }
+}
+
+/// A sampled controller reads named sensors (a node gyro, a modal
+/// coordinate, a hinge angle) equal to the logged values, and commands a
+/// hinge torque; unknown names are refused with the name.
+#[test]
+fn sampled_controller_reads_named_sensors() {
+    use dasfa_core::sim::{ControlLoop, FnController};
+    use std::sync::{Arc, Mutex};
+    let mut sc = reduced_composite(2, None);
+    sc.appendages[1].hinge.kind = HingeKind::Free;
+    let asm = Assembler::new(&sc).unwrap();
+    let mut s = Scenario::new(2.0);
+    s.log_interval = 0.5;
+    s.initial.rate = Vector3::new(0.01, 0.02, -0.01);
+    s.initial.modes.insert("module".into(), vec![0.01]);
+    s.outputs = vec!["rate@module:22".into()];
+    let seen: Arc<Mutex<Vec<(f64, Vec<f64>)>>> = Arc::default();
+    let log = seen.clone();
+    let names = [
+        "rate_z@module:22",
+        "modes:module:1",
+        "hinge_angle:array_my",
+        "omega_x",
+    ];
+    let c = FnController::new(
+        &names,
+        &["hinge_torque:array_my"],
+        Some(0.25),
+        move |t, y, u| {
+            log.lock().unwrap().push((t, y.to_vec()));
+            u[0] = -0.5 * y[2];
+            Ok(())
+        },
+    );
+    let mut sim = Simulation::new(&asm, &s).unwrap();
+    let lp = ControlLoop::new(&asm, &sim, Box::new(c)).unwrap();
+    let mut out: Vec<Sample> = Vec::new();
+    sim.run_with(&mut out, &mut |_, _| {}, Some(lp)).unwrap();
+    let seen = seen.lock().unwrap();
+    assert_eq!(seen.len(), 9);
+    assert_eq!(out.len(), 5);
+    for smp in &out {
+        let (_, y) = seen
+            .iter()
+            .find(|(t, _)| (t - smp.t).abs() < 1e-12)
+            .unwrap();
+        assert!((y[0] - smp.nodes[0].1[2]).abs() < 1e-12, "{y:?}");
+        assert!((y[1] - smp.modes[0].1[0]).abs() < 1e-15);
+        assert!((y[2] - smp.hinges[1].1).abs() < 1e-15);
+        assert!((y[3] - smp.omega[0]).abs() < 1e-15);
+    }
+    let bad = FnController::new(&["rate_q@module:22"], &[], Some(0.25), |_, _, _| Ok(()));
+    let e = ControlLoop::new(&asm, &sim, Box::new(bad))
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("rate_q@module:22"), "{e}");
+    let bad = FnController::new(&["modes:module:9"], &[], Some(0.25), |_, _, _| Ok(()));
+    let e = ControlLoop::new(&asm, &sim, Box::new(bad))
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("modes:module:9") && e.contains("keeps"), "{e}");
+}
+
+/// Regression (issue 10): a 1e300 N m pulse under dopri5 used to shrink the
+/// step without end; it stops with an error naming the time, the step size
+/// and the likely cause, after the samples before it.
+#[test]
+fn huge_pulse_stops_dopri5_with_a_message() {
+    let sc = reduced_composite(2, None);
+    let asm = Assembler::new(&sc).unwrap();
+    for value in [1e300, 1e6] {
+        let mut s = Scenario::new(10.0);
+        s.log_interval = 0.5;
+        s.inputs.push(dasfa_core::sim::InputProfile {
+            channel: "torque_x".into(),
+            profile: Profile::Pulse {
+                value,
+                start: 1.0,
+                duration: 1.0,
+            },
+        });
+        let mut sim = Simulation::new(&asm, &s).unwrap();
+        let mut out: Vec<Sample> = Vec::new();
+        let e = sim.run(&mut out, &mut |_, _| {});
+        if value == 1e6 {
+            // large but finite: either it runs or it stops with the message
+            if let Err(e) = e {
+                let m = e.to_string();
+                assert!(m.contains("at t = ") && m.contains("step"), "{m}");
+            }
+            continue;
+        }
+        let m = e.unwrap_err().to_string();
+        eprintln!("1e300 N m pulse under dopri5: {m}");
+        assert!(m.contains("at t = 1.0") || m.contains("at t = 0.99"), "{m}");
+        assert!(
+            m.contains("step size") || m.contains("step budget") || m.contains("non-finite"),
+            "{m}"
+        );
+        assert!(m.contains("likely") || m.contains("too large"), "{m}");
+        // the step onto t = 1 s already sees the pulse: samples at 0 and 0.5 s
+        assert_eq!(out.len(), 2);
+    }
+}
+
+/// Regression (issue 10): a log interval longer than the duration is refused.
+#[test]
+fn log_interval_longer_than_duration_is_refused() {
+    let p = std::path::Path::new("sim.toml");
+    let e = dasfa_core::sim::parse_scenario("duration = 1.0\nlog_interval = 2.0\n", p)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("log_interval")
+            && e.contains("longer than the duration (1 s)")
+            && e.contains("sim.toml"),
+        "{e}"
+    );
 }

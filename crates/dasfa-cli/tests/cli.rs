@@ -551,4 +551,31 @@ duration = 0.2
         "{stderr}"
     );
     check_mcap(&log, 1, "error", "step size fell");
+    // regression (issue 10): a 1e300 N m pulse used to shrink dopri5's step
+    // without end; it stops at the pulse with the time, the step and the
+    // likely cause, and the log is closed with that status
+    let huge = dir.path().join("huge.toml");
+    let text = std::fs::read_to_string(&scen)
+        .unwrap()
+        .replace("value = 5.0", "value = 1e300");
+    std::fs::write(&huge, text).unwrap();
+    let log = dir.path().join("huge.mcap");
+    let o = dasfa()
+        .arg("simulate")
+        .arg(examples().join("dasfa2/model.toml"))
+        .arg("--scenario")
+        .arg(&huge)
+        .args(["--quiet", "-o"])
+        .arg(&log)
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{stderr}");
+    assert!(
+        stderr.contains("step size fell")
+            && (stderr.contains("at t = 0.1") || stderr.contains("at t = 0.0999"))
+            && stderr.contains("likely"),
+        "{stderr}"
+    );
+    check_mcap(&log, 2, "error", "step size fell");
 }

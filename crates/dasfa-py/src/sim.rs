@@ -4,8 +4,10 @@
 //! zero-order hold: at `t_k = k h` (`h` = `control_interval`, default the
 //! scenario's `log_interval`) it is called as `u = controller(t_k, y_k)` with
 //! the GIL held, and the torque `u` is applied about `O` until `t_(k+1)`,
-//! while the integrator runs with the GIL released. Each hold interval is
-//! integrated on its own, so the input is exactly piecewise constant.
+//! while the integrator runs with the GIL released. The callable is adapted
+//! to the core's `Controller` trait and the core's one loop
+//! (`Simulation::run_with`) steps the integrator: it stops on every sample
+//! and goes on with its step size.
 #![allow(non_snake_case)]
 
 use std::collections::BTreeMap;
@@ -13,11 +15,13 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 use dasfa_core::assembly::Assembler;
+use std::sync::Mutex;
+
 use dasfa_core::sim::{
-    input_hash, integrate, load_scenario, parse_scenario, run_metadata, work_metadata, McapSink,
-    Method, Rhs, Sample, Scenario, Simulation, Sink, Stats,
+    input_hash, load_scenario, parse_scenario, run_metadata, work_metadata, ControlLoop,
+    Controller, McapSink, Method, Sample, Scenario, Simulation, Sink, Stats, PD_ACTUATORS,
+    PD_SENSORS,
 };
-use nalgebra::Vector3;
 use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
@@ -168,7 +172,7 @@ pub fn simulate<'py>(
         None => py
             .detach(|| sim.run(&mut tee, &mut |_, _| {}))
             .map_err(BindError::from),
-        Some(c) => closed_loop(py, &mut sim, &mut tee, c, control_interval),
+        Some(c) => closed_loop(py, &asm, &mut sim, &mut tee, c, control_interval),
     };
     let wall = start.elapsed().as_secs_f64();
     match result {
@@ -195,18 +199,59 @@ pub fn simulate<'py>(
     }
 }
 
+/// A Python callable `u = controller(t, y)` as a sampled [`Controller`];
+/// an exception it raises is kept in `error` (the core sees a
+/// `Numerical` error) and re-raised as itself after the run.
+struct PyController {
+    callable: Py<PyAny>,
+    interval: f64,
+    error: Arc<Mutex<Option<PyErr>>>,
+}
+
+impl Controller for PyController {
+    fn sensors(&self) -> Vec<String> {
+        PD_SENSORS.iter().map(|s| s.to_string()).collect()
+    }
+    fn actuators(&self) -> Vec<String> {
+        PD_ACTUATORS.iter().map(|s| s.to_string()).collect()
+    }
+    fn sample_interval(&self) -> Option<f64> {
+        Some(self.interval)
+    }
+    fn update(&mut self, t: f64, y: &[f64], u: &mut [f64]) -> dasfa_core::Result<()> {
+        Python::attach(|py| -> PyResult<()> {
+            py.check_signals()?;
+            let r = self.callable.bind(py).call1((t, vector(py, y)?))?;
+            let (_, v) = read_array(
+                &r,
+                "controller(t, y) return value (torque about O, N m, B)",
+                &[Ext::Is(3, "")],
+            )?;
+            u[..3].copy_from_slice(&v[..3]);
+            Ok(())
+        })
+        .map_err(|e| {
+            let msg = format!("controller raised {e}");
+            if let Ok(mut g) = self.error.lock() {
+                *g = Some(e);
+            }
+            dasfa_core::Error::numerical("controller", msg)
+        })
+    }
+    fn describe(&self) -> String {
+        format!("python callable, sampled every {} s", self.interval)
+    }
+}
+
 fn closed_loop(
     py: Python<'_>,
+    asm: &Assembler,
     sim: &mut Simulation,
     tee: &mut Tee,
     controller: &Bound<'_, PyAny>,
     control_interval: Option<f64>,
 ) -> BindResult<Stats> {
-    let (dur, dt_log, method) = (
-        sim.scenario.duration,
-        sim.scenario.log_interval,
-        sim.scenario.method,
-    );
+    let (dt_log, method) = (sim.scenario.log_interval, sim.scenario.method);
     let h = control_interval.unwrap_or(dt_log);
     if !(h.is_finite() && h > 0.0) {
         return Err(PyValueError::new_err(format!(
@@ -230,46 +275,18 @@ fn closed_loop(
             .into());
         }
     }
-    let ratio = ratio as u64;
-    let n_steps = ((dur / h) - 1e-9).ceil().max(0.0) as u64;
-    let n = sim.dynamics.n();
-    let nu0 = n + 1;
-    let mut y = sim.initial_state().to_vec();
-    let mut y_next = y.clone();
-    let mut stats = Stats::default();
-    for k in 0..=n_steps {
-        py.check_signals()?;
-        let t = (k as f64 * h).min(dur);
-        let meas = [y[3], y[4], y[5], y[6], y[nu0 + 3], y[nu0 + 4], y[nu0 + 5]];
-        let u = controller.call1((t, vector(py, &meas)?))?;
-        let (_, u) = read_array(
-            &u,
-            "controller(t, y) return value (torque about O, N m, B)",
-            &[Ext::Is(3, "")],
-        )?;
-        sim.external_torque = Vector3::new(u[0], u[1], u[2]);
-        if k % ratio == 0 || k == n_steps {
-            let s = sim.sample(t, &y)?;
-            tee.sample(&s)?;
-        }
-        if k == n_steps {
-            break;
-        }
-        let t1 = ((k + 1) as f64 * h).min(dur);
-        let me: &Simulation = sim;
-        let s = py.detach(|| {
-            let mut rhs = Rhs::new(me);
-            integrate(&mut rhs, method, &y, t, t1, t1 - t, &mut |_, yy| {
-                y_next.copy_from_slice(yy);
-                Ok(true)
-            })
-        })?;
-        std::mem::swap(&mut y, &mut y_next);
-        stats.rhs_evaluations += s.rhs_evaluations;
-        stats.steps += s.steps;
-        stats.rejected += s.rejected;
+    let error = Arc::new(Mutex::new(None));
+    let c = PyController {
+        callable: controller.clone().unbind(),
+        interval: h,
+        error: error.clone(),
+    };
+    let lp = ControlLoop::new(asm, sim, Box::new(c))?;
+    let result = py.detach(|| sim.run_with(tee, &mut |_, _| {}, Some(lp)));
+    if let Some(e) = error.lock().ok().and_then(|mut g| g.take()) {
+        return Err(BindError::Py(e));
     }
-    Ok(stats)
+    Ok(result?)
 }
 
 fn metadata(

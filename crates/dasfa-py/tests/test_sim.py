@@ -67,6 +67,22 @@ def test_python_pd_slew_settles_and_equals_the_built_in_controller(two_panels, t
     assert res["eta:panel_a"].shape[0] == 401
 
 
+def test_python_controller_equals_the_sampled_built_in_pd(two_panels):  # noqa: F811
+    """The Python callable and the built-in PD sampled at the same interval
+    drive the core's one loop: the same log to 1e-12."""
+    _, _, spec = two_panels
+    model = dasfa.Model.from_dict(spec)
+    h = 0.05
+    scen = dict(SCEN, duration=10.0)
+    res = model.simulate(controller=pd, control_interval=h, **scen)
+    builtin = {"kp": KP, "kd": KD, "target_quaternion": [1.0, 0.0, 0.0, 0.0], "sample_interval": h}
+    ref = model.simulate(controller=builtin, **scen)
+    assert res["t"].shape == ref["t"].shape == (101,)
+    for k in ["quaternion", "omega", "control_torque", "hinge_angle:panel_a"]:
+        scale = max(1.0, float(np.abs(ref[k]).max()))
+        np.testing.assert_allclose(res[k], ref[k], rtol=0, atol=1e-12 * scale, err_msg=k)
+
+
 def test_read_log_round_trip(two_panels, tmp_path):  # noqa: F811
     _, _, spec = two_panels
     model = dasfa.Model.from_dict(spec)

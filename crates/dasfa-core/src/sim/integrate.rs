@@ -1,6 +1,11 @@
-//! Time integrators: fixed-step classical Runge-Kutta 4 and adaptive
-//! Dormand-Prince 5(4) (Hairer, Norsett, Wanner, "Solving ODEs I", II.5) with
-//! error control on `atol + rtol |y|`. Both stop exactly on the output times.
+//! Time integrators: fixed-step classical Runge-Kutta 4, adaptive
+//! Dormand-Prince 5(4) (Hairer, Norsett, Wanner, "Solving ODEs I", II.5) and
+//! the adaptive Rosenbrock-W method ROS34PW2 (Rang and Angermann, BIT 45
+//! (2005) 761-787: 4 stages, order 3, embedded order 2, L-stable, stiffly
+//! accurate), linearly implicit on the system's stiff linear part
+//! ([`OdeSystem::prepare_implicit`]). The adaptive methods control the error
+//! on `atol + rtol |y|`, stop with an error below a minimum step or past a
+//! step budget, and all of them stop exactly on the output times.
 
 use crate::error::{Error, Result};
 
@@ -23,7 +28,42 @@ pub enum Method {
         /// Largest step, s (infinite when 0).
         max_step: f64,
     },
+    /// Rosenbrock-W ROS34PW2 with error control: each stage solves
+    /// `(I - gamma h J) u = ...` with the system's approximate Jacobian `J` of
+    /// its stiff linear part, so the step follows the requested accuracy,
+    /// not the stability limit of the stiffest mode.
+    Rosw {
+        /// Relative tolerance.
+        rtol: f64,
+        /// Absolute tolerance.
+        atol: f64,
+        /// Initial step, s (0: chosen automatically).
+        initial_step: f64,
+        /// Largest step, s (infinite when 0).
+        max_step: f64,
+    },
 }
+
+impl Method {
+    /// The method and its settings in one line, as the log metadata names it
+    /// (`rk4 step=0.01`, `dopri5 rtol=1e-8 atol=1e-10`, `rosw (ROS34PW2) rtol=... atol=...`).
+    pub fn describe(&self) -> String {
+        match *self {
+            Method::Rk4 { step } => format!("rk4 step={step}"),
+            Method::Dopri5 { rtol, atol, .. } => format!("dopri5 rtol={rtol} atol={atol}"),
+            Method::Rosw { rtol, atol, .. } => {
+                format!("rosw (ROS34PW2 Rosenbrock-W) rtol={rtol} atol={atol}")
+            }
+        }
+    }
+}
+
+/// Limits of the adaptive integrators: the run stops with an error when
+/// the step falls below `min_step_factor * max(1, |t_end|)` s or after
+/// `max_steps` steps (accepted plus rejected).
+pub const MAX_STEPS: u64 = 20_000_000;
+/// See [`MAX_STEPS`].
+pub const MIN_STEP_FACTOR: f64 = 1e-12;
 
 /// Work done by an integration.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
@@ -34,15 +74,51 @@ pub struct Stats {
     pub steps: u64,
     /// Rejected steps (adaptive only).
     pub rejected: u64,
+    /// Preparations of the implicit solve (`rosw`: one per step-size change).
+    pub factorizations: u64,
+}
+
+impl std::ops::AddAssign for Stats {
+    fn add_assign(&mut self, o: Stats) {
+        self.rhs_evaluations += o.rhs_evaluations;
+        self.steps += o.steps;
+        self.rejected += o.rejected;
+        self.factorizations += o.factorizations;
+    }
 }
 
 /// The system: `ydot = f(t, y)`, with a projection applied after each step
-/// (quaternion renormalisation).
+/// (quaternion renormalisation) and, for the linearly implicit method, an
+/// approximate Jacobian `J` of its stiff part.
 pub trait OdeSystem {
     /// Evaluate `dy = f(t, y)`.
     fn rhs(&mut self, t: f64, y: &[f64], dy: &mut [f64]) -> Result<()>;
     /// Project the state after an accepted step (default: nothing).
     fn project(&mut self, _y: &mut [f64]) {}
+    /// Prepare solves with `I - g J` at `(t, y)` (`g = gamma h`, s), `J` any
+    /// approximation of `df/dy` (a W-method keeps its order for any `J`; a
+    /// good one keeps it stable at long steps). Default: `J = 0`.
+    fn prepare_implicit(&mut self, _t: f64, _y: &[f64], _g: f64) -> Result<()> {
+        Ok(())
+    }
+    /// Solve `(I - g J) x = r` in place, with the `g` and `J` of the last
+    /// [`OdeSystem::prepare_implicit`]. Default (`J = 0`): `x = r`.
+    fn solve_implicit(&mut self, _r: &mut [f64]) -> Result<()> {
+        Ok(())
+    }
+}
+
+/// What the output callback of [`integrate_with`] tells the integrator.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Flow {
+    /// Go on.
+    Continue,
+    /// Go on; the system's inputs changed at this output time (a sampled
+    /// controller's new command), so no derivative from before is reused.
+    /// The step size is kept: no restart.
+    InputChanged,
+    /// Stop here.
+    Stop,
 }
 
 const C: [f64; 7] = [0.0, 0.2, 0.3, 0.8, 8.0 / 9.0, 1.0, 1.0];
@@ -99,7 +175,6 @@ fn check_finite(y: &[f64], t: f64) -> Result<()> {
 
 /// Integrate from `t0` to `t_end`, calling `output(t, y)` at `t0` and every
 /// `dt_out` (and at `t_end`); `output` returns `false` to stop early.
-/// `progress(t)` is called after each output.
 pub fn integrate(
     sys: &mut dyn OdeSystem,
     method: Method,
@@ -109,7 +184,29 @@ pub fn integrate(
     dt_out: f64,
     output: &mut dyn FnMut(f64, &[f64]) -> Result<bool>,
 ) -> Result<Stats> {
-    if !(dt_out > 0.0 && t_end >= t0) {
+    integrate_with(sys, method, y0, t0, t_end, dt_out, &mut |t, y| {
+        Ok(if output(t, y)? {
+            Flow::Continue
+        } else {
+            Flow::Stop
+        })
+    })
+}
+
+/// [`integrate`] with an output callback that can also say the system's
+/// inputs changed at the output time ([`Flow::InputChanged`]: a sampled
+/// controller). The adaptive step size carries over output times; only the
+/// derivative at the output time is evaluated anew after an input change.
+pub fn integrate_with(
+    sys: &mut dyn OdeSystem,
+    method: Method,
+    y0: &[f64],
+    t0: f64,
+    t_end: f64,
+    dt_out: f64,
+    output: &mut dyn FnMut(f64, &[f64]) -> Result<Flow>,
+) -> Result<Stats> {
+    if !(dt_out > 0.0 && t_end >= t0 && dt_out.is_finite() && t_end.is_finite()) {
         return Err(Error::invalid(
             "integration",
             format!("bad time span [{t0}, {t_end}] or output interval {dt_out}"),
@@ -118,15 +215,21 @@ pub fn integrate(
     let n = y0.len();
     let mut y = y0.to_vec();
     let mut stats = Stats::default();
-    if !output(t0, &y)? {
-        return Ok(stats);
+    let mut fsal = false;
+    match output(t0, &y)? {
+        Flow::Stop => return Ok(stats),
+        Flow::InputChanged | Flow::Continue => {}
     }
     let n_out = ((t_end - t0) / dt_out - 1e-9).ceil().max(0.0) as u64;
     let mut t = t0;
     let mut k: Vec<Vec<f64>> = vec![vec![0.0; n]; 7];
     let mut ytmp = vec![0.0; n];
     let mut h_adapt = 0.0;
-    let mut fsal = false;
+    let h_min = MIN_STEP_FACTOR * t_end.abs().max(t0.abs()).max(1.0);
+    let mut ros = match method {
+        Method::Rosw { .. } => Some(RosState::new(n)),
+        _ => None,
+    };
     for i in 1..=n_out {
         let t_next = (t0 + i as f64 * dt_out).min(t_end);
         match method {
@@ -158,7 +261,7 @@ pub fn integrate(
                     h_adapt = if initial_step > 0.0 {
                         initial_step
                     } else {
-                        first_step(sys, t, &y, rtol, atol, &mut k, &mut ytmp, &mut stats)?
+                        first_step(sys, t, &y, rtol, atol, 5, &mut k, &mut ytmp, &mut stats)?
                     };
                     fsal = false;
                 }
@@ -196,21 +299,283 @@ pub fn integrate(
                         stats.rejected += 1;
                         h_adapt = h * (0.9 * err.powf(-0.2)).clamp(0.1, 0.9);
                         fsal = true; // k[0] still valid at (t, y)
-                        if h_adapt < 1e-14 * t.abs().max(1.0) {
-                            return Err(Error::numerical(
-                                "time integration",
-                                format!("step size fell to {h_adapt:.3e} s at t = {t:.6} s: the tolerances cannot be met (an unstable or very stiff model)"),
-                            ));
-                        }
                     }
+                    check_limits(h_adapt, h_min, t, t0, t_end, &y, &stats, "dopri5")?;
+                }
+            }
+            Method::Rosw {
+                rtol,
+                atol,
+                initial_step,
+                max_step,
+            } => {
+                let rs = ros.as_mut().expect("rosw state");
+                let hmax = if max_step > 0.0 {
+                    max_step
+                } else {
+                    f64::INFINITY
+                };
+                if h_adapt == 0.0 {
+                    h_adapt = if initial_step > 0.0 {
+                        initial_step
+                    } else {
+                        first_step(sys, t, &y, rtol, atol, 3, &mut k, &mut ytmp, &mut stats)?
+                    };
+                }
+                while t < t_next {
+                    let mut h = h_adapt.min(hmax);
+                    let last = t + h >= t_next - 1e-12 * t_next.abs().max(1.0);
+                    if last {
+                        h = t_next - t;
+                    }
+                    let err = rs.step(sys, t, h, &y, &mut ytmp, rtol, atol, &mut stats)?;
+                    if err <= 1.0 {
+                        t = if last { t_next } else { t + h };
+                        std::mem::swap(&mut y, &mut ytmp);
+                        sys.project(&mut y);
+                        check_finite(&y, t)?;
+                        stats.steps += 1;
+                        let fac = if err == 0.0 {
+                            5.0
+                        } else {
+                            (0.9 * err.powf(-1.0 / 3.0)).clamp(0.2, 5.0)
+                        };
+                        // keep the step (and the factorisation) unless it
+                        // should change by more than 20 %
+                        let h_new = if (0.9..=1.2).contains(&fac) {
+                            h
+                        } else {
+                            h * fac
+                        };
+                        if !last {
+                            h_adapt = h_new;
+                        } else {
+                            h_adapt = h_adapt.max(h_new);
+                        }
+                    } else {
+                        stats.rejected += 1;
+                        h_adapt = h * (0.9 * err.powf(-1.0 / 3.0)).clamp(0.1, 0.9);
+                    }
+                    check_limits(h_adapt, h_min, t, t0, t_end, &y, &stats, "rosw")?;
                 }
             }
         }
-        if !output(t, &y)? {
-            break;
+        match output(t, &y)? {
+            Flow::Stop => break,
+            Flow::InputChanged => fsal = false,
+            Flow::Continue => {}
         }
     }
     Ok(stats)
+}
+
+/// The minimum step and the step budget of the adaptive methods.
+#[allow(clippy::too_many_arguments)]
+fn check_limits(
+    h: f64,
+    h_min: f64,
+    t: f64,
+    t0: f64,
+    t_end: f64,
+    y: &[f64],
+    stats: &Stats,
+    name: &str,
+) -> Result<()> {
+    let ymax = y.iter().fold(0.0f64, |a, x| a.max(x.abs()));
+    if h.is_nan() || h < h_min {
+        return Err(Error::numerical(
+            "time integration",
+            format!("{name}: the step size fell to {h:.3e} s at t = {t:.6} s, below the minimum step {h_min:.1e} s: the error tolerances cannot be met there; likely an input or initial state far too large for the model (largest state component {ymax:.3e}), an unstable model, or tolerances too tight"),
+        ));
+    }
+    let total = stats.steps + stats.rejected;
+    if total >= MAX_STEPS {
+        let done = if t_end > t0 {
+            100.0 * (t - t0) / (t_end - t0)
+        } else {
+            100.0
+        };
+        return Err(Error::numerical(
+            "time integration",
+            format!("{name}: step budget of {MAX_STEPS} steps used up at t = {t:.6} s ({done:.1} % of the run, step size {h:.3e} s): likely an input or initial state far too large for the model (largest state component {ymax:.3e}), or a stiff model for an explicit method (use [integrator] method = \"rosw\")"),
+        ));
+    }
+    Ok(())
+}
+
+/// ROS34PW2 (Rang and Angermann 2005) in its original form:
+/// `(I - gamma h J) k_i = h f(y + sum_j alpha_ij k_j) + h J sum_j gamma_ij k_j`,
+/// `y1 = y + sum b_i k_i`, the embedded solution with `bhat`.
+const ROS_GAMMA: f64 = 4.358_665_215_084_590e-1;
+const ROS_ALPHA: [[f64; 4]; 4] = [
+    [0.0; 4],
+    [8.717_330_430_169_180_1e-1, 0.0, 0.0, 0.0],
+    [
+        8.445_706_001_536_942_3e-1,
+        -1.129_906_423_648_418_5e-1,
+        0.0,
+        0.0,
+    ],
+    [0.0, 0.0, 1.0, 0.0],
+];
+const ROS_GAMMA_OFF: [[f64; 4]; 4] = [
+    [0.0; 4],
+    [-8.717_330_430_169_180_1e-1, 0.0, 0.0, 0.0],
+    [
+        -9.033_805_701_304_408_2e-1,
+        5.418_067_238_809_532_6e-2,
+        0.0,
+        0.0,
+    ],
+    [
+        2.421_238_070_609_534_6e-1,
+        -1.223_250_583_904_514_7,
+        5.452_602_553_351_021_4e-1,
+        0.0,
+    ],
+];
+const ROS_B: [f64; 4] = [
+    2.421_238_070_609_534_6e-1,
+    -1.223_250_583_904_514_7,
+    1.545_260_255_335_102_0,
+    4.358_665_215_084_590_0e-1,
+];
+const ROS_BHAT: [f64; 4] = [
+    3.781_090_314_581_936_9e-1,
+    -9.604_229_221_242_317_8e-2,
+    0.5,
+    2.179_332_607_542_295_0e-1,
+];
+
+/// The method in the variables `u_i = sum_j Gamma_ij k_i` (Hairer and
+/// Wanner, "Solving ODEs II", IV.7), which need no product with `J`:
+/// `(I - gamma h J) u_i = gamma h (f(y + sum_j a_ij u_j) + sum_j c_ij / h u_j)`,
+/// `y1 = y + sum m_i u_i`: `a = alpha Gamma^-1`, `c = diag(1/gamma) - Gamma^-1`,
+/// `m = b Gamma^-1`.
+struct RosState {
+    a: [[f64; 4]; 4],
+    c: [[f64; 4]; 4],
+    m: [f64; 4],
+    mhat: [f64; 4],
+    ci: [f64; 4],
+    u: Vec<Vec<f64>>,
+    f: Vec<f64>,
+    /// `g = gamma h` of the current preparation (0: none).
+    g: f64,
+}
+
+impl RosState {
+    fn new(n: usize) -> RosState {
+        // Gamma (lower triangular, gamma on the diagonal) and its inverse
+        let mut G = [[0.0; 4]; 4];
+        for (i, row) in G.iter_mut().enumerate() {
+            row[..i].copy_from_slice(&ROS_GAMMA_OFF[i][..i]);
+            row[i] = ROS_GAMMA;
+        }
+        let mut Gi = [[0.0; 4]; 4];
+        for i in 0..4 {
+            Gi[i][i] = 1.0 / G[i][i];
+            for j in (0..i).rev() {
+                let mut s = 0.0;
+                for k in j..i {
+                    s += G[i][k] * Gi[k][j];
+                }
+                Gi[i][j] = -s / G[i][i];
+            }
+        }
+        let mut a = [[0.0; 4]; 4];
+        let mut c = [[0.0; 4]; 4];
+        let mut m = [0.0; 4];
+        let mut mhat = [0.0; 4];
+        let mut ci = [0.0; 4];
+        for i in 0..4 {
+            for j in 0..4 {
+                for k in 0..4 {
+                    a[i][j] += ROS_ALPHA[i][k] * Gi[k][j];
+                }
+                if j < i {
+                    c[i][j] = -Gi[i][j];
+                }
+                m[j] += ROS_B[i] * Gi[i][j];
+                mhat[j] += ROS_BHAT[i] * Gi[i][j];
+            }
+            ci[i] = ROS_ALPHA[i].iter().sum();
+        }
+        RosState {
+            a,
+            c,
+            m,
+            mhat,
+            ci,
+            u: vec![vec![0.0; n]; 4],
+            f: vec![0.0; n],
+            g: 0.0,
+        }
+    }
+
+    /// One step of `h` from `(t, y)` into `ynew`; the scaled error norm.
+    #[allow(clippy::too_many_arguments)]
+    fn step(
+        &mut self,
+        sys: &mut dyn OdeSystem,
+        t: f64,
+        h: f64,
+        y: &[f64],
+        ynew: &mut [f64],
+        rtol: f64,
+        atol: f64,
+        stats: &mut Stats,
+    ) -> Result<f64> {
+        let n = y.len();
+        let g = ROS_GAMMA * h;
+        // the system decides whether its Jacobian is still good; the shift
+        // changes with the step
+        if g != self.g {
+            sys.prepare_implicit(t, y, g)?;
+            stats.factorizations += 1;
+            self.g = g;
+        }
+        for i in 0..4 {
+            let (done, rest) = self.u.split_at_mut(i);
+            let ui = &mut rest[0];
+            ynew[..n].copy_from_slice(&y[..n]);
+            for (j, uj) in done.iter().enumerate() {
+                let a = self.a[i][j];
+                if a != 0.0 {
+                    for (yi, x) in ynew.iter_mut().zip(&uj[..n]) {
+                        *yi += a * x;
+                    }
+                }
+            }
+            sys.rhs(t + self.ci[i] * h, ynew, &mut self.f)?;
+            stats.rhs_evaluations += 1;
+            for (o, x) in ui.iter_mut().zip(&self.f) {
+                *o = g * x;
+            }
+            for (j, uj) in done.iter().enumerate() {
+                let c = g * self.c[i][j] / h;
+                for (o, x) in ui.iter_mut().zip(&uj[..n]) {
+                    *o += c * x;
+                }
+            }
+            sys.solve_implicit(ui)?;
+        }
+        let mut sum = 0.0;
+        for i in 0..n {
+            let mut d = 0.0;
+            let mut e = 0.0;
+            for s in 0..4 {
+                d += self.m[s] * self.u[s][i];
+                e += (self.m[s] - self.mhat[s]) * self.u[s][i];
+            }
+            ynew[i] = y[i] + d;
+            let sc = atol + rtol * y[i].abs().max(ynew[i].abs());
+            let r = e / sc;
+            sum += r * r;
+        }
+        let err = (sum / n.max(1) as f64).sqrt();
+        Ok(if err.is_finite() { err } else { f64::INFINITY })
+    }
 }
 
 fn rk4_step(
@@ -302,11 +667,12 @@ fn first_step(
     y: &[f64],
     rtol: f64,
     atol: f64,
+    order: i32,
     k: &mut [Vec<f64>],
     ytmp: &mut [f64],
     stats: &mut Stats,
 ) -> Result<f64> {
-    // Hairer's initial step heuristic
+    // Hairer's initial step heuristic (for a method of `order`)
     let n = y.len();
     sys.rhs(t, y, &mut k[0])?;
     stats.rhs_evaluations += 1;
@@ -342,7 +708,7 @@ fn first_step(
     let h1 = if d1.max(d2) <= 1e-15 {
         (h0 * 1e-3).max(1e-6)
     } else {
-        (0.01 / d1.max(d2)).powf(0.2)
+        (0.01 / d1.max(d2)).powf(1.0 / order as f64)
     };
     let h = (100.0 * h0).min(h1);
     Ok(if h > 0.0 && h.is_finite() { h } else { h0 })
@@ -378,6 +744,164 @@ mod tests {
         )
         .unwrap();
         (last, st)
+    }
+
+    /// `x'' = -k x - c x'` with its exact Jacobian, or `scale` times it
+    /// (`scale = 0`: `J = 0`), solved by Cramer's rule.
+    struct Damped {
+        k: f64,
+        c: f64,
+        scale: f64,
+        g: f64,
+    }
+    impl OdeSystem for Damped {
+        fn rhs(&mut self, _t: f64, y: &[f64], dy: &mut [f64]) -> Result<()> {
+            dy[0] = y[1];
+            dy[1] = -self.k * y[0] - self.c * y[1];
+            Ok(())
+        }
+        fn prepare_implicit(&mut self, _t: f64, _y: &[f64], g: f64) -> Result<()> {
+            self.g = g;
+            Ok(())
+        }
+        fn solve_implicit(&mut self, r: &mut [f64]) -> Result<()> {
+            // I - g J = [[1, -g s], [g s k, 1 + g s c]]
+            let (g, s) = (self.g, self.scale);
+            let (a, b, c, d) = (1.0, -g * s, g * s * self.k, 1.0 + g * s * self.c);
+            let det = a * d - b * c;
+            let (x0, x1) = ((d * r[0] - b * r[1]) / det, (a * r[1] - c * r[0]) / det);
+            r[0] = x0;
+            r[1] = x1;
+            Ok(())
+        }
+    }
+
+    /// ROS34PW2 converges at order 3 with the exact Jacobian, with half of
+    /// it and with none (a W-method: the order does not depend on `J`):
+    /// halving the step divides the error at t = 2 by about 8.
+    #[test]
+    fn rosw_converges_at_order_three_for_any_jacobian() {
+        let (k, c) = (4.0, 0.1);
+        // exact solution of x'' + c x' + k x = 0, x(0) = 1, x'(0) = 0
+        let wd = (k - c * c / 4.0).sqrt();
+        let exact =
+            |t: f64| (-c * t / 2.0).exp() * ((wd * t).cos() + c / (2.0 * wd) * (wd * t).sin());
+        for scale in [1.0, 0.5, 0.0] {
+            let run = |h: f64| {
+                let mut sys = Damped {
+                    k,
+                    c,
+                    scale,
+                    g: 0.0,
+                };
+                let mut rs = RosState::new(2);
+                let mut y = vec![1.0, 0.0];
+                let mut ynew = vec![0.0; 2];
+                let mut st = Stats::default();
+                let steps = (2.0 / h).round() as usize;
+                for i in 0..steps {
+                    rs.step(&mut sys, i as f64 * h, h, &y, &mut ynew, 1.0, 1.0, &mut st)
+                        .unwrap();
+                    y.copy_from_slice(&ynew);
+                }
+                (y[0] - exact(2.0)).abs()
+            };
+            let (e1, e2) = (run(0.02), run(0.01));
+            let ratio = e1 / e2;
+            assert!(
+                (6.5..9.5).contains(&ratio),
+                "J scale {scale}: errors {e1:e}, {e2:e}, ratio {ratio}"
+            );
+        }
+    }
+
+    /// A stiff mode (1 kHz, lightly damped) does not limit the
+    /// step of `rosw` with its Jacobian: the slow response is followed to the
+    /// tolerance in far fewer steps than dopri5 needs for stability alone.
+    #[test]
+    fn rosw_steps_over_a_stiff_mode() {
+        let k = (2.0 * std::f64::consts::PI * 1000.0f64).powi(2);
+        // a slow forced response: x'' + c x' + k x = k sin(t) (quasi-static x = sin t)
+        struct Forced(Damped);
+        impl OdeSystem for Forced {
+            fn rhs(&mut self, t: f64, y: &[f64], dy: &mut [f64]) -> Result<()> {
+                self.0.rhs(t, y, dy)?;
+                dy[1] += self.0.k * t.sin();
+                Ok(())
+            }
+            fn prepare_implicit(&mut self, t: f64, y: &[f64], g: f64) -> Result<()> {
+                self.0.prepare_implicit(t, y, g)
+            }
+            fn solve_implicit(&mut self, r: &mut [f64]) -> Result<()> {
+                self.0.solve_implicit(r)
+            }
+        }
+        let mut run = |m: Method| {
+            let mut sys = Forced(Damped {
+                k,
+                c: 10.0,
+                scale: 1.0,
+                g: 0.0,
+            });
+            let mut last = 0.0;
+            let st = integrate(&mut sys, m, &[0.0, 1.0], 0.0, 10.0, 1.0, &mut |_t, y| {
+                last = y[0];
+                Ok(true)
+            })
+            .unwrap();
+            (last, st)
+        };
+        let tol = Method::Rosw {
+            rtol: 1e-6,
+            atol: 1e-8,
+            initial_step: 0.0,
+            max_step: 0.0,
+        };
+        let (x, st) = run(tol);
+        let (xd, sd) = run(Method::Dopri5 {
+            rtol: 1e-6,
+            atol: 1e-8,
+            initial_step: 0.0,
+            max_step: 0.0,
+        });
+        // quasi-static response sin(t) minus the dynamic correction sin(t) / k
+        let exact = 10.0f64.sin() * (1.0 + 1.0 / k);
+        assert!((x - exact).abs() < 1e-5, "rosw {x} vs {exact}");
+        assert!((xd - exact).abs() < 1e-5, "dopri5 {xd} vs {exact}");
+        assert!(
+            st.steps * 20 < sd.steps,
+            "rosw {} steps, dopri5 {}",
+            st.steps,
+            sd.steps
+        );
+    }
+
+    /// The adaptive integrator stops with an error (time, step, cause) when
+    /// the tolerances cannot be met instead of shrinking the step forever.
+    #[test]
+    fn dopri5_stops_below_the_minimum_step() {
+        struct Blow;
+        impl OdeSystem for Blow {
+            fn rhs(&mut self, t: f64, y: &[f64], dy: &mut [f64]) -> Result<()> {
+                // finite-time blow-up at t = 1: y = 1 / (1 - t)
+                dy[0] = y[0] * y[0];
+                let _ = t;
+                Ok(())
+            }
+        }
+        let m = Method::Dopri5 {
+            rtol: 1e-8,
+            atol: 1e-10,
+            initial_step: 0.0,
+            max_step: 0.0,
+        };
+        let e = integrate(&mut Blow, m, &[1.0], 0.0, 2.0, 0.5, &mut |_, _| Ok(true)).unwrap_err();
+        let msg = e.to_string();
+        assert!(
+            msg.contains("step size fell to") && msg.contains("below the minimum step"),
+            "{msg}"
+        );
+        assert!(msg.contains("largest state component"), "{msg}");
     }
 
     #[test]

@@ -330,7 +330,6 @@ pub fn run_metadata(
     scen: &super::Scenario,
     max_frequency_hz: f64,
 ) -> BTreeMap<String, String> {
-    use super::Method;
     let mut md = BTreeMap::new();
     md.insert("model".to_string(), model.to_string());
     md.insert("scenario".to_string(), scen.name.clone());
@@ -343,13 +342,7 @@ pub fn run_metadata(
         "equations".to_string(),
         format!("{:?}", scen.equations).to_lowercase(),
     );
-    md.insert(
-        "integrator".to_string(),
-        match scen.method {
-            Method::Rk4 { step } => format!("rk4 step={step}"),
-            Method::Dopri5 { rtol, atol, .. } => format!("dopri5 rtol={rtol} atol={atol}"),
-        },
-    );
+    md.insert("integrator".to_string(), scen.method.describe());
     md.insert("duration_s".to_string(), scen.duration.to_string());
     md.insert("max_frequency_hz".to_string(), max_frequency_hz.to_string());
     md

@@ -1,7 +1,9 @@
 //! Nonlinear time simulation (THEORY.md section 4): equations of motion in
 //! quasi-coordinates with quaternion attitude, hinges fixed / free / driven
-//! with the coupling updated as they turn, RK4 and Dormand-Prince 5(4), and
-//! MCAP logs. `docs/simulation.md` is the user's reference.
+//! with the coupling updated as they turn, RK4, Dormand-Prince 5(4) and the
+//! linearly implicit Rosenbrock-W ROS34PW2, one control loop for every
+//! controller ([`Controller`]: continuous or sampled with a zero-order
+//! hold), and MCAP logs. `docs/simulation.md` is the user's reference.
 //!
 //! State `y = [X_N (3), q_NB (4, w first), theta (DOF hinges), eta, nu]`:
 //! `X_N` the position of `O` in N (m), `q_NB` the attitude (B to N),
@@ -9,6 +11,7 @@
 #![allow(non_snake_case)]
 
 mod control;
+mod controller;
 mod dynamics;
 mod integrate;
 mod log;
@@ -16,18 +19,23 @@ mod profile;
 mod scenario;
 
 pub use control::{PdController, Slew};
+pub use controller::{Controller, FnController, Pd, PD_ACTUATORS, PD_SENSORS};
 pub use dynamics::{Dynamics, Equations, Evaluation, Workspace};
-pub use integrate::{integrate, Method, OdeSystem, Stats};
+pub use integrate::{
+    integrate, integrate_with, Flow, Method, OdeSystem, Stats, MAX_STEPS, MIN_STEP_FACTOR,
+};
 pub use log::{input_hash, run_metadata, work_metadata, McapSink, SCHEMAS};
 pub use profile::{HingeProfile, Profile};
 pub use scenario::{load_scenario, parse_scenario, Initial, InputProfile, Scenario};
+
+use std::cell::RefCell;
 
 use nalgebra::{DVector, Matrix3, Quaternion, UnitQuaternion, Vector3};
 
 use crate::assembly::Assembler;
 use crate::error::{Error, Result};
 use crate::linear::{InputKind, InputSpec, NodeRef, OutputKind, OutputSpec};
-use crate::model::HingeKind;
+use crate::model::{HingeKind, Spacecraft};
 
 /// One logged sample.
 #[derive(Debug, Clone, Default)]
@@ -109,11 +117,114 @@ pub struct Simulation {
     y0: Vec<f64>,
     /// The highest natural frequency of the assembled model at the initial angles, Hz.
     pub max_frequency_hz: f64,
-    /// A torque about `O`, N m, B components, added to the controller's (zero
-    /// unless set): the hold of an external, sampled controller (the Python
-    /// module's `controller=` callable) between its steps. Logged in
-    /// `control_torque`.
-    pub external_torque: Vector3<f64>,
+    /// The scenario's PD controller wired to its sensors and actuators.
+    pd_wiring: Option<Wiring>,
+}
+
+/// One sensor of a [`Controller`], resolved (see `controller.rs` for the names).
+#[derive(Debug, Clone)]
+enum Sensor {
+    /// `q_NB` component (w, x, y, z).
+    Quat(usize),
+    /// `nu` component (v, omega).
+    Nu(usize),
+    /// Position of `O`, N.
+    Position(usize),
+    /// Rotation vector of `q_NB`.
+    Attitude(usize),
+    /// Hinge angle of an appendage.
+    HingeAngle(usize),
+    /// Hinge rate (nu index; `None`: a fixed hinge, 0).
+    HingeRate(Option<usize>),
+    /// Modal coordinate / rate (nu index).
+    Coord(usize),
+    CoordRate(usize),
+    /// Node output of `kind` on `axis`.
+    Node(NodeRef, OutputKind, usize),
+}
+
+/// One actuator of a [`Controller`]: its generalised-force channel and, for
+/// a torque about `O`, its axis (logged as `control_torque`).
+#[derive(Debug, Clone)]
+struct Actuator {
+    channel: Channel,
+    torque_axis: Option<usize>,
+}
+
+/// A controller's sensors and actuators resolved on the model.
+#[derive(Debug, Clone)]
+struct Wiring {
+    sensors: Vec<Sensor>,
+    actuators: Vec<Actuator>,
+    needs_acceleration: bool,
+}
+
+/// A [`Controller`] wired to a [`Simulation`] (made by [`ControlLoop::new`],
+/// run by [`Simulation::run_with`]).
+pub struct ControlLoop {
+    wiring: Wiring,
+    ctl: RefCell<Box<dyn Controller>>,
+    interval: Option<f64>,
+    /// The command held since the last sample (sampled controllers).
+    held: RefCell<Vec<f64>>,
+    sensors_buf: RefCell<Vec<f64>>,
+    name: String,
+}
+
+impl std::fmt::Debug for ControlLoop {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("ControlLoop")
+            .field("controller", &self.name)
+            .field("interval", &self.interval)
+            .finish()
+    }
+}
+
+impl ControlLoop {
+    /// Wire `controller`'s sensors and actuators (names: `controller.rs`)
+    /// to `sim`, whose spacecraft is `asm`'s. Errors name the unknown
+    /// sensor or actuator.
+    pub fn new(
+        asm: &Assembler,
+        sim: &Simulation,
+        controller: Box<dyn Controller>,
+    ) -> Result<ControlLoop> {
+        let interval = controller.sample_interval();
+        if let Some(h) = interval {
+            if !(h.is_finite() && h > 0.0) {
+                return Err(Error::invalid(
+                    "controller",
+                    format!("sample interval {h} s: expected a finite interval > 0"),
+                ));
+            }
+        }
+        let wiring = sim.wire(
+            &asm.spacecraft,
+            &controller.sensors(),
+            &controller.actuators(),
+        )?;
+        if wiring.needs_acceleration && interval.is_none() {
+            return Err(Error::invalid(
+                "controller",
+                "acc@NODE sensors need a sampled controller (a sample interval): a continuous one would make an algebraic loop",
+            ));
+        }
+        let na = wiring.actuators.len();
+        let ns = wiring.sensors.len();
+        Ok(ControlLoop {
+            name: controller.describe(),
+            wiring,
+            ctl: RefCell::new(controller),
+            interval,
+            held: RefCell::new(vec![0.0; na]),
+            sensors_buf: RefCell::new(vec![0.0; ns]),
+        })
+    }
+
+    /// The controller's name and sampling, for the log metadata.
+    pub fn describe(&self) -> String {
+        self.name.clone()
+    }
 }
 
 /// Buffers of one right-hand-side evaluation.
@@ -125,6 +236,9 @@ struct RhsWork {
     driven: Vec<(usize, f64)>,
     input_values: Vec<f64>,
     dynamics: dynamics::Workspace,
+    /// Sensor and actuator values of a continuous controller.
+    sens: Vec<f64>,
+    act: Vec<f64>,
 }
 
 struct Extras {
@@ -339,7 +453,7 @@ impl Simulation {
                 ));
             }
         }
-        Ok(Simulation {
+        let mut sim = Simulation {
             dynamics,
             scenario: scenario.clone(),
             names: sc.appendages.iter().map(|a| a.name.clone()).collect(),
@@ -351,8 +465,170 @@ impl Simulation {
             components,
             y0: y,
             max_frequency_hz,
-            external_torque: Vector3::zeros(),
+            pd_wiring: None,
+        };
+        if scenario.controller.is_some() {
+            let names = |v: &[&str]| v.iter().map(|s| s.to_string()).collect::<Vec<_>>();
+            sim.pd_wiring = Some(sim.wire(sc, &names(&PD_SENSORS), &names(&PD_ACTUATORS))?);
+        }
+        Ok(sim)
+    }
+
+    /// Resolve sensor and actuator names (see `controller.rs`).
+    fn wire(&self, sc: &Spacecraft, sensors: &[String], actuators: &[String]) -> Result<Wiring> {
+        let model = &self.dynamics.model;
+        let lay = &model.layout;
+        let axis_of = |c: Option<char>| match c {
+            Some('x') => Some(0),
+            Some('y') => Some(1),
+            Some('z') => Some(2),
+            _ => None,
+        };
+        let mut out = Vec::new();
+        let mut needs_acceleration = false;
+        for name in sensors {
+            let bad =
+                |why: &str| Error::invalid(format!("controller sensor `{name}`"), why.to_string());
+            let app = |a: &str| {
+                sc.appendage_index(a)
+                    .ok_or_else(|| bad(&format!("no appendage named `{a}`")))
+            };
+            let simple = name
+                .rsplit_once('_')
+                .and_then(|(b, a)| Some((b, axis_of(a.chars().next()).filter(|_| a.len() == 1)?)));
+            let s = match (name.as_str(), simple) {
+                ("q_w", _) => Sensor::Quat(0),
+                ("q_x", _) => Sensor::Quat(1),
+                ("q_y", _) => Sensor::Quat(2),
+                ("q_z", _) => Sensor::Quat(3),
+                (_, Some(("omega" | "rate", a))) => Sensor::Nu(3 + a),
+                (_, Some(("velocity", a))) => Sensor::Nu(a),
+                (_, Some(("position", a))) => Sensor::Position(a),
+                (_, Some(("attitude", a))) => Sensor::Attitude(a),
+                _ => {
+                    if let Some(a) = name.strip_prefix("hinge_angle:") {
+                        Sensor::HingeAngle(app(a)?)
+                    } else if let Some(a) = name.strip_prefix("hinge_rate:") {
+                        Sensor::HingeRate(lay.hinge[app(a)?])
+                    } else if let Some((rate, rest)) = name
+                        .strip_prefix("modes:")
+                        .map(|r| (false, r))
+                        .or_else(|| name.strip_prefix("mode_rates:").map(|r| (true, r)))
+                    {
+                        let (comp, k) = rest.rsplit_once(':').ok_or_else(|| {
+                            bad("expected modes:COMPONENT:K (K = 1 for the first kept mode)")
+                        })?;
+                        let k: usize = k.parse().map_err(|_| {
+                            bad("expected modes:COMPONENT:K with K a mode number from 1")
+                        })?;
+                        let (_, r) = self
+                            .components
+                            .iter()
+                            .find(|(c, _)| c == comp)
+                            .ok_or_else(|| bad(&format!("no flexible component named `{comp}`")))?;
+                        if k == 0 || k > r.len() {
+                            return Err(bad(&format!(
+                                "`{comp}` keeps {} modes, expected K in 1..={}",
+                                r.len(),
+                                r.len()
+                            )));
+                        }
+                        let j = r.start + k - 1;
+                        if rate {
+                            Sensor::CoordRate(j)
+                        } else {
+                            Sensor::Coord(j)
+                        }
+                    } else {
+                        let spec = OutputSpec::parse(name)?;
+                        let node = match &spec.kind {
+                            OutputKind::NodeDisp(s)
+                            | OutputKind::NodeVel(s)
+                            | OutputKind::NodeAcc(s)
+                            | OutputKind::NodeRate(s) => s.clone(),
+                            _ => return Err(bad("expected one of the sensors listed in docs/simulation.md (q_w, omega_x, hinge_angle:NAME, modes:COMPONENT:K, rate_x@NODE, ...)")),
+                        };
+                        if spec.axes.len() != 1 {
+                            return Err(bad("name one axis, e.g. rate_z@COMPONENT:GRID"));
+                        }
+                        needs_acceleration |= matches!(spec.kind, OutputKind::NodeAcc(_));
+                        Sensor::Node(
+                            NodeRef::resolve(sc, &node)?,
+                            spec.kind.clone(),
+                            spec.axes[0],
+                        )
+                    }
+                }
+            };
+            out.push(s);
+        }
+        let mut acts = Vec::new();
+        for name in actuators {
+            let (channel, kind) = resolve_input(sc, model, name)?;
+            let torque_axis = match (&kind, name.as_str()) {
+                (InputKind::Torque, n) => axis_of(n.chars().last()),
+                _ => None,
+            };
+            acts.push(Actuator {
+                channel,
+                torque_axis,
+            });
+        }
+        Ok(Wiring {
+            sensors: out,
+            actuators: acts,
+            needs_acceleration,
         })
+    }
+
+    /// Sensor values at `(t, y)` with `nu` (driven rates imposed), the hinge
+    /// angles and, for node accelerations, `nudot`.
+    #[allow(clippy::too_many_arguments)]
+    fn read_sensors(
+        &self,
+        y: &[f64],
+        nu: &[f64],
+        theta: &[f64],
+        nudot: Option<&[f64]>,
+        sensors: &[Sensor],
+        out: &mut [f64],
+    ) {
+        let dy = &self.dynamics;
+        let n = dy.n();
+        let mut Cs: Option<Vec<Matrix3<f64>>> = None;
+        for (o, s) in out.iter_mut().zip(sensors) {
+            *o = match s {
+                Sensor::Quat(i) => y[3 + i],
+                Sensor::Nu(i) => nu[*i],
+                Sensor::Position(i) => y[*i],
+                Sensor::Attitude(i) => {
+                    let sg = if y[3] < 0.0 { -2.0 } else { 2.0 };
+                    sg * y[4 + i]
+                }
+                Sensor::HingeAngle(i) => theta[*i],
+                Sensor::HingeRate(j) => j.map_or(0.0, |j| nu[j]),
+                Sensor::Coord(j) => y[j + 1],
+                Sensor::CoordRate(j) => nu[*j],
+                Sensor::Node(nd, kind, a) => {
+                    let cs = Cs.get_or_insert_with(|| dy.rotations(theta));
+                    let J = nd.jacobian_with(&dy.model, cs);
+                    let row = |r: usize, x: &[f64]| (0..n).map(|j| J[(r, j)] * x[j]).sum::<f64>();
+                    match kind {
+                        OutputKind::NodeVel(_) => row(*a, nu),
+                        OutputKind::NodeRate(_) => row(3 + a, nu),
+                        OutputKind::NodeAcc(_) => {
+                            let acc = nudot.map_or(0.0, |nd| row(*a, nd));
+                            let vel = Vector3::new(row(0, nu), row(1, nu), row(2, nu));
+                            let w = Vector3::new(nu[3], nu[4], nu[5]);
+                            acc + w.cross(&vel)[*a]
+                        }
+                        _ => (dy.model.layout.body.start..n)
+                            .map(|j| J[(*a, j)] * y[j + 1])
+                            .sum(),
+                    }
+                }
+            };
+        }
     }
 
     /// The initial state vector.
@@ -370,6 +646,8 @@ impl Simulation {
             driven: Vec::with_capacity(self.driven.len()),
             input_values: Vec::with_capacity(self.inputs.len()),
             dynamics: self.dynamics.workspace(),
+            sens: Vec::new(),
+            act: Vec::new(),
         }
     }
 
@@ -377,7 +655,13 @@ impl Simulation {
     /// the driven accelerations and the generalised forces
     /// `-K (q - q0) - D nu + inputs + controller`; returns the controller torque.
     #[inline(always)]
-    fn forces(&self, t: f64, y: &[f64], w: &mut RhsWork) -> Vector3<f64> {
+    fn forces(
+        &self,
+        t: f64,
+        y: &[f64],
+        w: &mut RhsWork,
+        lp: Option<&ControlLoop>,
+    ) -> Result<Vector3<f64>> {
         let dy = &self.dynamics;
         let n = dy.n();
         let nu0 = n + 1;
@@ -432,25 +716,80 @@ impl Simulation {
             }
         }
         let mut control = Vector3::zeros();
-        if let Some(c) = &self.scenario.controller {
-            let om = Vector3::new(w.nu[3], w.nu[4], w.nu[5]);
-            control = c.torque(t, [y[3], y[4], y[5], y[6]], &om);
-            for d in 0..3 {
-                w.f[3 + d] += control[d];
+        if let Some(lp) = lp {
+            let na = lp.wiring.actuators.len();
+            w.act.resize(na, 0.0);
+            if lp.interval.is_none() {
+                w.sens.resize(lp.wiring.sensors.len(), 0.0);
+                self.read_sensors(y, &w.nu, &w.theta, None, &lp.wiring.sensors, &mut w.sens);
+                lp.ctl.borrow_mut().update(t, &w.sens, &mut w.act)?;
+            } else {
+                w.act.copy_from_slice(&lp.held.borrow());
+            }
+            for (a, &u) in lp.wiring.actuators.iter().zip(&w.act) {
+                if let Some(ax) = a.torque_axis {
+                    control[ax] += u;
+                }
+                if u == 0.0 {
+                    continue;
+                }
+                match &a.channel {
+                    Channel::Fixed(c) => {
+                        for &(j, v) in c {
+                            w.f[j] += u * v;
+                        }
+                    }
+                    Channel::Node(nd, row) => {
+                        let cs = dy.rotations(&w.theta);
+                        let J = nd.jacobian_with(&dy.model, &cs);
+                        for j in 0..n {
+                            w.f[j] += u * J[(*row, j)];
+                        }
+                    }
+                }
             }
         }
-        if self.external_torque != Vector3::zeros() {
-            control += self.external_torque;
-            for d in 0..3 {
-                w.f[3 + d] += self.external_torque[d];
-            }
-        }
-        control
+        Ok(control)
     }
 
-    fn eval(&self, t: f64, y: &[f64]) -> Result<Extras> {
+    /// Call a sampled controller at `(t, y)` and hold its command.
+    fn sample_controller(&self, lp: &ControlLoop, t: f64, y: &[f64]) -> Result<()> {
         let mut w = self.work();
-        let control = self.forces(t, y, &mut w);
+        // sensors see the command held until now
+        self.forces(t, y, &mut w, Some(lp))?;
+        let nudot = if lp.wiring.needs_acceleration {
+            let nu = DVector::from_column_slice(&w.nu);
+            let f = DVector::from_column_slice(&w.f);
+            Some(self.dynamics.evaluate(&w.theta, &nu, &f, &w.driven)?.nudot)
+        } else {
+            None
+        };
+        let mut sens = lp.sensors_buf.borrow_mut();
+        self.read_sensors(
+            y,
+            &w.nu,
+            &w.theta,
+            nudot.as_ref().map(|v| v.as_slice()),
+            &lp.wiring.sensors,
+            &mut sens,
+        );
+        let mut held = lp.held.borrow_mut();
+        lp.ctl.borrow_mut().update(t, &sens, &mut held)?;
+        if let Some(i) = held.iter().position(|u| !u.is_finite()) {
+            return Err(Error::numerical(
+                "controller",
+                format!(
+                    "actuator {i} command {} at t = {t:.6} s is not finite",
+                    held[i]
+                ),
+            ));
+        }
+        Ok(())
+    }
+
+    fn eval(&self, t: f64, y: &[f64], lp: Option<&ControlLoop>) -> Result<Extras> {
+        let mut w = self.work();
+        let control = self.forces(t, y, &mut w, lp)?;
         let nu = DVector::from_column_slice(&w.nu);
         let f = DVector::from_column_slice(&w.f);
         let eval = self.dynamics.evaluate(&w.theta, &nu, &f, &w.driven)?;
@@ -463,9 +802,40 @@ impl Simulation {
         })
     }
 
-    /// The sample at `(t, y)`.
+    /// The sample at `(t, y)`, with the scenario's PD controller (if any)
+    /// evaluated at `(t, y)`.
     pub fn sample(&self, t: f64, y: &[f64]) -> Result<Sample> {
-        let ex = self.eval(t, y)?;
+        let lp = self.scenario_loop(false)?;
+        self.sample_with(t, y, lp.as_ref())
+    }
+
+    /// The scenario's PD controller as a control loop (continuous, or
+    /// sampled at `[controller] sample_interval` when `sampled`).
+    fn scenario_loop(&self, sampled: bool) -> Result<Option<ControlLoop>> {
+        let (Some(pd), Some(wiring)) = (&self.scenario.controller, &self.pd_wiring) else {
+            return Ok(None);
+        };
+        let c = Pd {
+            pd: pd.clone(),
+            sample_interval: if sampled {
+                self.scenario.control_interval
+            } else {
+                None
+            },
+        };
+        Ok(Some(ControlLoop {
+            name: c.describe(),
+            interval: c.sample_interval,
+            wiring: wiring.clone(),
+            ctl: RefCell::new(Box::new(c)),
+            held: RefCell::new(vec![0.0; 3]),
+            sensors_buf: RefCell::new(vec![0.0; PD_SENSORS.len()]),
+        }))
+    }
+
+    /// The sample at `(t, y)` under control loop `lp`.
+    fn sample_with(&self, t: f64, y: &[f64], lp: Option<&ControlLoop>) -> Result<Sample> {
+        let ex = self.eval(t, y, lp)?;
         let dy = &self.dynamics;
         let n = dy.n();
         let nu = &ex.nu;
@@ -565,25 +935,100 @@ impl Simulation {
 
     /// Run the scenario, sending a sample every log interval to `sink` and
     /// calling `progress(t, duration)` after each. On an error the samples up
-    /// to it have been sent.
+    /// to it have been sent. The scenario's PD controller (if any) closes the
+    /// loop, continuously or sampled (`[controller] sample_interval`).
     pub fn run(
         &mut self,
         sink: &mut dyn Sink,
         progress: &mut dyn FnMut(f64, f64),
     ) -> Result<Stats> {
+        let lp = self.scenario_loop(true)?;
+        self.run_with(sink, progress, lp)
+    }
+
+    /// [`Simulation::run`] with `control` (a [`ControlLoop`]; `None`: open
+    /// loop) instead of the scenario's controller. A sampled controller is
+    /// called once per sample `t = 0, h, 2h, ...` (the log interval must be
+    /// a whole multiple of `h`), its command held in between; the integrator
+    /// stops on every sample and goes on with its step size (only the
+    /// derivative at the sample is evaluated anew).
+    pub fn run_with(
+        &mut self,
+        sink: &mut dyn Sink,
+        progress: &mut dyn FnMut(f64, f64),
+        control: Option<ControlLoop>,
+    ) -> Result<Stats> {
         let y0 = self.y0.clone();
         let method = self.scenario.method;
         let (dur, dt) = (self.scenario.duration, self.scenario.log_interval);
-        let me: &Simulation = self;
-        let mut sys = Rhs::new(me);
-        let mut out = |t: f64, y: &[f64]| -> Result<bool> {
-            let s = me.sample(t, y)?;
-            sink.sample(&s)?;
-            progress(t, dur);
-            Ok(true)
+        let sampled = control.as_ref().and_then(|c| c.interval);
+        let (dt_out, ratio) = match sampled {
+            None => (dt, 1u64),
+            Some(h) => {
+                let ratio = (dt / h).round();
+                if ratio < 1.0 || (ratio * h - dt).abs() > 1e-9 * dt {
+                    return Err(Error::invalid(
+                        "controller",
+                        format!("sample interval {h} s: the log interval ({dt} s) must be a whole multiple of it"),
+                    ));
+                }
+                (h, ratio as u64)
+            }
         };
-        integrate(&mut sys, method, &y0, 0.0, dur, dt, &mut out)
+        let me: &Simulation = self;
+        let lp = control.as_ref();
+        let mut sys = Rhs::new(me);
+        sys.control = lp;
+        let mut k = 0u64;
+        let mut out = |t: f64, y: &[f64]| -> Result<Flow> {
+            let mut flow = Flow::Continue;
+            if let Some(l) = lp.filter(|l| l.interval.is_some()) {
+                me.sample_controller(l, t, y)?;
+                flow = Flow::InputChanged;
+            }
+            if k % ratio == 0 || t >= dur {
+                let s = me.sample_with(t, y, lp)?;
+                sink.sample(&s)?;
+                progress(t, dur);
+            }
+            k += 1;
+            Ok(flow)
+        };
+        integrate_with(&mut sys, method, &y0, 0.0, dur, dt_out, &mut out)
     }
+}
+
+/// An input channel by name: its generalised-force direction and kind.
+fn resolve_input(
+    sc: &Spacecraft,
+    model: &crate::assembly::SystemModel,
+    name: &str,
+) -> Result<(Channel, InputKind)> {
+    let spec = InputSpec::parse(name)?;
+    if spec.axes.len() > 1 {
+        return Err(Error::invalid(
+            format!("input `{name}`"),
+            "name one channel with its axis, e.g. torque_z",
+        ));
+    }
+    let ch = crate::linear::input_channels(sc, model, std::slice::from_ref(&spec))?;
+    let c = ch
+        .into_iter()
+        .next()
+        .ok_or_else(|| Error::invalid(format!("input `{name}`"), "no channel"))?;
+    let channel = match (&c.kind, &c.node, c.axis) {
+        (InputKind::NodeForce(_), Some(nd), Some(a)) => Channel::Node(nd.clone(), a),
+        (InputKind::NodeTorque(_), Some(nd), Some(a)) => Channel::Node(nd.clone(), 3 + a),
+        _ => Channel::Fixed(
+            c.column
+                .iter()
+                .enumerate()
+                .filter(|(_, v)| **v != 0.0)
+                .map(|(j, v)| (j, *v))
+                .collect(),
+        ),
+    };
+    Ok((channel, c.kind.clone()))
 }
 
 /// The right-hand side as an ODE system (for benches and custom drivers),
@@ -594,6 +1039,9 @@ pub struct Rhs<'a> {
     pub sim: &'a Simulation,
     work: RhsWork,
     arch: pulp::Arch,
+    implicit: Option<Implicit>,
+    /// The control loop its forces include (set by [`Simulation::run_with`]).
+    control: Option<&'a ControlLoop>,
 }
 
 impl<'a> Rhs<'a> {
@@ -603,13 +1051,134 @@ impl<'a> Rhs<'a> {
             sim,
             work: sim.work(),
             arch: pulp::Arch::new(),
+            implicit: None,
+            control: None,
         }
+    }
+}
+
+/// The linear stiff part of the equations for the linearly implicit
+/// integrator: with `M(theta)` at recent hinge angles, `K`, `D` diagonal,
+/// `J = [[0, E], [-M^-1 K, -M^-1 D]]` on the hinge / modal coordinates and
+/// their rates (`E` picks the rates of the position rows), zero elsewhere
+/// (attitude, position, the driven hinges, whose motion is prescribed).
+/// `(I - g J) x = r` is then `x_v = (M + g D + g^2 K)^-1 (M r_v - g K r_p)`,
+/// `x_p = r_p + g x_v` on the free coordinates, `x = r` on the rest.
+struct Implicit {
+    /// Hinge angles `M` was formed at, rad (one per appendage).
+    theta: Vec<f64>,
+    /// `M(theta)` with the rows and columns of driven hinges replaced by the identity.
+    M: nalgebra::DMatrix<f64>,
+    /// Cholesky factor of `M + g D + g^2 K`.
+    chol: Option<nalgebra::linalg::Cholesky<f64, nalgebra::Dyn>>,
+    g: f64,
+    driven: Vec<bool>,
+    angles: Vec<f64>,
+    rv: DVector<f64>,
+    b: DVector<f64>,
+}
+
+/// `M(theta)` is formed anew when a hinge has turned by more than this, rad
+/// (the Jacobian only has to be close for stability; the order does not
+/// depend on it).
+const JACOBIAN_ANGLE_TOLERANCE: f64 = 0.01;
+
+impl Rhs<'_> {
+    fn implicit_prepare(&mut self, t: f64, y: &[f64], g: f64) -> Result<()> {
+        let sim = self.sim;
+        let dy = &sim.dynamics;
+        let n = dy.n();
+        let im = self.implicit.get_or_insert_with(|| {
+            let mut driven = vec![false; n];
+            for (_, j, _) in &sim.driven {
+                driven[*j] = true;
+            }
+            Implicit {
+                theta: Vec::new(),
+                M: nalgebra::DMatrix::zeros(0, 0),
+                chol: None,
+                g: 0.0,
+                driven,
+                angles: vec![0.0; sim.names.len()],
+                rv: DVector::zeros(n),
+                b: DVector::zeros(n),
+            }
+        });
+        for (i, th) in im.angles.iter_mut().enumerate() {
+            *th = match dy.model.layout.hinge[i] {
+                Some(j) => y[j + 1],
+                None => dy.neutral_angle(i),
+            };
+        }
+        for (i, _, p) in &sim.driven {
+            im.angles[*i] = p.at(t).0;
+        }
+        let stale = im.theta.len() != im.angles.len()
+            || im
+                .theta
+                .iter()
+                .zip(&im.angles)
+                .any(|(a, b)| (a - b).abs() > JACOBIAN_ANGLE_TOLERANCE);
+        if stale {
+            let mut M = dy.mass_matrix(&im.angles);
+            for (j, d) in im.driven.iter().enumerate() {
+                if *d {
+                    M.row_mut(j).fill(0.0);
+                    M.column_mut(j).fill(0.0);
+                    M[(j, j)] = 1.0;
+                }
+            }
+            im.M = M;
+            im.theta.clone_from(&im.angles);
+        }
+        let mut S = im.M.clone();
+        for j in 6..n {
+            if !im.driven[j] {
+                S[(j, j)] += g * dy.c_diag[j] + g * g * dy.k_diag[j];
+            }
+        }
+        im.chol = Some(nalgebra::linalg::Cholesky::new(S).ok_or_else(|| {
+            Error::numerical(
+                "time integration (rosw)",
+                format!("M + g D + g^2 K is not positive definite at t = {t:.6} s (g = {g:.3e} s)"),
+            )
+        })?);
+        im.g = g;
+        Ok(())
+    }
+
+    fn implicit_solve(&mut self, r: &mut [f64]) -> Result<()> {
+        let n = self.sim.dynamics.n();
+        let dy = &self.sim.dynamics;
+        let Some(im) = self.implicit.as_mut() else {
+            return Ok(());
+        };
+        let Some(chol) = &im.chol else {
+            return Ok(());
+        };
+        let g = im.g;
+        im.rv.as_mut_slice().copy_from_slice(&r[n + 1..2 * n + 1]);
+        im.b.gemv(1.0, &im.M, &im.rv, 0.0);
+        for j in 6..n {
+            if !im.driven[j] {
+                im.b[j] -= g * dy.k_diag[j] * r[j + 1];
+            }
+        }
+        chol.solve_mut(&mut im.b);
+        r[n + 1..2 * n + 1].copy_from_slice(im.b.as_slice());
+        for j in 6..n {
+            if !im.driven[j] {
+                r[j + 1] += g * im.b[j];
+            }
+        }
+        Ok(())
     }
 }
 
 /// One right-hand-side evaluation, compiled by pulp for each SIMD level.
 struct RhsCall<'a, 'b> {
     sim: &'a Simulation,
+    control: Option<&'a ControlLoop>,
     work: &'b mut RhsWork,
     t: f64,
     y: &'b [f64],
@@ -622,6 +1191,7 @@ impl pulp::WithSimd for RhsCall<'_, '_> {
     fn with_simd<S: pulp::Simd>(self, _simd: S) -> Result<()> {
         let RhsCall {
             sim,
+            control,
             work: w,
             t,
             y,
@@ -629,7 +1199,7 @@ impl pulp::WithSimd for RhsCall<'_, '_> {
         } = self;
         let dy = &sim.dynamics;
         let n = dy.n();
-        sim.forces(t, y, w);
+        sim.forces(t, y, w, control)?;
         dy.accelerations(
             &w.theta,
             &w.nu,
@@ -659,11 +1229,20 @@ impl OdeSystem for Rhs<'_> {
     fn rhs(&mut self, t: f64, y: &[f64], out: &mut [f64]) -> Result<()> {
         self.arch.dispatch(RhsCall {
             sim: self.sim,
+            control: self.control,
             work: &mut self.work,
             t,
             y,
             out,
         })
+    }
+
+    fn prepare_implicit(&mut self, t: f64, y: &[f64], g: f64) -> Result<()> {
+        self.implicit_prepare(t, y, g)
+    }
+
+    fn solve_implicit(&mut self, r: &mut [f64]) -> Result<()> {
+        self.implicit_solve(r)
     }
 
     fn project(&mut self, y: &mut [f64]) {

@@ -133,6 +133,8 @@ struct ControllerSec {
     #[serde(default)]
     torque_limit: Option<f64>,
     #[serde(default)]
+    sample_interval: Option<f64>,
+    #[serde(default)]
     target_quaternion: Option<[f64; 4]>,
     #[serde(default)]
     slew: Option<SlewSec>,
@@ -217,6 +219,9 @@ pub struct Scenario {
     pub hinges: BTreeMap<String, HingeProfile>,
     /// The PD controller, if any.
     pub controller: Option<PdController>,
+    /// Its sample interval, s (`[controller] sample_interval`: sampled with a
+    /// zero-order hold; `None`: continuous).
+    pub control_interval: Option<f64>,
     /// Node outputs logged on `/nodes` (`vel@array_py:1012`, `rate@module:21`, `disp@...`, `acc@...`).
     pub outputs: Vec<String>,
 }
@@ -241,6 +246,7 @@ impl Scenario {
             inputs: vec![],
             hinges: BTreeMap::new(),
             controller: None,
+            control_interval: None,
             outputs: vec![],
         }
     }
@@ -300,9 +306,27 @@ pub fn parse_scenario(text: &str, path: &Path) -> Result<Scenario> {
     };
     if let Some(l) = doc.log_interval {
         sc.log_interval = pos(l, "log_interval")?;
+        if sc.log_interval > duration {
+            return Err(e(
+                "log_interval",
+                format!("is {l} s, longer than the duration ({duration} s): expected at most the duration"),
+            ));
+        }
     }
     if let Some(i) = doc.integrator {
         sc.method = match i.method.as_deref() {
+            Some("rosw") => Method::Rosw {
+                rtol: pos(i.rtol.unwrap_or(1e-8), "integrator.rtol")?,
+                atol: pos(i.atol.unwrap_or(1e-10), "integrator.atol")?,
+                initial_step: match i.step {
+                    Some(s) => pos(s, "integrator.step")?,
+                    None => 0.0,
+                },
+                max_step: match i.max_step {
+                    Some(s) => pos(s, "integrator.max_step")?,
+                    None => 0.0,
+                },
+            },
             None | Some("dopri5") => Method::Dopri5 {
                 rtol: pos(i.rtol.unwrap_or(1e-8), "integrator.rtol")?,
                 atol: pos(i.atol.unwrap_or(1e-10), "integrator.atol")?,
@@ -320,7 +344,10 @@ pub fn parse_scenario(text: &str, path: &Path) -> Result<Scenario> {
                     .step
                     .ok_or_else(|| e("integrator.step", "rk4 needs a step, s".into()))?;
                 if i.rtol.is_some() || i.atol.is_some() {
-                    return Err(e("integrator", "rtol / atol apply to dopri5 only".into()));
+                    return Err(e(
+                        "integrator",
+                        "rtol / atol apply to dopri5 and rosw only".into(),
+                    ));
                 }
                 Method::Rk4 {
                     step: pos(s, "integrator.step")?,
@@ -329,7 +356,7 @@ pub fn parse_scenario(text: &str, path: &Path) -> Result<Scenario> {
             Some(x) => {
                 return Err(e(
                     "integrator.method",
-                    format!("`{x}`: expected \"dopri5\" or \"rk4\""),
+                    format!("`{x}`: expected \"dopri5\", \"rosw\" or \"rk4\""),
                 ))
             }
         };
@@ -524,6 +551,20 @@ pub fn parse_scenario(text: &str, path: &Path) -> Result<Scenario> {
         };
         if let Some(l) = c.torque_limit {
             pos(l, "controller.torque_limit")?;
+        }
+        if let Some(h) = c.sample_interval {
+            pos(h, "controller.sample_interval")?;
+            let ratio = (sc.log_interval / h).round();
+            if ratio < 1.0 || (ratio * h - sc.log_interval).abs() > 1e-9 * sc.log_interval {
+                return Err(e(
+                    "controller.sample_interval",
+                    format!(
+                        "is {h} s: expected a whole fraction of the log interval ({} s)",
+                        sc.log_interval
+                    ),
+                ));
+            }
+            sc.control_interval = Some(h);
         }
         sc.controller = Some(PdController {
             kp,

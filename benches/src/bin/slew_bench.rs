@@ -1,0 +1,144 @@
+//! The README's DASFA 2.0 slew (examples/dasfa2: model.toml + slew.toml,
+//! 120 s) per integrator, in one run on one machine: steps, rejected steps,
+//! right-hand sides, CPU time of the whole run (logging included), and the
+//! errors against a dopri5 rtol 1e-10 reference (final attitude, deg; peak
+//! node acceleration `acc@array_py:106` and hinge drive torque, of their
+//! peak); the right-hand side's cost alone; one orbit (5400 s) with rosw.
+//!
+//! Usage: `cargo run --release -p dasfa-benches --bin slew_bench [-- --no-orbit]`
+//!
+//! CPU time is this thread's (`/proc/thread-self/schedstat`), so figures on
+//! a shared machine are not diluted by other processes.
+#![allow(non_snake_case)]
+
+use std::path::Path;
+
+use dasfa_core::assembly::Assembler;
+use dasfa_core::sim::{load_scenario, Method, OdeSystem, Rhs, Sample, Scenario, Simulation, Stats};
+use nalgebra::{Quaternion, UnitQuaternion};
+
+fn cpu_time() -> f64 {
+    let s = std::fs::read_to_string("/proc/thread-self/schedstat").unwrap_or_default();
+    s.split_whitespace()
+        .next()
+        .and_then(|x| x.parse::<f64>().ok())
+        .map_or(f64::NAN, |ns| ns * 1e-9)
+}
+
+fn run(asm: &Assembler, s: &Scenario) -> (Vec<Sample>, Stats, f64) {
+    let mut sim = Simulation::new(asm, s).expect("simulation");
+    let mut out: Vec<Sample> = Vec::new();
+    let c0 = cpu_time();
+    let st = sim.run(&mut out, &mut |_, _| {}).expect("run");
+    (out, st, cpu_time() - c0)
+}
+
+fn q(s: &Sample) -> UnitQuaternion<f64> {
+    let x = s.quaternion;
+    UnitQuaternion::from_quaternion(Quaternion::new(x[0], x[1], x[2], x[3]))
+}
+
+/// (final attitude error deg, peak node acceleration error of peak, drive torque error of peak)
+fn errors(a: &[Sample], r: &[Sample]) -> (f64, f64, f64) {
+    let att = q(a.last().unwrap())
+        .angle_to(&q(r.last().unwrap()))
+        .to_degrees();
+    let peak = |v: &[Sample], f: &dyn Fn(&Sample) -> f64| v.iter().map(f).fold(0.0f64, f64::max);
+    let acc = |s: &Sample| {
+        let n = s.nodes[2].1;
+        (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt()
+    };
+    let tau = |s: &Sample| s.hinges[0].3.abs();
+    let pa = peak(r, &acc);
+    let pt = peak(r, &tau);
+    let ea = (peak(a, &acc) - pa).abs() / pa;
+    let et = a
+        .iter()
+        .zip(r)
+        .map(|(x, y)| (x.hinges[0].3 - y.hinges[0].3).abs())
+        .fold(0.0f64, f64::max)
+        / pt;
+    (att, ea, et)
+}
+
+fn main() {
+    let orbit = !std::env::args().any(|a| a == "--no-orbit");
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../examples/dasfa2");
+    let doc = dasfa_core::model::load_model(&root.join("model.toml")).expect("model");
+    let scen = load_scenario(&root.join("slew.toml")).expect("scenario");
+    let asm = Assembler::new(&doc.spacecraft).expect("assembler");
+    let with = |m: Method| {
+        let mut s = scen.clone();
+        s.method = m;
+        s
+    };
+    let dop = |rtol: f64| Method::Dopri5 {
+        rtol,
+        atol: rtol * 1e-2,
+        initial_step: 0.0,
+        max_step: 0.0,
+    };
+    let ros = |rtol: f64| Method::Rosw {
+        rtol,
+        atol: rtol * 1e-2,
+        initial_step: 0.0,
+        max_step: 0.0,
+    };
+    // right-hand side alone, at the initial state
+    {
+        let sim = Simulation::new(&asm, &scen).expect("simulation");
+        let y0 = sim.initial_state().to_vec();
+        let mut y1 = y0.clone();
+        for (k, v) in y1.iter_mut().enumerate().skip(7) {
+            *v += 1e-4 * (1.0 + (k % 5) as f64);
+        }
+        let mut rhs = Rhs::new(&sim);
+        let mut dy = vec![0.0; y0.len()];
+        let n = 20_000;
+        let c0 = cpu_time();
+        for i in 0..n {
+            rhs.rhs(
+                1.0 + 1e-3 * i as f64,
+                if i % 2 == 0 { &y0 } else { &y1 },
+                &mut dy,
+            )
+            .expect("rhs");
+        }
+        let us = (cpu_time() - c0) / n as f64 * 1e6;
+        println!(
+            "DASFA 2.0 right-hand side: {us:.2} us per evaluation ({} DOFs, small system {})",
+            sim.dynamics.n(),
+            sim.dynamics.small_size()
+        );
+    }
+    let (r, rs, rc) = run(&asm, &with(dop(1e-10)));
+    println!("| method | steps (rejected) | RHS | CPU s | final attitude error, deg | peak node acc error | drive torque error |");
+    println!("|---|---|---|---|---|---|---|");
+    println!(
+        "| dopri5 rtol 1e-10 (reference) | {} ({}) | {} | {rc:.3} | - | - | - |",
+        rs.steps, rs.rejected, rs.rhs_evaluations
+    );
+    for (name, m) in [
+        ("dopri5 rtol 1e-7 (slew.toml)", dop(1e-7)),
+        ("rosw rtol 1e-7", ros(1e-7)),
+        ("rosw rtol 1e-6", ros(1e-6)),
+        ("rosw rtol 1e-8", ros(1e-8)),
+    ] {
+        let (a, st, c) = run(&asm, &with(m));
+        let (ea, en, et) = errors(&a, &r);
+        println!(
+            "| {name} | {} ({}) | {} | {c:.3} | {ea:.2e} | {en:.2e} | {et:.2e} |",
+            st.steps, st.rejected, st.rhs_evaluations
+        );
+    }
+    if orbit {
+        let mut s = with(ros(1e-7));
+        s.duration = 5400.0;
+        s.log_interval = 1.0;
+        let (_, st, c) = run(&asm, &s);
+        println!(
+            "orbit (5400 s, drive turning, log every 1 s), rosw rtol 1e-7: {} steps ({} rejected), {} RHS, {c:.3} s CPU",
+            st.steps, st.rejected, st.rhs_evaluations
+        );
+    }
+}
