@@ -2,7 +2,7 @@
 """dasfa simulation throughput against scipy solve_ivp on the same equations.
 
 For 20, 100 and 500 modes (a rigid core with two beam arrays, one on a free
-hinge; full-form equations of THEORY.md section 4), runs the Rust side
+hinge; full-form equations of docs/theory.md section 4), runs the Rust side
 (`sim_bench`: RHS evaluations per second, Dormand-Prince steps per second) and
 a numpy implementation of the same right-hand side integrated with
 scipy.integrate.solve_ivp (RK45, the same Dormand-Prince pair, the same

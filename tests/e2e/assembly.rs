@@ -1,4 +1,4 @@
-//! THEORY.md section 7 items 1-4: Hughes identities, named coefficients,
+//! docs/theory.md section 7 items 1-4: Hughes identities, named coefficients,
 //! free-free frequencies against a full FE model, M symmetric positive definite.
 #![allow(non_snake_case)]
 

@@ -1,4 +1,4 @@
-//! THEORY.md section 7 item 3, second half: a rigid hub with a cantilevered
+//! docs/theory.md section 7 item 3, second half: a rigid hub with a cantilevered
 //! Euler-Bernoulli beam, free in space, against the analytical solution.
 //!
 //! Hub: mass `m_h`, inertia `I_h` about the bending-plane normal through its

@@ -1,4 +1,4 @@
-//! Linear models (THEORY.md section 5): frequencies against the full FE
+//! Linear models (docs/theory.md section 5): frequencies against the full FE
 //! model, node Jacobians against the lumped masses, MAT export read back by
 //! scipy, frequency response against numpy.
 #![allow(non_snake_case)]

@@ -1,5 +1,5 @@
 //! model.toml: the files reproduce the in-code model, frame and unit
-//! invariance (THEORY.md section 7 item 7), and validation errors that name
+//! invariance (docs/theory.md section 7 item 7), and validation errors that name
 //! the key and the line.
 #![allow(non_snake_case)]
 

@@ -306,7 +306,7 @@ fn tenbar_f06_without_eigenvectors_names_the_request() {
             && s.contains("modes.f06"),
         "{s}"
     );
-    // its GPWG: mass 20.71 (FORMATS.md c)
+    // its GPWG: mass 20.71 (docs/nastran.md section c)
     let r = nastran::f06::read_f06(&fx("cofe_tenbar_msc2013/modes.f06"), None).unwrap();
     assert!(close(r.gpwg.unwrap().mo[(0, 0)], 2.071197e1, 1e-6));
 }
@@ -385,7 +385,7 @@ fn satk_op2_with_large_field_deck_in_mm_kg() {
     assert!(close(full.masses.as_ref().unwrap()[j], 5.0, 1e-12));
 }
 
-/// MEFFMASS matrices of the NX 2022 op2 (FORMATS.md g.9): the invariants
+/// MEFFMASS matrices of the NX 2022 op2 (docs/nastran.md section g.9): the invariants
 /// from the op2 alone. References: the values pyNastran 1.4.1 reads from the
 /// same file (MPFACS, RBMASSS), the file's own MEFMASS = MPFACS^2 (unit
 /// generalized mass), and the lumped estimate 5 kg x phi at grid 3.
@@ -399,7 +399,7 @@ fn satk_op2_participation_and_rigid_mass_from_meffmass_matrices() {
     let mp = r.matrix("MPFACS").unwrap();
     let me = r.matrix("MEFMASS").unwrap();
     assert_eq!((mp.nrows, mp.ncols, me.nrows, me.ncols), (6, 3, 6, 3));
-    assert_eq!(r.matrix("EFMFACS").unwrap().nrows, 5); // FORMATS.md: 5 rows, not 6
+    assert_eq!(r.matrix("EFMFACS").unwrap().nrows, 5); // docs/nastran.md g.9: 5 rows, not 6
                                                        // pyNastran: MPFACS[2,0] = 2.230050, MPFACS[4,0] = -222.6441, MPFACS[0,2] = -2.248622
     assert!(close(mp.at(2, 0), 2.230050, 1e-6), "{}", mp.at(2, 0));
     assert!(close(mp.at(4, 0), -222.6441, 1e-6), "{}", mp.at(4, 0));
@@ -470,7 +470,7 @@ fn op2_without_meffmass_or_conm2_names_the_request() {
 #[test]
 fn gpsc_cylindrical_cp_and_wtmass_from_pvt0() {
     let d = read("pynastran_gpsc_spacecraft_nx8/gpsc1.op2", None);
-    // FORMATS.md f.4: grid 3 (CP = CORD2C 20) is at basic (12.758, 12.7583, 62.777)
+    // docs/nastran.md section f.4: grid 3 (CP = CORD2C 20) is at basic (12.758, 12.7583, 62.777)
     // per the solver's own BGPDT (inches; no units given -> taken as SI)
     let j = node(&d, 3);
     assert!(

@@ -27,7 +27,7 @@ fn spec(method: Method, cut: Cut, residualize: bool) -> ReductionSpec {
 
 #[test]
 fn completeness_of_all_modes_is_one() {
-    // THEORY.md section 7 item 1, on a lumped-mass FE beam with all its modes.
+    // docs/theory.md section 7 item 1, on a lumped-mass FE beam with all its modes.
     let data = array_fe(3.0, 8, 2.0).clamped_modes("array", &[0]);
     let crit = ModeCriterion::default();
     let kept = select_modes(&data, &crit, &Vector3::zeros()).unwrap();

@@ -1,4 +1,4 @@
-//! Nonlinear simulation (THEORY.md section 4): conservation in the "full"
+//! Nonlinear simulation (docs/theory.md section 4): conservation in the "full"
 //! form, agreement with the linear model for small inputs, a driven hinge
 //! against the analytical two-body solution, MCAP logs read back in Python.
 #![allow(non_snake_case)]

@@ -1,6 +1,6 @@
 //! Rotations and skew matrices.
 //!
-//! Conventions (THEORY.md section 1, docs/model-toml.md):
+//! Conventions (docs/theory.md section 1, docs/model-toml.md):
 //! - `R_BA` maps components in frame A to components in frame B: `v_B = R_BA v_A`;
 //!   its columns are A's axes written in B.
 //! - Euler angles are intrinsic and listed in the order of their sequence:

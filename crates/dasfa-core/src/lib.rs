@@ -1,10 +1,11 @@
 //! # dasfa-core
 //!
 //! Hybrid-coordinate dynamics of spacecraft with flexible appendages
-//! (the method of DASFA 2.0; the specification is `THEORY.md`, summarised in
-//! `docs/`). A spacecraft is a rigid core, optional flexible modules clamped to
-//! it (the central body `b`), and appendages hinged to the core or to nodes of
-//! the modules, fixed or rotating.
+//! (the method of DASFA 2.0; the equations this crate implements are in
+//! `docs/theory.md`, the user documentation in `docs/`). A spacecraft is a
+//! rigid core, optional flexible modules clamped to it (the central body `b`),
+//! and appendages hinged to the core or to nodes of the modules, fixed or
+//! rotating.
 //!
 //! Each flexible part enters through a few invariants of its fixed-interface
 //! modes ([`modal::Invariants`]: `m`, `s`, `J`, `L`, `H`, `Omega`). The

@@ -440,7 +440,7 @@ impl PyModalData {
 }
 
 /// The hybrid-coordinate invariants of a component about a reference point
-/// (THEORY.md section 2): m, s, J, L, H, Omega. Array properties are copies.
+/// (docs/theory.md section 2): m, s, J, L, H, Omega. Array properties are copies.
 #[pyclass(frozen, module = "dasfa", name = "Invariants")]
 pub struct PyInvariants {
     pub(crate) inner: Arc<modal::Invariants>,

@@ -37,7 +37,7 @@ struct Source {
 ///
 /// Coordinates (`dof_names`): `v` (3), `omega` (3), the free or driven
 /// hinge angles, the body's modal coordinates, each appendage's modal
-/// coordinates (THEORY.md section 3). Immutable: `at_angles` returns a new
+/// coordinates (docs/theory.md section 3). Immutable: `at_angles` returns a new
 /// model. Every array property returns a new float64 C-contiguous array (a copy).
 #[pyclass(frozen, module = "dasfa", name = "Model")]
 pub struct PyModel {
@@ -325,7 +325,7 @@ impl PyModel {
         })
     }
 
-    /// The linear model about rest (THEORY.md section 5), `x = [q; qdot]`,
+    /// The linear model about rest (docs/theory.md section 5), `x = [q; qdot]`,
     /// `q = [phi, x (translation="keep"), free hinge angles, modal coordinates]`.
     /// `inputs` / `outputs`: channel groups as in model.toml's `[linear]`
     /// (`"torque"`, `"hinge_torque:array_py"`, `"force_z@array_py:1012"`,
@@ -351,7 +351,7 @@ impl PyModel {
         linearize(py, &self.asm.spacecraft, &sys, &opts)
     }
 
-    /// Reduce the linear model (THEORY.md section 6, REDUCTION.md): `method`
+    /// Reduce the linear model (docs/theory.md sections 6 and 8): `method`
     /// `"modal_cost"`, `"balanced"`, `"modal_balanced"` or
     /// `"subsystem_balanced"`; `order` (states of the reduced model, rigid
     /// ones included) or `tolerance` (relative leading value); `residualize`
@@ -417,7 +417,7 @@ impl PyModel {
         )
     }
 
-    /// Simulate the nonlinear equations of motion (THEORY.md section 4,
+    /// Simulate the nonlinear equations of motion (docs/theory.md section 4,
     /// docs/simulation.md) from this model's hinge angles. The scenario is a
     /// scenario file, or keyword arguments with its keys (`duration`,
     /// `log_interval`, `equations`, `integrator={'method': 'dopri5', 'rtol': ...}`
@@ -598,7 +598,7 @@ impl PyModel {
         self.asm.spacecraft.body.as_ref().map(|b| b.name.clone())
     }
 
-    /// The paper's named coefficients (THEORY.md section 3 table), the blocks
+    /// The paper's named coefficients (docs/theory.md section 3 table), the blocks
     /// of M, as a dict of copies: the system blocks `m_s` (3, 3), `S_vw` (3, 3),
     /// `I_s` (3, 3), `F_tb` (3, n_b), `F_sb` (3, n_b), `F_b` (n_b, n_b); with an
     /// appendage (name or index) also `F_tai` (3, n_i), `F_sai` (3, n_i),

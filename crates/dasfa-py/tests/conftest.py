@@ -1,5 +1,5 @@
 """Shared test models: random lumped-mass FE components and an independent
-numpy assembler of the whole spacecraft's FE model (THEORY.md section 7.3).
+numpy assembler of the whole spacecraft's FE model (docs/theory.md section 7 item 3).
 
 Nothing here calls dasfa except to build ModalData from the arrays, so the
 references (invariants by the section 2 formulas, free-free frequencies of the

@@ -1,5 +1,5 @@
 """ModalData.from_arrays, invariants and completeness against numpy formulas
-(THEORY.md section 2 table and the Hughes identities), I/O round trips, and
+(docs/theory.md section 2 table and the Hughes identities), I/O round trips, and
 the exceptions raised for bad input."""
 
 from __future__ import annotations
@@ -14,7 +14,7 @@ import dasfa
 
 
 def numpy_invariants(comp, p):
-    """THEORY.md section 2 table, lumped-mass formulas, about point p."""
+    """docs/theory.md section 2 table, lumped-mass formulas, about point p."""
     rho = comp.positions - p
     m = comp.masses.sum()
     s = (comp.masses[:, None] * rho).sum(axis=0)

@@ -1,5 +1,5 @@
 """Model: assembly from a dict / model.toml, checked against an independent
-numpy model of the whole spacecraft (THEORY.md section 7), the named
+numpy model of the whole spacecraft (docs/theory.md section 7), the named
 coefficients as blocks of M, hinge rotation, the CLI's model.json, and the
 exceptions raised for bad models."""
 
@@ -189,7 +189,7 @@ def test_completeness_of_every_component_is_one(two_panels):
 
 
 def test_composite_body_matches_full_fe_only_with_hinge_rotation(rng):
-    """DASFA 2.0: an appendage on a node of a flexible module (THEORY.md 7.3)."""
+    """DASFA 2.0: an appendage on a node of a flexible module (docs/theory.md section 7 item 3)."""
     body = make_component(rng, n_free=4, clamp_at=(0.0, 0.0, 0.6), first_id=100)
     app = make_component(rng, n_free=3, clamp_at=(0.0, 0.0, 0.0))
     g = 2  # the appendage hangs on the body's third node

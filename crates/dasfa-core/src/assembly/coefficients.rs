@@ -1,4 +1,4 @@
-//! The paper's named coupling coefficients (THEORY.md section 3 table, P 6).
+//! The paper's named coupling coefficients (docs/theory.md section 3 table, P 6).
 //!
 //! The definition is the block of `M`; [`paper_coefficients`] evaluates the
 //! paper's closed-form expressions (valid with `Psi_i = 0`, i.e.
@@ -108,7 +108,7 @@ fn dmx(m: &Matrix3xX<f64>) -> DMatrix<f64> {
     DMatrix::from_fn(3, m.ncols(), |i, j| m[(i, j)])
 }
 
-/// The paper's formulas for the named coefficients (THEORY.md section 3 table),
+/// The paper's formulas for the named coefficients (docs/theory.md section 3 table),
 /// term by term, from the component invariants and placements. They equal the
 /// blocks of `M` when `hinge_rotation = false` (`Psi_i = 0`).
 ///

@@ -1,4 +1,4 @@
-//! Assembly of the hybrid-coordinate system model (THEORY.md sections 3-5).
+//! Assembly of the hybrid-coordinate system model (docs/theory.md sections 3-5).
 //!
 //! Generalised velocities, in this order:
 //! `nu = [v (3), omega (3), thetadot (hinges that are free or driven), etadot_b, etadot_a1, ...]`.
@@ -414,7 +414,7 @@ fn mode_id(ids: &[u32], k: usize) -> u32 {
     ids.get(k).copied().unwrap_or(k as u32 + 1)
 }
 
-/// The component mass matrix about its reference point (THEORY.md section 3):
+/// The component mass matrix about its reference point (docs/theory.md section 3):
 ///
 /// ```text
 /// M_a = [ m I    -s~    L ]

@@ -1,4 +1,4 @@
-//! System modes of the assembled model (THEORY.md section 5).
+//! System modes of the assembled model (docs/theory.md section 5).
 #![allow(non_snake_case)]
 
 use nalgebra::DMatrix;

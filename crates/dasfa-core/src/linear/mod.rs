@@ -1,4 +1,4 @@
-//! Linear models for control design (THEORY.md section 5).
+//! Linear models for control design (docs/theory.md section 5).
 //!
 //! [`StateSpace`] is the common currency of the linear-model, reduction and
 //! export code: `xdot = A x + B u`, `y = C x + D u`, with named channels.
@@ -43,7 +43,7 @@ impl StateSpace {
 }
 
 /// The second-order linear model about rest at fixed hinge angles
-/// (THEORY.md section 5): `M qddot + D qdot + K q = B_u u`,
+/// (docs/theory.md section 5): `M qddot + D qdot + K q = B_u u`,
 /// `y = C_q q + C_v qdot + C_a qddot`.
 ///
 /// `q` is `[phi (small attitude rotation vector, rad), x (translation of O, m, when kept),
@@ -96,7 +96,7 @@ use crate::assembly::SystemModel;
 use crate::error::{Error, Result};
 use crate::model::{HingeKind, Spacecraft};
 
-/// What to do with the translation of `O` (THEORY.md section 5).
+/// What to do with the translation of `O` (docs/theory.md section 5).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum Translation {
     /// Keep `x` (3 coordinates, no stiffness) in the model.

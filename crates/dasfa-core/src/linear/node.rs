@@ -1,4 +1,4 @@
-//! Named nodes of components and their velocity Jacobians (THEORY.md section 5).
+//! Named nodes of components and their velocity Jacobians (docs/theory.md section 5).
 //!
 //! A node is written `COMPONENT:GRID`, e.g. `array_py:1012` (an appendage) or
 //! `module:2001` (the central body, by its `[body] name`). Its Jacobian `J`

@@ -18,7 +18,7 @@ pub enum InvariantSource {
     RigidAndParticipation,
 }
 
-/// Invariants of one component about a reference point, in its frame (THEORY.md section 2).
+/// Invariants of one component about a reference point, in its frame (docs/theory.md section 2).
 #[derive(Debug, Clone)]
 pub struct Invariants {
     /// Reference point the first moment and rotational terms are about, m.
@@ -494,7 +494,7 @@ mod tests {
         }
     }
 
-    /// The definitions (THEORY.md section 2), mode by mode with nalgebra:
+    /// The definitions (docs/theory.md section 2), mode by mode with nalgebra:
     /// `L = sum m t`, `H = sum m rho x t + J w`, `gm = sum m t.t + w.J w`.
     fn naive(d: &ModalData, p: &Vector3<f64>) -> Vec<[f64; 7]> {
         let s = d.shapes.as_ref().unwrap();

@@ -1,4 +1,4 @@
-//! Component modal data and its hybrid-coordinate invariants (THEORY.md section 2).
+//! Component modal data and its hybrid-coordinate invariants (docs/theory.md section 2).
 //!
 //! [`ModalData`] is what every reader produces (the open format, NASTRAN f06 /
 //! pch / op2 + bdf, `ModalData::from_arrays` in Python): nodes with positions in

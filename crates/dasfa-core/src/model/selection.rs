@@ -1,10 +1,10 @@
-//! Component-level mode selection (THEORY.md section 6, component level).
+//! Component-level mode selection (docs/theory.md section 6, component level).
 //!
 //! Criteria combine by union: modes below `max_frequency_hz`, modes within
 //! `near_tolerance` (relative) of a `keep_near_hz` frequency, an explicit
 //! `list` of mode ids, the first `count` modes, and inertia completeness.
 //!
-//! Inertia completeness (REDUCTION.md section 5): per axis `a`, the
+//! Inertia completeness (docs/theory.md section 8.5): per axis `a`, the
 //! effective-mass fraction of mode `k` about the clamp is `L_ak^2 / m_free`
 //! (translation) or `H_ak^2 / J_free,aa` (rotation); the fractions of all the
 //! modes of the discretised model add up to 1 on every axis. The criterion

@@ -1,12 +1,12 @@
 //! Lyapunov equations and exact square-root balanced truncation
-//! (REDUCTION.md section 2).
+//! (docs/theory.md section 8.2).
 //!
 //! `A P + P A^T + B B^T = 0` and `A^T Q + Q A + C^T C = 0` are solved exactly:
 //!
 //! - elastic modes without damping coupling: `A` is block diagonal in
 //!   modal coordinates and each 2x2 block pair `(i, j)` of `P` and `Q` solves a
 //!   2x2 Sylvester equation `A_i X + X A_j^T + B_i B_j^T = 0` (O(n^2) overall;
-//!   REDUCTION.md gives the closed form, used as a test);
+//!   docs/theory.md section 8.1 gives the closed form, used as a test);
 //! - otherwise (Bartels-Stewart in the eigenbasis): `A = V Lambda V^-1`,
 //!   `P = V X V^H` with `X_ij = -(F F^H)_ij / (lambda_i + conj lambda_j)`,
 //!   `F = V^-1 B`, and likewise `Q`.

@@ -178,7 +178,8 @@ fn modal_truncation(
     (real, names)
 }
 
-/// Diagonal (single-mode) Gramians `(w_c, w_o)` of mode `i` (REDUCTION.md eq. 5.21).
+/// Diagonal (single-mode) Gramians `(w_c, w_o)` of mode `i` (docs/theory.md
+/// section 8.1, eq. 5.21).
 pub(crate) fn approx_gramians(sys: &ModalSystem, i: usize) -> (f64, f64) {
     let w = sys.omega[i];
     let zw4 = 4.0 * sys.zeta[i] * w;

@@ -1,4 +1,4 @@
-//! Model reduction (THEORY.md section 6, REDUCTION.md).
+//! Model reduction (docs/theory.md sections 6 and 8).
 //!
 //! Component level (before assembly) lives in [`crate::model`]
 //! (`modes = {...}` per component). System level, here, works on a linear

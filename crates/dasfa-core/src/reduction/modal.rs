@@ -1,4 +1,4 @@
-//! The modal form the system-level methods work on (REDUCTION.md section 1).
+//! The modal form the system-level methods work on (docs/theory.md section 8.1).
 //!
 //! A [`SecondOrderModel`] `M q'' + D q' + K q = B_u u` whose first `n_rigid`
 //! coordinates carry no stiffness and no damping splits exactly into rigid

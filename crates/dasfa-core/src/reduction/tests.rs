@@ -99,7 +99,7 @@ fn sylvester2_solves() {
 
 #[test]
 fn controllability_blocks_match_closed_form() {
-    // REDUCTION.md section 1: Wc_ij in [q; q'] coordinates; ours are in
+    // docs/theory.md section 8.1: Wc_ij in [q; q'] coordinates; ours are in
     // [w q; q'], i.e. diag(w_i, 1) Wc_ij diag(w_j, 1).
     let sys = random_modal(6, 2, 2, 7, 1.0, 0.05, 0.01);
     let all: Vec<usize> = (0..6).collect();

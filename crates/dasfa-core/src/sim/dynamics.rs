@@ -1,4 +1,4 @@
-//! The nonlinear equations of motion (THEORY.md section 4) in a form whose
+//! The nonlinear equations of motion (docs/theory.md section 4) in a form whose
 //! cost is linear in the number of modes.
 //!
 //! The kinetic energy is `T = 1/2 |etadot|^2 + 1/2 xi^T Q(theta) xi`, where
@@ -30,7 +30,7 @@ use crate::model::{HingeKind, Mount};
 /// Which equations to integrate.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum Equations {
-    /// All terms of THEORY.md section 4: `dM/dtheta`, `omega~ p`, `v~ p`, `dT/dtheta`.
+    /// All terms of docs/theory.md section 4: `dM/dtheta`, `omega~ p`, `v~ p`, `dT/dtheta`.
     #[default]
     Full,
     /// The paper's form (P 11-15): `M nudot + D nu + K q = Q - [0; omega~ I_s omega; 0]`.

@@ -1,4 +1,4 @@
-//! Nonlinear time simulation (THEORY.md section 4): equations of motion in
+//! Nonlinear time simulation (docs/theory.md section 4): equations of motion in
 //! quasi-coordinates with quaternion attitude, hinges fixed / free / driven
 //! with the coupling updated as they turn, RK4 and Dormand-Prince 5(4), and
 //! MCAP logs. `docs/simulation.md` is the user's reference.

@@ -1,7 +1,7 @@
 //! Bulk-data deck (.bdf / .dat) reader: the cards dasfa needs (GRID, GRDSET,
 //! CORD2R/C/S, CORD1R/C/S, CONM2, CONM1, PARAM, SPC, SPC1, SPCADD, EIGRL,
-//! EIGR, INCLUDE) in small-field, large-field and free-field form (FORMATS.md
-//! f), and the grids of common element cards (connectivity only). Every
+//! EIGR, INCLUDE) in small-field, large-field and free-field form (docs/nastran.md
+//! section f), and the grids of common element cards (connectivity only). Every
 //! other card is skipped.
 
 use std::collections::{HashMap, HashSet};

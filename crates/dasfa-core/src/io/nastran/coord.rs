@@ -1,5 +1,5 @@
 //! NASTRAN coordinate systems (CORD2R/C/S, CORD1R/C/S) resolved to the basic
-//! frame (FORMATS.md section f.4), and grid positions (CP) and displacement
+//! frame (docs/nastran.md section f.4), and grid positions (CP) and displacement
 //! frames (CD) in basic.
 #![allow(non_snake_case)]
 
@@ -278,7 +278,7 @@ mod tests {
 
     #[test]
     fn gpsc_cord2c_example() {
-        // FORMATS.md f.4: CORD2C 20 with A = (0,0,120), B = (120,0,120), C = 0.
+        // docs/nastran.md section f.4: CORD2C 20 with A = (0,0,120), B = (120,0,120), C = 0.
         let f = frame_from_points(
             CoordKind::Cylindrical,
             Vector3::new(0.0, 0.0, 120.0),

@@ -1,4 +1,4 @@
-//! f06 print-file reader (FORMATS.md sections 0, a-d): REAL EIGENVALUES,
+//! f06 print-file reader (docs/nastran.md sections 0, a-d): REAL EIGENVALUES,
 //! REAL EIGENVECTOR blocks (MSC/NX layout and MYSTRAN's), GRID POINT WEIGHT
 //! GENERATOR, MODAL PARTICIPATION FACTORS. One streaming pass, line by line.
 
@@ -567,7 +567,7 @@ fn eig_row(line: &[u8]) -> Option<EigenvalueRow> {
 
 /// An MSC/NX eigenvector row of a grid in the fixed print layout: point id
 /// ending in column 14, `G` in column 21, six values in the 15-character
-/// fields from column 25 (FORMATS.md b). `None` for anything else (blank
+/// fields from column 25 (docs/nastran.md section b). `None` for anything else (blank
 /// rotation columns, scalar points, MYSTRAN, odd spacing): the token path
 /// then reads the line.
 #[inline]

@@ -1,4 +1,4 @@
-//! OUTPUT2 (.op2) reader (FORMATS.md section g): Fortran sequential records,
+//! OUTPUT2 (.op2) reader (docs/nastran.md section g): Fortran sequential records,
 //! little- or big-endian, 32- or 64-bit words. Reads LAMA, OUGV1 / OUG1 /
 //! BOUGV1 / OPHIG / BOPHIG eigenvectors, OGPWG, PVT0 (WTMASS, GRDPNT), GEOM1
 //! (GRID, CORD2x, CORD1x) and GEOM2 (CONM2); every other table is skipped
@@ -162,7 +162,7 @@ fn name_of(b: &[u8]) -> String {
 
 const OUG_NAMES: [&str; 6] = ["OUGV1", "OUG1", "BOUGV1", "OPHIG", "BOPHIG", "OUGV2"];
 
-/// The MEFFMASS matrices (FORMATS.md g.9): participation factors 6 x N,
+/// The MEFFMASS matrices (docs/nastran.md section g.9): participation factors 6 x N,
 /// effective mass 6 x N, rigid-body mass 6 x 6, effective mass 6 x 6,
 /// fractions, effective weight; and NX 8's modes x 6 pair INTMOD
 /// (participation factors, signed) and MEFF (effective weights, the squares
@@ -578,7 +578,7 @@ fn matrix_string(op: &Op2, m: &mut (Op2Matrix, bool), j: usize, rec: &[u8]) -> R
 }
 
 /// MPFACS (or NX 8's INTMOD) -> the participation factors of the subcase with eigenvectors;
-/// RBMASSS -> the rigid mass matrix when the file has no OGPWG (FORMATS.md d, g.9).
+/// RBMASSS -> the rigid mass matrix when the file has no OGPWG (docs/nastran.md sections d, g.9).
 fn meffmass(res: &mut NastranResults) -> Result<()> {
     if res.gpwg.is_none() {
         if let Some(rb) = res
@@ -670,7 +670,7 @@ fn meffmass(res: &mut NastranResults) -> Result<()> {
     Ok(())
 }
 
-/// The 3-word record key of a GEOM table record (FORMATS.md g.8); `None`
+/// The 3-word record key of a GEOM table record (docs/nastran.md section g.8); `None`
 /// for a record shorter than the key.
 fn geom_key(op: &Op2, d: &[u8]) -> Option<(i64, i64, i64)> {
     Some((op.int(d, 0)?, op.int(d, 1)?, op.int(d, 2)?))
@@ -887,7 +887,7 @@ mod tests {
     use super::*;
 
     /// A minimal op2 (header, LAMA, OUGV1 with 2 grids x 2 modes) in any
-    /// byte order and word size, written the way FORMATS.md g describes.
+    /// byte order and word size, written the way docs/nastran.md section g describes.
     #[allow(clippy::vec_init_then_push)]
     fn synth(le: bool, w: usize) -> Vec<u8> {
         let mut out = Vec::new();

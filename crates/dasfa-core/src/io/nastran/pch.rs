@@ -1,4 +1,4 @@
-//! Punch (.pch) reader (FORMATS.md section e): `$EIGENVECTOR` blocks, SORT1
+//! Punch (.pch) reader (docs/nastran.md section e): `$EIGENVECTOR` blocks, SORT1
 //! real, a `G` line (T1 T2 T3) and a `-CONT-` line (R1 R2 R3) per grid.
 //! Other result blocks (element forces, stresses) are skipped.
 
@@ -118,7 +118,7 @@ pub fn read_pch(path: &Path, progress: Option<Progress<'_>>) -> Result<NastranRe
             }
             continue;
         };
-        // Fast path: the fixed 80-column layout (FORMATS.md e): id in
+        // Fast path: the fixed 80-column layout (docs/nastran.md section e): id in
         // columns 1-10, type letter in 18, three 18-character real fields in
         // 19-72. Anything else takes the tolerant token path below.
         if want_cont {
