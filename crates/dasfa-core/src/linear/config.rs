@@ -4,8 +4,8 @@
 //! [linear]
 //! angles = { array_py = 30.0 }          # hinge angles, degrees (default: the model's)
 //! translation = "eliminate"             # or "keep"
-//! inputs = ["torque", "hinge_torque:array_py", { kind = "force", node = "array_py:1012" }]
-//! outputs = ["attitude", "rate", "rate@module:21", "modes"]
+//! inputs = ["torque", { kind = "force", node = "array_py:106" }]
+//! outputs = ["attitude", "rate", "rate@truss_module:120", "modes"]
 //! ```
 
 use std::path::Path;
