@@ -7,3 +7,4 @@ mod model_toml;
 mod nastran;
 mod reduction;
 mod sim;
+mod specs;

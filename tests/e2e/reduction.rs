@@ -133,7 +133,7 @@ fn assembled_spacecraft_all_methods() {
     let asm = Assembler::new(&sc).unwrap();
     let model = asm.assemble().unwrap();
     // no [reduction] channels and no [linear]: torque at O in, attitude and rate out
-    let opts = parse_options(None, None, std::path::Path::new("model.toml")).unwrap();
+    let opts = parse_options(None, None, &dasfa_core::model::SpecOrigin::Memory).unwrap();
     let som = SecondOrderModel::from_system(&sc, &model, &opts).unwrap();
     assert_eq!(som.n_rigid, 3);
     assert_eq!(som.input_names, ["torque_x", "torque_y", "torque_z"]);
@@ -213,7 +213,7 @@ fn free_hinge_with_a_spring_is_elastic_and_a_springless_one_rigid() {
     sc.appendages[1].hinge.kind = HingeKind::Free;
     let asm = Assembler::new(&sc).unwrap();
     let model = asm.assemble().unwrap();
-    let opts = parse_options(None, None, std::path::Path::new("model.toml")).unwrap();
+    let opts = parse_options(None, None, &dasfa_core::model::SpecOrigin::Memory).unwrap();
     let som = SecondOrderModel::from_system(&sc, &model, &opts).unwrap();
     assert_eq!(som.n_rigid, 4, "attitude and the spring-less hinge");
     assert_eq!(som.dof_names[3], "theta_array_my");

@@ -1,15 +1,12 @@
 //! `dasfa linearize`: state-space models at given hinge angles, MAT export, frequency responses.
 
 use std::path::PathBuf;
+use std::str::FromStr;
 
 use clap::Args;
-use dasfa_core::assembly::Assembler;
 use dasfa_core::io::write_atomic;
-use dasfa_core::linear::{
-    frequency_response, linear_json, log_grid, write_state_space_mat, LinearConfig,
-    SecondOrderModel,
-};
-use dasfa_core::model::load_model;
+use dasfa_core::linear::{frequency_response, log_grid, write_state_space_mat, SecondOrderModel};
+use dasfa_core::workflow::{AngleOverride, Stage, Study};
 
 use crate::channels::ChannelArgs;
 use crate::CliError;
@@ -40,19 +37,53 @@ pub struct LinearizeArgs {
     #[arg(short, long, default_value = "out")]
     pub out: PathBuf,
     /// Hinge angle: NAME=DEGREES (repeatable; overrides [linear].angles).
-    #[arg(long = "angle", value_name = "NAME=DEG")]
-    pub angles: Vec<String>,
+    #[arg(long = "angle", value_name = "NAME=DEG", value_parser = AngleOverride::from_str)]
+    pub angles: Vec<AngleOverride>,
     #[command(flatten)]
     pub channels: ChannelArgs,
     /// Frequency response of INPUT:OUTPUT channel names (repeatable): printed and written to OUT/bode.csv.
     #[arg(long = "bode", value_name = "INPUT:OUTPUT")]
     pub bode: Vec<String>,
     /// Frequency grid of --bode: FMIN,FMAX,N (Hz, log-spaced).
-    #[arg(long = "bode-range", default_value = "0.01,100,200")]
-    pub bode_range: String,
+    #[arg(long = "bode-range", default_value = "0.01,100,200", value_parser = BodeRange::from_str)]
+    pub bode_range: BodeRange,
     /// Print no summary.
     #[arg(short, long)]
     pub quiet: bool,
+}
+
+/// `--bode-range FMIN,FMAX,N`: a log-spaced grid, Hz.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BodeRange {
+    /// Lowest frequency, Hz.
+    pub fmin_hz: f64,
+    /// Highest frequency, Hz.
+    pub fmax_hz: f64,
+    /// Number of points.
+    pub n: usize,
+}
+
+impl FromStr for BodeRange {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        let bad = || format!("`{s}`: expected FMIN,FMAX,N with 0 < FMIN < FMAX (Hz) and N >= 2");
+        let parts: Vec<&str> = s.split(',').map(str::trim).collect();
+        let [a, b, n] = parts[..] else {
+            return Err(bad());
+        };
+        let (fmin_hz, fmax_hz, n) = match (a.parse::<f64>(), b.parse::<f64>(), n.parse::<usize>()) {
+            (Ok(a), Ok(b), Ok(n)) => (a, b, n),
+            _ => return Err(bad()),
+        };
+        if !(fmin_hz > 0.0 && fmax_hz > fmin_hz && fmax_hz.is_finite() && n >= 2) {
+            return Err(bad());
+        }
+        Ok(BodeRange {
+            fmin_hz,
+            fmax_hz,
+            n,
+        })
+    }
 }
 
 fn usage(msg: String) -> CliError {
@@ -60,33 +91,19 @@ fn usage(msg: String) -> CliError {
 }
 
 pub fn run(args: &LinearizeArgs) -> Result<(), CliError> {
-    let doc = load_model(&args.model)?;
-    let sc = &doc.spacecraft;
-    let mut cfg = LinearConfig::from_table(doc.linear.as_ref(), &doc.path)?;
-    for a in &args.angles {
-        let (name, deg) = a
-            .split_once('=')
-            .ok_or_else(|| usage(format!("--angle `{a}`: expected NAME=DEGREES")))?;
-        let d: f64 = deg
-            .trim()
-            .parse()
-            .map_err(|_| usage(format!("--angle `{a}`: `{deg}` is not a number of degrees")))?;
-        cfg.angles.retain(|(n, _)| n != name.trim());
-        cfg.angles.push((name.trim().to_string(), d.to_radians()));
-    }
+    let study = Study::load(&args.model)?;
+    let mut cfg = study.linear_config()?;
     args.channels.apply(&mut cfg.options)?;
-    let angles = cfg.angles_for(sc)?;
-    let asm = Assembler::new(sc)?;
-    let model = asm.assemble_at(&angles)?;
-    let so = SecondOrderModel::from_system(sc, &model, &cfg.options)?;
-    let ss = so.to_state_space()?;
+    let angles = study.angles(Stage::Linearize, &args.angles)?;
+    let lin = study.linearize(&angles, &cfg.options, None)?;
+    let (model, so, ss) = (&lin.model, &lin.second_order, &lin.state_space);
     let freqs = so.frequencies_hz()?;
-    let json = linear_json(&ss, &so, &model, sc, cfg.options.translation)?;
+    let json = study.linear_json(&lin)?;
     let text = serde_json::to_string_pretty(&json).map_err(|e| usage(e.to_string()))?;
     let jpath = args.out.join("linear.json");
     write_atomic(&jpath, |w| w.write_all(text.as_bytes()))?;
     let mpath = args.out.join("linear.mat");
-    write_state_space_mat(&mpath, &ss, &freqs)?;
+    write_state_space_mat(&mpath, ss, &freqs)?;
     if !args.quiet {
         println!(
             "{}: {} states, {} inputs, {} outputs at hinge angles [{}] deg",
@@ -116,7 +133,7 @@ pub fn run(args: &LinearizeArgs) -> Result<(), CliError> {
                 usage(format!("--bode `{b}`: expected INPUT:OUTPUT channel names"))
             })?;
             // channel names may contain ':' (hinge_torque:NAME); split at the ':' that leaves known names
-            let (ii, oo) = find_pair(&so, b).ok_or_else(|| {
+            let (ii, oo) = find_pair(so, b).ok_or_else(|| {
                 usage(format!(
                     "--bode `{b}`: `{i}` / `{o}` are not channels; inputs: {}; outputs: {}",
                     so.input_names.join(", "),
@@ -125,24 +142,9 @@ pub fn run(args: &LinearizeArgs) -> Result<(), CliError> {
             })?;
             pairs.push((ii, oo));
         }
-        let parts: Vec<&str> = args.bode_range.split(',').collect();
-        let bad = || {
-            usage(format!(
-                "--bode-range `{}`: expected FMIN,FMAX,N",
-                args.bode_range
-            ))
-        };
-        if parts.len() != 3 {
-            return Err(bad());
-        }
-        let fmin: f64 = parts[0].trim().parse().map_err(|_| bad())?;
-        let fmax: f64 = parts[1].trim().parse().map_err(|_| bad())?;
-        let npt: usize = parts[2].trim().parse().map_err(|_| bad())?;
-        if !(fmin > 0.0 && fmax > fmin && npt >= 2) {
-            return Err(bad());
-        }
-        let grid = log_grid(fmin, fmax, npt);
-        let fr = frequency_response(&so, &pairs, &grid)?;
+        let r = args.bode_range;
+        let grid = log_grid(r.fmin_hz, r.fmax_hz, r.n);
+        let fr = frequency_response(so, &pairs, &grid)?;
         let mut csv = String::from("frequency_hz");
         for (i, o) in &fr.pairs {
             csv.push_str(&format!(",{i}->{o} magnitude_db,{i}->{o} phase_deg"));

@@ -66,7 +66,7 @@ fn main() -> ExitCode {
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("{:?}", miette::Report::new(e));
+            eprintln!("{:?}", miette::Report::new(Shown::from(e)));
             ExitCode::from(1)
         }
     }
@@ -93,5 +93,72 @@ impl miette::Diagnostic for CliError {}
 impl From<dasfa_core::Error> for CliError {
     fn from(e: dasfa_core::Error) -> Self {
         CliError(e)
+    }
+}
+
+/// How an error is shown: its message and cause chain, and for an error at
+/// a line of a TOML file (model.toml, a scenario) that line of the file
+/// with the key marked.
+#[derive(Debug)]
+struct Shown {
+    error: CliError,
+    /// The file's text and the span of the offending line.
+    snippet: Option<(miette::NamedSource<String>, miette::SourceSpan)>,
+}
+
+impl std::fmt::Display for Shown {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}", self.error)
+    }
+}
+
+impl std::error::Error for Shown {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        std::error::Error::source(&self.error)
+    }
+}
+
+impl miette::Diagnostic for Shown {
+    fn source_code(&self) -> Option<&dyn miette::SourceCode> {
+        self.snippet
+            .as_ref()
+            .map(|(s, _)| s as &dyn miette::SourceCode)
+    }
+
+    fn labels(&self) -> Option<Box<dyn Iterator<Item = miette::LabeledSpan> + '_>> {
+        let (_, span) = self.snippet.as_ref()?;
+        let label = match &self.error.0 {
+            dasfa_core::Error::Model { key, .. } if !key.is_empty() => format!("`{key}`"),
+            _ => "here".to_string(),
+        };
+        Some(Box::new(std::iter::once(
+            miette::LabeledSpan::new_with_span(Some(label), *span),
+        )))
+    }
+}
+
+impl From<CliError> for Shown {
+    fn from(error: CliError) -> Self {
+        let snippet = match &error.0 {
+            dasfa_core::Error::Model { path, line, .. } if *line > 0 => {
+                // Read again only to show the line (the message already names it).
+                std::fs::read_to_string(path).ok().and_then(|text| {
+                    let start: usize = text
+                        .split_inclusive('\n')
+                        .take(line - 1)
+                        .map(str::len)
+                        .sum();
+                    let len = text.get(start..)?.lines().next().map_or(0, str::len);
+                    (start < text.len()).then(|| {
+                        (
+                            miette::NamedSource::new(path.display().to_string(), text.clone()),
+                            miette::SourceSpan::new(start.into(), len),
+                        )
+                    })
+                })
+            }
+            _ => None,
+        };
+        Shown { error, snippet }
     }
 }

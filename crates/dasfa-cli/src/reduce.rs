@@ -3,13 +3,9 @@
 use std::path::PathBuf;
 
 use clap::Args;
-use dasfa_core::assembly::Assembler;
 use dasfa_core::linear::SecondOrderModel;
-use dasfa_core::model::load_model;
-use dasfa_core::reduction::{
-    format_report, modal_system, parse_options, parse_spec, reduce, Cut, Method, Reduction,
-    ReductionSpec,
-};
+use dasfa_core::reduction::{format_report, modal_system, reduce, Method, ModalSystem, Reduction};
+use dasfa_core::workflow::{ReductionArgs as WfReductionArgs, Stage, Study};
 
 use crate::channels::ChannelArgs;
 use crate::CliError;
@@ -35,19 +31,19 @@ pub struct ReduceArgs {
     /// The model description (model.toml).
     pub model: PathBuf,
     /// Methods, comma separated: modal_cost, balanced, modal_balanced, subsystem_balanced (default: all).
-    #[arg(long, value_delimiter = ',')]
-    pub method: Vec<String>,
-    /// Order of the reduced model (states, rigid-body ones included).
+    #[arg(long, value_delimiter = ',', value_parser = method)]
+    pub method: Vec<Method>,
+    /// Order of the reduced model (states, rigid-body ones included); replaces [reduction].order / tolerance.
     #[arg(long, conflicts_with = "tolerance")]
     pub order: Option<usize>,
-    /// Keep mode pairs whose value exceeds this fraction of the largest.
-    #[arg(long)]
+    /// Keep mode pairs whose value exceeds this fraction (0, 1) of the largest; replaces [reduction].order / tolerance.
+    #[arg(long, value_parser = fraction)]
     pub tolerance: Option<f64>,
-    /// Keep the static gain (residualisation).
+    /// Keep the static gain (residualisation); without it, [reduction].residualize applies.
     #[arg(long)]
     pub residualize: bool,
-    /// subsystem_balanced: relative frequency gap that links neighbouring modes.
-    #[arg(long)]
+    /// subsystem_balanced: relative frequency gap (>= 0) that links neighbouring modes; else [reduction].cluster_tolerance.
+    #[arg(long, value_parser = gap)]
     pub cluster_tolerance: Option<f64>,
     #[command(flatten)]
     pub channels: ChannelArgs,
@@ -56,82 +52,72 @@ pub struct ReduceArgs {
     pub verbose: bool,
 }
 
-fn usage(msg: String) -> CliError {
-    CliError(dasfa_core::Error::invalid("command line", msg))
+fn method(s: &str) -> Result<Method, String> {
+    Method::from_name(s.trim()).ok_or_else(|| {
+        format!("`{s}`: expected modal_cost, balanced, modal_balanced or subsystem_balanced")
+    })
+}
+
+fn fraction(s: &str) -> Result<f64, String> {
+    match s.trim().parse::<f64>() {
+        Ok(t) if t.is_finite() && t > 0.0 && t < 1.0 => Ok(t),
+        _ => Err(format!("`{s}`: expected a relative value in (0, 1)")),
+    }
+}
+
+fn gap(s: &str) -> Result<f64, String> {
+    match s.trim().parse::<f64>() {
+        Ok(t) if t.is_finite() && t >= 0.0 => Ok(t),
+        _ => Err(format!("`{s}`: expected a relative frequency gap >= 0")),
+    }
 }
 
 pub fn run(args: &ReduceArgs) -> Result<(), CliError> {
-    let doc = load_model(&args.model)?;
-    let from_file = match &doc.reduction {
-        Some(t) => Some(parse_spec(t, &doc.path)?),
-        None => None,
+    let study = Study::load(&args.model)?;
+    let rargs = WfReductionArgs {
+        method: None,
+        order: args.order,
+        tolerance: args.tolerance,
+        residualize: args.residualize.then_some(true),
+        cluster_tolerance: args.cluster_tolerance,
     };
-    let cut = match (args.order, args.tolerance) {
-        (Some(o), _) => Cut::Order(o),
-        (None, Some(t)) => {
-            if !(t.is_finite() && t > 0.0 && t < 1.0) {
-                return Err(usage(format!(
-                    "--tolerance {t}: expected a relative value in (0, 1)"
-                )));
-            }
-            Cut::Tolerance(t)
-        }
-        (None, None) => match &from_file {
-            Some(s) => s.cut,
-            None => {
-                return Err(usage(
-                    "give --order N or --tolerance X (the model has no [reduction] table)".into(),
-                ))
-            }
-        },
-    };
-    let methods: Vec<Method> = if args.method.is_empty() {
-        Method::ALL.to_vec()
-    } else {
-        args.method
-            .iter()
-            .map(|m| {
-                Method::from_name(m.trim()).ok_or_else(|| usage(format!("--method `{m}`: expected modal_cost, balanced, modal_balanced or subsystem_balanced")))
-            })
-            .collect::<Result<_, _>>()?
-    };
-    if let Some(t) = args.cluster_tolerance {
-        if !(t.is_finite() && t >= 0.0) {
-            return Err(usage(format!("--cluster-tolerance {t}: expected >= 0")));
-        }
+    if study.reduction_table().is_none() && args.order.is_none() && args.tolerance.is_none() {
+        return Err(CliError(dasfa_core::Error::invalid(
+            "command line",
+            "give --order N or --tolerance X (the model has no [reduction] table)",
+        )));
     }
-    let sc = &doc.spacecraft;
-    let asm = Assembler::new(sc)?;
-    let model = asm.assemble()?;
-    let mut opts = parse_options(doc.reduction.as_ref(), doc.linear.as_ref(), &doc.path)?;
+    let specs = study.reduction_specs(&args.method, &rargs)?;
+    let angles = study.angles(Stage::Build, &[])?;
+    let model = study.at_angles(&angles)?;
+    let mut opts = study.reduction_channels()?;
     args.channels.apply(&mut opts)?;
-    let som = SecondOrderModel::from_system(sc, &model, &opts)?;
+    let som = SecondOrderModel::from_system(study.spacecraft(), &model, &opts)?;
     let sys = modal_system(&som)?;
-    let mut results: Vec<(Method, Result<Reduction, dasfa_core::Error>)> = Vec::new();
-    for m in methods {
-        let spec = ReductionSpec {
-            method: m,
-            cut,
-            cluster_tolerance: if m == Method::SubsystemBalanced {
-                args.cluster_tolerance
-                    .or(from_file.as_ref().and_then(|s| s.cluster_tolerance))
-            } else {
-                None
-            },
-            residualize: args.residualize
-                || from_file.as_ref().is_some_and(|s| {
-                    s.residualize && args.order.is_none() && args.tolerance.is_none()
-                }),
-        };
-        let r = reduce(&sys, &spec).and_then(|mut r| {
-            r.measure(&sys, None)?;
-            Ok(r)
-        });
-        results.push((m, r));
-    }
+    let results: Vec<(Method, Result<Reduction, dasfa_core::Error>)> = specs
+        .iter()
+        .map(|spec| {
+            let r = reduce(&sys, spec).and_then(|mut r| {
+                r.measure(&sys, None)?;
+                Ok(r)
+            });
+            (spec.method, r)
+        })
+        .collect();
+    print_comparison(&model.name, &sys, &results, args.verbose);
+    Ok(())
+}
+
+/// The side-by-side table of `results`, then each failure and (`verbose`) each report.
+fn print_comparison(
+    name: &str,
+    sys: &ModalSystem,
+    results: &[(Method, Result<Reduction, dasfa_core::Error>)],
+    verbose: bool,
+) {
     println!(
         "model `{}`: {} states ({} rigid-body), {} elastic modes {:.4}..{:.4} Hz",
-        model.name,
+        name,
         2 * (sys.n_rigid + sys.n_flex()),
         2 * sys.n_rigid,
         sys.n_flex(),
@@ -145,7 +131,7 @@ pub fn run(args: &ReduceArgs) -> Result<(), CliError> {
     );
     let w = 20;
     let mut head = format!("{:<26}", "");
-    for (m, _) in &results {
+    for (m, _) in results {
         head.push_str(&format!("{:>w$}", m.name()));
     }
     println!("{head}");
@@ -210,7 +196,7 @@ pub fn run(args: &ReduceArgs) -> Result<(), CliError> {
     ];
     for (name, f) in rows {
         let mut line = format!("{name:<26}");
-        for (_, r) in &results {
+        for (_, r) in results {
             let cell = match r {
                 Ok(r) => f(r),
                 Err(_) => "failed".into(),
@@ -219,12 +205,11 @@ pub fn run(args: &ReduceArgs) -> Result<(), CliError> {
         }
         println!("{line}");
     }
-    for (m, r) in &results {
+    for (m, r) in results {
         match r {
             Err(e) => println!("{}: {e}", m.name()),
-            Ok(r) if args.verbose => print!("\n{}", format_report(&r.report)),
+            Ok(r) if verbose => print!("\n{}", format_report(&r.report)),
             Ok(_) => {}
         }
     }
-    Ok(())
 }

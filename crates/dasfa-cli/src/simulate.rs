@@ -1,13 +1,15 @@
 //! `dasfa simulate`: nonlinear time simulation with an MCAP log.
 
 use std::path::PathBuf;
+use std::str::FromStr;
 
 use clap::Args;
 use dasfa_core::assembly::Assembler;
 use dasfa_core::model::load_model;
 use dasfa_core::sim::{
-    input_hash, load_scenario, run_metadata, work_metadata, Equations, McapSink, Simulation,
+    load_scenario, run_metadata, work_metadata, Equations, McapSink, Simulation,
 };
+use dasfa_core::workflow::run_hash;
 
 use crate::CliError;
 
@@ -34,8 +36,8 @@ pub struct SimulateArgs {
     #[arg(short, long, default_value = "run.mcap")]
     pub out: PathBuf,
     /// Override the scenario's equations: full | paper.
-    #[arg(long)]
-    pub equations: Option<String>,
+    #[arg(long, value_parser = Equations::from_str)]
+    pub equations: Option<Equations>,
     /// No progress bar or summary.
     #[arg(short, long)]
     pub quiet: bool,
@@ -44,43 +46,19 @@ pub struct SimulateArgs {
 pub fn run(args: &SimulateArgs) -> Result<(), CliError> {
     let doc = load_model(&args.model)?;
     let mut scen = load_scenario(&args.scenario)?;
-    match args.equations.as_deref() {
-        None => {}
-        Some("full") => scen.equations = Equations::Full,
-        Some("paper") => scen.equations = Equations::Paper,
-        Some(x) => {
-            return Err(CliError(dasfa_core::Error::invalid(
-                "command line",
-                format!("--equations `{x}`: expected full or paper"),
-            )))
-        }
+    if let Some(eq) = args.equations {
+        scen.equations = eq;
     }
     let asm = Assembler::new(&doc.spacecraft)?;
     let mut sim = Simulation::new(&asm, &scen)?;
-    // hash of model.toml, the scenario and every modal file they name
-    let mut parts: Vec<Vec<u8>> = Vec::new();
-    for p in [&args.model, &args.scenario] {
-        parts.push(std::fs::read(p).map_err(|e| dasfa_core::Error::io(p, e))?);
-    }
     let sc = &doc.spacecraft;
-    for o in sc
-        .body
-        .iter()
-        .map(|b| &b.data.origin)
-        .chain(sc.appendages.iter().map(|a| &a.data.origin))
-    {
-        parts.push(o.as_bytes().to_vec());
-    }
     let mut md = run_metadata(&sc.name, &scen, sim.max_frequency_hz);
     md.insert("model_file".to_string(), args.model.display().to_string());
     md.insert(
         "scenario_file".to_string(),
         args.scenario.display().to_string(),
     );
-    md.insert(
-        "input_hash_fnv1a64".to_string(),
-        input_hash(parts.iter().map(|p| p.as_slice())),
-    );
+    md.insert("input_hash_fnv1a64".to_string(), run_hash(sc, &scen));
     let mut sink = McapSink::create(&args.out, md)?;
     let bar = if args.quiet {
         indicatif::ProgressBar::hidden()

@@ -31,8 +31,10 @@ pub enum Error {
         /// What was found and what was expected.
         message: String,
     },
-    /// A model.toml key is missing, unknown or out of range.
-    #[error("{}: line {line}: key `{key}`: {message}", path.display())]
+    /// A model.toml key is missing, unknown or out of range. Shown as
+    /// `FILE: line N: key `KEY`: MESSAGE`; without `line N` when the line is
+    /// unknown (0) and without the key when there is none (a syntax error).
+    #[error("{}", model_message(path, *line, key, message))]
     Model {
         /// The model file.
         path: PathBuf,
@@ -40,6 +42,16 @@ pub enum Error {
         key: String,
         /// 1-based line of the key in the file (0 when unknown).
         line: usize,
+        /// What is wrong and what is expected.
+        message: String,
+    },
+    /// A key of a spec that is not in a file (a Python dict, a spec built in
+    /// code) is missing, unknown or out of range: `key `KEY`: MESSAGE`. The
+    /// TOML front turns it into [`Error::Model`] with the file and line.
+    #[error("key `{key}`: {message}")]
+    Spec {
+        /// The key path, e.g. `appendage[1].hinge.axis`.
+        key: String,
         /// What is wrong and what is expected.
         message: String,
     },
@@ -71,7 +83,26 @@ pub enum Error {
     },
 }
 
+fn model_message(path: &std::path::Path, line: usize, key: &str, message: &str) -> String {
+    let mut s = path.display().to_string();
+    if line > 0 {
+        s += &format!(": line {line}");
+    }
+    if !key.is_empty() {
+        s += &format!(": key `{key}`");
+    }
+    format!("{s}: {message}")
+}
+
 impl Error {
+    /// Build an [`Error::Spec`] for the key path `key`.
+    pub fn spec(key: impl Into<String>, message: impl Into<String>) -> Self {
+        Error::Spec {
+            key: key.into(),
+            message: message.into(),
+        }
+    }
+
     /// Build an [`Error::Io`] for `path`.
     pub fn io(path: impl Into<PathBuf>, source: std::io::Error) -> Self {
         Error::Io {

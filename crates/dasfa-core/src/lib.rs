@@ -30,6 +30,7 @@ pub mod reduction;
 pub mod report;
 pub mod sim;
 pub mod units;
+pub mod workflow;
 
 pub use error::{Error, Result};
 

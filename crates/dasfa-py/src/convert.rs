@@ -189,13 +189,17 @@ pub fn json_to_py<'py>(py: Python<'py>, v: &serde_json::Value) -> PyResult<Bound
     })
 }
 
-/// Stands in for the values of a model dict that are not plain data: returns
-/// the TOML value for such an object, or `None` to convert it as plain data.
-pub type Leaf<'a> = dyn FnMut(&Bound<'_, PyAny>, &str) -> PyResult<Option<toml::Value>> + 'a;
+/// Takes the values of a model dict that are not plain data (a `ModalData`)
+/// out of the conversion: `None` to convert the value as plain data,
+/// `Some(None)` to leave its key out (the caller keeps the object), or
+/// `Some(Some(v))` for the value `v` that stands for it.
+pub type Leaf<'a> =
+    dyn FnMut(&Bound<'_, PyAny>, &str) -> PyResult<Option<Option<toml::Value>>> + 'a;
 
-/// A Python value of a model dict as TOML. `None` means "key absent" and
-/// returns `Ok(None)`; `leaf` handles objects that are not plain data (a
-/// `ModalData`) by returning the TOML value that stands for them.
+/// A Python value (a model dict, keyword arguments) as an in-memory TOML
+/// value (no text: the value is deserialised into the core's spec types).
+/// `None` means "key absent" and returns `Ok(None)`; `leaf` handles objects
+/// that are not plain data. `key` is the key path named in errors.
 pub fn py_to_toml(
     ob: &Bound<'_, PyAny>,
     key: &str,
@@ -205,7 +209,7 @@ pub fn py_to_toml(
         return Ok(None);
     }
     if let Some(v) = leaf(ob, key)? {
-        return Ok(Some(v));
+        return Ok(v);
     }
     if ob.is_instance_of::<PyBool>() {
         return Ok(Some(toml::Value::Boolean(ob.extract()?)));

@@ -10,7 +10,7 @@ use pyo3::create_exception;
 use pyo3::exceptions::{
     PyException, PyFileNotFoundError, PyOSError, PyPermissionError, PyValueError,
 };
-use pyo3::PyErr;
+use pyo3::{PyErr, Python};
 
 create_exception!(
     dasfa,
@@ -71,21 +71,55 @@ impl From<BindError> for PyErr {
     }
 }
 
-/// The Python exception for a core error, with the core's message.
+/// The Python exception for a core error, with the core's message and the
+/// attributes `path` (the file, or None), `key` (the key path, or None) and
+/// `line` (1-based, or None) that say where the problem is.
 pub fn core_to_py(e: dasfa_core::Error) -> PyErr {
     use dasfa_core::Error as E;
     let msg = e.to_string();
-    match e {
+    let (path, key, line) = match &e {
+        E::Model {
+            path, key, line, ..
+        } => (
+            Some(path.display().to_string()),
+            (!key.is_empty()).then(|| key.clone()),
+            (*line > 0).then_some(*line),
+        ),
+        E::Spec { key, .. } => (None, Some(key.clone()), None),
+        E::Io { path, .. } | E::Parse { path, .. } | E::MissingTable { path, .. } => {
+            (Some(path.display().to_string()), None, None)
+        }
+        _ => (None, None, None),
+    };
+    let err = match e {
         E::Io { source, .. } => match source.kind() {
             std::io::ErrorKind::NotFound => PyFileNotFoundError::new_err(msg),
             std::io::ErrorKind::PermissionDenied => PyPermissionError::new_err(msg),
             _ => PyOSError::new_err(msg),
         },
         E::Parse { .. } | E::MissingTable { .. } => ParseError::new_err(msg),
-        E::Model { .. } | E::InvalidData { .. } => ModelError::new_err(msg),
+        E::Model { .. } | E::Spec { .. } | E::InvalidData { .. } => ModelError::new_err(msg),
         E::Numerical { .. } => NumericalError::new_err(msg),
         _ => DasfaError::new_err(msg),
-    }
+    };
+    with_location(err, path, key, line)
+}
+
+/// `err` with the attributes `path`, `key` and `line` set (None when unknown).
+pub fn with_location(
+    err: PyErr,
+    path: Option<String>,
+    key: Option<String>,
+    line: Option<usize>,
+) -> PyErr {
+    Python::attach(|py| {
+        let v = err.value(py);
+        // Setting attributes on a fresh exception instance does not fail.
+        let _ = v.setattr("path", path);
+        let _ = v.setattr("key", key);
+        let _ = v.setattr("line", line);
+    });
+    err
 }
 
 /// Invalid modal data given as arrays is a bad value from Python: `ValueError`.

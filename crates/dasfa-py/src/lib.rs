@@ -28,6 +28,11 @@ fn _dasfa(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("ModelError", py.get_type::<errors::ModelError>())?;
     m.add("ParseError", py.get_type::<errors::ParseError>())?;
     m.add("NumericalError", py.get_type::<errors::NumericalError>())?;
+    // Where an error is (set on each instance raised for a core error).
+    let base = py.get_type::<errors::DasfaError>();
+    for attr in ["path", "key", "line"] {
+        base.setattr(attr, py.None())?;
+    }
     m.add_class::<modal::PyModalData>()?;
     m.add_class::<modal::PyInvariants>()?;
     m.add_class::<modal::PyCompleteness>()?;

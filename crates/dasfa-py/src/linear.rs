@@ -281,7 +281,8 @@ impl PyStateSpace {
 /// Channel groups from Python: a name (`"torque"`), a dict (a model.toml
 /// table, `{'kind': 'force', 'node': 'array_py:1012'}`) or a list of them.
 fn channel_values(ob: &Bound<'_, PyAny>, arg: &str) -> PyResult<Vec<toml::Value>> {
-    let mut none = |_: &Bound<'_, PyAny>, _: &str| -> PyResult<Option<toml::Value>> { Ok(None) };
+    let mut none =
+        |_: &Bound<'_, PyAny>, _: &str| -> PyResult<Option<Option<toml::Value>>> { Ok(None) };
     let v = py_to_toml(ob, arg, &mut none)?;
     Ok(match v {
         Some(toml::Value::Array(a)) => a,

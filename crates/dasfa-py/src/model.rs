@@ -4,34 +4,22 @@
 use std::path::{Path, PathBuf};
 use std::sync::{Arc, OnceLock};
 
-use dasfa_core::assembly::{
-    hinge_rotation_effect, system_modes, Assembler, HingeRotationEffect, SystemModel, SystemModes,
-};
+use dasfa_core::assembly::{Assembler, HingeRotationEffect, SystemModel, SystemModes};
 use dasfa_core::io::write_atomic;
-use dasfa_core::linear::LinearConfig;
-use dasfa_core::model::{load_model, parse_model, ModelDocument};
-use dasfa_core::reduction::parse_options;
+use dasfa_core::modal::ModalData;
+use dasfa_core::model::{load_model, spec_from, ModalInput, ModelDocument, ModelSpec, SpecOrigin};
 use dasfa_core::report::model_json;
-use pyo3::exceptions::{PyKeyError, PyOSError, PyTypeError, PyValueError};
+use dasfa_core::workflow::{AngleOverride, ReductionArgs, Stage, Study};
+use pyo3::exceptions::{PyKeyError, PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyInt};
 
 use crate::convert::{json_to_py, matrix, py_to_toml, set_matrices, vec3, vector, PyArr};
-use crate::errors::{core_to_py, BindError, BindResult, ModelError};
-use crate::linear::{linear_options, linearize, PyStateSpace};
+use crate::errors::{core_to_py, with_location, BindError, BindResult, ModelError};
+use crate::linear::{linear_options, PyStateSpace};
 use crate::modal::{PyCompleteness, PyInvariants, PyModalData};
-use crate::reduce::{reduce_model, ReduceArgs};
+use crate::reduce::reduce_model;
 use crate::sim::{scenario_from, simulate, SimModel};
-
-/// What a model was made from, beside the spacecraft.
-struct Source {
-    /// The model.toml, or `None` for a model dict.
-    path: Option<PathBuf>,
-    /// `model.description`.
-    description: Option<String>,
-    /// Raw `[reduction]` and `[linear]` tables (read by the stages that use them).
-    settings: toml::Table,
-}
 
 /// An assembled hybrid-coordinate model at one set of hinge angles.
 ///
@@ -41,40 +29,31 @@ struct Source {
 /// model. Every array property returns a new float64 C-contiguous array (a copy).
 #[pyclass(frozen, module = "dasfa", name = "Model")]
 pub struct PyModel {
-    asm: Arc<Assembler>,
-    source: Arc<Source>,
+    /// The model and its workflow (shared by the models `at_angles` makes).
+    study: Arc<Study>,
+    /// The hinge angles given to `at_angles`, in order (later ones win).
+    overrides: Vec<AngleOverride>,
     sys: Arc<SystemModel>,
     modes: OnceLock<Arc<SystemModes>>,
 }
 
 impl PyModel {
-    fn from_document(
-        py: Python<'_>,
-        doc: ModelDocument,
-        path: Option<PathBuf>,
-    ) -> BindResult<PyModel> {
-        let (asm, sys) = py.detach(|| -> dasfa_core::Result<_> {
-            let asm = Assembler::new(&doc.spacecraft)?;
-            let sys = asm.assemble()?;
-            Ok((asm, sys))
+    fn from_document(py: Python<'_>, doc: ModelDocument) -> BindResult<PyModel> {
+        let (study, sys) = py.detach(|| -> dasfa_core::Result<_> {
+            let study = Study::new(doc)?;
+            let sys = study.at_angles(&study.angles(Stage::Build, &[])?)?;
+            Ok((study, sys))
         })?;
-        let mut settings = toml::Table::new();
-        if let Some(r) = doc.reduction {
-            settings.insert("reduction".into(), toml::Value::Table(r));
-        }
-        if let Some(l) = doc.linear {
-            settings.insert("linear".into(), toml::Value::Table(l));
-        }
         Ok(PyModel {
-            asm: Arc::new(asm),
-            source: Arc::new(Source {
-                path,
-                description: doc.description,
-                settings,
-            }),
+            study: Arc::new(study),
+            overrides: Vec::new(),
             sys: Arc::new(sys),
             modes: OnceLock::new(),
         })
+    }
+
+    fn asm(&self) -> &Arc<Assembler> {
+        self.study.assembler()
     }
 
     /// The system modes, solved once per model (GIL released).
@@ -82,20 +61,13 @@ impl PyModel {
         if let Some(m) = self.modes.get() {
             return Ok(m.clone());
         }
-        let kinds: Vec<_> = self
-            .asm
-            .spacecraft
-            .appendages
-            .iter()
-            .map(|a| a.hinge.kind)
-            .collect();
-        let sys = self.sys.clone();
-        let m = Arc::new(py.detach(|| system_modes(&sys, &kinds))?);
+        let (study, sys) = (self.study.clone(), self.sys.clone());
+        let m = Arc::new(py.detach(|| study.modes(&sys))?);
         Ok(self.modes.get_or_init(|| m).clone())
     }
 
     fn appendage_index(&self, ob: &Bound<'_, PyAny>) -> PyResult<usize> {
-        let apps = &self.asm.spacecraft.appendages;
+        let apps = &self.asm().spacecraft.appendages;
         if ob.is_instance_of::<PyInt>() {
             let i: usize = ob.extract()?;
             if i < apps.len() {
@@ -109,7 +81,7 @@ impl PyModel {
         let name: String = ob.extract().map_err(|_| {
             PyTypeError::new_err("appendage: expected a name (str) or an index (int)")
         })?;
-        self.asm.spacecraft.appendage_index(&name).ok_or_else(|| {
+        self.asm().spacecraft.appendage_index(&name).ok_or_else(|| {
             PyKeyError::new_err(format!(
                 "no appendage named `{name}`; the model has {:?}",
                 apps.iter().map(|a| a.name.as_str()).collect::<Vec<_>>()
@@ -121,27 +93,21 @@ impl PyModel {
     /// appendage hangs on the flexible body), GIL released.
     fn effect(&self, py: Python<'_>) -> BindResult<Option<HingeRotationEffect>> {
         let modes = self.modes(py)?;
-        let kinds: Vec<_> = self
-            .asm
-            .spacecraft
-            .appendages
-            .iter()
-            .map(|a| a.hinge.kind)
-            .collect();
-        let (asm, sys) = (self.asm.clone(), self.sys.clone());
-        Ok(py.detach(|| hinge_rotation_effect(&asm, &sys, &modes, &kinds))?)
+        let (study, sys) = (self.study.clone(), self.sys.clone());
+        Ok(py.detach(|| study.hinge_rotation_effect(&sys, &modes))?)
     }
 
-    /// This model's hinge angles with `{appendage: angle}` overrides, rad.
-    fn angles_from(
+    /// `{appendage name or index: angle}` (rad, degrees with `degrees`) as
+    /// overrides on top of this model's own.
+    fn overrides_with(
         &self,
         angles: Option<&Bound<'_, PyAny>>,
         degrees: bool,
         what: &str,
-    ) -> BindResult<Vec<f64>> {
-        let mut th = self.sys.angles.clone();
+    ) -> BindResult<Vec<AngleOverride>> {
+        let mut out = self.overrides.clone();
         let Some(angles) = angles else {
-            return Ok(th);
+            return Ok(out);
         };
         let items = angles.call_method0("items").map_err(|_| {
             PyTypeError::new_err(format!(
@@ -156,74 +122,80 @@ impl PyModel {
                     PyValueError::new_err(format!("{what}: angle {v} is not finite")).into(),
                 );
             }
-            th[i] = if degrees { v.to_radians() } else { v };
+            out.push(AngleOverride {
+                name: self.asm().spacecraft.appendages[i].name.clone(),
+                angle: if degrees { v.to_radians() } else { v },
+            });
         }
-        Ok(th)
+        Ok(out)
     }
 
-    /// The assembled model at this model's angles with overrides (reassembled
-    /// only when they change anything).
+    /// The assembled model for `stage` with this model's and the call's
+    /// angle overrides (the one angle rule of `Study::angles`; reassembled
+    /// only when the angles differ from this model's).
     fn system_at(
         &self,
         py: Python<'_>,
-        angles: Option<&Bound<'_, PyAny>>,
-        degrees: bool,
-        what: &str,
+        stage: Stage,
+        overrides: &[AngleOverride],
     ) -> BindResult<Arc<SystemModel>> {
-        let th = self.angles_from(angles, degrees, what)?;
+        let th = self.study.angles(stage, overrides)?;
         if th == self.sys.angles {
             return Ok(self.sys.clone());
         }
-        let asm = self.asm.clone();
-        Ok(Arc::new(py.detach(|| asm.assemble_at(&th))?))
+        let study = self.study.clone();
+        Ok(Arc::new(py.detach(|| study.at_angles(&th))?))
     }
 
     /// The raw `[linear]` or `[reduction]` table, if the model has it.
     fn table(&self, name: &str) -> Option<&toml::Table> {
-        self.source.settings.get(name).and_then(|v| v.as_table())
-    }
-
-    /// The file named in messages about the `[linear]` / `[reduction]` tables.
-    fn settings_path(&self) -> PathBuf {
-        self.source
-            .path
-            .clone()
-            .unwrap_or_else(|| PathBuf::from("<model dict>"))
+        match name {
+            "linear" => self.study.linear_table(),
+            _ => self.study.reduction_table(),
+        }
     }
 
     fn json(&self, py: Python<'_>) -> BindResult<serde_json::Value> {
         let modes = self.modes(py)?;
         let effect = self.effect(py)?;
-        Ok(model_json(&self.asm, &self.sys, &modes, effect.as_ref()))
+        Ok(model_json(self.asm(), &self.sys, &modes, effect.as_ref()))
     }
 }
 
-/// A Model error from a model dict: the message names the key; for
-/// errors found while parsing, the offending entry of the generated TOML.
-fn dict_error(e: dasfa_core::Error, text: &str) -> PyErr {
+/// The error of a model dict: a key error names the dict's key path
+/// (`model dict: key `core.mass`: ...`), with the exception's `key` set.
+fn dict_error(e: dasfa_core::Error) -> PyErr {
     match e {
-        dasfa_core::Error::Model {
-            key, line, message, ..
-        } => {
-            if !key.is_empty() {
-                return ModelError::new_err(format!("model dict: key `{key}`: {message}"));
-            }
-            let lines: Vec<&str> = text.lines().collect();
-            if line == 0 || line > lines.len() {
-                return ModelError::new_err(format!("model dict: {message}"));
-            }
-            let header = lines[..line]
-                .iter()
-                .rev()
-                .find(|l| l.trim_start().starts_with('['))
-                .map(|h| format!(" in {}", h.trim()))
-                .unwrap_or_default();
-            ModelError::new_err(format!(
-                "model dict{header}, at `{}`: {message}",
-                lines[line - 1].trim()
-            ))
-        }
+        dasfa_core::Error::Spec { key, message } => with_location(
+            ModelError::new_err(format!("model dict: key `{key}`: {message}")),
+            None,
+            Some(key),
+            None,
+        ),
         other => core_to_py(other),
+    }
+}
+
+/// Put the `ModalData` found at `key` of a model dict into `spec`: it may
+/// stand only for a component's `modal`.
+fn place_modal(spec: &mut ModelSpec, key: &str, data: Arc<ModalData>) -> PyResult<()> {
+    let slot = if key == "body.modal" {
+        spec.body.as_mut().map(|b| &mut b.modal)
+    } else {
+        key.strip_prefix("appendage[")
+            .and_then(|r| r.strip_suffix("].modal"))
+            .and_then(|i| i.parse::<usize>().ok())
+            .and_then(|i| spec.appendage.get_mut(i))
+            .map(|a| &mut a.modal)
+    };
+    match slot {
+        Some(s) => {
+            *s = Some(ModalInput::Memory(data));
+            Ok(())
+        }
+        None => Err(PyTypeError::new_err(format!(
+            "model dict: key `{key}`: a ModalData goes only at `body.modal` or `appendage[i].modal`"
+        ))),
     }
 }
 
@@ -238,7 +210,7 @@ impl PyModel {
     #[staticmethod]
     fn from_toml(py: Python<'_>, path: PathBuf) -> BindResult<PyModel> {
         let doc = py.detach(|| load_model(&path))?;
-        PyModel::from_document(py, doc, Some(path))
+        PyModel::from_document(py, doc)
     }
 
     /// Build a model from a dict with the keys of model.toml
@@ -262,46 +234,28 @@ impl PyModel {
             )
             .into());
         }
-        // ModalData objects travel to the model parser as open-format files in
-        // a private temporary directory (removed on return).
-        let tmp = tempfile::tempdir()
-            .map_err(|e| PyOSError::new_err(format!("temporary directory: {e}")))?;
-        let mut given: Vec<(String, Arc<dasfa_core::modal::ModalData>)> = Vec::new();
-        let mut leaf = |ob: &Bound<'_, PyAny>, _key: &str| -> PyResult<Option<toml::Value>> {
-            let Ok(md) = ob.cast::<PyModalData>() else {
-                return Ok(None);
+        // The dict becomes the core's ModelSpec directly; ModalData objects
+        // are shared with it as they are (no copy, no file).
+        let mut given: Vec<(String, Arc<ModalData>)> = Vec::new();
+        let mut leaf =
+            |ob: &Bound<'_, PyAny>, key: &str| -> PyResult<Option<Option<toml::Value>>> {
+                let Ok(md) = ob.cast::<PyModalData>() else {
+                    return Ok(None);
+                };
+                given.push((key.to_string(), md.get().inner.clone()));
+                Ok(Some(None))
             };
-            let data = md.get().inner.clone();
-            let file = tmp.path().join(format!("component{}.json", given.len()));
-            dasfa_core::io::open::write_open(&data, &file, true).map_err(core_to_py)?;
-            let shown = file.display().to_string();
-            given.push((shown.clone(), data));
-            Ok(Some(toml::Value::String(shown)))
-        };
         let value = py_to_toml(spec, "", &mut leaf)?
             .unwrap_or_else(|| toml::Value::Table(toml::Table::new()));
-        let text =
-            toml::to_string(&value).map_err(|e| ModelError::new_err(format!("model dict: {e}")))?;
-        let pseudo = base_dir.unwrap_or_default().join("<dict>");
-        let mut doc = py
-            .detach(|| parse_model(&text, &pseudo))
-            .map_err(|e| BindError::Py(dict_error(e, &text)))?;
-        // Give the components back the names and origins they had in Python.
-        let sc = &mut doc.spacecraft;
-        let restore = |d: &mut dasfa_core::modal::ModalData| {
-            if let Some((_, orig)) = given.iter().find(|(p, _)| d.origin.ends_with(p.as_str())) {
-                d.name = orig.name.clone();
-                d.origin = orig.origin.clone();
-                d.notes = orig.notes.clone();
-            }
-        };
-        if let Some(b) = &mut sc.body {
-            restore(&mut b.data);
+        let mut spec: ModelSpec = spec_from(value).map_err(dict_error)?;
+        for (key, data) in given {
+            place_modal(&mut spec, &key, data)?;
         }
-        for a in &mut sc.appendages {
-            restore(&mut a.data);
-        }
-        PyModel::from_document(py, doc, None)
+        let dir = base_dir.unwrap_or_default();
+        let doc = py
+            .detach(|| ModelDocument::from_spec(&spec, &dir, SpecOrigin::Memory))
+            .map_err(|e| BindError::Py(dict_error(e)))?;
+        PyModel::from_document(py, doc)
     }
 
     /// The same model at other hinge angles: `{appendage name or index: angle}`
@@ -314,13 +268,12 @@ impl PyModel {
         angles: &Bound<'_, PyAny>,
         degrees: bool,
     ) -> BindResult<PyModel> {
-        let th = self.angles_from(Some(angles), degrees, "at_angles")?;
-        let asm = self.asm.clone();
-        let sys = py.detach(|| asm.assemble_at(&th))?;
+        let overrides = self.overrides_with(Some(angles), degrees, "at_angles")?;
+        let sys = self.system_at(py, Stage::Build, &overrides)?;
         Ok(PyModel {
-            asm: self.asm.clone(),
-            source: self.source.clone(),
-            sys: Arc::new(sys),
+            study: self.study.clone(),
+            overrides,
+            sys,
             modes: OnceLock::new(),
         })
     }
@@ -345,10 +298,18 @@ impl PyModel {
         angles: Option<&Bound<'_, PyAny>>,
         degrees: bool,
     ) -> BindResult<PyStateSpace> {
-        let base = LinearConfig::from_table(self.table("linear"), &self.settings_path())?.options;
+        let base = self.study.linear_config()?.options;
         let opts = linear_options(base, inputs, outputs, translation)?;
-        let sys = self.system_at(py, angles, degrees, "linearize")?;
-        linearize(py, &self.asm.spacecraft, &sys, &opts)
+        let overrides = self.overrides_with(angles, degrees, "linearize")?;
+        let th = self.study.angles(Stage::Linearize, &overrides)?;
+        let (study, sys) = (self.study.clone(), self.sys.clone());
+        let lin = py.detach(|| study.linearize(&th, &opts, Some(&sys)))?;
+        let freqs = py.detach(|| lin.second_order.frequencies_hz())?;
+        Ok(PyStateSpace::new(
+            lin.state_space,
+            Some(freqs),
+            Some(lin.second_order),
+        ))
     }
 
     /// Reduce the linear model (THEORY.md section 6, REDUCTION.md): `method`
@@ -394,27 +355,18 @@ impl PyModel {
                 .into());
             }
         }
-        let path = self.settings_path();
-        let base = parse_options(self.table("reduction"), self.table("linear"), &path)?;
+        let base = self.study.reduction_channels()?;
         let opts = linear_options(base, inputs, outputs, translation)?;
-        let sys = self.system_at(py, angles, degrees, "reduce")?;
-        let args = ReduceArgs {
+        let overrides = self.overrides_with(angles, degrees, "reduce")?;
+        let sys = self.system_at(py, Stage::Build, &overrides)?;
+        let args = ReductionArgs {
             method,
             order,
             tolerance,
             residualize,
             cluster_tolerance,
-            grid_hz,
         };
-        reduce_model(
-            py,
-            &self.asm.spacecraft,
-            &sys,
-            &opts,
-            &self.source.settings,
-            &path,
-            &args,
-        )
+        reduce_model(py, &self.study, &sys, &opts, &args, grid_hz)
     }
 
     /// Simulate the nonlinear equations of motion (THEORY.md section 4,
@@ -466,9 +418,9 @@ impl PyModel {
         }
         let scen = scenario_from(scenario.as_deref(), &kv)?;
         let m = SimModel {
-            asm: self.asm.clone(),
+            asm: self.asm().clone(),
             angles: &self.sys.angles,
-            path: self.source.path.as_deref(),
+            path: self.study.origin().path(),
         };
         simulate(py, m, scen, callable, control_interval, log)
     }
@@ -482,19 +434,26 @@ impl PyModel {
     /// `model.description`, if given.
     #[getter]
     fn description(&self) -> Option<String> {
-        self.source.description.clone()
+        self.study.description().map(str::to_string)
     }
 
     /// The model.toml the model was built from (None for a model dict).
     #[getter]
     fn path(&self) -> Option<String> {
-        self.source.path.as_ref().map(|p| p.display().to_string())
+        self.study.origin().path().map(|p| p.display().to_string())
     }
 
     /// The raw `[reduction]` and `[linear]` sections of the model, as a dict.
     #[getter]
     fn settings<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        to_toml_py(py, &toml::Value::Table(self.source.settings.clone()))
+        let mut settings = toml::Table::new();
+        if let Some(r) = self.study.reduction_table() {
+            settings.insert("reduction".into(), toml::Value::Table(r.clone()));
+        }
+        if let Some(l) = self.study.linear_table() {
+            settings.insert("linear".into(), toml::Value::Table(l.clone()));
+        }
+        to_toml_py(py, &toml::Value::Table(settings))
     }
 
     /// Whether the body's rotation at the hinges is coupled (`model.hinge_rotation`).
@@ -525,7 +484,7 @@ impl PyModel {
         d.set_item("omega", (3usize, 6usize))?;
         let hinges = PyDict::new(py);
         let apps = PyDict::new(py);
-        for (i, a) in self.asm.spacecraft.appendages.iter().enumerate() {
+        for (i, a) in self.asm().spacecraft.appendages.iter().enumerate() {
             hinges.set_item(&a.name, l.hinge[i])?;
             apps.set_item(&a.name, (l.appendages[i].start, l.appendages[i].end))?;
         }
@@ -575,7 +534,13 @@ impl PyModel {
     #[getter]
     fn angles<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let d = PyDict::new(py);
-        for (a, t) in self.asm.spacecraft.appendages.iter().zip(&self.sys.angles) {
+        for (a, t) in self
+            .asm()
+            .spacecraft
+            .appendages
+            .iter()
+            .zip(&self.sys.angles)
+        {
             d.set_item(&a.name, *t)?;
         }
         Ok(d)
@@ -584,7 +549,7 @@ impl PyModel {
     /// Appendage names, in model order.
     #[getter]
     fn appendage_names(&self) -> Vec<String> {
-        self.asm
+        self.asm()
             .spacecraft
             .appendages
             .iter()
@@ -595,7 +560,7 @@ impl PyModel {
     /// Name of the flexible body (central modules), or None.
     #[getter]
     fn body_name(&self) -> Option<String> {
-        self.asm.spacecraft.body.as_ref().map(|b| b.name.clone())
+        self.asm().spacecraft.body.as_ref().map(|b| b.name.clone())
     }
 
     /// The paper's named coefficients (THEORY.md section 3 table), the blocks
@@ -663,8 +628,8 @@ impl PyModel {
 
     /// Invariants of one component, by name, as used in the assembly.
     fn invariants(&self, component: &str) -> PyResult<PyInvariants> {
-        let sc = &self.asm.spacecraft;
-        if let (Some(b), Some(inv)) = (&sc.body, &self.asm.body) {
+        let sc = &self.asm().spacecraft;
+        if let (Some(b), Some(inv)) = (&sc.body, &self.asm().body) {
             if b.name == component {
                 return Ok(PyInvariants {
                     inner: Arc::new(inv.clone()),
@@ -673,7 +638,7 @@ impl PyModel {
         }
         if let Some(i) = sc.appendage_index(component) {
             return Ok(PyInvariants {
-                inner: Arc::new(self.asm.appendages[i].clone()),
+                inner: Arc::new(self.asm().appendages[i].clone()),
             });
         }
         Err(PyKeyError::new_err(format!(
@@ -684,7 +649,7 @@ impl PyModel {
     /// Inertia completeness of each component about its clamp, by name (body first).
     fn completeness<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let d = PyDict::new(py);
-        for (n, c) in self.asm.completeness() {
+        for (n, c) in self.asm().completeness() {
             d.set_item(n, PyCompleteness { inner: Arc::new(c) })?;
         }
         Ok(d)

@@ -14,8 +14,8 @@ use std::sync::Arc;
 
 use dasfa_core::assembly::Assembler;
 use dasfa_core::sim::{
-    input_hash, integrate, load_scenario, parse_scenario, run_metadata, work_metadata, McapSink,
-    Method, Rhs, Sample, Scenario, Simulation, Sink, Stats,
+    integrate, load_scenario, run_metadata, scenario_from_table, work_metadata, McapSink, Method,
+    Rhs, Sample, Scenario, Simulation, Sink, Stats,
 };
 use nalgebra::Vector3;
 use pyo3::exceptions::{PyTypeError, PyValueError};
@@ -23,7 +23,9 @@ use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 
 use crate::convert::{array, py_to_toml, read_array, vector, Ext};
-use crate::errors::{BindError, BindResult, ParseError};
+use crate::errors::{BindError, BindResult};
+use dasfa_core::model::TomlSpans;
+use dasfa_core::workflow::run_hash;
 
 fn read_all(p: &Path) -> dasfa_core::Result<String> {
     std::fs::read_to_string(p).map_err(|e| dasfa_core::Error::io(p, e))
@@ -48,15 +50,17 @@ pub fn scenario_from(
         };
         return Ok(load_scenario(p)?);
     }
-    let mut table = match path {
+    // The file's keys are placed by their spans; the keywords by their names.
+    let (spans, mut table) = match path {
         Some(p) => {
             let text = read_all(p)?;
-            toml::from_str::<toml::Table>(&text)
-                .map_err(|e| ParseError::new_err(format!("{}: {}", p.display(), e.message())))?
+            let (spans, table) = TomlSpans::parse(p, &text)?;
+            (Some(spans), table)
         }
-        None => toml::Table::new(),
+        None => (None, toml::Table::new()),
     };
-    let mut none = |_: &Bound<'_, PyAny>, _: &str| -> PyResult<Option<toml::Value>> { Ok(None) };
+    let mut none =
+        |_: &Bound<'_, PyAny>, _: &str| -> PyResult<Option<Option<toml::Value>>> { Ok(None) };
     let mut step = None;
     for (k, v) in keys {
         let Some(x) = py_to_toml(v, k, &mut none)? else {
@@ -79,17 +83,17 @@ pub fn scenario_from(
             .or_insert_with(|| toml::Value::String("rk4".into()));
         t.insert("step".into(), s);
     }
-    let text = toml::to_string(&table)
-        .map_err(|e| PyValueError::new_err(format!("Model.simulate: {e}")))?;
-    let shown = match path {
-        Some(p) => PathBuf::from(format!("{} (with keyword arguments)", p.display())),
-        None => PathBuf::from("Model.simulate()"),
+    let given = |key: &str| {
+        let top = key.split(['.', '[']).next().unwrap_or(key);
+        keys.iter()
+            .any(|(k, _)| k == top || (k == "step" && top == "integrator"))
     };
-    let mut sc = parse_scenario(&text, &shown)?;
-    if let Some(p) = path {
-        sc.path = p.to_path_buf();
-    }
-    Ok(sc)
+    scenario_from_table(table, path).map_err(|e| match (&spans, e) {
+        (Some(s), dasfa_core::Error::Spec { key, message }) if !given(&key) => {
+            BindError::Core(s.error(key, message))
+        }
+        (_, e) => BindError::Core(e),
+    })
 }
 
 /// Samples kept for the returned arrays, and the log if one is written.
@@ -279,19 +283,6 @@ fn metadata(
     controller: Option<&Bound<'_, PyAny>>,
 ) -> BindResult<BTreeMap<String, String>> {
     let sc = &m.asm.spacecraft;
-    let mut parts: Vec<Vec<u8>> = Vec::new();
-    if let Some(p) = m.path {
-        parts.push(read_all(p)?.into_bytes());
-    }
-    parts.push(format!("{scen:?}").into_bytes());
-    for o in sc
-        .body
-        .iter()
-        .map(|b| &b.data.origin)
-        .chain(sc.appendages.iter().map(|a| &a.data.origin))
-    {
-        parts.push(o.as_bytes().to_vec());
-    }
     let mut md = run_metadata(&sc.name, scen, sim.max_frequency_hz);
     if let Some(p) = m.path {
         md.insert("model_file".to_string(), p.display().to_string());
@@ -299,10 +290,7 @@ fn metadata(
     if !scen.path.as_os_str().is_empty() {
         md.insert("scenario_file".to_string(), scen.path.display().to_string());
     }
-    md.insert(
-        "input_hash_fnv1a64".to_string(),
-        input_hash(parts.iter().map(|p| p.as_slice())),
-    );
+    md.insert("input_hash_fnv1a64".to_string(), run_hash(sc, scen));
     md.insert(
         "written_by".to_string(),
         "dasfa Python module (Model.simulate)".to_string(),

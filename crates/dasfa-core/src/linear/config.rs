@@ -8,12 +8,9 @@
 //! outputs = ["attitude", "rate", "rate@module:21", "modes"]
 //! ```
 
-use std::path::Path;
-
 use super::{InputSpec, LinearOptions, OutputSpec, Translation};
 use crate::error::{Error, Result};
-use crate::model::toml_ctx::key_error_in_file;
-use crate::model::Spacecraft;
+use crate::model::{Spacecraft, SpecOrigin};
 
 /// The parsed `[linear]` table.
 #[derive(Debug, Clone)]
@@ -50,11 +47,12 @@ impl Default for LinearConfig {
 }
 
 impl LinearConfig {
-    /// Read the `[linear]` table of `path` (the defaults when absent).
-    pub fn from_table(table: Option<&toml::Table>, path: &Path) -> Result<LinearConfig> {
+    /// Read the `[linear]` table of a model (the defaults when absent);
+    /// `origin` places errors (file and line of the key).
+    pub fn from_table(table: Option<&toml::Table>, origin: &SpecOrigin) -> Result<LinearConfig> {
         let mut cfg = LinearConfig::default();
         let Some(t) = table else { return Ok(cfg) };
-        let err = |key: String, message: String| key_error_in_file(path, &key, message);
+        let err = |key: String, message: String| origin.locate(Error::spec(key, message));
         for (k, v) in t {
             match k.as_str() {
                 "angles" => {

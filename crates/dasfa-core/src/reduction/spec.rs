@@ -1,11 +1,9 @@
 //! The `[reduction]` table of model.toml.
 
-use std::path::Path;
-
 use super::{Cut, Method, ReductionSpec};
-use crate::error::Result;
+use crate::error::{Error, Result};
 use crate::linear::{apply_channel_key, LinearConfig, LinearOptions};
-use crate::model::toml_ctx::key_error_in_file;
+use crate::model::SpecOrigin;
 
 const KEYS: [&str; 8] = [
     "method",
@@ -18,14 +16,14 @@ const KEYS: [&str; 8] = [
     "translation",
 ];
 
-/// Validate the `[reduction]` table of the model file `path` (the file is
-/// re-read only to name lines in messages).
-pub fn parse_spec(table: &toml::Table, path: &Path) -> Result<ReductionSpec> {
+/// Validate the `[reduction]` table of a model; `origin` places errors
+/// (file and line of the key).
+pub fn parse_spec(table: &toml::Table, origin: &SpecOrigin) -> Result<ReductionSpec> {
     let err = |key: &str, msg: String| {
         if key.is_empty() {
-            key_error_in_file(path, "reduction", msg)
+            origin.locate(Error::spec("reduction", msg))
         } else {
-            key_error_in_file(path, &format!("reduction.{key}"), msg)
+            origin.locate(Error::spec(format!("reduction.{key}"), msg))
         }
     };
     for k in table.keys() {
@@ -124,15 +122,15 @@ pub fn parse_spec(table: &toml::Table, path: &Path) -> Result<ReductionSpec> {
 pub fn parse_options(
     reduction: Option<&toml::Table>,
     linear: Option<&toml::Table>,
-    path: &Path,
+    origin: &SpecOrigin,
 ) -> Result<LinearOptions> {
-    let mut opts = LinearConfig::from_table(linear, path)?.options;
+    let mut opts = LinearConfig::from_table(linear, origin)?.options;
     let Some(table) = reduction else {
         return Ok(opts);
     };
     for (k, v) in table {
         apply_channel_key(&mut opts, k, v, &|key, msg| {
-            key_error_in_file(path, &format!("reduction.{key}"), msg)
+            origin.locate(Error::spec(format!("reduction.{key}"), msg))
         })?;
     }
     Ok(opts)
@@ -141,15 +139,20 @@ pub fn parse_options(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::model::TomlSpans;
+    use std::path::Path;
+    use std::sync::Arc;
+
+    fn origin(text: &str) -> (SpecOrigin, toml::Table) {
+        let (spans, doc) = TomlSpans::parse(Path::new("model.toml"), text).unwrap();
+        (SpecOrigin::Toml(Arc::new(spans)), doc)
+    }
 
     fn parse(s: &str) -> Result<ReductionSpec> {
-        let dir = tempfile::tempdir().unwrap();
-        let p = dir.path().join("model.toml");
         let text = format!("[model]\nname = \"x\"\n\n[reduction]\n{s}\n");
-        std::fs::write(&p, &text).unwrap();
-        let doc: toml::Table = toml::from_str(&text).unwrap();
+        let (o, doc) = origin(&text);
         let t = doc["reduction"].as_table().unwrap().clone();
-        parse_spec(&t, &p)
+        parse_spec(&t, &o)
     }
 
     #[test]
@@ -166,13 +169,10 @@ mod tests {
     }
 
     fn options(linear: &str, reduction: &str) -> Result<LinearOptions> {
-        let dir = tempfile::tempdir().unwrap();
-        let p = dir.path().join("model.toml");
         let text = format!(
             "[model]\nname = \"x\"\n\n[linear]\n{linear}\n\n[reduction]\nmethod = \"balanced\"\norder = 8\n{reduction}\n"
         );
-        std::fs::write(&p, &text).unwrap();
-        let doc: toml::Table = toml::from_str(&text).unwrap();
+        let (p, doc) = origin(&text);
         let t = |k: &str| doc[k].as_table().unwrap().clone();
         parse_spec(&t("reduction"), &p)?;
         parse_options(Some(&t("reduction")), Some(&t("linear")), &p)
@@ -201,7 +201,7 @@ mod tests {
         assert_eq!(i, [InputKind::Torque]);
         assert_eq!(out, [OutputKind::Attitude, OutputKind::Rate]);
         assert_eq!(o.translation, Translation::Keep);
-        let o = parse_options(None, None, Path::new("model.toml")).unwrap();
+        let o = parse_options(None, None, &SpecOrigin::Memory).unwrap();
         assert_eq!(names(&o).1, [OutputKind::Attitude, OutputKind::Rate]);
         assert_eq!(o.translation, Translation::Eliminate);
         let e = options(

@@ -20,7 +20,9 @@ pub use dynamics::{Dynamics, Equations, Evaluation, Workspace};
 pub use integrate::{integrate, Method, OdeSystem, Stats};
 pub use log::{input_hash, run_metadata, work_metadata, McapSink, SCHEMAS};
 pub use profile::{HingeProfile, Profile};
-pub use scenario::{load_scenario, parse_scenario, Initial, InputProfile, Scenario};
+pub use scenario::{
+    load_scenario, parse_scenario, scenario_from_table, Initial, InputProfile, Scenario,
+};
 
 use nalgebra::{DVector, Matrix3, Quaternion, UnitQuaternion, Vector3};
 

@@ -13,7 +13,7 @@ use super::integrate::Method;
 use super::profile::{HingeProfile, Profile};
 use crate::error::{Error, Result};
 use crate::frame::euler_intrinsic;
-use crate::model::toml_ctx::TomlSource;
+use crate::model::{spec_from, TomlSpans};
 
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -262,17 +262,39 @@ fn vec3(a: &toml::Value, key: &str, e: &dyn Fn(&str, String) -> Error) -> Result
     }
 }
 
+impl std::str::FromStr for Equations {
+    type Err = String;
+    /// `"full"` or `"paper"` (the one parser of the scenario's `equations`
+    /// and of `dasfa simulate --equations`).
+    fn from_str(s: &str) -> std::result::Result<Self, String> {
+        match s {
+            "full" => Ok(Equations::Full),
+            "paper" => Ok(Equations::Paper),
+            x => Err(format!("`{x}`: expected \"full\" or \"paper\"")),
+        }
+    }
+}
+
 /// Read a scenario file.
 pub fn load_scenario(path: &Path) -> Result<Scenario> {
     let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
     parse_scenario(&text, path)
 }
 
-/// Parse scenario `text` (from `path`, for messages).
+/// Parse scenario `text` (from `path`, for messages): errors name the
+/// file, the line and the key.
 pub fn parse_scenario(text: &str, path: &Path) -> Result<Scenario> {
-    let src = TomlSource::new(path, text);
-    let doc: Doc = toml::from_str(text).map_err(|e| src.parse_error(&e))?;
-    let e = |key: &str, message: String| src.key_err(key, message);
+    let (spans, table) = TomlSpans::parse(path, text)?;
+    scenario_from_table(table, Some(path)).map_err(|e| spans.locate(e))
+}
+
+/// A scenario from its keys (a scenario file's table, or Python's keyword
+/// arguments); `path` is the file it came from, if any (the default name is
+/// its stem). Errors are [`Error::Spec`] naming the key path
+/// (`input[0].channel`).
+pub fn scenario_from_table(table: toml::Table, path: Option<&Path>) -> Result<Scenario> {
+    let doc: Doc = spec_from(toml::Value::Table(table))?;
+    let e = |key: &str, message: String| Error::spec(key, message);
     let pos = |x: f64, key: &str| -> Result<f64> {
         if x.is_finite() && x > 0.0 {
             Ok(x)
@@ -282,21 +304,15 @@ pub fn parse_scenario(text: &str, path: &Path) -> Result<Scenario> {
     };
     let duration = pos(doc.duration, "duration")?;
     let mut sc = Scenario::new(duration);
-    sc.path = path.to_path_buf();
+    sc.path = path.map(Path::to_path_buf).unwrap_or_default();
     sc.name = doc.name.unwrap_or_else(|| {
-        path.file_stem()
+        path.and_then(Path::file_stem)
             .map(|s| s.to_string_lossy().into_owned())
             .unwrap_or_default()
     });
     sc.equations = match doc.equations.as_deref() {
-        None | Some("full") => Equations::Full,
-        Some("paper") => Equations::Paper,
-        Some(x) => {
-            return Err(e(
-                "equations",
-                format!("`{x}`: expected \"full\" or \"paper\""),
-            ))
-        }
+        None => Equations::Full,
+        Some(x) => x.parse().map_err(|m| e("equations", m))?,
     };
     if let Some(l) = doc.log_interval {
         sc.log_interval = pos(l, "log_interval")?;

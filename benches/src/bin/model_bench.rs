@@ -1,0 +1,94 @@
+//! The cost of building a model from an in-memory spec (what Python's
+//! `Model.from_dict` does with `ModalData` objects) against `Assembler::new`
+//! + `assemble` alone, on the DASFA 2.0 example.
+//!
+//! Usage: model_bench [REPEATS] (default 20); run from the repository root:
+//!
+//!     cargo run --release -p dasfa-benches --bin model_bench
+//!
+//! Prints the median wall time of each and their ratio. The spec path is
+//! model.toml's table with every `modal` key given as in-memory data
+//! (`ModalInput::Memory`), deserialised into `ModelSpec`, validated into a
+//! `Spacecraft`, then `Study::new` (invariants) and the assembly at the
+//! model's angles: no file is read or written inside the timed part.
+
+use std::path::Path;
+use std::sync::Arc;
+use std::time::Instant;
+
+use dasfa_core::assembly::Assembler;
+use dasfa_core::io::{read_modal, ModalSource};
+use dasfa_core::model::{load_model, spec_from, ModalInput, ModelDocument, ModelSpec, SpecOrigin};
+use dasfa_core::workflow::{Stage, Study};
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(|a, b| a.total_cmp(b));
+    v[v.len() / 2]
+}
+
+fn main() {
+    let repeats: usize = std::env::args()
+        .nth(1)
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(20);
+    let dir = Path::new("examples/dasfa2");
+    let text = std::fs::read_to_string(dir.join("model.toml")).expect("examples/dasfa2/model.toml");
+    let mut table: toml::Table = toml::from_str(&text).expect("model.toml");
+    // The components' modal data, read once (as a Python user holds ModalData objects).
+    let mut memory: Vec<(Option<usize>, Arc<dasfa_core::modal::ModalData>)> = Vec::new();
+    let mut take = |t: &mut toml::Table, at: Option<usize>| {
+        if let Some(toml::Value::String(p)) = t.remove("modal") {
+            let src = ModalSource {
+                path: dir.join(p),
+                ..Default::default()
+            };
+            memory.push((at, Arc::new(read_modal(&src).expect("modal file"))));
+        }
+    };
+    if let Some(toml::Value::Table(b)) = table.get_mut("body") {
+        take(b, None);
+    }
+    if let Some(toml::Value::Array(apps)) = table.get_mut("appendage") {
+        for (i, a) in apps.iter_mut().enumerate() {
+            if let toml::Value::Table(a) = a {
+                take(a, Some(i));
+            }
+        }
+    }
+    let sc = load_model(&dir.join("model.toml"))
+        .expect("model")
+        .spacecraft;
+
+    let mut t_spec = Vec::new();
+    let mut t_asm = Vec::new();
+    let mut n = 0;
+    for _ in 0..repeats {
+        let t0 = Instant::now();
+        let mut spec: ModelSpec = spec_from(toml::Value::Table(table.clone())).expect("spec");
+        for (at, d) in &memory {
+            let slot = match at {
+                None => &mut spec.body.as_mut().expect("body").modal,
+                Some(i) => &mut spec.appendage[*i].modal,
+            };
+            *slot = Some(ModalInput::Memory(d.clone()));
+        }
+        let doc = ModelDocument::from_spec(&spec, dir, SpecOrigin::Memory).expect("valid");
+        let study = Study::new(doc).expect("study");
+        let m = study
+            .at_angles(&study.angles(Stage::Build, &[]).expect("angles"))
+            .expect("assembly");
+        t_spec.push(t0.elapsed().as_secs_f64());
+        n = m.layout.n;
+
+        let t0 = Instant::now();
+        let asm = Assembler::new(&sc).expect("assembler");
+        let m = asm.assemble().expect("assembly");
+        t_asm.push(t0.elapsed().as_secs_f64());
+        assert_eq!(m.layout.n, n);
+    }
+    let (a, b) = (median(t_spec), median(t_asm));
+    println!("model_bench: DASFA 2.0 example ({n} DOFs), median of {repeats}");
+    println!("  in-memory spec -> Study + assemble : {:9.3} ms", 1e3 * a);
+    println!("  Assembler::new + assemble          : {:9.3} ms", 1e3 * b);
+    println!("  ratio                              : {:9.3}", a / b);
+}

@@ -1,0 +1,564 @@
+//! Validation: a [`ModelSpec`] checked key by key and turned into the
+//! [`Spacecraft`] it describes (SI). Format-agnostic: every error is an
+//! [`Error::Spec`] naming the key path (`appendage[1].hinge.axis`); the TOML
+//! front adds the file and line. The checks that need no modal data run
+//! first, then each component's data is resolved ([`super::resolve`]) and
+//! checked against its keys (grids, clamping, mode selection, damping).
+#![allow(non_snake_case)]
+
+use std::path::Path;
+use std::sync::Arc;
+
+use nalgebra::{Matrix3, Vector3};
+
+use super::resolve::resolve_modal;
+use super::selection::{select_modes, selection_report, ModeCriterion};
+use super::spacecraft::*;
+use super::spec::*;
+use crate::error::{Error, Result};
+use crate::frame;
+use crate::modal::{check_inertia, GridId, ModalData};
+use crate::units::{LengthUnit, MassUnit, UnitSystem};
+
+/// The error for key path `key`.
+fn err(key: impl Into<String>, msg: impl Into<String>) -> Error {
+    Error::spec(key, msg)
+}
+
+/// What validation settles before any modal data is read.
+struct Settled {
+    /// `[model].units` (SI when not given).
+    units: UnitSystem,
+    /// `[model].units` was given.
+    units_given: bool,
+}
+
+impl ModelSpec {
+    /// Validate this spec and resolve its components' modal data (files
+    /// relative to `base_dir`) into the [`Spacecraft`] it describes.
+    /// Errors name the key path ([`Error::Spec`]); errors of the modal files
+    /// themselves name those files.
+    pub fn to_spacecraft(&self, base_dir: &Path) -> Result<Spacecraft> {
+        let mut st = Settled {
+            units: UnitSystem::SI,
+            units_given: false,
+        };
+        if let Some(u) = &self.model.units {
+            st.units = units_of(u, "model.units")?;
+            st.units_given = true;
+        }
+        let core = core_of(&self.core, &st.units)?;
+        let reference = reference_of(self.model.reference.as_ref(), &st.units)?;
+        let body = match &self.body {
+            None => None,
+            Some(b) => Some(body_of(b, &st, base_dir)?),
+        };
+        let mut appendages: Vec<Appendage> = Vec::new();
+        for (i, a) in self.appendage.iter().enumerate() {
+            let app = appendage_of(i, a, &st, body.as_ref(), base_dir)?;
+            if appendages.iter().any(|x| x.name == app.name) {
+                return Err(err(
+                    format!("appendage[{i}].name"),
+                    format!("`{}` is used by two appendages", app.name),
+                ));
+            }
+            appendages.push(app);
+        }
+        Ok(Spacecraft {
+            name: self.model.name.clone(),
+            hinge_rotation: self.model.hinge_rotation,
+            reference,
+            core,
+            body,
+            appendages,
+        })
+    }
+}
+
+fn core_of(c: &CoreSpec, u: &UnitSystem) -> Result<RigidCore> {
+    let (fl, fm) = (u.length_factor(), u.mass_factor());
+    let mass = c.mass;
+    if !(mass.is_finite() && mass > 0.0) {
+        return Err(err(
+            "core.mass",
+            format!("is {mass}, expected a finite mass > 0"),
+        ));
+    }
+    let cm = c.center_of_mass.unwrap_or([0.0; 3]);
+    finite("core.center_of_mass", &cm)?;
+    let I = mat3(&c.inertia);
+    check_inertia(&I, false).map_err(|m| err("core.inertia", format!("the inertia {m}")))?;
+    Ok(RigidCore {
+        mass: mass * fm,
+        center_of_mass: Vector3::from(cm) * fl,
+        inertia: I * fm * fl * fl,
+    })
+}
+
+fn reference_of(r: Option<&toml::Value>, u: &UnitSystem) -> Result<Reference> {
+    let key = "model.reference";
+    Ok(match r {
+        None => Reference::CenterOfMass,
+        Some(toml::Value::String(v)) if v == "center_of_mass" => Reference::CenterOfMass,
+        Some(toml::Value::String(v)) if v == "origin" => Reference::Point(Vector3::zeros()),
+        Some(toml::Value::Array(a)) if a.len() == 3 => {
+            let mut p = [0.0; 3];
+            for (i, x) in a.iter().enumerate() {
+                p[i] = num(x).ok_or_else(|| err(key, "expected three numbers"))?;
+            }
+            Reference::Point(Vector3::from(p) * u.length_factor())
+        }
+        _ => {
+            return Err(err(
+                key,
+                "expected \"center_of_mass\", \"origin\" or a point [x, y, z] in B",
+            ))
+        }
+    })
+}
+
+/// The component's modal data: `modal` resolved, its own `units` applied.
+fn data_of(
+    key: &str,
+    modal: Option<&ModalInput>,
+    st: &Settled,
+    base_dir: &Path,
+) -> Result<Arc<ModalData>> {
+    let Some(m) = modal else {
+        let parent = key.trim_end_matches(".modal");
+        return Err(err(parent, "missing field `modal`"));
+    };
+    let file_units = match m {
+        ModalInput::File(ModalFile { units: Some(u), .. }) => {
+            Some(units_of(u, &format!("{key}.units"))?)
+        }
+        _ => None,
+    };
+    resolve_modal(
+        key,
+        m,
+        base_dir,
+        file_units,
+        st.units_given.then_some(st.units),
+    )
+}
+
+fn body_of(b: &BodySpec, st: &Settled, base_dir: &Path) -> Result<FlexBody> {
+    let crit = criterion("body.modes", b.modes.as_ref())?;
+    let data = data_of("body.modal", b.modal.as_ref(), st, base_dir)?;
+    let interface = GridId(b.interface_grid);
+    let Some(ji) = data.node_index(interface) else {
+        return Err(err(
+            "body.interface_grid",
+            format!("grid {interface} is not in the body model {}", data.origin),
+        ));
+    };
+    check_clamped(&data, ji, "body.interface_grid")?;
+    let reference_pt = data.positions[ji];
+    let file_ids = data.mode_ids.clone();
+    let (data, selection) = apply_selection("body.modes", data, &crit, &reference_pt)?;
+    let damping = damping_of("body.damping", b.damping.as_ref(), &data, &file_ids)?;
+    Ok(FlexBody {
+        name: b.name.clone().unwrap_or_else(|| "body".into()),
+        data,
+        interface,
+        damping,
+        selection,
+    })
+}
+
+fn appendage_of(
+    i: usize,
+    a: &AppendageSpec,
+    st: &Settled,
+    body: Option<&FlexBody>,
+    base_dir: &Path,
+) -> Result<Appendage> {
+    let key = |k: &str| format!("appendage[{i}].{k}");
+    let name = a.name.clone();
+    if name.is_empty()
+        || !name
+            .chars()
+            .all(|c| c.is_alphanumeric() || c == '_' || c == '-')
+    {
+        return Err(err(
+            key("name"),
+            format!("`{name}`: use letters, digits, `_` or `-`"),
+        ));
+    }
+    let R_BA0 = match &a.orientation {
+        None => Matrix3::identity(),
+        Some(o) => orientation(&key("orientation"), o)?,
+    };
+    let hinge = match &a.hinge {
+        None => Hinge::locked(),
+        Some(h) => hinge_of(&key("hinge"), h, &st.units)?,
+    };
+    let crit = criterion(&key("modes"), a.modes.as_ref())?;
+    let data = data_of(&key("modal"), a.modal.as_ref(), st, base_dir)?;
+    let clamp = GridId(a.clamp_grid);
+    let Some(jc) = data.node_index(clamp) else {
+        return Err(err(
+            key("clamp_grid"),
+            format!("grid {clamp} is not in {}", data.origin),
+        ));
+    };
+    check_clamped(&data, jc, &key("clamp_grid"))?;
+    let mount = mount_of(&key("attach"), &a.attach, body, &st.units)?;
+    let ref_pt = data.positions[jc];
+    let file_ids = data.mode_ids.clone();
+    let (data, selection) = apply_selection(&key("modes"), data, &crit, &ref_pt)?;
+    let damping = damping_of(&key("damping"), a.damping.as_ref(), &data, &file_ids)?;
+    Ok(Appendage {
+        name,
+        data,
+        clamp,
+        mount,
+        R_BA0,
+        hinge,
+        damping,
+        selection,
+    })
+}
+
+fn mount_of(key: &str, at: &AttachSpec, body: Option<&FlexBody>, u: &UnitSystem) -> Result<Mount> {
+    match (at.body_grid, at.core) {
+        (Some(g), None) => {
+            let Some(b) = body else {
+                return Err(err(
+                    format!("{key}.body_grid"),
+                    "attaches to a body grid but the model has no [body]",
+                ));
+            };
+            if b.data.node_index(GridId(g)).is_none() {
+                return Err(err(
+                    format!("{key}.body_grid"),
+                    format!("grid {g} is not in the body model {}", b.data.origin),
+                ));
+            }
+            Ok(Mount::BodyGrid(GridId(g)))
+        }
+        (None, Some(p)) => {
+            finite(&format!("{key}.core"), &p)?;
+            Ok(Mount::Core(Vector3::from(p) * u.length_factor()))
+        }
+        _ => Err(err(
+            key,
+            "give exactly one of `body_grid = N` or `core = [x, y, z]`",
+        )),
+    }
+}
+
+fn num(v: &toml::Value) -> Option<f64> {
+    match v {
+        toml::Value::Float(f) => Some(*f),
+        toml::Value::Integer(i) => Some(*i as f64),
+        _ => None,
+    }
+}
+
+fn mat3(a: &[[f64; 3]; 3]) -> Matrix3<f64> {
+    Matrix3::from_fn(|r, c| a[r][c])
+}
+
+fn finite(key: &str, v: &[f64]) -> Result<()> {
+    if v.iter().all(|x| x.is_finite()) {
+        Ok(())
+    } else {
+        Err(err(key, "has a non-finite value"))
+    }
+}
+
+fn units_of(u: &UnitsSpec, key: &str) -> Result<UnitSystem> {
+    let mut out = UnitSystem::SI;
+    if let Some(l) = &u.length {
+        out.length = l
+            .parse::<LengthUnit>()
+            .map_err(|m| err(format!("{key}.length"), m))?;
+    }
+    if let Some(m) = &u.mass {
+        out.mass = m
+            .parse::<MassUnit>()
+            .map_err(|e| err(format!("{key}.mass"), e))?;
+    }
+    if let Some(w) = u.wtmass {
+        if !(w.is_finite() && w > 0.0) {
+            return Err(err(
+                format!("{key}.wtmass"),
+                format!("is {w}, expected > 0"),
+            ));
+        }
+        out.wtmass = w;
+    }
+    Ok(out)
+}
+
+fn check_clamped(data: &ModalData, j: usize, key: &str) -> Result<()> {
+    let g = data.node_ids[j];
+    if !data.clamped.is_empty() && !data.clamped.contains(&g) {
+        return Err(err(
+            key,
+            format!(
+                "grid {g} is not among the clamped nodes {:?} of {}: the modes must be fixed-interface modes clamped there",
+                data.clamped.iter().map(|c| c.0).collect::<Vec<_>>(),
+                data.origin
+            ),
+        ));
+    }
+    if let Some(s) = &data.shapes {
+        let max = s.as_slice().iter().fold(0.0f64, |m, x| m.max(x.abs()));
+        for k in 0..s.n_modes() {
+            let v = s.at(k, j);
+            let here = v.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+            if here > 1e-6 * max {
+                return Err(err(
+                    key,
+                    format!(
+                        "grid {g} moves in mode {} ({here:.3e} vs {max:.3e} elsewhere): the modes must be clamped at this grid",
+                        k + 1
+                    ),
+                ));
+            }
+        }
+    }
+    Ok(())
+}
+
+fn completeness_of(key: &str, c: &toml::Value) -> Result<(f64, f64)> {
+    let frac_ok = |x: f64| x > 0.0 && x <= 1.0;
+    let (t, r) = match c {
+        toml::Value::Float(_) | toml::Value::Integer(_) => {
+            let x = num(c).unwrap_or(0.0);
+            (x, x)
+        }
+        toml::Value::Table(t) => {
+            for k in t.keys() {
+                if k != "translation" && k != "rotation" {
+                    return Err(err(
+                        format!("{key}.{k}"),
+                        "unknown key; expected `translation` and `rotation`",
+                    ));
+                }
+            }
+            let g = |k: &str| -> Result<f64> {
+                match t.get(k) {
+                    None => Ok(0.0),
+                    Some(v) => num(v)
+                        .ok_or_else(|| err(format!("{key}.{k}"), "expected a fraction in (0, 1]")),
+                }
+            };
+            (g("translation")?, g("rotation")?)
+        }
+        _ => {
+            return Err(err(
+                key,
+                "expected a fraction or { translation = .., rotation = .. }",
+            ))
+        }
+    };
+    if !(frac_ok(t) || t == 0.0) || !(frac_ok(r) || r == 0.0) {
+        return Err(err(
+            key,
+            format!("fractions must be in (0, 1], got translation {t}, rotation {r}"),
+        ));
+    }
+    Ok((t, r))
+}
+
+fn criterion(key: &str, ms: Option<&ModesSpec>) -> Result<ModeCriterion> {
+    let Some(ms) = ms else {
+        return Ok(ModeCriterion::default());
+    };
+    let completeness = match &ms.completeness {
+        None => None,
+        Some(c) => Some(completeness_of(&format!("{key}.completeness"), c)?),
+    };
+    if let Some(f) = ms.max_frequency_hz {
+        if !(f.is_finite() && f > 0.0) {
+            return Err(err(
+                format!("{key}.max_frequency_hz"),
+                format!("is {f}, expected > 0 Hz"),
+            ));
+        }
+    }
+    if let Some(f) = ms
+        .keep_near_hz
+        .iter()
+        .find(|f| !(f.is_finite() && **f > 0.0))
+    {
+        return Err(err(
+            format!("{key}.keep_near_hz"),
+            format!("contains {f}, expected frequencies > 0 Hz"),
+        ));
+    }
+    if let Some(t) = ms.near_tolerance {
+        if !(t.is_finite() && t > 0.0) {
+            return Err(err(
+                format!("{key}.near_tolerance"),
+                format!("is {t}, expected > 0"),
+            ));
+        }
+    }
+    Ok(ModeCriterion {
+        max_frequency_hz: ms.max_frequency_hz,
+        keep_near_hz: ms.keep_near_hz.clone(),
+        near_tolerance: ms.near_tolerance,
+        completeness,
+        list: ms.list.clone(),
+        count: ms.count,
+    })
+}
+
+fn apply_selection(
+    key: &str,
+    data: Arc<ModalData>,
+    crit: &ModeCriterion,
+    reference: &Vector3<f64>,
+) -> Result<(ModalData, ModeSelection)> {
+    let kept = select_modes(&data, crit, reference).map_err(|m| err(key, m))?;
+    let report = selection_report(&data, &kept, crit, reference);
+    if kept.len() == data.n_modes() {
+        return Ok((Arc::unwrap_or_clone(data), report));
+    }
+    Ok((data.select_modes(&kept), report))
+}
+
+fn damping_of(
+    key: &str,
+    v: Option<&toml::Value>,
+    data: &ModalData,
+    file_mode_ids: &[u32],
+) -> Result<Vec<f64>> {
+    let n = data.n_modes();
+    let out = match v {
+        None => data.damping.clone().unwrap_or_else(|| vec![0.0; n]),
+        Some(toml::Value::Array(a)) => {
+            // one value per kept mode, or one per mode of the file
+            let vals = a
+                .iter()
+                .map(|x| num(x).ok_or_else(|| err(key, "expected numbers")))
+                .collect::<Result<Vec<_>>>()?;
+            if vals.len() == n {
+                vals
+            } else if vals.len() == file_mode_ids.len() {
+                data.mode_ids
+                    .iter()
+                    .map(|id| {
+                        let k = file_mode_ids.iter().position(|x| x == id).unwrap_or(0);
+                        vals[k]
+                    })
+                    .collect()
+            } else {
+                return Err(err(
+                    key,
+                    format!(
+                        "has {} values for the {n} kept modes (or the {} modes of the file)",
+                        vals.len(),
+                        file_mode_ids.len()
+                    ),
+                ));
+            }
+        }
+        Some(x) => {
+            vec![num(x).ok_or_else(|| err(key, "expected a damping ratio or a per-mode list"))?; n]
+        }
+    };
+    for z in &out {
+        if !(z.is_finite() && *z >= 0.0 && *z < 1.0) {
+            return Err(err(key, format!("damping ratio {z} must be in [0, 1)")));
+        }
+    }
+    Ok(out)
+}
+
+fn orientation(key: &str, os: &OrientationSpec) -> Result<Matrix3<f64>> {
+    let given = [
+        os.euler_deg.is_some(),
+        os.dcm.is_some(),
+        os.quaternion.is_some(),
+    ]
+    .iter()
+    .filter(|x| **x)
+    .count();
+    if given != 1 {
+        return Err(err(
+            key,
+            "give exactly one of `euler_deg` (+ `sequence`), `dcm` or `quaternion`",
+        ));
+    }
+    if os.sequence.is_some() && os.euler_deg.is_none() {
+        return Err(err(
+            format!("{key}.sequence"),
+            "`sequence` goes with `euler_deg`",
+        ));
+    }
+    if let Some(e) = os.euler_deg {
+        finite(&format!("{key}.euler_deg"), &e)?;
+        let seq = os.sequence.clone().unwrap_or_else(|| "ZYX".into());
+        return frame::euler_intrinsic(
+            &seq,
+            [e[0].to_radians(), e[1].to_radians(), e[2].to_radians()],
+        )
+        .map_err(|m| err(format!("{key}.sequence"), m));
+    }
+    if let Some(d) = os.dcm {
+        let R = mat3(&d);
+        frame::check_rotation(&R, 1e-6).map_err(|m| err(format!("{key}.dcm"), m))?;
+        return Ok(frame::orthonormalize(&R));
+    }
+    let q = os.quaternion.unwrap_or([1.0, 0.0, 0.0, 0.0]);
+    frame::quaternion_to_dcm(q).map_err(|m| err(format!("{key}.quaternion"), m))
+}
+
+fn hinge_of(key: &str, hs: &HingeSpec, u: &UnitSystem) -> Result<Hinge> {
+    let axis = Vector3::from(hs.axis);
+    let n = axis.norm();
+    if !(n.is_finite() && n > 1e-12) {
+        return Err(err(format!("{key}.axis"), "must be a non-zero vector"));
+    }
+    let kind = match hs.kind.as_deref().unwrap_or("fixed") {
+        "fixed" => HingeKind::Fixed,
+        "free" => HingeKind::Free,
+        "driven" => HingeKind::Driven,
+        other => {
+            return Err(err(
+                format!("{key}.kind"),
+                format!("`{other}`: expected \"fixed\", \"free\" or \"driven\""),
+            ))
+        }
+    };
+    let torque = u.mass_factor() * u.length_factor().powi(2);
+    let get = |v: Option<f64>, name: &str| -> Result<f64> {
+        match v {
+            None => Ok(0.0),
+            Some(x) => {
+                if kind == HingeKind::Fixed {
+                    return Err(err(
+                        format!("{key}.{name}"),
+                        "a fixed hinge has no spring or damper (use kind = \"free\")",
+                    ));
+                }
+                if !(x.is_finite() && x >= 0.0) {
+                    return Err(err(
+                        format!("{key}.{name}"),
+                        format!("is {x}, expected >= 0"),
+                    ));
+                }
+                Ok(x * torque)
+            }
+        }
+    };
+    let stiffness = get(hs.stiffness, "stiffness")?;
+    let damping = get(hs.damping, "damping")?;
+    if !hs.angle_deg.is_finite() {
+        return Err(err(format!("{key}.angle_deg"), "must be finite"));
+    }
+    Ok(Hinge {
+        axis: axis / n,
+        kind,
+        angle: hs.angle_deg.to_radians(),
+        stiffness,
+        damping,
+        rate: hs.rate_deg_s.unwrap_or(0.0).to_radians(),
+    })
+}

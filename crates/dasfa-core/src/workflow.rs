@@ -1,0 +1,527 @@
+//! [`Study`]: one spacecraft model and what is done with it. The CLI
+//! (`dasfa build`, `linearize`, `reduce`, `simulate`) and Python's `Model`
+//! drive this one workflow; they only translate their arguments into it.
+//!
+//! A study owns the validated model description and the [`Assembler`]
+//! (component invariants computed once) and applies the rules both fronts
+//! share:
+//!
+//! - **Hinge angles** ([`Study::angles`]): an explicit override (`--angle
+//!   NAME=DEG`, Python's `angles=`) wins; for a linear model
+//!   ([`Stage::Linearize`]) the `[linear].angles` of model.toml come next;
+//!   else each hinge's `angle_deg`.
+//! - **Reduction settings** ([`Study::reduction_spec`]): each argument
+//!   replaces the `[reduction]` key of the same name and `order` and
+//!   `tolerance` replace each other; every key not given comes from the file
+//!   (so `--order N` keeps the file's `residualize`); `cluster_tolerance`,
+//!   given or from the file, is used by `subsystem_balanced` only.
+#![allow(non_snake_case)]
+
+use std::path::Path;
+use std::str::FromStr;
+use std::sync::Arc;
+
+use crate::assembly::{
+    hinge_rotation_effect, system_modes, Assembler, HingeRotationEffect, SystemModel, SystemModes,
+};
+use crate::error::{Error, Result};
+use crate::linear::{linear_json, LinearConfig, LinearOptions, SecondOrderModel, StateSpace};
+use crate::model::{load_model, ModelDocument, Spacecraft, SpecOrigin};
+use crate::reduction::{
+    parse_options, parse_spec, reduce_assembled, reduction_json, Method, ModalSystem, Reduction,
+    ReductionSpec,
+};
+use crate::report::{insert_reduction, model_json};
+
+/// One hinge-angle override, `NAME=DEG` on the command line.
+#[derive(Debug, Clone, PartialEq)]
+pub struct AngleOverride {
+    /// The appendage.
+    pub name: String,
+    /// The angle `theta`, rad.
+    pub angle: f64,
+}
+
+impl FromStr for AngleOverride {
+    type Err = String;
+    /// `NAME=DEGREES` (the one parser of `--angle`).
+    fn from_str(s: &str) -> std::result::Result<Self, String> {
+        let (name, deg) = s
+            .split_once('=')
+            .ok_or_else(|| format!("`{s}`: expected NAME=DEGREES"))?;
+        let name = name.trim();
+        if name.is_empty() {
+            return Err(format!("`{s}`: expected NAME=DEGREES"));
+        }
+        let d: f64 = deg
+            .trim()
+            .parse()
+            .ok()
+            .filter(|d: &f64| d.is_finite())
+            .ok_or_else(|| format!("`{s}`: `{}` is not a number of degrees", deg.trim()))?;
+        Ok(AngleOverride {
+            name: name.to_string(),
+            angle: d.to_radians(),
+        })
+    }
+}
+
+/// What the hinge angles are for (the angle rule differs only in `[linear]`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Stage {
+    /// The assembled model (`dasfa build`, `Model`, reduction, simulation).
+    Build,
+    /// A linear model (`dasfa linearize`, `Model.linearize`, model.json's `linear`).
+    Linearize,
+}
+
+/// The arguments that set `[reduction]` keys (`dasfa reduce`, `Model.reduce`).
+#[derive(Debug, Clone, Default)]
+pub struct ReductionArgs {
+    /// `method` (`"balanced"`, ...).
+    pub method: Option<String>,
+    /// `order`: states of the reduced model, rigid ones included.
+    pub order: Option<usize>,
+    /// `tolerance`: relative leading value.
+    pub tolerance: Option<f64>,
+    /// `residualize`.
+    pub residualize: Option<bool>,
+    /// `cluster_tolerance` (subsystem_balanced only).
+    pub cluster_tolerance: Option<f64>,
+}
+
+impl ReductionArgs {
+    /// The `[reduction]` keys these arguments set.
+    fn keys(&self) -> Vec<&'static str> {
+        let mut k = Vec::new();
+        if self.method.is_some() {
+            k.push("method");
+        }
+        if self.order.is_some() || self.tolerance.is_some() {
+            k.extend(["order", "tolerance"]);
+        }
+        if self.residualize.is_some() {
+            k.push("residualize");
+        }
+        if self.cluster_tolerance.is_some() {
+            k.push("cluster_tolerance");
+        }
+        k
+    }
+
+    /// The file's `[reduction]` table with these arguments on top (the rule
+    /// of the module doc).
+    fn table(&self, file: Option<&toml::Table>) -> toml::Table {
+        let mut t = file.cloned().unwrap_or_default();
+        if let Some(m) = &self.method {
+            t.insert("method".into(), toml::Value::String(m.clone()));
+        }
+        if let Some(o) = self.order {
+            t.remove("tolerance");
+            t.insert("order".into(), toml::Value::Integer(o as i64));
+        }
+        if let Some(x) = self.tolerance {
+            t.remove("order");
+            t.insert("tolerance".into(), toml::Value::Float(x));
+        }
+        if let Some(r) = self.residualize {
+            t.insert("residualize".into(), toml::Value::Boolean(r));
+        }
+        if let Some(c) = self.cluster_tolerance {
+            t.insert("cluster_tolerance".into(), toml::Value::Float(c));
+        }
+        let sb = t.get("method").and_then(|m| m.as_str()) == Some("subsystem_balanced");
+        if !sb {
+            t.remove("cluster_tolerance");
+        }
+        t
+    }
+}
+
+/// A linear model at given hinge angles.
+#[derive(Debug, Clone)]
+pub struct Linearization {
+    /// The hinge angles, rad.
+    pub angles: Vec<f64>,
+    /// The assembled model at those angles.
+    pub model: SystemModel,
+    /// The second-order model on the channels.
+    pub second_order: SecondOrderModel,
+    /// Its state space, `x = [q; qdot]`.
+    pub state_space: StateSpace,
+    /// The channels and translation.
+    pub options: LinearOptions,
+}
+
+/// What `dasfa build` writes: the model at its angles, its modes, the
+/// `[reduction]` and `[linear]` results when the model has those tables,
+/// and the model.json document of all of it.
+#[derive(Debug, Clone)]
+pub struct Build {
+    /// The assembled model.
+    pub model: SystemModel,
+    /// Its free-free and core-fixed modes.
+    pub modes: SystemModes,
+    /// The effect of `hinge_rotation` (None when it changes nothing).
+    pub effect: Option<HingeRotationEffect>,
+    /// The reduced model of `[reduction]`.
+    pub reduction: Option<Reduction>,
+    /// The linear model of `[linear]`.
+    pub linear: Option<Linearization>,
+    /// model.json.
+    pub json: serde_json::Value,
+}
+
+/// One spacecraft model and the workflow on it (module doc).
+#[derive(Debug, Clone)]
+pub struct Study {
+    assembler: Arc<Assembler>,
+    description: Option<String>,
+    reduction: Option<toml::Table>,
+    linear: Option<toml::Table>,
+    origin: SpecOrigin,
+}
+
+impl Study {
+    /// The study of a validated model description (component invariants
+    /// computed here, once).
+    pub fn new(doc: ModelDocument) -> Result<Study> {
+        let assembler = Arc::new(Assembler::new(&doc.spacecraft)?);
+        Ok(Study {
+            assembler,
+            description: doc.description,
+            reduction: doc.reduction,
+            linear: doc.linear,
+            origin: doc.origin,
+        })
+    }
+
+    /// Read, validate and prepare the model.toml `path`.
+    pub fn load(path: &Path) -> Result<Study> {
+        Study::new(load_model(path)?)
+    }
+
+    /// The spacecraft (SI).
+    pub fn spacecraft(&self) -> &Spacecraft {
+        &self.assembler.spacecraft
+    }
+
+    /// The assembler (shared).
+    pub fn assembler(&self) -> &Arc<Assembler> {
+        &self.assembler
+    }
+
+    /// `model.description`.
+    pub fn description(&self) -> Option<&str> {
+        self.description.as_deref()
+    }
+
+    /// The raw `[reduction]` table.
+    pub fn reduction_table(&self) -> Option<&toml::Table> {
+        self.reduction.as_ref()
+    }
+
+    /// The raw `[linear]` table.
+    pub fn linear_table(&self) -> Option<&toml::Table> {
+        self.linear.as_ref()
+    }
+
+    /// Where the model came from (the model.toml, or memory).
+    pub fn origin(&self) -> &SpecOrigin {
+        &self.origin
+    }
+
+    /// The `[linear]` table read (errors name its keys and lines).
+    pub fn linear_config(&self) -> Result<LinearConfig> {
+        LinearConfig::from_table(self.linear.as_ref(), &self.origin)
+    }
+
+    /// The channels of a reduction: `[reduction]`'s, else `[linear]`'s, else the default.
+    pub fn reduction_channels(&self) -> Result<LinearOptions> {
+        parse_options(self.reduction.as_ref(), self.linear.as_ref(), &self.origin)
+    }
+
+    /// The hinge angles for `stage`, rad, one per appendage: `overrides`
+    /// win; for [`Stage::Linearize`] `[linear].angles` come next; else each
+    /// hinge's `angle_deg`. An override naming no appendage is an error.
+    pub fn angles(&self, stage: Stage, overrides: &[AngleOverride]) -> Result<Vec<f64>> {
+        let sc = self.spacecraft();
+        let mut a = sc.default_angles();
+        if stage == Stage::Linearize {
+            for (name, t) in &self.linear_config()?.angles {
+                let i = sc.appendage_index(name).ok_or_else(|| {
+                    self.origin.locate(Error::spec(
+                        format!("linear.angles.{name}"),
+                        format!(
+                            "no appendage named `{name}`; the model has {:?}",
+                            self.names()
+                        ),
+                    ))
+                })?;
+                a[i] = *t;
+            }
+        }
+        for o in overrides {
+            let i = sc.appendage_index(&o.name).ok_or_else(|| {
+                Error::invalid(
+                    "hinge angle override",
+                    format!(
+                        "no appendage named `{}`; the model has {:?}",
+                        o.name,
+                        self.names()
+                    ),
+                )
+            })?;
+            if !o.angle.is_finite() {
+                return Err(Error::invalid(
+                    "hinge angle override",
+                    format!("`{}`: angle {} is not finite", o.name, o.angle),
+                ));
+            }
+            a[i] = o.angle;
+        }
+        Ok(a)
+    }
+
+    fn names(&self) -> Vec<&str> {
+        self.spacecraft()
+            .appendages
+            .iter()
+            .map(|a| a.name.as_str())
+            .collect()
+    }
+
+    /// The model assembled at `angles` (rad, one per appendage).
+    pub fn at_angles(&self, angles: &[f64]) -> Result<SystemModel> {
+        self.assembler.assemble_at(angles)
+    }
+
+    /// The free-free and core-fixed modes of `model`.
+    pub fn modes(&self, model: &SystemModel) -> Result<SystemModes> {
+        system_modes(model, &self.hinge_kinds())
+    }
+
+    /// The system frequencies with `hinge_rotation` toggled (None when it changes nothing).
+    pub fn hinge_rotation_effect(
+        &self,
+        model: &SystemModel,
+        modes: &SystemModes,
+    ) -> Result<Option<HingeRotationEffect>> {
+        hinge_rotation_effect(&self.assembler, model, modes, &self.hinge_kinds())
+    }
+
+    fn hinge_kinds(&self) -> Vec<crate::model::HingeKind> {
+        self.spacecraft()
+            .appendages
+            .iter()
+            .map(|a| a.hinge.kind)
+            .collect()
+    }
+
+    /// The linear model on `options` at `angles` (rad); `model` when it is
+    /// already assembled at those angles.
+    pub fn linearize(
+        &self,
+        angles: &[f64],
+        options: &LinearOptions,
+        model: Option<&SystemModel>,
+    ) -> Result<Linearization> {
+        let model = match model {
+            Some(m) if m.angles == angles => m.clone(),
+            _ => self.at_angles(angles)?,
+        };
+        let second_order = SecondOrderModel::from_system(self.spacecraft(), &model, options)?;
+        let state_space = second_order.to_state_space()?;
+        Ok(Linearization {
+            angles: angles.to_vec(),
+            model,
+            second_order,
+            state_space,
+            options: options.clone(),
+        })
+    }
+
+    /// linear.json of `lin` (model.json's `linear`).
+    pub fn linear_json(&self, lin: &Linearization) -> Result<serde_json::Value> {
+        linear_json(
+            &lin.state_space,
+            &lin.second_order,
+            &lin.model,
+            self.spacecraft(),
+            lin.options.translation,
+        )
+    }
+
+    /// The reduction settings: `args` on top of `[reduction]` (the rule of
+    /// the module doc). Errors in keys the arguments set name the key alone;
+    /// errors in the file's keys name its line too.
+    pub fn reduction_spec(&self, args: &ReductionArgs) -> Result<ReductionSpec> {
+        let table = args.table(self.reduction.as_ref());
+        let given = args.keys();
+        parse_spec(&table, &SpecOrigin::Memory).map_err(|e| match e {
+            Error::Spec { key, message }
+                if !given.iter().any(|g| key == format!("reduction.{g}"))
+                    && self.reduction.is_some() =>
+            {
+                self.origin.locate(Error::Spec { key, message })
+            }
+            e => e,
+        })
+    }
+
+    /// The reduction settings for each of `methods` (all four when empty),
+    /// `args` otherwise as for [`Study::reduction_spec`].
+    pub fn reduction_specs(
+        &self,
+        methods: &[Method],
+        args: &ReductionArgs,
+    ) -> Result<Vec<ReductionSpec>> {
+        let methods = if methods.is_empty() {
+            Method::ALL.to_vec()
+        } else {
+            methods.to_vec()
+        };
+        methods
+            .iter()
+            .map(|m| {
+                self.reduction_spec(&ReductionArgs {
+                    method: Some(m.name().to_string()),
+                    ..args.clone()
+                })
+            })
+            .collect()
+    }
+
+    /// Reduce the linear model of `model` on `options` with `spec`.
+    pub fn reduce(
+        &self,
+        model: &SystemModel,
+        options: &LinearOptions,
+        spec: &ReductionSpec,
+    ) -> Result<(ModalSystem, Reduction)> {
+        reduce_assembled(self.spacecraft(), model, options, spec)
+    }
+
+    /// Everything `dasfa build` writes, at the [`Stage::Build`] angles with
+    /// `overrides` (which also win over `[linear].angles` for the linear model).
+    pub fn build(&self, overrides: &[AngleOverride]) -> Result<Build> {
+        let angles = self.angles(Stage::Build, overrides)?;
+        let model = self.at_angles(&angles)?;
+        let modes = self.modes(&model)?;
+        let effect = self.hinge_rotation_effect(&model, &modes)?;
+        let mut json = model_json(&self.assembler, &model, &modes, effect.as_ref());
+        let reduction = match &self.reduction {
+            None => None,
+            Some(t) => {
+                let spec = parse_spec(t, &self.origin)?;
+                let opts = self.reduction_channels()?;
+                let (_, red) = self.reduce(&model, &opts, &spec)?;
+                insert_reduction(&mut json, reduction_json(&red));
+                Some(red)
+            }
+        };
+        let linear = match &self.linear {
+            None => None,
+            Some(_) => {
+                let cfg = self.linear_config()?;
+                let la = self.angles(Stage::Linearize, overrides)?;
+                let lin = self.linearize(&la, &cfg.options, Some(&model))?;
+                if let serde_json::Value::Object(o) = &mut json {
+                    o.insert("linear".into(), self.linear_json(&lin)?);
+                }
+                Some(lin)
+            }
+        };
+        Ok(Build {
+            model,
+            modes,
+            effect,
+            reduction,
+            linear,
+            json,
+        })
+    }
+}
+
+/// The hash of a run's inputs written to the simulation log
+/// (`input_hash_fnv1a64`): FNV-1a 64 of the content of the validated
+/// spacecraft (SI numbers, names, modal data; not the names of the files it
+/// came from) and of the scenario (not its path). The CLI and Python give
+/// the same run the same hash whichever way the model was given.
+pub fn run_hash(sc: &Spacecraft, scenario: &crate::sim::Scenario) -> String {
+    let mut sc = sc.clone();
+    let anonymous = |d: &mut crate::modal::ModalData| {
+        d.name.clear();
+        d.origin.clear();
+        d.notes.clear();
+    };
+    if let Some(b) = &mut sc.body {
+        anonymous(&mut b.data);
+    }
+    for a in &mut sc.appendages {
+        anonymous(&mut a.data);
+    }
+    let mut scen = scenario.clone();
+    scen.path = Default::default();
+    let (a, b) = (format!("{sc:?}"), format!("{scen:?}"));
+    crate::sim::input_hash([a.as_bytes(), b.as_bytes()])
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn angle_overrides_parse_name_equals_degrees() {
+        let a: AngleOverride = "array_py=30".parse().unwrap();
+        assert_eq!(a.name, "array_py");
+        assert!((a.angle - 30f64.to_radians()).abs() < 1e-15);
+        let a: AngleOverride = " a = -1.5e1 ".parse().unwrap();
+        assert_eq!(a.name, "a");
+        assert!((a.angle + 15f64.to_radians()).abs() < 1e-15);
+        assert_eq!(
+            "array_py".parse::<AngleOverride>().unwrap_err(),
+            "`array_py`: expected NAME=DEGREES"
+        );
+        assert_eq!(
+            "=3".parse::<AngleOverride>().unwrap_err(),
+            "`=3`: expected NAME=DEGREES"
+        );
+        assert_eq!(
+            "a=x".parse::<AngleOverride>().unwrap_err(),
+            "`a=x`: `x` is not a number of degrees"
+        );
+        assert!("a=inf".parse::<AngleOverride>().is_err());
+    }
+
+    #[test]
+    fn reduction_arguments_replace_keys_and_keep_the_rest() {
+        let file: toml::Table = toml::from_str(
+            "method = \"subsystem_balanced\"\ntolerance = 1e-3\nresidualize = true\ncluster_tolerance = 0.05",
+        )
+        .unwrap();
+        let args = ReductionArgs {
+            order: Some(20),
+            ..Default::default()
+        };
+        let t = args.table(Some(&file));
+        // order replaces tolerance; residualize and cluster_tolerance stay
+        assert_eq!(t.get("order").and_then(|v| v.as_integer()), Some(20));
+        assert!(t.get("tolerance").is_none());
+        assert_eq!(t.get("residualize").and_then(|v| v.as_bool()), Some(true));
+        assert_eq!(
+            t.get("cluster_tolerance").and_then(|v| v.as_float()),
+            Some(0.05)
+        );
+        // another method: cluster_tolerance is dropped, the rest stays
+        let args = ReductionArgs {
+            method: Some("balanced".into()),
+            cluster_tolerance: Some(0.1),
+            ..Default::default()
+        };
+        let t = args.table(Some(&file));
+        assert!(t.get("cluster_tolerance").is_none());
+        assert_eq!(t.get("residualize").and_then(|v| v.as_bool()), Some(true));
+        assert_eq!(t.get("tolerance").and_then(|v| v.as_float()), Some(1e-3));
+    }
+}

@@ -1,0 +1,223 @@
+//! Typed specs and the one workflow: every front (a model.toml, a spec with
+//! in-memory modal data) gives the same model; error messages pinned
+//! exactly (file, line, key path); the angle and reduction rules of
+//! `dasfa_core::workflow::Study`.
+
+use std::path::Path;
+use std::sync::Arc;
+
+use dasfa_core::assembly::Assembler;
+use dasfa_core::io::{read_modal, ModalSource};
+use dasfa_core::model::{
+    load_model, parse_model, parse_model_spec, ModalInput, ModelDocument, SpecOrigin,
+};
+use dasfa_core::sim::parse_scenario;
+use dasfa_core::workflow::{AngleOverride, ReductionArgs, Stage, Study};
+
+fn examples() -> std::path::PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../examples")
+}
+
+fn err_of(text: &str) -> String {
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path().join("model.toml");
+    std::fs::write(&p, text).unwrap();
+    let e = load_model(&p).unwrap_err().to_string();
+    e.replace(&p.display().to_string(), "model.toml")
+}
+
+const CORE: &str = "[model]\nname = \"t\"\n[core]\nmass = 10.0\ninertia = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]\n";
+
+#[test]
+fn malformed_toml_names_the_line_alone() {
+    let e = err_of("[model]\nname = \n");
+    assert!(e.starts_with("model.toml: line 2: "), "{e}");
+    assert!(!e.contains("key ``"), "{e}");
+}
+
+#[test]
+fn unknown_keys_name_their_table_and_key() {
+    assert_eq!(
+        err_of(&format!("{CORE}colour = \"red\"\n")),
+        "model.toml: line 6: key `core.colour`: in [core]: unknown field `colour`, expected one of `mass`, `center_of_mass`, `inertia`"
+    );
+    assert_eq!(
+        err_of(&format!("colour = 1\n{CORE}")),
+        "model.toml: line 1: key `colour`: in the top level: unknown field `colour`, expected one of `model`, `core`, `body`, `appendage`, `reduction`, `linear`"
+    );
+    // a missing key: the line of its table
+    assert_eq!(
+        err_of(&CORE.replace("mass = 10.0\n", "")),
+        "model.toml: line 3: key `core`: missing field `mass`"
+    );
+    // keys inside arrays of tables have their lines too
+    let e = err_of(&format!(
+        "{CORE}\n[[appendage]]\nname = \"a\"\nmodal = \"x.json\"\nclamp_grid = 1\nattach = {{ core = [0.0, 0.0, 0.0] }}\nhinge = {{ axis = [0.0, 0.0, 0.0] }}\n"
+    ));
+    assert_eq!(
+        e,
+        "model.toml: line 12: key `appendage[0].hinge.axis`: must be a non-zero vector"
+    );
+}
+
+#[test]
+fn scenario_and_channel_errors_name_file_and_line() {
+    let p = Path::new("run.toml");
+    let e = parse_scenario(
+        "duration = 1.0\n\n[[input]]\nchannel = \"torque_w\"\nprofile = \"constant\"\nvalue = 1.0\n",
+        p,
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(
+        e.starts_with("run.toml: line 4: key `input[0].channel`: "),
+        "{e}"
+    );
+    let e = parse_scenario(
+        "duration = 1.0\noutputs = [\"rate@x:1\", \"attitude\"]\n",
+        p,
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(e.starts_with("run.toml: line 2: key `outputs[1]`: "), "{e}");
+    let e = parse_scenario("duration = 1.0\nequations = \"exact\"\n", p)
+        .unwrap_err()
+        .to_string();
+    assert_eq!(
+        e,
+        "run.toml: line 2: key `equations`: `exact`: expected \"full\" or \"paper\""
+    );
+    // [linear] channel errors, through the study
+    let text = std::fs::read_to_string(examples().join("dasfa1/model.toml")).unwrap()
+        + "\n[linear]\ninputs = [\"torque\", \"torqu\"]\n";
+    let lines = text.lines().count();
+    let doc = parse_model(&text, &examples().join("dasfa1/model.toml")).unwrap();
+    let e = Study::new(doc)
+        .unwrap()
+        .linear_config()
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains(&format!(
+            "model.toml: line {lines}: key `linear.inputs[1]`: "
+        )),
+        "{e}"
+    );
+}
+
+/// The DASFA 2.0 example with every component's modal data given in memory.
+fn in_memory(dir: &Path) -> ModelDocument {
+    let text = std::fs::read_to_string(dir.join("model.toml")).unwrap();
+    let (mut spec, _) = parse_model_spec(&text, &dir.join("model.toml")).unwrap();
+    let mut load = |m: &mut Option<ModalInput>| {
+        let Some(ModalInput::File(f)) = m else {
+            panic!("a file source")
+        };
+        let data = read_modal(&ModalSource {
+            path: dir.join(&f.path),
+            ..Default::default()
+        })
+        .unwrap();
+        *m = Some(ModalInput::Memory(Arc::new(data)));
+    };
+    load(&mut spec.body.as_mut().unwrap().modal);
+    for a in &mut spec.appendage {
+        load(&mut a.modal);
+    }
+    // no base directory: nothing is read from a file any more
+    ModelDocument::from_spec(&spec, Path::new("/nonexistent"), SpecOrigin::Memory).unwrap()
+}
+
+#[test]
+fn in_memory_modal_data_gives_the_file_model() {
+    let dir = examples().join("dasfa2");
+    let a = load_model(&dir.join("model.toml")).unwrap();
+    let b = in_memory(&dir);
+    let ma = Assembler::new(&a.spacecraft).unwrap().assemble().unwrap();
+    let mb = Assembler::new(&b.spacecraft).unwrap().assemble().unwrap();
+    assert_eq!(ma.dof_names, mb.dof_names);
+    assert_eq!(ma.mass_matrix, mb.mass_matrix);
+    assert_eq!(ma.stiffness_matrix, mb.stiffness_matrix);
+    assert_eq!(ma.damping_matrix, mb.damping_matrix);
+    // a key error of an in-memory spec names the key path alone
+    let text = std::fs::read_to_string(dir.join("model.toml")).unwrap();
+    let (mut spec, _) = parse_model_spec(&text, &dir.join("model.toml")).unwrap();
+    spec.appendage[1].clamp_grid = 999_999;
+    spec.appendage[1].modal = Some(ModalInput::Memory(Arc::new(
+        a.spacecraft.appendages[1].data.clone(),
+    )));
+    let e = ModelDocument::from_spec(&spec, &dir, SpecOrigin::Memory)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.starts_with("key `appendage[1].clamp_grid`: grid 999999 is not in "),
+        "{e}"
+    );
+}
+
+#[test]
+fn one_angle_rule() {
+    let path = examples().join("dasfa2/model.toml");
+    let text =
+        std::fs::read_to_string(&path).unwrap() + "\n[linear]\nangles = { array_py = 45.0 }\n";
+    let study = Study::new(parse_model(&text, &path).unwrap()).unwrap();
+    let i = study.spacecraft().appendage_index("array_py").unwrap();
+    let deg = |a: &[f64]| a[i].to_degrees();
+    // hinge angle_deg (30) for the model, [linear].angles for a linear model
+    assert!((deg(&study.angles(Stage::Build, &[]).unwrap()) - 30.0).abs() < 1e-12);
+    assert!((deg(&study.angles(Stage::Linearize, &[]).unwrap()) - 45.0).abs() < 1e-12);
+    // an explicit override wins over both
+    let o: AngleOverride = "array_py=10".parse().unwrap();
+    for stage in [Stage::Build, Stage::Linearize] {
+        let a = study.angles(stage, std::slice::from_ref(&o)).unwrap();
+        assert!((deg(&a) - 10.0).abs() < 1e-12);
+    }
+    let bad: AngleOverride = "nosuch=3".parse().unwrap();
+    let e = study.angles(Stage::Build, &[bad]).unwrap_err().to_string();
+    assert!(e.contains("no appendage named `nosuch`"), "{e}");
+    // build's linear model is the linearize one
+    let built = study.build(&[]).unwrap();
+    let lin = built.linear.unwrap();
+    assert!((deg(&lin.angles) - 45.0).abs() < 1e-12);
+    assert!((deg(&built.model.angles) - 30.0).abs() < 1e-12);
+}
+
+#[test]
+fn reduction_arguments_keep_the_tables_other_keys() {
+    let path = examples().join("dasfa2/model.toml");
+    let text = std::fs::read_to_string(&path).unwrap()
+        + "\n[reduction]\nmethod = \"subsystem_balanced\"\ntolerance = 1e-3\nresidualize = true\ncluster_tolerance = 0.05\n";
+    let study = Study::new(parse_model(&text, &path).unwrap()).unwrap();
+    // --order N replaces tolerance, keeps residualize and cluster_tolerance
+    let s = study
+        .reduction_spec(&ReductionArgs {
+            order: Some(20),
+            ..Default::default()
+        })
+        .unwrap();
+    assert_eq!(s.cut, dasfa_core::reduction::Cut::Order(20));
+    assert!(s.residualize);
+    assert_eq!(s.cluster_tolerance, Some(0.05));
+    // another method: the file's cluster_tolerance does not apply
+    let s = study
+        .reduction_spec(&ReductionArgs {
+            method: Some("balanced".into()),
+            ..Default::default()
+        })
+        .unwrap();
+    assert_eq!(s.cluster_tolerance, None);
+    assert!(s.residualize);
+    assert_eq!(s.cut, dasfa_core::reduction::Cut::Tolerance(1e-3));
+    // an argument's error names the key alone; a file key's names its line
+    let e = study
+        .reduction_spec(&ReductionArgs {
+            tolerance: Some(2.0),
+            ..Default::default()
+        })
+        .unwrap_err()
+        .to_string();
+    assert_eq!(
+        e,
+        "key `reduction.tolerance`: is 2, expected a relative value in (0, 1)"
+    );
+}
