@@ -1,4 +1,4 @@
-//! Nonlinear time simulation (THEORY.md section 4): equations of motion in
+//! Nonlinear time simulation (docs/theory.md section 4): equations of motion in
 //! quasi-coordinates with quaternion attitude, hinges fixed / free / driven
 //! with the coupling updated as they turn, RK4, Dormand-Prince 5(4) and the
 //! linearly implicit Rosenbrock-W ROS34PW2, one control loop for every
@@ -26,7 +26,9 @@ pub use integrate::{
 };
 pub use log::{input_hash, run_metadata, work_metadata, McapSink, SCHEMAS};
 pub use profile::{HingeProfile, Profile};
-pub use scenario::{load_scenario, parse_scenario, Initial, InputProfile, Scenario};
+pub use scenario::{
+    load_scenario, parse_scenario, scenario_from_table, Initial, InputProfile, Scenario,
+};
 
 use std::cell::RefCell;
 
