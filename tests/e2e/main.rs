@@ -8,3 +8,4 @@ mod nastran;
 mod output;
 mod reduction;
 mod sim;
+mod specs;

@@ -1,16 +1,14 @@
 //! `dasfa linearize`: state-space models at given hinge angles, MAT export, frequency responses.
 
 use std::path::PathBuf;
+use std::str::FromStr;
 
 use clap::Args;
-use dasfa_core::assembly::Assembler;
 use dasfa_core::io::csv::bode_csv;
 use dasfa_core::io::mat::state_space_mat_bytes;
 use dasfa_core::io::{check_output_dir, json, OutputSet};
-use dasfa_core::linear::{
-    frequency_response, linear_json, log_grid, LinearConfig, SecondOrderModel,
-};
-use dasfa_core::model::load_model;
+use dasfa_core::linear::{frequency_response, log_grid};
+use dasfa_core::workflow::{AngleOverride, Stage, Study};
 
 use crate::channels::ChannelArgs;
 use crate::CliError;
@@ -22,9 +20,9 @@ OUT/linear.json (everything, with the second-order matrices) and OUT/linear.mat
 (A, B, C, D, input_names, output_names, state_names, frequencies; MATLAB `load`
 or scipy.io.loadmat). Settings come from model.toml's [linear] table; the
 options below override it. Channels are described in docs/linear.md.
-Arguments, channels and the output directory are checked before the work; all
-files of a run (with --bode, OUT/bode.csv) are renamed into place together, so
-a failed run leaves the previous results as they were.
+Arguments, channels and the output directory are checked before anything is
+written; all files of a run (with --bode, OUT/bode.csv) are renamed into place
+together, so a failed run leaves the previous results as they were.
 
 Inputs:  force, torque (at O), hinge_torque:NAME, force@COMPONENT:GRID,
          torque@COMPONENT:GRID; an axis suffix picks one (torque_z).
@@ -44,19 +42,53 @@ pub struct LinearizeArgs {
     #[arg(short, long, default_value = "out")]
     pub out: PathBuf,
     /// Hinge angle: NAME=DEGREES (repeatable; overrides [linear].angles).
-    #[arg(long = "angle", value_name = "NAME=DEG")]
-    pub angles: Vec<String>,
+    #[arg(long = "angle", value_name = "NAME=DEG", value_parser = AngleOverride::from_str)]
+    pub angles: Vec<AngleOverride>,
     #[command(flatten)]
     pub channels: ChannelArgs,
     /// Frequency response of INPUT:OUTPUT channel names (repeatable): printed and written to OUT/bode.csv.
     #[arg(long = "bode", value_name = "INPUT:OUTPUT")]
     pub bode: Vec<String>,
     /// Frequency grid of --bode: FMIN,FMAX,N (Hz, log-spaced).
-    #[arg(long = "bode-range", default_value = "0.01,100,200")]
-    pub bode_range: String,
+    #[arg(long = "bode-range", default_value = "0.01,100,200", value_parser = BodeRange::from_str)]
+    pub bode_range: BodeRange,
     /// Print no summary.
     #[arg(short, long)]
     pub quiet: bool,
+}
+
+/// `--bode-range FMIN,FMAX,N`: a log-spaced grid, Hz.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BodeRange {
+    /// Lowest frequency, Hz.
+    pub fmin_hz: f64,
+    /// Highest frequency, Hz.
+    pub fmax_hz: f64,
+    /// Number of points.
+    pub n: usize,
+}
+
+impl FromStr for BodeRange {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        let bad = || format!("`{s}`: expected FMIN,FMAX,N with 0 < FMIN < FMAX (Hz) and N >= 2");
+        let parts: Vec<&str> = s.split(',').map(str::trim).collect();
+        let [a, b, n] = parts[..] else {
+            return Err(bad());
+        };
+        let (fmin_hz, fmax_hz, n) = match (a.parse::<f64>(), b.parse::<f64>(), n.parse::<usize>()) {
+            (Ok(a), Ok(b), Ok(n)) => (a, b, n),
+            _ => return Err(bad()),
+        };
+        if !(fmin_hz > 0.0 && fmax_hz > fmin_hz && fmax_hz.is_finite() && n >= 2) {
+            return Err(bad());
+        }
+        Ok(BodeRange {
+            fmin_hz,
+            fmax_hz,
+            n,
+        })
+    }
 }
 
 fn usage(msg: String) -> CliError {
@@ -64,28 +96,8 @@ fn usage(msg: String) -> CliError {
 }
 
 pub fn run(args: &LinearizeArgs) -> Result<(), CliError> {
-    // every argument and the output directory before any computation
+    // the arguments (typed by clap) and the output directory before any work
     check_output_dir(&args.out)?;
-    let doc = load_model(&args.model)?;
-    let sc = &doc.spacecraft;
-    let mut cfg = LinearConfig::from_table(doc.linear.as_ref(), &doc.path)?;
-    for a in &args.angles {
-        let (name, deg) = a
-            .split_once('=')
-            .ok_or_else(|| usage(format!("--angle `{a}`: expected NAME=DEGREES")))?;
-        let d: f64 = deg
-            .trim()
-            .parse()
-            .map_err(|_| usage(format!("--angle `{a}`: `{deg}` is not a number of degrees")))?;
-        cfg.angles.retain(|(n, _)| n != name.trim());
-        cfg.angles.push((name.trim().to_string(), d.to_radians()));
-    }
-    args.channels.apply(&mut cfg.options)?;
-    let grid = if args.bode.is_empty() {
-        None
-    } else {
-        Some(bode_grid(&args.bode_range)?)
-    };
     for b in &args.bode {
         if !b.contains(':') {
             return Err(usage(format!(
@@ -93,30 +105,34 @@ pub fn run(args: &LinearizeArgs) -> Result<(), CliError> {
             )));
         }
     }
-    let angles = cfg.angles_for(sc)?;
-    let asm = Assembler::new(sc)?;
-    let model = asm.assemble_at(&angles)?;
-    let so = SecondOrderModel::from_system(sc, &model, &cfg.options)?;
-    // the channel names are known now: check --bode before the state space
+    let study = Study::load(&args.model)?;
+    let mut cfg = study.linear_config()?;
+    args.channels.apply(&mut cfg.options)?;
+    let angles = study.angles(Stage::Linearize, &args.angles)?;
+    let lin = study.linearize(&angles, &cfg.options, None)?;
+    let (model, so, ss) = (&lin.model, &lin.second_order, &lin.state_space);
+    // the channel names are known now: check every --bode pair before writing
     let pairs: Vec<(usize, usize)> = args
         .bode
         .iter()
         .map(|b| find_pair(&so.input_names, &so.output_names, b).map_err(usage))
         .collect::<Result<_, _>>()?;
-    let ss = so.to_state_space()?;
     let freqs = so.frequencies_hz()?;
-    let json = linear_json(&ss, &so, &model, sc, cfg.options.translation)?;
-    let fr = match &grid {
-        Some(g) => Some(frequency_response(&so, &pairs, g)?),
-        None => None,
+    let doc = study.linear_json(&lin)?;
+    let fr = if pairs.is_empty() {
+        None
+    } else {
+        let r = args.bode_range;
+        let grid = log_grid(r.fmin_hz, r.fmax_hz, r.n);
+        Some(frequency_response(so, &pairs, &grid)?)
     };
     // all outputs of the command as one step: renamed only when all are written
     let jpath = args.out.join("linear.json");
     let mpath = args.out.join("linear.mat");
     let bpath = args.out.join("bode.csv");
     let mut outputs = OutputSet::new();
-    outputs.write_bytes(&jpath, json::to_text(&jpath, &json)?.as_bytes())?;
-    outputs.write_bytes(&mpath, &state_space_mat_bytes(&ss, &freqs)?)?;
+    outputs.write_bytes(&jpath, json::to_text(&jpath, &doc)?.as_bytes())?;
+    outputs.write_bytes(&mpath, &state_space_mat_bytes(ss, &freqs)?)?;
     if let Some(fr) = &fr {
         outputs.write_bytes(&bpath, bode_csv(fr).as_bytes())?;
     }
@@ -159,26 +175,6 @@ pub fn run(args: &LinearizeArgs) -> Result<(), CliError> {
         }
     }
     Ok(())
-}
-
-/// The frequency grid of `--bode-range FMIN,FMAX,N` (Hz, log-spaced).
-fn bode_grid(range: &str) -> Result<Vec<f64>, CliError> {
-    let bad = || {
-        usage(format!(
-            "--bode-range `{range}`: expected FMIN,FMAX,N with 0 < FMIN < FMAX (Hz) and N >= 2"
-        ))
-    };
-    let parts: Vec<&str> = range.split(',').collect();
-    if parts.len() != 3 {
-        return Err(bad());
-    }
-    let fmin: f64 = parts[0].trim().parse().map_err(|_| bad())?;
-    let fmax: f64 = parts[1].trim().parse().map_err(|_| bad())?;
-    let npt: usize = parts[2].trim().parse().map_err(|_| bad())?;
-    if !(fmin > 0.0 && fmax > fmin && npt >= 2) {
-        return Err(bad());
-    }
-    Ok(log_grid(fmin, fmax, npt))
 }
 
 /// The (input, output) indices of `--bode INPUT:OUTPUT`. Channel names may

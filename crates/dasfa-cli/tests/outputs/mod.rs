@@ -86,17 +86,15 @@ fn a_failed_linearize_keeps_the_previous_results() {
     for (f, b) in files.iter().zip(&before) {
         assert_eq!(&std::fs::read(out.join(f)).unwrap(), b, "{f} changed");
     }
-    // a bad --bode-range is found before the work: no output directory appears
+    // a bad --bode-range is found before the work (a usage error, exit 2):
+    // no output directory appears
     let fresh = dir.path().join("fresh");
     let o = linearize(
         &fresh,
         &["--bode", "torque_z:attitude_z", "--bode-range", "10,1,5"],
     );
-    assert_eq!(o.status.code(), Some(1));
-    assert!(has(
-        &stderr(&o),
-        "--bode-range `10,1,5`: expected FMIN,FMAX,N"
-    ));
+    assert_eq!(o.status.code(), Some(2));
+    assert!(has(&stderr(&o), "`10,1,5`: expected FMIN,FMAX,N"));
     assert!(!fresh.exists());
     // an output directory that cannot be one
     let file = dir.path().join("a_file");

@@ -13,7 +13,7 @@ use super::integrate::Method;
 use super::profile::{HingeProfile, Profile};
 use crate::error::{Error, Result};
 use crate::frame::euler_intrinsic;
-use crate::model::toml_ctx::TomlSource;
+use crate::model::{spec_from, TomlSpans};
 
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -133,6 +133,8 @@ struct ControllerSec {
     #[serde(default)]
     torque_limit: Option<f64>,
     #[serde(default)]
+    sample_interval: Option<f64>,
+    #[serde(default)]
     target_quaternion: Option<[f64; 4]>,
     #[serde(default)]
     slew: Option<SlewSec>,
@@ -217,6 +219,9 @@ pub struct Scenario {
     pub hinges: BTreeMap<String, HingeProfile>,
     /// The PD controller, if any.
     pub controller: Option<PdController>,
+    /// Its sample interval, s (`[controller] sample_interval`: sampled with a
+    /// zero-order hold; `None`: continuous).
+    pub control_interval: Option<f64>,
     /// Node outputs logged on `/nodes` (`vel@array_py:1012`, `rate@module:21`, `disp@...`, `acc@...`).
     pub outputs: Vec<String>,
 }
@@ -241,6 +246,7 @@ impl Scenario {
             inputs: vec![],
             hinges: BTreeMap::new(),
             controller: None,
+            control_interval: None,
             outputs: vec![],
         }
     }
@@ -262,17 +268,39 @@ fn vec3(a: &toml::Value, key: &str, e: &dyn Fn(&str, String) -> Error) -> Result
     }
 }
 
+impl std::str::FromStr for Equations {
+    type Err = String;
+    /// `"full"` or `"paper"` (the one parser of the scenario's `equations`
+    /// and of `dasfa simulate --equations`).
+    fn from_str(s: &str) -> std::result::Result<Self, String> {
+        match s {
+            "full" => Ok(Equations::Full),
+            "paper" => Ok(Equations::Paper),
+            x => Err(format!("`{x}`: expected \"full\" or \"paper\"")),
+        }
+    }
+}
+
 /// Read a scenario file.
 pub fn load_scenario(path: &Path) -> Result<Scenario> {
     let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
     parse_scenario(&text, path)
 }
 
-/// Parse scenario `text` (from `path`, for messages).
+/// Parse scenario `text` (from `path`, for messages): errors name the
+/// file, the line and the key.
 pub fn parse_scenario(text: &str, path: &Path) -> Result<Scenario> {
-    let src = TomlSource::new(path, text);
-    let doc: Doc = toml::from_str(text).map_err(|e| src.parse_error(&e))?;
-    let e = |key: &str, message: String| src.key_err(key, message);
+    let (spans, table) = TomlSpans::parse(path, text)?;
+    scenario_from_table(table, Some(path)).map_err(|e| spans.locate(e))
+}
+
+/// A scenario from its keys (a scenario file's table, or Python's keyword
+/// arguments); `path` is the file it came from, if any (the default name is
+/// its stem). Errors are [`Error::Spec`] naming the key path
+/// (`input[0].channel`).
+pub fn scenario_from_table(table: toml::Table, path: Option<&Path>) -> Result<Scenario> {
+    let doc: Doc = spec_from(toml::Value::Table(table))?;
+    let e = |key: &str, message: String| Error::spec(key, message);
     let pos = |x: f64, key: &str| -> Result<f64> {
         if x.is_finite() && x > 0.0 {
             Ok(x)
@@ -282,27 +310,39 @@ pub fn parse_scenario(text: &str, path: &Path) -> Result<Scenario> {
     };
     let duration = pos(doc.duration, "duration")?;
     let mut sc = Scenario::new(duration);
-    sc.path = path.to_path_buf();
+    sc.path = path.map(Path::to_path_buf).unwrap_or_default();
     sc.name = doc.name.unwrap_or_else(|| {
-        path.file_stem()
+        path.and_then(Path::file_stem)
             .map(|s| s.to_string_lossy().into_owned())
             .unwrap_or_default()
     });
     sc.equations = match doc.equations.as_deref() {
-        None | Some("full") => Equations::Full,
-        Some("paper") => Equations::Paper,
-        Some(x) => {
-            return Err(e(
-                "equations",
-                format!("`{x}`: expected \"full\" or \"paper\""),
-            ))
-        }
+        None => Equations::Full,
+        Some(x) => x.parse().map_err(|m| e("equations", m))?,
     };
     if let Some(l) = doc.log_interval {
         sc.log_interval = pos(l, "log_interval")?;
+        if sc.log_interval > duration {
+            return Err(e(
+                "log_interval",
+                format!("is {l} s, longer than the duration ({duration} s): expected at most the duration"),
+            ));
+        }
     }
     if let Some(i) = doc.integrator {
         sc.method = match i.method.as_deref() {
+            Some("rosw") => Method::Rosw {
+                rtol: pos(i.rtol.unwrap_or(1e-8), "integrator.rtol")?,
+                atol: pos(i.atol.unwrap_or(1e-10), "integrator.atol")?,
+                initial_step: match i.step {
+                    Some(s) => pos(s, "integrator.step")?,
+                    None => 0.0,
+                },
+                max_step: match i.max_step {
+                    Some(s) => pos(s, "integrator.max_step")?,
+                    None => 0.0,
+                },
+            },
             None | Some("dopri5") => Method::Dopri5 {
                 rtol: pos(i.rtol.unwrap_or(1e-8), "integrator.rtol")?,
                 atol: pos(i.atol.unwrap_or(1e-10), "integrator.atol")?,
@@ -320,7 +360,10 @@ pub fn parse_scenario(text: &str, path: &Path) -> Result<Scenario> {
                     .step
                     .ok_or_else(|| e("integrator.step", "rk4 needs a step, s".into()))?;
                 if i.rtol.is_some() || i.atol.is_some() {
-                    return Err(e("integrator", "rtol / atol apply to dopri5 only".into()));
+                    return Err(e(
+                        "integrator",
+                        "rtol / atol apply to dopri5 and rosw only".into(),
+                    ));
                 }
                 Method::Rk4 {
                     step: pos(s, "integrator.step")?,
@@ -329,7 +372,7 @@ pub fn parse_scenario(text: &str, path: &Path) -> Result<Scenario> {
             Some(x) => {
                 return Err(e(
                     "integrator.method",
-                    format!("`{x}`: expected \"dopri5\" or \"rk4\""),
+                    format!("`{x}`: expected \"dopri5\", \"rosw\" or \"rk4\""),
                 ))
             }
         };
@@ -524,6 +567,20 @@ pub fn parse_scenario(text: &str, path: &Path) -> Result<Scenario> {
         };
         if let Some(l) = c.torque_limit {
             pos(l, "controller.torque_limit")?;
+        }
+        if let Some(h) = c.sample_interval {
+            pos(h, "controller.sample_interval")?;
+            let ratio = (sc.log_interval / h).round();
+            if ratio < 1.0 || (ratio * h - sc.log_interval).abs() > 1e-9 * sc.log_interval {
+                return Err(e(
+                    "controller.sample_interval",
+                    format!(
+                        "is {h} s: expected a whole fraction of the log interval ({} s)",
+                        sc.log_interval
+                    ),
+                ));
+            }
+            sc.control_interval = Some(h);
         }
         sc.controller = Some(PdController {
             kp,
