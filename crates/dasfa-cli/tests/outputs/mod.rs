@@ -89,10 +89,19 @@ fn a_failed_linearize_keeps_the_previous_results() {
     // a bad --bode-range is found before the work (a usage error, exit 2):
     // no output directory appears
     let fresh = dir.path().join("fresh");
-    let o = linearize(
-        &fresh,
-        &["--bode", "torque_z:attitude_z", "--bode-range", "10,1,5"],
-    );
+    let o = dasfa()
+        .arg("linearize")
+        .arg(model())
+        .args([
+            "--bode",
+            "torque_z:attitude_z",
+            "--bode-range",
+            "10,1,5",
+            "-o",
+        ])
+        .arg(&fresh)
+        .output()
+        .unwrap();
     assert_eq!(o.status.code(), Some(2));
     assert!(has(&stderr(&o), "`10,1,5`: expected FMIN,FMAX,N"));
     assert!(!fresh.exists());
@@ -344,15 +353,14 @@ fn reduce_writes_the_reduced_model() {
     let mat = std::fs::read(out.join("linear.mat")).unwrap();
     assert!(mat.starts_with(b"MATLAB 5.0 MAT-file"));
     // the same reduction from the library
-    use dasfa_core::reduction::{modal_system, parse_options, reduce, Cut, Method, ReductionSpec};
-    let doc = dasfa_core::model::load_model(&model()).unwrap();
-    let sc = &doc.spacecraft;
-    let m = dasfa_core::assembly::Assembler::new(sc)
-        .unwrap()
-        .assemble()
-        .unwrap();
-    let opts = parse_options(doc.reduction.as_ref(), doc.linear.as_ref(), &doc.path).unwrap();
-    let som = dasfa_core::linear::SecondOrderModel::from_system(sc, &m, &opts).unwrap();
+    use dasfa_core::reduction::{modal_system, reduce, Cut, Method, ReductionSpec};
+    use dasfa_core::workflow::{Stage, Study};
+    let study = Study::load(&model()).unwrap();
+    let angles = study.angles(Stage::Build, &[]).unwrap();
+    let m = study.at_angles(&angles).unwrap();
+    let opts = study.reduction_channels().unwrap();
+    let som =
+        dasfa_core::linear::SecondOrderModel::from_system(study.spacecraft(), &m, &opts).unwrap();
     let sys = modal_system(&som).unwrap();
     let spec = ReductionSpec {
         method: Method::Balanced,

@@ -78,8 +78,8 @@ pub fn eigen_frequencies_hz(A: &DMatrix<f64>) -> Vec<f64> {
     let scale = A.amax().max(f64::MIN_POSITIVE);
     let mut f: Vec<f64> = ev
         .iter()
+        // one of each conjugate pair (im > 0) and every real eigenvalue
         .filter(|l| l.im >= -1e-12 * scale)
-        .filter(|l| !(l.im.abs() <= 1e-12 * scale && l.im < 0.0))
         .map(|l| l.norm() / (2.0 * std::f64::consts::PI))
         .collect();
     f.sort_by(f64::total_cmp);

@@ -781,7 +781,7 @@ mod tests {
     /// halving the step divides the error at t = 2 by about 8.
     #[test]
     fn rosw_converges_at_order_three_for_any_jacobian() {
-        let (k, c) = (4.0, 0.1);
+        let (k, c): (f64, f64) = (4.0, 0.1);
         // exact solution of x'' + c x' + k x = 0, x(0) = 1, x'(0) = 0
         let wd = (k - c * c / 4.0).sqrt();
         let exact =
@@ -836,7 +836,7 @@ mod tests {
                 self.0.solve_implicit(r)
             }
         }
-        let mut run = |m: Method| {
+        let run = |m: Method| {
             let mut sys = Forced(Damped {
                 k,
                 c: 10.0,
