@@ -739,7 +739,8 @@ fn sampled_controller_reads_named_sensors() {
     s.initial.rate = Vector3::new(0.01, 0.02, -0.01);
     s.initial.modes.insert("module".into(), vec![0.01]);
     s.outputs = vec!["rate@module:22".into()];
-    let seen: Arc<Mutex<Vec<(f64, Vec<f64>)>>> = Arc::default();
+    type Seen = Vec<(f64, Vec<f64>)>;
+    let seen: Arc<Mutex<Seen>> = Arc::default();
     let log = seen.clone();
     let names = [
         "rate_z@module:22",

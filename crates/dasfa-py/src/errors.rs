@@ -10,6 +10,7 @@ use pyo3::create_exception;
 use pyo3::exceptions::{
     PyException, PyFileNotFoundError, PyOSError, PyPermissionError, PyValueError,
 };
+use pyo3::types::PyAnyMethods;
 use pyo3::{PyErr, Python};
 
 create_exception!(
