@@ -109,7 +109,7 @@ fn scenario_and_channel_errors_name_file_and_line() {
 fn in_memory(dir: &Path) -> ModelDocument {
     let text = std::fs::read_to_string(dir.join("model.toml")).unwrap();
     let (mut spec, _) = parse_model_spec(&text, &dir.join("model.toml")).unwrap();
-    let mut load = |m: &mut Option<ModalInput>| {
+    let load = |m: &mut Option<ModalInput>| {
         let Some(ModalInput::File(f)) = m else {
             panic!("a file source")
         };

@@ -3,11 +3,9 @@
 
 use std::sync::Arc;
 
-use dasfa_core::assembly::SystemModel;
 use dasfa_core::linear::{
     InputSpec, LinearOptions, OutputSpec, SecondOrderModel, StateSpace, Translation,
 };
-use dasfa_core::model::Spacecraft;
 use nalgebra::{Complex, DMatrix};
 use numpy::ndarray::{ArrayD, IxDyn};
 use numpy::{Complex64, IntoPyArray, PyArrayDyn};
@@ -318,20 +316,4 @@ pub fn linear_options(
         opts.translation = Translation::parse(t)?;
     }
     Ok(opts)
-}
-
-/// The linearised model of `sys` (GIL released).
-pub fn linearize(
-    py: Python<'_>,
-    sc: &Spacecraft,
-    sys: &SystemModel,
-    opts: &LinearOptions,
-) -> BindResult<PyStateSpace> {
-    let (ss, freqs, so) = py.detach(|| -> dasfa_core::Result<_> {
-        let so = SecondOrderModel::from_system(sc, sys, opts)?;
-        let ss = so.to_state_space()?;
-        let freqs = so.frequencies_hz()?;
-        Ok((ss, freqs, so))
-    })?;
-    Ok(PyStateSpace::new(ss, Some(freqs), Some(so)))
 }

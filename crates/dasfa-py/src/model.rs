@@ -303,7 +303,7 @@ impl PyModel {
         let overrides = self.overrides_with(angles, degrees, "linearize")?;
         let th = self.study.angles(Stage::Linearize, &overrides)?;
         let (study, sys) = (self.study.clone(), self.sys.clone());
-        let lin = py.detach(|| study.linearize(&th, &opts, Some(&sys)))?;
+        let lin = py.detach(|| study.linearize(&th, &opts, Some(sys.as_ref())))?;
         let freqs = py.detach(|| lin.second_order.frequencies_hz())?;
         Ok(PyStateSpace::new(
             lin.state_space,

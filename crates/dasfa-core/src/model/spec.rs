@@ -303,18 +303,19 @@ fn key_path(p: &serde_path_to_error::Path) -> String {
 /// The [`Error::Spec`] of a serde message at `key`: an unknown key is named
 /// with its table (`core.colour`, "in [core]: unknown field `colour`, ...").
 fn spec_error(key: String, message: String) -> Error {
-    let message = message
-        .split(" at line ")
-        .next()
-        .unwrap_or(&message)
-        .trim_end()
-        .to_string();
+    // The first line: the parser's own context (`in `core``) is in the key path.
+    let message = message.lines().next().unwrap_or("").trim_end().to_string();
     if let Some(rest) = message.strip_prefix("unknown field `") {
         if let Some(name) = rest.split('`').next() {
-            let (full, table) = if key.is_empty() {
+            // The path may or may not end with the unknown key itself.
+            let table = match key.strip_suffix(name) {
+                Some(t) if t.is_empty() || t.ends_with('.') => t.trim_end_matches('.'),
+                _ => key.as_str(),
+            };
+            let (full, table) = if table.is_empty() {
                 (name.to_string(), "the top level".to_string())
             } else {
-                (format!("{key}.{name}"), format!("[{key}]"))
+                (format!("{table}.{name}"), format!("[{table}]"))
             };
             return Error::Spec {
                 key: full,
