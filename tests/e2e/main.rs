@@ -5,6 +5,7 @@ mod hub_beam;
 mod linear;
 mod model_toml;
 mod nastran;
+mod output;
 mod reduction;
 mod sim;
 mod specs;

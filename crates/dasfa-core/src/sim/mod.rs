@@ -14,23 +14,26 @@ mod control;
 mod controller;
 mod dynamics;
 mod integrate;
-mod log;
 mod profile;
 mod scenario;
 
+/// The MCAP log (writer and reader) lives with the other outputs in [`crate::io::mcap_log`].
+pub use crate::io::mcap_log::{
+    input_hash, run_metadata, work_metadata, McapSink, RunStatus, SCHEMAS,
+};
 pub use control::{PdController, Slew};
 pub use controller::{Controller, FnController, Pd, PD_ACTUATORS, PD_SENSORS};
 pub use dynamics::{Dynamics, Equations, Evaluation, Workspace};
 pub use integrate::{
     integrate, integrate_with, Flow, Method, OdeSystem, Stats, MAX_STEPS, MIN_STEP_FACTOR,
 };
-pub use log::{input_hash, run_metadata, work_metadata, McapSink, SCHEMAS};
 pub use profile::{HingeProfile, Profile};
 pub use scenario::{
     load_scenario, parse_scenario, scenario_from_table, Initial, InputProfile, Scenario,
 };
 
 use std::cell::RefCell;
+use std::sync::atomic::{AtomicBool, Ordering};
 
 use nalgebra::{DVector, Matrix3, Quaternion, UnitQuaternion, Vector3};
 
@@ -948,6 +951,21 @@ impl Simulation {
         self.run_with(sink, progress, lp)
     }
 
+    /// [`Simulation::run`] with a cancel flag (the CLI sets it from SIGINT /
+    /// SIGTERM): `cancel` is polled after each log sample has been sent,
+    /// and once it is set the run stops there with [`RunEnd::Cancelled`]
+    /// and the work so far. The flag only decides where to stop; the
+    /// integration up to that sample is the one [`Simulation::run`] does.
+    pub fn run_cancellable(
+        &mut self,
+        sink: &mut dyn Sink,
+        progress: &mut dyn FnMut(f64, f64),
+        cancel: &AtomicBool,
+    ) -> Result<(Stats, RunEnd)> {
+        let lp = self.scenario_loop(true)?;
+        self.run_loop(sink, progress, lp, cancel)
+    }
+
     /// [`Simulation::run`] with `control` (a [`ControlLoop`]; `None`: open
     /// loop) instead of the scenario's controller. A sampled controller is
     /// called once per sample `t = 0, h, 2h, ...` (the log interval must be
@@ -960,6 +978,20 @@ impl Simulation {
         progress: &mut dyn FnMut(f64, f64),
         control: Option<ControlLoop>,
     ) -> Result<Stats> {
+        let never = AtomicBool::new(false);
+        self.run_loop(sink, progress, control, &never)
+            .map(|(stats, _)| stats)
+    }
+
+    /// The run loop of [`Simulation::run_with`], polling `cancel` after
+    /// each log sample ([`Simulation::run_cancellable`]).
+    fn run_loop(
+        &mut self,
+        sink: &mut dyn Sink,
+        progress: &mut dyn FnMut(f64, f64),
+        control: Option<ControlLoop>,
+        cancel: &AtomicBool,
+    ) -> Result<(Stats, RunEnd)> {
         let y0 = self.y0.clone();
         let method = self.scenario.method;
         let (dur, dt) = (self.scenario.duration, self.scenario.log_interval);
@@ -982,6 +1014,7 @@ impl Simulation {
         let mut sys = Rhs::new(me);
         sys.control = lp;
         let mut k = 0u64;
+        let mut stopped = None;
         let mut out = |t: f64, y: &[f64]| -> Result<Flow> {
             let mut flow = Flow::Continue;
             if let Some(l) = lp.filter(|l| l.interval.is_some()) {
@@ -992,12 +1025,32 @@ impl Simulation {
                 let s = me.sample_with(t, y, lp)?;
                 sink.sample(&s)?;
                 progress(t, dur);
+                if cancel.load(Ordering::Relaxed) {
+                    stopped = Some(t);
+                    return Ok(Flow::Stop);
+                }
             }
             k += 1;
             Ok(flow)
         };
-        integrate_with(&mut sys, method, &y0, 0.0, dur, dt_out, &mut out)
+        let stats = integrate_with(&mut sys, method, &y0, 0.0, dur, dt_out, &mut out)?;
+        Ok(match stopped {
+            Some(t) => (stats, RunEnd::Cancelled { t }),
+            None => (stats, RunEnd::Completed),
+        })
     }
+}
+
+/// How [`Simulation::run_cancellable`] ended.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum RunEnd {
+    /// At the scenario's end time.
+    Completed,
+    /// On the cancel flag, after the sample at `t` (s).
+    Cancelled {
+        /// Time of the last sample sent, s.
+        t: f64,
+    },
 }
 
 /// An input channel by name: its generalised-force direction and kind.
