@@ -16,20 +16,20 @@
 //!
 //! Modules, in the order data flows through them (ARCHITECTURE.md has the
 //! layer diagram):
-//! - [`io`]: file formats (the open modal format, NASTRAN f06 / pch / op2 and
+//! - [`io`], file formats (the open modal format, NASTRAN f06 / pch / op2 and
 //!   bulk data), parsed into plain data;
-//! - [`modal`]: component data ([`modal::ModalData`]) and its invariants and
+//! - [`modal`], component data ([`modal::ModalData`]) and its invariants and
 //!   completeness (docs/theory.md section 2);
-//! - [`model`]: model.toml into a [`model::Spacecraft`], component mode
+//! - [`model`], model.toml into a [`model::Spacecraft`], component mode
 //!   selection;
-//! - [`assembly`]: system matrices `M`, `K`, `D` at hinge angles, the paper's
+//! - [`assembly`], system matrices `M`, `K`, `D` at hinge angles, the paper's
 //!   named coefficients, system modes (sections 3 and 5);
-//! - [`linear`]: linear models for control design, named channels, `.mat`
+//! - [`linear`], linear models for control design, named channels, `.mat`
 //!   export (section 5);
-//! - [`reduction`]: system-level model reduction and its report (sections 6
+//! - [`reduction`], system-level model reduction and its report (sections 6
 //!   and 8);
-//! - [`sim`]: nonlinear equations of motion, integrators, MCAP logs (section 4);
-//! - [`report`]: model.json;
+//! - [`sim`], nonlinear equations of motion, integrators, MCAP logs (section 4);
+//! - [`report`], model.json;
 //! - shared by all: [`units`] (SI conversion), [`frame`] (rotation
 //!   conventions), [`linalg`] (eigenproblems), [`error`] (the one error type).
 
