@@ -11,7 +11,7 @@ as a script, or cell by cell in VS Code / Jupyter with jupytext):
 
 Needs `pip install ./crates/dasfa-py control matplotlib`. Run from a clone:
 
-    python examples/python_design.py                 # 120 s slew, python_design.png
+    python examples/python_design.py                 # 120 s slew, out/python_design.png
     python examples/python_design.py --duration 20   # a quick run (CI)
 """
 
@@ -33,7 +33,12 @@ import dasfa  # noqa: E402
 HERE = pathlib.Path(__file__).resolve().parent
 parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
 parser.add_argument("--duration", type=float, default=120.0, help="simulated time, s")
-parser.add_argument("--out", type=pathlib.Path, default=pathlib.Path("python_design.png"))
+parser.add_argument(
+    "--out",
+    type=pathlib.Path,
+    default=pathlib.Path("out/python_design.png"),
+    help="the PNG to write (default out/python_design.png; out/ is ignored by git)",
+)
 parser.add_argument("--log", type=pathlib.Path, default=None, help="also write an MCAP log")
 args, _ = parser.parse_known_args()
 
@@ -145,5 +150,6 @@ axs[1, 1].set(xlabel="f [Hz]", ylabel="|attitude_z / torque_z| [rad/(N m)]", tit
 axs[1, 1].legend()
 fig.suptitle(", ".join(f"{a}: PM {pm:.0f} deg" for a, _, pm, _ in margins))
 fig.tight_layout()
+args.out.parent.mkdir(parents=True, exist_ok=True)
 fig.savefig(args.out, dpi=90)
 print(f"wrote {args.out}")

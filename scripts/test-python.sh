@@ -28,8 +28,9 @@ venv=$(mktemp -d "${TMPDIR:-/tmp}/dasfa-venv.XXXXXX")
 trap 'rm -rf "$venv"' EXIT
 "$py" -m venv "$venv"
 # scipy and python-control (which brings matplotlib) for the StateSpace
-# conversions, the reduction references and examples/python_design.py.
-"$venv/bin/python" -m pip install --quiet --disable-pip-version-check "$wheel" pytest mypy scipy control matplotlib
+# conversions, the reduction references and examples/python_design.py; mcap
+# for the log-reading snippet of docs/simulation.md (tests/test_docs.py).
+"$venv/bin/python" -m pip install --quiet --disable-pip-version-check "$wheel" pytest mypy scipy control matplotlib mcap
 
 (
     cd crates/dasfa-py

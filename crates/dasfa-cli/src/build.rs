@@ -28,7 +28,7 @@ printed. Nothing is written when the run fails.
 
 Example:
     dasfa build examples/dasfa2/model.toml -o out/dasfa2
-    dasfa build model.toml -o out/ --angle array_py=30 --quiet";
+    dasfa build examples/dasfa2/model.toml -o out/dasfa2 --angle array_py=30 --quiet";
 
 #[derive(Args)]
 pub struct BuildArgs {

@@ -18,8 +18,9 @@ that produces it). Reads .f06, .pch and .op2 (any case); the bulk-data deck
 is the one with the same stem beside the file unless --bdf is given.
 
 Example:
-    dasfa inspect run/array.op2
-    dasfa inspect run/array.f06 --bdf run/array.bdf --json";
+    dasfa inspect tests/data/nastran/pynastran_satk_nx2022/pn_mwe_s-solution_1.op2
+    dasfa inspect tests/data/nastran/cofe_tenbar_msc2013/modes.f06 \\
+        --bdf tests/data/nastran/cofe_tenbar_msc2013/Modes.dat --json";
 
 #[derive(Args)]
 pub struct InspectArgs {

@@ -28,9 +28,10 @@ Outputs: attitude, rate, position, velocity, hinge_angle[:NAME], hinge_rate[:NAM
          modes[:COMPONENT], mode_rates[:COMPONENT], disp|vel|acc|rate|rot@COMPONENT:GRID.
 
 Example:
-    dasfa linearize examples/dasfa2/model.toml --angle array_py=30 \\
-        --input torque --input force_z@array_py:1012 --output attitude --output rate@module:21 -o out/
-    dasfa linearize model.toml --bode torque_z:attitude_z --bode-range 0.01,100,400 -o out/";
+    dasfa linearize examples/dasfa2/model.toml --angle array_py=30 --input torque \\
+        --input force_z@array_py:106 --output attitude --output rate@truss_module:120 -o out/lin
+    dasfa linearize examples/dasfa2/model.toml --bode torque_z:attitude_z \\
+        --bode-range 0.01,100,400 -o out/bode";
 
 #[derive(Args)]
 pub struct LinearizeArgs {

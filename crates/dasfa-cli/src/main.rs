@@ -23,7 +23,7 @@ that attitude-control engineers design and simulate with.
 
 Example:
     dasfa build examples/dasfa1/model.toml -o out/
-    python3 -c \"import json; m = json.load(open('out/model.json')); print(m['system_modes']['frequencies_hz'][:10])\"
+    python3 -c \"import json; print(json.load(open('out/model.json'))['dof_names'][:8])\"
 
 Exit codes: 0 success, 1 input rejected or computation failed, 2 usage error.
 Documentation: docs/user-guide.md, docs/model-toml.md, docs/modal-format.md.";

@@ -26,9 +26,11 @@ time of each; then each method's full report (--verbose). Order or tolerance
 come from the command line, else from MODEL's [reduction] table.
 
 Example:
-    dasfa reduce model.toml --order 20
-    dasfa reduce model.toml --method balanced,subsystem_balanced --tolerance 1e-3 --residualize
-    dasfa reduce model.toml --order 12 --input hinge_torque:array_py --output rate_z@array_py:108";
+    dasfa reduce examples/dasfa2/model.toml --order 20
+    dasfa reduce examples/dasfa2/model.toml --method balanced,subsystem_balanced \\
+        --tolerance 1e-3 --residualize
+    dasfa reduce examples/dasfa2/model.toml --order 12 --input force_z@array_py:106 \\
+        --output rate_z@array_py:106";
 
 #[derive(Args)]
 pub struct ReduceArgs {

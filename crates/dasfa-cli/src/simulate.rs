@@ -21,7 +21,7 @@ also when the run stops on an error; the error is its last /status message.
 Keys are described in docs/simulation.md.
 
 Example:
-    dasfa simulate examples/dasfa2/model.toml --scenario examples/dasfa2/slew.toml -o run.mcap";
+    dasfa simulate examples/dasfa2/model.toml --scenario examples/dasfa2/slew.toml -o out/slew.mcap";
 
 #[derive(Args)]
 pub struct SimulateArgs {

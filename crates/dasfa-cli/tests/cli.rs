@@ -1,5 +1,8 @@
 //! The `dasfa` command line, run as a user would.
 
+#[path = "cli/docs.rs"]
+mod docs;
+
 use std::path::Path;
 use std::process::Command;
 
