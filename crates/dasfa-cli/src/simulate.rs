@@ -29,7 +29,7 @@ quits at once. The output path is checked before the work. Keys are described
 in docs/simulation.md.
 
 Example:
-    dasfa simulate examples/dasfa2/model.toml --scenario examples/dasfa2/slew.toml -o run.mcap";
+    dasfa simulate examples/dasfa2/model.toml --scenario examples/dasfa2/slew.toml -o out/slew.mcap";
 
 #[derive(Args)]
 pub struct SimulateArgs {

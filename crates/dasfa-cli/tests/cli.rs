@@ -1,5 +1,7 @@
 //! The `dasfa` command line, run as a user would.
 
+#[path = "cli/docs.rs"]
+mod docs;
 mod golden;
 mod outputs;
 
