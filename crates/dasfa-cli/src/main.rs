@@ -148,13 +148,14 @@ impl From<CliError> for Shown {
                         .take(line - 1)
                         .map(str::len)
                         .sum();
-                    let len = text.get(start..)?.lines().next().map_or(0, str::len);
-                    (start < text.len()).then(|| {
-                        (
-                            miette::NamedSource::new(path.display().to_string(), text.clone()),
-                            miette::SourceSpan::new(start.into(), len),
-                        )
-                    })
+                    if start >= text.len() {
+                        return None;
+                    }
+                    let len = text[start..].lines().next().map_or(0, str::len);
+                    Some((
+                        miette::NamedSource::new(path.display().to_string(), text),
+                        miette::SourceSpan::new(start.into(), len),
+                    ))
                 })
             }
             _ => None,

@@ -581,3 +581,60 @@ duration = 0.2
     );
     check_mcap(&log, 2, "error", "step size fell");
 }
+
+#[test]
+fn model_errors_show_the_offending_line_of_the_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let bad = std::fs::read_to_string(examples().join("dasfa2/model.toml"))
+        .unwrap()
+        .replace("body_grid = 120", "body_grid = 999");
+    std::fs::write(dir.path().join("model.toml"), bad).unwrap();
+    for f in ["truss_module.json", "solar_array.json", "antenna.json"] {
+        std::fs::copy(examples().join("dasfa2").join(f), dir.path().join(f)).unwrap();
+    }
+    let o = build(dir.path().join("model.toml"), dir.path().join("out"));
+    assert_eq!(o.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&o.stderr);
+    // the message names file, line and key; the snippet shows that line, the key marked
+    assert!(err.contains("line 28"), "{err}");
+    assert!(err.contains("attach = { body_grid = 999 }"), "{err}");
+    assert!(err.contains("`appendage[0].attach.body_grid`"), "{err}");
+}
+
+#[test]
+fn malformed_arguments_are_usage_errors() {
+    let model = examples().join("dasfa2/model.toml");
+    let out = tempfile::tempdir().unwrap();
+    let o_dir = out.path().to_str().unwrap();
+    for args in [
+        vec!["build", "--angle", "array_py", "-o", o_dir],
+        vec!["build", "--angle", "array_py=thirty", "-o", o_dir],
+        vec!["build", "--format", "yaml", "-o", o_dir],
+        vec!["linearize", "--bode-range", "10,1,5", "-o", o_dir],
+        vec!["linearize", "--input", "torqu", "-o", o_dir],
+        vec!["reduce", "--tolerance", "2"],
+        vec!["reduce", "--method", "balance"],
+    ] {
+        let o = dasfa()
+            .args(&args[..1])
+            .arg(&model)
+            .args(&args[1..])
+            .output()
+            .unwrap();
+        let stderr = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {stderr}");
+        assert!(stderr.contains("invalid value"), "{args:?}: {stderr}");
+    }
+    let o = dasfa()
+        .arg("simulate")
+        .arg(&model)
+        .args(["--scenario", "x.toml", "--equations", "exact"])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        String::from_utf8_lossy(&o.stderr).contains("`exact`: expected \"full\" or \"paper\""),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+}

@@ -285,9 +285,11 @@ impl PyModel {
     /// `{'kind': 'force', 'node': 'array_py:1012'}`; outputs `"attitude"`,
     /// `"rate"`, `"modes"`, `"rate@module:21"`, ...; docs/linear.md); the
     /// model's `[linear]` table gives what is not given (default torque in,
-    /// attitude and rate out). `angles`: `{appendage: angle}` (rad, degrees
-    /// with `degrees=True`) on top of this model's angles (the `[linear]`
-    /// table's angles are not applied). GIL released.
+    /// attitude and rate out). Hinge angles (the one rule of
+    /// `dasfa_core::workflow::Study::angles`): `angles` (`{appendage: angle}`,
+    /// rad, degrees with `degrees=True`) and those given to `at_angles` win,
+    /// then the `[linear]` table's `angles`, then each hinge's `angle_deg`.
+    /// GIL released.
     #[pyo3(signature = (inputs=None, outputs=None, *, translation=None, angles=None, degrees=false))]
     fn linearize(
         &self,
