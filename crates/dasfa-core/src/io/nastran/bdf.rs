@@ -408,255 +408,317 @@ impl Reader {
         }
     }
 
+    /// One bulk-data card, dispatched by name to the method that reads it;
+    /// any other element card is read for its grids (connectivity) only.
     fn card(&mut self, c: &Card) -> Result<()> {
         match c.name.as_str() {
-            "GRID" => {
-                let id = self.uint(c, 0, None)?;
-                let (dcp, dcd, dps) = self.grdset();
-                let cp = self.uint(c, 1, Some(dcp))?;
-                let x = [
-                    self.real(c, 2, Some(0.0))?,
-                    self.real(c, 3, Some(0.0))?,
-                    self.real(c, 4, Some(0.0))?,
-                ];
-                let cd_raw = self.int(c, 5, Some(i64::from(dcd)))?;
-                let cd = u32::try_from(cd_raw).unwrap_or(0); // CD = -1: fluid grid
-                let ps = self.field(c, 6).to_string();
-                let ps = if ps.is_empty() { dps } else { ps };
-                if !ps.is_empty() {
-                    self.deck.permanent_spc.push((id, ps));
-                }
-                if self.deck.grids.insert(id, GridCard { cp, x, cd }).is_some() {
-                    return Err(self.err(c, format!("grid {id} is defined twice")));
-                }
-            }
-            "GRDSET" => {
-                self.deck
-                    .params
-                    .insert("__GRDSET_CP".into(), self.field(c, 1).to_string());
-                self.deck
-                    .params
-                    .insert("__GRDSET_CD".into(), self.field(c, 5).to_string());
-                self.deck
-                    .params
-                    .insert("__GRDSET_PS".into(), self.field(c, 6).to_string());
-            }
-            "CORD2R" | "CORD2C" | "CORD2S" => {
-                let kind = kind_of(&c.name);
-                let cid = self.uint(c, 0, None)?;
-                let rid = self.uint(c, 1, Some(0))?;
-                let mut abc = [[0.0; 3]; 3];
-                for (p, row) in abc.iter_mut().enumerate() {
-                    for (q, v) in row.iter_mut().enumerate() {
-                        *v = self.real(c, 2 + 3 * p + q, Some(0.0))?;
-                    }
-                }
-                self.coord(
-                    c,
-                    CoordCard {
-                        cid,
-                        kind,
-                        def: CoordDef::Points { rid, abc },
-                    },
-                )?;
-            }
-            "CORD1R" | "CORD1C" | "CORD1S" => {
-                let kind = kind_of(&c.name);
-                for k in 0..2 {
-                    let o = 4 * k;
-                    if self.field(c, o).is_empty() {
-                        continue;
-                    }
-                    let cid = self.uint(c, o, None)?;
-                    let g = [
-                        self.uint(c, o + 1, None)?,
-                        self.uint(c, o + 2, None)?,
-                        self.uint(c, o + 3, None)?,
-                    ];
-                    self.coord(
-                        c,
-                        CoordCard {
-                            cid,
-                            kind,
-                            def: CoordDef::Grids(g),
-                        },
-                    )?;
-                }
-            }
-            "CONM2" => {
-                let eid = self.uint(c, 0, None)?;
-                let grid = self.uint(c, 1, None)?;
-                let cid = self.int(c, 2, Some(0))?;
-                let mass = self.real(c, 3, Some(0.0))?;
-                let offset = [
-                    self.real(c, 4, Some(0.0))?,
-                    self.real(c, 5, Some(0.0))?,
-                    self.real(c, 6, Some(0.0))?,
-                ];
-                let mut inertia = [0.0; 6];
-                for (k, v) in inertia.iter_mut().enumerate() {
-                    *v = self.real(c, 8 + k, Some(0.0))?;
-                }
-                self.deck.conm2.push(Conm2 {
-                    eid,
-                    grid,
-                    cid,
-                    mass,
-                    offset,
-                    inertia,
-                });
-            }
-            "CONM1" => {
-                // Lower triangle M11, M21, M22, M31, ... M66 in fields 4..24.
-                let eid = self.uint(c, 0, None)?;
-                let grid = self.uint(c, 1, None)?;
-                let cid = self.int(c, 2, Some(0))?;
-                let mut m = [[0.0; 6]; 6];
-                let mut k = 3;
-                #[allow(clippy::needless_range_loop)]
-                for i in 0..6 {
-                    for j in 0..=i {
-                        let v = self.real(c, k, Some(0.0))?;
-                        m[i][j] = v;
-                        m[j][i] = v;
-                        k += 1;
-                    }
-                }
-                let mass = m[0][0];
-                let iso = (m[1][1] - mass).abs() <= 1e-9 * mass.abs()
-                    && (m[2][2] - mass).abs() <= 1e-9 * mass.abs();
-                let coupled = (0..3).any(|i| (3..6).any(|j| m[i][j] != 0.0))
-                    || m[1][0] != 0.0
-                    || m[2][0] != 0.0
-                    || m[2][1] != 0.0;
-                if !iso || coupled {
-                    self.deck.conm1_coupled += 1;
-                }
-                self.deck.conm2.push(Conm2 {
-                    eid,
-                    grid,
-                    cid,
-                    mass,
-                    offset: [0.0; 3],
-                    inertia: [m[3][3], -m[4][3], m[4][4], -m[5][3], -m[5][4], m[5][5]],
-                });
-            }
-            "PARAM" => {
-                let name = self.field(c, 0).to_ascii_uppercase();
-                let val = self.field(c, 1).to_ascii_uppercase();
-                if name == "WTMASS" {
-                    let w = self.real(c, 1, None)?;
-                    if w.is_nan() || w <= 0.0 {
-                        return Err(self.err(c, format!("PARAM,WTMASS is {w}, expected > 0")));
-                    }
-                }
-                if name == "UNITSYS" {
-                    if let Some(u) = unitsys(&val) {
-                        self.deck.units = Some(u);
-                    }
-                }
-                self.deck.params.insert(name, val);
-            }
-            "SPC" => {
-                let sid = self.uint(c, 0, None)?;
-                for k in 0..2 {
-                    let o = 1 + 3 * k;
-                    if self.field(c, o).is_empty() {
-                        continue;
-                    }
-                    let g = self.uint(c, o, None)?;
-                    self.deck
-                        .spcs
-                        .push((sid, g, self.field(c, o + 1).to_string()));
-                }
-            }
-            "SPC1" => {
-                let sid = self.uint(c, 0, None)?;
-                let comps = self.field(c, 1).to_string();
-                let rest: Vec<&str> = c
-                    .fields
-                    .iter()
-                    .skip(2)
-                    .map(|s| s.as_str())
-                    .filter(|s| !s.is_empty())
-                    .collect();
-                if rest.len() == 3 && rest[1].eq_ignore_ascii_case("THRU") {
-                    let a = parse_int(rest[0].as_bytes())
-                        .ok_or_else(|| self.err(c, "SPC1 THRU: expected grid ids"))?;
-                    let b = parse_int(rest[2].as_bytes())
-                        .ok_or_else(|| self.err(c, "SPC1 THRU: expected grid ids"))?;
-                    if b < a || b - a > 10_000_000 || a < 0 {
-                        return Err(self.err(c, format!("SPC1 {a} THRU {b}: bad range")));
-                    }
-                    for g in a..=b {
-                        self.deck.spcs.push((sid, g as u32, comps.clone()));
-                    }
-                } else {
-                    for s in rest {
-                        let g = parse_int(s.as_bytes())
-                            .and_then(|g| u32::try_from(g).ok())
-                            .ok_or_else(|| {
-                                self.err(c, format!("SPC1 grid `{s}` is not a grid id"))
-                            })?;
-                        self.deck.spcs.push((sid, g, comps.clone()));
-                    }
-                }
-            }
-            "EIGRL" => {
-                let n = self.field(c, 7).to_ascii_uppercase();
-                self.deck.eig_norm = Some(if n.is_empty() { "MASS".into() } else { n });
-            }
-            "EIGR" => {
-                let n = self.field(c, 8).to_ascii_uppercase();
-                self.deck.eig_norm = Some(if n.is_empty() { "MASS".into() } else { n });
-            }
-            "SPCADD" => {
-                let sid = self.uint(c, 0, None)?;
-                let mut sets = Vec::new();
-                for f in c.fields.iter().skip(1).filter(|f| !f.is_empty()) {
-                    let s = parse_int(f.as_bytes())
-                        .and_then(|v| u32::try_from(v).ok())
-                        .ok_or_else(|| self.err(c, format!("SPCADD set `{f}` is not a set id")))?;
-                    sets.push(s);
-                }
-                self.deck.spcadd.entry(sid).or_default().extend(sets);
-            }
+            "GRID" => self.grid(c),
+            "GRDSET" => self.grdset_card(c),
+            "CORD2R" | "CORD2C" | "CORD2S" => self.cord2(c),
+            "CORD1R" | "CORD1C" | "CORD1S" => self.cord1(c),
+            "CONM2" => self.conm2(c),
+            "CONM1" => self.conm1(c),
+            "PARAM" => self.param(c),
+            "SPC" => self.spc(c),
+            "SPC1" => self.spc1(c),
+            "EIGRL" => self.eigrl(c),
+            "EIGR" => self.eigr(c),
+            "SPCADD" => self.spcadd(c),
             "CELAS1" | "CELAS2" | "CDAMP1" | "CDAMP2" | "CMASS1" | "CMASS2" => {
-                // EID, PID or value, G1, C1, G2, C2
-                self.connect(c, [2usize, 4].into_iter());
+                self.scalar_element(c)
             }
-            "RBE2" => {
-                // EID, GN, CM, GM1, ... (then ALPHA, a real)
-                let n = c.fields.len();
-                self.connect(c, std::iter::once(1).chain(3..n));
-            }
-            "RBE3" => {
-                // EID, blank, REFGRID, REFC, then groups WT C G...; UM ...
-                let mut idx = vec![2];
-                let mut k = 4;
-                let mut after_weight = 0;
-                while k < c.fields.len() {
-                    let f = self.field(c, k);
-                    if f.eq_ignore_ascii_case("UM") || f.eq_ignore_ascii_case("ALPHA") {
-                        break;
-                    }
-                    if f.contains('.') {
-                        after_weight = 1; // the next field is the components
-                    } else if after_weight == 1 {
-                        after_weight = 0;
-                    } else {
-                        idx.push(k);
-                    }
-                    k += 1;
-                }
-                self.connect(c, idx.into_iter());
-            }
+            "RBE2" => self.rbe2(c),
+            "RBE3" => self.rbe3(c),
             name => {
                 if let Some(r) = element_grids(name) {
                     self.connect(c, r);
                 }
+                Ok(())
             }
         }
+    }
+
+    /// GRID: id, CP, X1-X3, CD, PS (GRDSET defaults).
+    fn grid(&mut self, c: &Card) -> Result<()> {
+        let id = self.uint(c, 0, None)?;
+        let (dcp, dcd, dps) = self.grdset();
+        let cp = self.uint(c, 1, Some(dcp))?;
+        let x = [
+            self.real(c, 2, Some(0.0))?,
+            self.real(c, 3, Some(0.0))?,
+            self.real(c, 4, Some(0.0))?,
+        ];
+        let cd_raw = self.int(c, 5, Some(i64::from(dcd)))?;
+        let cd = u32::try_from(cd_raw).unwrap_or(0); // CD = -1: fluid grid
+        let ps = self.field(c, 6).to_string();
+        let ps = if ps.is_empty() { dps } else { ps };
+        if !ps.is_empty() {
+            self.deck.permanent_spc.push((id, ps));
+        }
+        if self.deck.grids.insert(id, GridCard { cp, x, cd }).is_some() {
+            return Err(self.err(c, format!("grid {id} is defined twice")));
+        }
+        Ok(())
+    }
+
+    /// GRDSET: the CP, CD and PS defaults of later GRID cards.
+    fn grdset_card(&mut self, c: &Card) -> Result<()> {
+        self.deck
+            .params
+            .insert("__GRDSET_CP".into(), self.field(c, 1).to_string());
+        self.deck
+            .params
+            .insert("__GRDSET_CD".into(), self.field(c, 5).to_string());
+        self.deck
+            .params
+            .insert("__GRDSET_PS".into(), self.field(c, 6).to_string());
+        Ok(())
+    }
+
+    /// CORD2R/C/S: a system from three points A, B, C in RID.
+    fn cord2(&mut self, c: &Card) -> Result<()> {
+        let kind = kind_of(&c.name);
+        let cid = self.uint(c, 0, None)?;
+        let rid = self.uint(c, 1, Some(0))?;
+        let mut abc = [[0.0; 3]; 3];
+        for (p, row) in abc.iter_mut().enumerate() {
+            for (q, v) in row.iter_mut().enumerate() {
+                *v = self.real(c, 2 + 3 * p + q, Some(0.0))?;
+            }
+        }
+        self.coord(
+            c,
+            CoordCard {
+                cid,
+                kind,
+                def: CoordDef::Points { rid, abc },
+            },
+        )?;
+        Ok(())
+    }
+
+    /// CORD1R/C/S: one or two systems from three grids each.
+    fn cord1(&mut self, c: &Card) -> Result<()> {
+        let kind = kind_of(&c.name);
+        for k in 0..2 {
+            let o = 4 * k;
+            if self.field(c, o).is_empty() {
+                continue;
+            }
+            let cid = self.uint(c, o, None)?;
+            let g = [
+                self.uint(c, o + 1, None)?,
+                self.uint(c, o + 2, None)?,
+                self.uint(c, o + 3, None)?,
+            ];
+            self.coord(
+                c,
+                CoordCard {
+                    cid,
+                    kind,
+                    def: CoordDef::Grids(g),
+                },
+            )?;
+        }
+        Ok(())
+    }
+
+    /// CONM2: a concentrated mass with CG offset and inertia (CID 0, > 0 or -1).
+    fn conm2(&mut self, c: &Card) -> Result<()> {
+        let eid = self.uint(c, 0, None)?;
+        let grid = self.uint(c, 1, None)?;
+        let cid = self.int(c, 2, Some(0))?;
+        let mass = self.real(c, 3, Some(0.0))?;
+        let offset = [
+            self.real(c, 4, Some(0.0))?,
+            self.real(c, 5, Some(0.0))?,
+            self.real(c, 6, Some(0.0))?,
+        ];
+        let mut inertia = [0.0; 6];
+        for (k, v) in inertia.iter_mut().enumerate() {
+            *v = self.real(c, 8 + k, Some(0.0))?;
+        }
+        self.deck.conm2.push(Conm2 {
+            eid,
+            grid,
+            cid,
+            mass,
+            offset,
+            inertia,
+        });
+        Ok(())
+    }
+
+    /// CONM1: a 6x6 mass matrix; its M11 and rotational block are kept (coupling noted).
+    fn conm1(&mut self, c: &Card) -> Result<()> {
+        // Lower triangle M11, M21, M22, M31, ... M66 in fields 4..24.
+        let eid = self.uint(c, 0, None)?;
+        let grid = self.uint(c, 1, None)?;
+        let cid = self.int(c, 2, Some(0))?;
+        let mut m = [[0.0; 6]; 6];
+        let mut k = 3;
+        #[allow(clippy::needless_range_loop)]
+        for i in 0..6 {
+            for j in 0..=i {
+                let v = self.real(c, k, Some(0.0))?;
+                m[i][j] = v;
+                m[j][i] = v;
+                k += 1;
+            }
+        }
+        let mass = m[0][0];
+        let iso = (m[1][1] - mass).abs() <= 1e-9 * mass.abs()
+            && (m[2][2] - mass).abs() <= 1e-9 * mass.abs();
+        let coupled = (0..3).any(|i| (3..6).any(|j| m[i][j] != 0.0))
+            || m[1][0] != 0.0
+            || m[2][0] != 0.0
+            || m[2][1] != 0.0;
+        if !iso || coupled {
+            self.deck.conm1_coupled += 1;
+        }
+        self.deck.conm2.push(Conm2 {
+            eid,
+            grid,
+            cid,
+            mass,
+            offset: [0.0; 3],
+            inertia: [m[3][3], -m[4][3], m[4][4], -m[5][3], -m[5][4], m[5][5]],
+        });
+        Ok(())
+    }
+
+    /// PARAM: WTMASS (checked > 0), UNITSYS (deck units), the rest kept by name.
+    fn param(&mut self, c: &Card) -> Result<()> {
+        let name = self.field(c, 0).to_ascii_uppercase();
+        let val = self.field(c, 1).to_ascii_uppercase();
+        if name == "WTMASS" {
+            let w = self.real(c, 1, None)?;
+            if w.is_nan() || w <= 0.0 {
+                return Err(self.err(c, format!("PARAM,WTMASS is {w}, expected > 0")));
+            }
+        }
+        if name == "UNITSYS" {
+            if let Some(u) = unitsys(&val) {
+                self.deck.units = Some(u);
+            }
+        }
+        self.deck.params.insert(name, val);
+        Ok(())
+    }
+
+    /// SPC: up to two (grid, components) pairs of a set.
+    fn spc(&mut self, c: &Card) -> Result<()> {
+        let sid = self.uint(c, 0, None)?;
+        for k in 0..2 {
+            let o = 1 + 3 * k;
+            if self.field(c, o).is_empty() {
+                continue;
+            }
+            let g = self.uint(c, o, None)?;
+            self.deck
+                .spcs
+                .push((sid, g, self.field(c, o + 1).to_string()));
+        }
+        Ok(())
+    }
+
+    /// SPC1: components of a list of grids, or `a THRU b`.
+    fn spc1(&mut self, c: &Card) -> Result<()> {
+        let sid = self.uint(c, 0, None)?;
+        let comps = self.field(c, 1).to_string();
+        let rest: Vec<&str> = c
+            .fields
+            .iter()
+            .skip(2)
+            .map(|s| s.as_str())
+            .filter(|s| !s.is_empty())
+            .collect();
+        if rest.len() == 3 && rest[1].eq_ignore_ascii_case("THRU") {
+            let a = parse_int(rest[0].as_bytes())
+                .ok_or_else(|| self.err(c, "SPC1 THRU: expected grid ids"))?;
+            let b = parse_int(rest[2].as_bytes())
+                .ok_or_else(|| self.err(c, "SPC1 THRU: expected grid ids"))?;
+            if b < a || b - a > 10_000_000 || a < 0 {
+                return Err(self.err(c, format!("SPC1 {a} THRU {b}: bad range")));
+            }
+            for g in a..=b {
+                self.deck.spcs.push((sid, g as u32, comps.clone()));
+            }
+        } else {
+            for s in rest {
+                let g = parse_int(s.as_bytes())
+                    .and_then(|g| u32::try_from(g).ok())
+                    .ok_or_else(|| self.err(c, format!("SPC1 grid `{s}` is not a grid id")))?;
+                self.deck.spcs.push((sid, g, comps.clone()));
+            }
+        }
+        Ok(())
+    }
+
+    /// EIGRL: NORM (field 8; default MASS).
+    fn eigrl(&mut self, c: &Card) -> Result<()> {
+        let n = self.field(c, 7).to_ascii_uppercase();
+        self.deck.eig_norm = Some(if n.is_empty() { "MASS".into() } else { n });
+        Ok(())
+    }
+
+    /// EIGR: NORM (field 9; default MASS).
+    fn eigr(&mut self, c: &Card) -> Result<()> {
+        let n = self.field(c, 8).to_ascii_uppercase();
+        self.deck.eig_norm = Some(if n.is_empty() { "MASS".into() } else { n });
+        Ok(())
+    }
+
+    /// SPCADD: a set made of other SPC sets.
+    fn spcadd(&mut self, c: &Card) -> Result<()> {
+        let sid = self.uint(c, 0, None)?;
+        let mut sets = Vec::new();
+        for f in c.fields.iter().skip(1).filter(|f| !f.is_empty()) {
+            let s = parse_int(f.as_bytes())
+                .and_then(|v| u32::try_from(v).ok())
+                .ok_or_else(|| self.err(c, format!("SPCADD set `{f}` is not a set id")))?;
+            sets.push(s);
+        }
+        self.deck.spcadd.entry(sid).or_default().extend(sets);
+        Ok(())
+    }
+
+    /// CELAS1/2, CDAMP1/2, CMASS1/2: connectivity of G1, G2.
+    fn scalar_element(&mut self, c: &Card) -> Result<()> {
+        // EID, PID or value, G1, C1, G2, C2
+        self.connect(c, [2usize, 4].into_iter());
+        Ok(())
+    }
+
+    /// RBE2: connectivity of GN and the GMi.
+    fn rbe2(&mut self, c: &Card) -> Result<()> {
+        // EID, GN, CM, GM1, ... (then ALPHA, a real)
+        let n = c.fields.len();
+        self.connect(c, std::iter::once(1).chain(3..n));
+        Ok(())
+    }
+
+    /// RBE3: connectivity of REFGRID and the grids of the weight groups.
+    fn rbe3(&mut self, c: &Card) -> Result<()> {
+        // EID, blank, REFGRID, REFC, then groups WT C G...; UM ...
+        let mut idx = vec![2];
+        let mut k = 4;
+        let mut after_weight = 0;
+        while k < c.fields.len() {
+            let f = self.field(c, k);
+            if f.eq_ignore_ascii_case("UM") || f.eq_ignore_ascii_case("ALPHA") {
+                break;
+            }
+            if f.contains('.') {
+                after_weight = 1; // the next field is the components
+            } else if after_weight == 1 {
+                after_weight = 0;
+            } else {
+                idx.push(k);
+            }
+            k += 1;
+        }
+        self.connect(c, idx.into_iter());
         Ok(())
     }
 
