@@ -5,5 +5,6 @@ mod hub_beam;
 mod linear;
 mod model_toml;
 mod nastran;
+mod open_format;
 mod reduction;
 mod sim;

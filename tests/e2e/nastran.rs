@@ -29,10 +29,8 @@ const MM_T: UnitSystem = UnitSystem {
 fn src(p: &str, units: Option<UnitSystem>) -> ModalSource {
     ModalSource {
         path: fx(p),
-        bdf: None,
-        subcase: None,
         units,
-        default_units: None,
+        ..Default::default()
     }
 }
 
@@ -102,7 +100,12 @@ fn mystran_f06_frequencies_equal_the_eigenvalue_table() {
 fn mystran_eigenvectors_rotated_from_cd_10_to_basic_and_si() {
     // CORD2R 10: A = (500,-300,200), B = (500,-300,1200), C = (1100,500,200):
     // x = (0.6, 0.8, 0), y = (-0.8, 0.6, 0), z = (0, 0, 1) (by hand).
-    let d = read("mystran_antenna_boom_mm_t/antenna_boom.F06", Some(MM_T));
+    // the printed numbers exactly: no re-orthonormalisation against the masses
+    let d = read_modal(&ModalSource {
+        raw_shapes: true,
+        ..src("mystran_antenna_boom_mm_t/antenna_boom.F06", Some(MM_T))
+    })
+    .unwrap();
     let j = node(&d, 309);
     // grid 309 at x = 2000 mm along CORD2R 10's x: basic (1700, 1300, 200) mm
     assert!(
@@ -280,8 +283,14 @@ fn tenbar_pch_and_op2_agree_with_generalized_masses_from_the_f06() {
         p.notes
     );
     assert!(shape_diff(&p, &o) <= 1e-6 * max_abs(&p));
-    // f06 table mode 1: CYCLES 8.949500E+00; generalized mass 1.085627E+01
-    assert_eq!(p.frequencies_hz[0], 8.9495);
+    // f06 table mode 1: CYCLES 8.949500E+00; generalized mass 1.085627E+01.
+    // The frequency comes from the punch's $EIGENVALUE = 3.1619670E+03 (the
+    // more precise source, issue 10), and agrees with the printed CYCLES.
+    assert_eq!(
+        p.frequencies_hz[0],
+        3.1619670e3f64.sqrt() / (2.0 * std::f64::consts::PI)
+    );
+    assert!(close(p.frequencies_hz[0], 8.9495, 5e-7));
     // mode 3 grid 1 punch: 6.783732E-01 0 -2.737710E-01 (MAX), renormalised
     let f = read_f06_table("cofe_tenbar_msc2013/modes.f06");
     let gm3 = f[2].generalized_mass;
@@ -1363,4 +1372,367 @@ fn femap_op2_intmod_meff() {
         "{:?}",
         res.notes
     );
+}
+
+// ---------------------------------------------------------------- issue 10: truncation, units, precision
+
+const BOOM: &str = "mystran_antenna_boom_mm_t/antenna_boom";
+
+/// The boom's f06 cut where the block of mode 23 begins (about half the
+/// file): the eigenvalue table lists 48 modes, 22 eigenvectors remain.
+fn boom_cut_at_mode_23(dir: &Path) -> PathBuf {
+    copy_to(dir, &format!("{BOOM}.bdf"), "cut.bdf");
+    let f = copy_to(dir, &format!("{BOOM}.F06"), "cut.F06");
+    edit(&f, |b| {
+        let s: String = b.iter().map(|&c| c as char).collect();
+        let i = s.find("OUTPUT FOR EIGENVECTOR       23").unwrap();
+        let i = s[..i].rfind('\n').unwrap() + 1;
+        b[..i].to_vec()
+    });
+    f
+}
+
+#[test]
+fn f06_cut_at_a_block_boundary_is_an_error_naming_the_first_missing_mode() {
+    let dir = tempfile::tempdir().unwrap();
+    let f = boom_cut_at_mode_23(dir.path());
+    let s = ModalSource {
+        path: f.clone(),
+        units: Some(MM_T),
+        ..Default::default()
+    };
+    let (res, _) = nastran::load(&s, None).unwrap();
+    assert_eq!(
+        (
+            res.subcases[0].eigenvalues.len(),
+            res.subcases[0].vectors.len()
+        ),
+        (48, 22)
+    );
+    let e = read_modal(&s).unwrap_err().to_string();
+    assert_eq!(
+        e,
+        format!(
+            "{}: eigenvector of mode 23: the eigenvalue table of subcase 1 lists 48 modes but 26 of them have no eigenvector \
+             (modes 23..48), the first being mode 23: the file looks truncated (re-run or copy it whole), or the output request \
+             covers fewer modes than were extracted; to use only the modes that have eigenvectors, select them in model.toml \
+             with `modes = {{ count = 22 }}` (or another `modes` criterion)",
+            f.display()
+        )
+    );
+    // asking for fewer modes reads the 22 there are, with a WARNING note
+    let d = read_modal(&ModalSource {
+        partial_modes: true,
+        ..s
+    })
+    .unwrap();
+    assert_eq!(d.n_modes(), 22);
+    assert!(
+        d.notes.iter().any(|n| n.starts_with("WARNING: ")
+            && n.contains("26 of them have no eigenvector (modes 23..48)")),
+        "{:?}",
+        d.notes
+    );
+}
+
+/// model.toml with the boom on a 20 kg core, `extra` lines added to the appendage.
+fn boom_model(dir: &Path, modal: &str, units: &str, extra: &str) -> PathBuf {
+    let p = dir.join("model.toml");
+    std::fs::write(
+        &p,
+        format!(
+            "[model]\nname = \"boom\"\n{units}\n[core]\nmass = 20.0\ninertia = [[2.0, 0.0, 0.0], [0.0, 3.0, 0.0], [0.0, 0.0, 4.0]]\n\n\
+             [[appendage]]\nname = \"boom\"\nmodal = {modal}\nclamp_grid = 301\nattach = {{ core = [0.5, 0.0, 0.0] }}\n{extra}"
+        ),
+    )
+    .unwrap();
+    p
+}
+
+#[test]
+fn model_toml_modes_criterion_allows_a_truncated_f06_and_without_it_names_mode_23() {
+    let dir = tempfile::tempdir().unwrap();
+    boom_cut_at_mode_23(dir.path());
+    let modal = "{ path = \"cut.F06\", units = { length = \"mm\", mass = \"t\" } }";
+    let p = boom_model(dir.path(), modal, "", "");
+    let e = dasfa_core::model::load_model(&p).unwrap_err().to_string();
+    assert!(
+        e.contains("eigenvector of mode 23") && e.contains("cut.F06"),
+        "{e}"
+    );
+    let p = boom_model(dir.path(), modal, "", "modes = { count = 10 }\n");
+    let m = dasfa_core::model::load_model(&p).unwrap();
+    let a = &m.spacecraft.appendages[0].data;
+    assert_eq!(a.n_modes(), 10);
+    assert!(a
+        .notes
+        .iter()
+        .any(|n| n.starts_with("WARNING") && n.contains("mode 23")));
+}
+
+#[test]
+fn nastran_units_from_the_model_fallback_are_a_warning_with_mass_and_size() {
+    // the mm / t boom read under [model].units = m / kg: 0.007 kg, 2000 m
+    let dir = tempfile::tempdir().unwrap();
+    for f in ["antenna_boom.F06", "antenna_boom.bdf"] {
+        copy_to(dir.path(), &format!("mystran_antenna_boom_mm_t/{f}"), f);
+    }
+    let p = boom_model(
+        dir.path(),
+        "\"antenna_boom.F06\"",
+        "units = { length = \"m\", mass = \"kg\" }",
+        "",
+    );
+    let m = dasfa_core::model::load_model(&p).unwrap();
+    let notes = &m.spacecraft.appendages[0].data.notes;
+    let w: Vec<&String> = notes.iter().filter(|n| n.starts_with("WARNING")).collect();
+    assert_eq!(w.len(), 1, "{notes:?}");
+    let f06 = dir.path().join("antenna_boom.F06");
+    let bdf = dir.path().join("antenna_boom.bdf");
+    assert_eq!(
+        *w[0],
+        format!(
+            "WARNING: {}: NASTRAN files carry no units and neither `modal.units` nor the deck {} declares them: \
+             m/kg assumed from model.toml `[model].units`, which makes the component's total mass 7.0000e-3 kg and its size \
+             2.0000e3 m (diagonal of the grids' bounding box); if that is wrong, give the deck's units: \
+             `modal = {{ path = \"antenna_boom.F06\", units = {{ length = \"mm\", mass = \"t\" }} }}`",
+            f06.display(),
+            bdf.display()
+        )
+    );
+    // stated units (modal.units) or units stated by the caller: no warning
+    for s in [
+        src(&format!("{BOOM}.F06"), Some(MM_T)),
+        ModalSource {
+            default_units: Some(MM_T),
+            default_units_stated: true,
+            ..src(&format!("{BOOM}.F06"), None)
+        },
+    ] {
+        let d = read_modal(&s).unwrap();
+        assert!(
+            !d.notes.iter().any(|n| n.starts_with("WARNING")),
+            "{:?}",
+            d.notes
+        );
+    }
+    // nothing said anywhere: SI assumed, also a warning
+    let d = read_modal(&src(&format!("{BOOM}.F06"), None)).unwrap();
+    assert!(
+        d.notes.iter().any(|n| n.starts_with("WARNING")
+            && n.contains("m/kg assumed (SI; no `[model].units` either)")
+            && n.contains("7.0000e-3 kg")),
+        "{:?}",
+        d.notes
+    );
+    // a deck that declares its units: no warning (satk, mm / kg)
+    let d = read(SATK, None);
+    assert!(
+        !d.notes.iter().any(|n| n.starts_with("WARNING")),
+        "{:?}",
+        d.notes
+    );
+}
+
+#[test]
+fn pch_frequencies_come_from_its_8_digit_eigenvalues_not_the_f06_cycles() {
+    // antenna boom mode 3: punch $EIGENVALUE = 1.7989255E+04, f06 CYCLES 2.134650E+01
+    let p = read(&format!("{BOOM}.PCH"), Some(MM_T));
+    let want = 1.7989255e4f64.sqrt() / (2.0 * std::f64::consts::PI);
+    assert_eq!(p.frequencies_hz[2], want);
+    assert!((want - 21.34650211).abs() < 1e-8);
+    let f = read(&format!("{BOOM}.F06"), Some(MM_T));
+    assert_eq!(f.frequencies_hz[2], 21.34650);
+    assert!(
+        p.notes
+            .iter()
+            .any(|n| n.starts_with("frequencies from the 8-digit $EIGENVALUE lines of")),
+        "{:?}",
+        p.notes
+    );
+    // every mode agrees with the printed CYCLES to their 7 digits
+    for (a, b) in p.frequencies_hz.iter().zip(&f.frequencies_hz) {
+        assert!(close(*a, *b, 5e-7), "{a} {b}");
+    }
+}
+
+#[test]
+fn printed_shapes_are_reorthonormalised_against_the_nodal_masses() {
+    let raw = read_modal(&ModalSource {
+        raw_shapes: true,
+        ..src(&format!("{BOOM}.F06"), Some(MM_T))
+    })
+    .unwrap();
+    let fixed = read(&format!("{BOOM}.F06"), Some(MM_T));
+    let dev = |d: &ModalData| {
+        let G = d.modal_mass_lumped().unwrap();
+        (G - nalgebra::DMatrix::identity(d.n_modes(), d.n_modes())).amax()
+    };
+    // 7 printed digits: Phi^T M Phi = I only to ~1e-7 .. 1e-6
+    let before = dev(&raw);
+    assert!(before > 1e-8 && before < 1e-5, "{before:e}");
+    assert!(dev(&fixed) < 1e-13, "{:e}", dev(&fixed));
+    assert!(
+        fixed.notes.iter().any(|n| n
+            .starts_with("shapes re-orthonormalised against the nodal masses")
+            && n.contains(&format!("{before:.2e}"))),
+        "{:?}",
+        fixed.notes
+    );
+    // the correction is of the size of the printing error
+    assert!(shape_diff(&raw, &fixed) <= 2e-6 * max_abs(&raw));
+    // nodal masses that are not the whole mass model (gpsc: CONM2 only a
+    // part of the GPWG mass, no participation factors) are left alone
+    let g = read("pynastran_gpsc_spacecraft_nx8/gpsc1.op2", None);
+    assert!(
+        !g.notes
+            .iter()
+            .any(|n| n.starts_with("shapes re-orthonormalised")),
+        "{:?}",
+        g.notes
+    );
+}
+
+/// The antenna boom of `antenna_boom.bdf` rebuilt with the independent beam
+/// FE assembler of `tests/src` in basic, SI (by hand from the cards: CORD2R
+/// 10 axes x = (0.6, 0.8, 0), y = (-0.8, 0.6, 0), z = (0, 0, 1), origin
+/// (500, -300, 200) mm; MAT1 E = 70000 MPa, G = 27000 MPa, no density; PBAR
+/// A = 200 mm^2, I1 = 80000, I2 = 50000, J = 120000 mm^4; CBAR v = y10;
+/// CONM2 masses and inertias in CID 10). Node 0 is grid 301.
+fn boom_fe() -> dasfa_tests::FeModel {
+    use dasfa_tests::{BeamProps, FeModel};
+    use nalgebra::Matrix3;
+    let x10 = Vector3::new(0.6, 0.8, 0.0);
+    let y10 = Vector3::new(-0.8, 0.6, 0.0);
+    let R10 = Matrix3::from_columns(&[x10, y10, Vector3::z()]);
+    let o = Vector3::new(0.5, -0.3, 0.2);
+    let p = BeamProps {
+        E: 7.0e10,
+        G: 2.7e10,
+        A: 2.0e-4,
+        Iy: 5.0e-8, // I2: bending out of the x-v plane
+        Iz: 8.0e-8, // I1: bending in the x-v plane
+        J: 1.2e-7,
+        rho_A: 0.0,
+    };
+    let mut fe = FeModel::new();
+    // t mm^2 -> kg m^2: 1e3 * 1e-6
+    let conm2 = |m_t: f64, i11: f64, i22: f64| {
+        (
+            m_t * 1e3,
+            R10 * Matrix3::from_diagonal(&Vector3::new(i11, i22, i22)) * 1e-3 * R10.transpose(),
+        )
+    };
+    for k in 0..9 {
+        let j = fe.add_node(301 + k, o + x10 * (0.25 * k as f64));
+        let (m, J) = match k {
+            0 => conm2(3.125e-4, 0.01, 0.005),
+            8 => conm2(2.3125e-3, 90.01, 45.005),
+            _ => conm2(6.25e-4, 0.02, 0.01),
+        };
+        fe.add_mass(j, m, J);
+        if k > 0 {
+            fe.add_beam(j - 1, j, &p, &y10);
+        }
+    }
+    fe
+}
+
+#[test]
+fn boom_fe_rebuilt_by_hand_reproduces_the_printed_frequencies() {
+    // the reference below is only as good as this match
+    let fe = boom_fe();
+    let ref_hz = fe.clamped_modes("boom", &[0]).frequencies_hz;
+    let d = read(&format!("{BOOM}.F06"), Some(MM_T));
+    assert_eq!(ref_hz.len(), d.n_modes());
+    for (k, (a, b)) in ref_hz.iter().zip(&d.frequencies_hz).enumerate() {
+        assert!(
+            close(*a, *b, 1e-6),
+            "mode {}: FE {a} Hz, MYSTRAN {b} Hz",
+            k + 1
+        );
+    }
+}
+
+/// Worst relative error of the elastic free-free frequencies of the boom on a
+/// rigid core, hybrid model from `data` vs the whole-spacecraft FE model.
+fn boom_on_core_worst_error(data: ModalData) -> f64 {
+    use dasfa_core::assembly::{system_modes, Assembler};
+    use dasfa_core::model::{
+        Appendage, Hinge, ModeSelection, Mount, Reference, RigidCore, Spacecraft,
+    };
+    use dasfa_tests::Merge;
+    use nalgebra::Matrix3;
+    use std::collections::HashMap;
+    let core = RigidCore {
+        mass: 20.0,
+        center_of_mass: Vector3::new(0.05, -0.02, 0.01),
+        inertia: Matrix3::new(2.0, 0.1, 0.0, 0.1, 3.0, -0.2, 0.0, -0.2, 4.0),
+    };
+    let P = Vector3::new(0.4, 0.1, -0.1);
+    let fe = boom_fe();
+    // A = the deck's basic frame with its origin at the clamp (grid 301)
+    let mut merge = Merge::new(1 + fe.n_nodes());
+    merge.add_rigid(0, core.mass, &core.center_of_mass, &core.inertia);
+    let map: Vec<usize> = (1..=fe.n_nodes()).collect();
+    merge.add(&fe, &map, &Matrix3::identity(), &(P - fe.pos[0]));
+    let links = HashMap::from([(1usize, 0usize)]);
+    let reference_hz = merge.frequencies_hz(&links);
+    let n = data.n_modes();
+    let sc = Spacecraft {
+        name: "boom on core".into(),
+        hinge_rotation: true,
+        reference: Reference::CenterOfMass,
+        core,
+        body: None,
+        appendages: vec![Appendage {
+            name: "boom".into(),
+            data,
+            clamp: GridId(301),
+            mount: Mount::Core(P),
+            R_BA0: Matrix3::identity(),
+            hinge: Hinge::locked(),
+            damping: vec![0.0; n],
+            selection: ModeSelection::default(),
+        }],
+    };
+    let asm = Assembler::new(&sc).unwrap();
+    let model = asm.assemble().unwrap();
+    let kinds: Vec<_> = sc.appendages.iter().map(|a| a.hinge.kind).collect();
+    let modes = system_modes(&model, &kinds).unwrap();
+    assert_eq!(modes.frequencies_hz.len(), reference_hz.len());
+    modes
+        .frequencies_hz
+        .iter()
+        .zip(&reference_hz)
+        .skip(6)
+        .map(|(a, b)| ((a - b) / b).abs())
+        .fold(0.0, f64::max)
+}
+
+/// The boom (all 48 modes, so the hybrid model is exact up to the file's
+/// printed digits) on a rigid core against the same spacecraft as one FE
+/// model: re-orthonormalised shapes give coupled frequencies closer to it.
+#[test]
+fn reorthonormalised_shapes_bring_coupled_frequencies_closer_to_the_whole_fe_model() {
+    for f in ["F06", "PCH"] {
+        let raw = read_modal(&ModalSource {
+            raw_shapes: true,
+            ..src(&format!("{BOOM}.{f}"), Some(MM_T))
+        })
+        .unwrap();
+        let fixed = read(&format!("{BOOM}.{f}"), Some(MM_T));
+        let e_raw = boom_on_core_worst_error(raw);
+        let e_fixed = boom_on_core_worst_error(fixed);
+        println!("{f}: worst coupled-frequency error: printed shapes {e_raw:.3e}, re-orthonormalised {e_fixed:.3e}");
+        assert!(e_fixed <= e_raw, "{f}: {e_fixed:e} vs {e_raw:e}");
+        if f == "PCH" {
+            // 8-digit frequencies: the shapes' 7 digits were the error
+            // (measured 3.3e-7 -> 2.0e-8)
+            assert!(e_raw > 1e-7 && e_fixed < 5e-8, "{e_raw:e} -> {e_fixed:e}");
+        } else {
+            // the f06's 7-digit CYCLES bound the error at ~5e-7 either way
+            assert!(e_fixed < 5e-7, "{e_fixed:e}");
+        }
+    }
 }

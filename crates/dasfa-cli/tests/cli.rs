@@ -552,3 +552,89 @@ duration = 0.2
     );
     check_mcap(&log, 1, "error", "step size fell");
 }
+
+fn boom_fixture(f: &str) -> std::path::PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../tests/data/nastran/mystran_antenna_boom_mm_t")
+        .join(f)
+}
+
+#[test]
+fn inspect_warns_of_a_truncated_f06_and_build_of_assumed_units() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    std::fs::copy(boom_fixture("antenna_boom.bdf"), d.join("boom.bdf")).unwrap();
+    // the f06 cut where the block of mode 23 begins
+    let text = std::fs::read(boom_fixture("antenna_boom.F06")).unwrap();
+    let s: String = text.iter().map(|&c| c as char).collect();
+    let i = s.find("OUTPUT FOR EIGENVECTOR       23").unwrap();
+    let i = s[..i].rfind('\n').unwrap() + 1;
+    std::fs::write(d.join("boom.F06"), &text[..i]).unwrap();
+    let o = dasfa()
+        .arg("inspect")
+        .arg(d.join("boom.F06"))
+        .output()
+        .unwrap();
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{out}");
+    assert!(out.contains("48 eigenvalue rows, 22 eigenvectors"), "{out}");
+    assert!(
+        out.contains("WARNING: no model can be built from this file: ")
+            && out.contains("eigenvector of mode 23"),
+        "{out}"
+    );
+    // the whole file under [model].units = m / kg: build prints the units WARNING
+    std::fs::copy(boom_fixture("antenna_boom.F06"), d.join("boom.F06")).unwrap();
+    std::fs::write(
+        d.join("model.toml"),
+        "[model]\nname = \"boom\"\nunits = { length = \"m\", mass = \"kg\" }\n\n[core]\nmass = 20.0\n\
+         inertia = [[2.0, 0.0, 0.0], [0.0, 3.0, 0.0], [0.0, 0.0, 4.0]]\n\n[[appendage]]\nname = \"boom\"\n\
+         modal = \"boom.F06\"\nclamp_grid = 301\nattach = { core = [0.5, 0.0, 0.0] }\n",
+    )
+    .unwrap();
+    let o = build(d.join("model.toml"), d.join("out"));
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        o.status.success(),
+        "{out}{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    assert!(
+        out.contains("WARNING: ")
+            && out.contains("m/kg assumed from model.toml `[model].units`")
+            && out.contains("total mass 7.0000e-3 kg and its size 2.0000e3 m"),
+        "{out}"
+    );
+}
+
+#[test]
+fn inspect_reads_the_open_format() {
+    let f = examples().join("dasfa1/solar_array.json");
+    let o = dasfa().arg("inspect").arg(&f).output().unwrap();
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        o.status.success(),
+        "{out}{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    assert!(out.contains("(open modal format)"), "{out}");
+    assert!(
+        out.contains("invariants from: nodal masses + mode shapes"),
+        "{out}"
+    );
+    let o = dasfa()
+        .arg("inspect")
+        .arg(&f)
+        .arg("--json")
+        .output()
+        .unwrap();
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["format"], "open");
+    let n = v["modes"].as_u64().unwrap() as usize;
+    assert!(n > 0);
+    assert_eq!(v["frequencies_hz"].as_array().unwrap().len(), n);
+    let c = v["completeness"]["translation"].as_array().unwrap();
+    assert!(c
+        .iter()
+        .all(|x| x.as_f64().unwrap() > 0.0 && x.as_f64().unwrap() <= 1.0 + 1e-9));
+}

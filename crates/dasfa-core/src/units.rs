@@ -48,8 +48,8 @@ impl LengthUnit {
         }
     }
 
-    /// The names accepted in files.
-    pub const NAMES: &'static str = "m, mm, cm, in, ft";
+    /// The names accepted in files (case-insensitive), each unit with its aliases.
+    pub const NAMES: &'static str = "m (metre, meter), mm (millimetre, millimeter), cm (centimetre, centimeter), in (inch), ft (foot, feet)";
 }
 
 impl MassUnit {
@@ -65,46 +65,86 @@ impl MassUnit {
         }
     }
 
-    /// The names accepted in files.
-    pub const NAMES: &'static str = "kg, t (tonne), g, lbm, slug, slinch (lbf*s^2/in)";
+    /// The names accepted in files (case-insensitive), each unit with its aliases.
+    pub const NAMES: &'static str = "kg (kilogram), t (tonne, ton_metric), g (gram), lbm (lb, pound), slug, slinch (lbf*s^2/in, lbf-s2/in)";
 }
+
+/// Every length name accepted (lower case; matched case-insensitively).
+/// [`LengthUnit::NAMES`] lists each of them (a test checks).
+pub const LENGTH_ALIASES: &[(&str, LengthUnit)] = &[
+    ("m", LengthUnit::Metre),
+    ("metre", LengthUnit::Metre),
+    ("meter", LengthUnit::Metre),
+    ("mm", LengthUnit::Millimetre),
+    ("millimetre", LengthUnit::Millimetre),
+    ("millimeter", LengthUnit::Millimetre),
+    ("cm", LengthUnit::Centimetre),
+    ("centimetre", LengthUnit::Centimetre),
+    ("centimeter", LengthUnit::Centimetre),
+    ("in", LengthUnit::Inch),
+    ("inch", LengthUnit::Inch),
+    ("ft", LengthUnit::Foot),
+    ("foot", LengthUnit::Foot),
+    ("feet", LengthUnit::Foot),
+];
+
+/// Every mass name accepted (lower case; matched case-insensitively).
+/// [`MassUnit::NAMES`] lists each of them (a test checks).
+pub const MASS_ALIASES: &[(&str, MassUnit)] = &[
+    ("kg", MassUnit::Kilogram),
+    ("kilogram", MassUnit::Kilogram),
+    ("t", MassUnit::Tonne),
+    ("tonne", MassUnit::Tonne),
+    ("ton_metric", MassUnit::Tonne),
+    ("g", MassUnit::Gram),
+    ("gram", MassUnit::Gram),
+    ("lbm", MassUnit::PoundMass),
+    ("lb", MassUnit::PoundMass),
+    ("pound", MassUnit::PoundMass),
+    ("slug", MassUnit::Slug),
+    ("slinch", MassUnit::Slinch),
+    ("lbf*s^2/in", MassUnit::Slinch),
+    ("lbf-s2/in", MassUnit::Slinch),
+];
 
 impl FromStr for LengthUnit {
     type Err = String;
     fn from_str(s: &str) -> Result<Self, String> {
-        Ok(match s.trim().to_ascii_lowercase().as_str() {
-            "m" | "metre" | "meter" => LengthUnit::Metre,
-            "mm" | "millimetre" | "millimeter" => LengthUnit::Millimetre,
-            "cm" | "centimetre" | "centimeter" => LengthUnit::Centimetre,
-            "in" | "inch" => LengthUnit::Inch,
-            "ft" | "foot" | "feet" => LengthUnit::Foot,
-            _ => {
-                return Err(format!(
+        let k = s.trim().to_ascii_lowercase();
+        LENGTH_ALIASES
+            .iter()
+            .find(|(name, _)| *name == k)
+            .map(|(_, u)| *u)
+            .ok_or_else(|| {
+                format!(
                     "unknown length unit `{s}`; expected one of {}",
                     LengthUnit::NAMES
-                ))
-            }
-        })
+                )
+            })
     }
 }
 
 impl FromStr for MassUnit {
     type Err = String;
     fn from_str(s: &str) -> Result<Self, String> {
-        Ok(match s.trim().to_ascii_lowercase().as_str() {
-            "kg" | "kilogram" => MassUnit::Kilogram,
-            "t" | "tonne" | "mg" | "ton_metric" => MassUnit::Tonne,
-            "g" | "gram" => MassUnit::Gram,
-            "lbm" | "lb" | "pound" => MassUnit::PoundMass,
-            "slug" => MassUnit::Slug,
-            "slinch" | "lbf*s^2/in" | "lbf-s2/in" => MassUnit::Slinch,
-            _ => {
-                return Err(format!(
+        let k = s.trim().to_ascii_lowercase();
+        if k == "mg" {
+            // Case-insensitive names cannot tell megagram from milligram.
+            return Err(format!(
+                "`{s}` is ambiguous (Mg = tonne, mg = milligram, and unit names are case-insensitive): write `t` for tonnes; expected one of {}",
+                MassUnit::NAMES
+            ));
+        }
+        MASS_ALIASES
+            .iter()
+            .find(|(name, _)| *name == k)
+            .map(|(_, u)| *u)
+            .ok_or_else(|| {
+                format!(
                     "unknown mass unit `{s}`; expected one of {}",
                     MassUnit::NAMES
-                ))
-            }
-        })
+                )
+            })
     }
 }
 
@@ -187,5 +227,56 @@ impl fmt::Display for UnitSystem {
             write!(f, " (WTMASS {})", self.wtmass)?;
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The names of a `NAMES` list: `m (metre, meter), mm (...)` -> m, metre, meter, mm, ...
+    fn listed(names: &str) -> Vec<String> {
+        names
+            .split([',', '(', ')'])
+            .map(|w| w.trim().to_string())
+            .filter(|w| !w.is_empty())
+            .collect()
+    }
+
+    #[test]
+    fn every_accepted_unit_name_is_documented_in_names_and_parses() {
+        let l = listed(LengthUnit::NAMES);
+        for (name, u) in LENGTH_ALIASES {
+            assert!(l.iter().any(|w| w == name), "{name} not in NAMES");
+            assert_eq!(name.parse::<LengthUnit>().unwrap(), *u);
+            assert_eq!(name.to_ascii_uppercase().parse::<LengthUnit>().unwrap(), *u);
+        }
+        for w in &l {
+            assert!(w.parse::<LengthUnit>().is_ok(), "NAMES lists {w}");
+        }
+        let m = listed(MassUnit::NAMES);
+        for (name, u) in MASS_ALIASES {
+            assert!(m.iter().any(|w| w == name), "{name} not in NAMES");
+            assert_eq!(name.parse::<MassUnit>().unwrap(), *u);
+        }
+        for w in &m {
+            assert!(w.parse::<MassUnit>().is_ok(), "NAMES lists {w}");
+        }
+        // the undocumented-alias regression: `meter` is accepted and listed
+        assert!(LengthUnit::NAMES.contains("meter"));
+    }
+
+    #[test]
+    fn mg_is_refused_as_ambiguous() {
+        let e = "Mg".parse::<MassUnit>().unwrap_err();
+        assert!(
+            e.starts_with("`Mg` is ambiguous (Mg = tonne, mg = milligram"),
+            "{e}"
+        );
+        assert!("mg".parse::<MassUnit>().is_err());
+        assert!("furlong"
+            .parse::<LengthUnit>()
+            .unwrap_err()
+            .contains("expected one of m (metre, meter), mm"));
     }
 }

@@ -638,6 +638,8 @@ pub fn read_nastran(
         bdf,
         subcase,
         default_units: units,
+        // `units=` is the caller's statement for this file, not a fallback
+        default_units_stated: true,
         ..Default::default()
     };
     let data = py.detach(|| io::read_modal(&src))?;

@@ -59,3 +59,17 @@ def test_read_nastran_frequencies_equal_the_printed_table():
 def test_read_nastran_missing_file(tmp_path):
     with pytest.raises(FileNotFoundError, match=r"none\.f06"):
         dasfa.read_nastran(tmp_path / "none.f06", bdf=tmp_path / "none.bdf")
+
+
+def test_read_nastran_assumed_units_are_a_warning_note():
+    """NASTRAN files carry no units: without `units=` the reader assumes SI and
+    says so in ModalData.notes (a WARNING with mass and size); with `units=`
+    the caller has stated them and there is no warning."""
+    d = fixtures() / "mystran_antenna_boom_mm_t"
+    f06, bdf = d / "antenna_boom.F06", d / "antenna_boom.bdf"
+    assumed = dasfa.read_nastran(f06, bdf=bdf)
+    warnings = [n for n in assumed.notes if n.startswith("WARNING")]
+    assert len(warnings) == 1, assumed.notes
+    assert "m/kg assumed" in warnings[0] and "7.0000e-3 kg" in warnings[0]
+    stated = dasfa.read_nastran(f06, bdf=bdf, units={"length": "mm", "mass": "t"})
+    assert not [n for n in stated.notes if n.startswith("WARNING")], stated.notes

@@ -29,6 +29,20 @@ pub struct ModalSource {
     /// them (model.toml passes `[model].units`). Precedence: `units` >
     /// deck-declared (Simcenter banner, `PARAM,UNITSYS`) > `default_units` > SI.
     pub default_units: Option<crate::units::UnitSystem>,
+    /// The caller stated `default_units` for this file itself (Python's
+    /// `read_nastran(units=...)`), so taking them is no assumption: no
+    /// warning. model.toml's `[model].units` is a fallback (false): a NASTRAN
+    /// source read under it gets a `WARNING` note with the mass and size.
+    pub default_units_stated: bool,
+    /// The model selects modes (`modes = {...}` in model.toml): eigenvalue
+    /// table rows without an eigenvector (a truncated f06) are then left out
+    /// with a `WARNING` note instead of being an error.
+    pub partial_modes: bool,
+    /// Keep the shapes exactly as read: no re-orthonormalisation against the
+    /// nodal masses (`Phi <- Phi (Phi^T M Phi)^(-1/2)`, see
+    /// [`crate::modal::ModalData::orthonormalize_lumped`]). For tests of the
+    /// readers; a model wants the correction.
+    pub raw_shapes: bool,
 }
 
 /// Read modal data, choosing the reader by extension (case-insensitive):

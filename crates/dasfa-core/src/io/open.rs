@@ -187,16 +187,42 @@ fn flatten(v: &Value, shape: &[usize], depth: usize, out: &mut Vec<f64>) -> Resu
     }
 }
 
+/// A JSON syntax error as a [`Error::Parse`] naming the line and column; a
+/// `NaN` / `Infinity` (which Python's `json.dump` writes by default) gets a
+/// message that says JSON has none and how to leave a value out.
+fn json_error(path: &Path, text: &str, e: &serde_json::Error) -> Error {
+    let location = format!("line {} column {}", e.line(), e.column());
+    let non_finite = e.is_syntax().then(|| text.lines()).and_then(|mut lines| {
+        lines.nth(e.line().saturating_sub(1)).and_then(|l| {
+            // serde_json's column is 1-based and points at (or just past) the token start
+            let start = e.column().saturating_sub(1).min(l.len());
+            let from = l
+                .get(start.saturating_sub(1)..)
+                .or_else(|| l.get(start..))?;
+            let token = from.trim_start_matches([' ', ',', '[', ':']);
+            ["NaN", "-NaN", "Infinity", "-Infinity", "nan", "inf", "-inf"]
+                .into_iter()
+                .find(|w| token.starts_with(w))
+        })
+    });
+    match non_finite {
+        Some(w) => Error::parse(
+            path,
+            location,
+            format!(
+                "`{w}` is not a JSON number: JSON has no NaN or Infinity, and every number in a dasfa-modal file must be finite; \
+                 leave an unknown optional value out (omit its key, e.g. `modes.damping`) rather than writing NaN or null \
+                 (Python: `json.dump(..., allow_nan=False)` refuses to write NaN)"
+            ),
+        ),
+        None => Error::parse(path, location, e.to_string()),
+    }
+}
+
 /// Read an open-format modal file and convert it to SI.
 pub fn read_open(path: &Path) -> Result<ModalData> {
     let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
-    let doc: FileDoc = serde_json::from_str(&text).map_err(|e| {
-        Error::parse(
-            path,
-            format!("line {} column {}", e.line(), e.column()),
-            e.to_string(),
-        )
-    })?;
+    let doc: FileDoc = serde_json::from_str(&text).map_err(|e| json_error(path, &text, &e))?;
     let ctx = Ctx {
         path,
         dir: path.parent().map(Path::to_path_buf).unwrap_or_default(),

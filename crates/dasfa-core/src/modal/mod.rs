@@ -11,9 +11,13 @@
 //! reference point: all the assembly needs from a component.
 #![allow(non_snake_case)]
 
+mod check;
 mod invariants;
+mod orthonormal;
 
+pub use check::{check_invariants, Discrepancy, InvariantCheck};
 pub use invariants::{Completeness, InvariantSource, Invariants};
+pub use orthonormal::{Orthonormalization, PRINT_TOLERANCE};
 
 use std::collections::HashMap;
 use std::sync::Arc;

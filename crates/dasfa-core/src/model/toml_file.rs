@@ -303,7 +303,7 @@ pub fn parse_model(text: &str, path: &Path) -> Result<ModelDocument> {
         None => None,
         Some(bs) => {
             let b = bs.get_ref();
-            let data = load_component(&ctx, "body.modal", &b.modal)?;
+            let data = load_component(&ctx, "body.modal", &b.modal, b.modes.is_some())?;
             let interface = GridId(*b.interface_grid.get_ref());
             let Some(ji) = data.node_index(interface) else {
                 return Err(ctx.err(
@@ -365,7 +365,7 @@ pub fn parse_model(text: &str, path: &Path) -> Result<ModelDocument> {
                 format!("`{name}` is used by two appendages"),
             ));
         }
-        let data = load_component(&ctx, &key("modal"), &a.modal)?;
+        let data = load_component(&ctx, &key("modal"), &a.modal, a.modes.is_some())?;
         let clamp = GridId(*a.clamp_grid.get_ref());
         let Some(jc) = data.node_index(clamp) else {
             return Err(ctx.err(
@@ -495,9 +495,16 @@ fn units_of(ctx: &Ctx, u: &UnitsSec, key: &str) -> Result<UnitSystem> {
     Ok(out)
 }
 
-fn load_component(ctx: &Ctx, key: &str, v: &Spanned<toml::Value>) -> Result<ModalData> {
+/// `modes_selected`: the component has a `modes = {...}` criterion, so a
+/// NASTRAN file's eigenvalue rows without eigenvectors are noted, not an error.
+fn load_component(
+    ctx: &Ctx,
+    key: &str,
+    v: &Spanned<toml::Value>,
+    modes_selected: bool,
+) -> Result<ModalData> {
     let span = v.span();
-    let src = match v.get_ref() {
+    let mut src = match v.get_ref() {
         toml::Value::String(p) => ModalSource {
             path: ctx.dir.join(p),
             default_units: ctx.units_given.then_some(ctx.units),
@@ -529,6 +536,7 @@ fn load_component(ctx: &Ctx, key: &str, v: &Spanned<toml::Value>) -> Result<Moda
                     None => None,
                 },
                 default_units: ctx.units_given.then_some(ctx.units),
+                ..Default::default()
             }
         }
         _ => {
@@ -546,6 +554,7 @@ fn load_component(ctx: &Ctx, key: &str, v: &Spanned<toml::Value>) -> Result<Moda
             format!("file {} does not exist", src.path.display()),
         ));
     }
+    src.partial_modes = modes_selected;
     read_modal(&src)
 }
 
