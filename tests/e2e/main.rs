@@ -8,3 +8,4 @@ mod nastran;
 mod open_format;
 mod reduction;
 mod sim;
+mod specs;

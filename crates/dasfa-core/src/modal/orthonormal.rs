@@ -4,7 +4,7 @@
 //! Printed shapes (7 significant digits in an f06 or punch file) are
 //! mass-orthonormal only to the printed precision: `G = I + E` with
 //! `|E| ~ 1e-7 .. 1e-6`. The assembly and the simulation take the modal mass
-//! as exactly `I` (THEORY.md section 2). When the nodal masses are the whole
+//! as exactly `I` (docs/theory.md section 2). When the nodal masses are the whole
 //! mass matrix the modes were normalised with, `Phi G^(-1/2)` is the
 //! M-orthonormal basis nearest to the printed one (the symmetric choice: no
 //! mode is preferred), so the model's modal mass is `I` to rounding.

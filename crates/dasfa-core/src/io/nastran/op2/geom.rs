@@ -1,10 +1,10 @@
-//! OUTPUT2 geometry tables (FORMATS.md g.8): GEOM1 (GRID, CORD2x, CORD1x),
+//! OUTPUT2 geometry tables (docs/nastran.md section g.8): GEOM1 (GRID, CORD2x, CORD1x),
 //! GEOM2 (CONM2), GEOM4 (SPC, SPC1) and PVT0 (PARAM WTMASS, GRDPNT),
 //! decoded into the same [`Deck`] the bulk-data reader fills.
 
 use super::*;
 
-/// The 3-word record key of a GEOM table record (FORMATS.md g.8); `None`
+/// The 3-word record key of a GEOM table record (docs/nastran.md section g.8); `None`
 /// for a record shorter than the key.
 pub(super) fn geom_key(op: &Op2, d: &[u8]) -> Option<(i64, i64, i64)> {
     Some((op.int(d, 0)?, op.int(d, 1)?, op.int(d, 2)?))

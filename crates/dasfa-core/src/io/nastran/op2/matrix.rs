@@ -1,11 +1,11 @@
-//! OUTPUT2 matrices (FORMATS.md g.9): the dense 6 x N MEFFMASS matrices
+//! OUTPUT2 matrices (docs/nastran.md section g.9): the dense 6 x N MEFFMASS matrices
 //! (MPFACS, RBMASSS, ..., NX 8's INTMOD / MEFF), read column by column from
 //! their string records, and what [`super::read_op2`] makes of them
 //! (participation factors and the rigid mass matrix).
 
 use super::*;
 
-/// The MEFFMASS matrices (FORMATS.md g.9): participation factors 6 x N,
+/// The MEFFMASS matrices (docs/nastran.md section g.9): participation factors 6 x N,
 /// effective mass 6 x N, rigid-body mass 6 x 6, effective mass 6 x 6,
 /// fractions, effective weight; and NX 8's modes x 6 pair INTMOD
 /// (participation factors, signed) and MEFF (effective weights, the squares
@@ -104,7 +104,7 @@ pub(super) fn matrix_string(
 }
 
 /// MPFACS (or NX 8's INTMOD) -> the participation factors of the subcase with eigenvectors;
-/// RBMASSS -> the rigid mass matrix when the file has no OGPWG (FORMATS.md d, g.9).
+/// RBMASSS -> the rigid mass matrix when the file has no OGPWG (docs/nastran.md sections d, g.9).
 pub(super) fn meffmass(res: &mut NastranResults) -> Result<()> {
     if res.gpwg.is_none() {
         if let Some(rb) = res

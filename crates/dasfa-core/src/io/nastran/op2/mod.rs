@@ -1,4 +1,4 @@
-//! OUTPUT2 (.op2) reader (FORMATS.md section g): Fortran sequential records,
+//! OUTPUT2 (.op2) reader (docs/nastran.md section g): Fortran sequential records,
 //! little- or big-endian, 32- or 64-bit words. Reads LAMA, OUGV1 / OUG1 /
 //! BOUGV1 / OPHIG / BOPHIG eigenvectors, OGPWG, PVT0 (WTMASS, GRDPNT), GEOM1
 //! (GRID, CORD2x, CORD1x) and GEOM2 (CONM2); every other table is skipped
@@ -495,7 +495,7 @@ mod tests {
     use super::*;
 
     /// A minimal op2 (header, LAMA, OUGV1 with 2 grids x 2 modes) in any
-    /// byte order and word size, written the way FORMATS.md g describes.
+    /// byte order and word size, written the way docs/nastran.md section g describes.
     #[allow(clippy::vec_init_then_push)]
     fn synth(le: bool, w: usize) -> Vec<u8> {
         let mut out = Vec::new();
