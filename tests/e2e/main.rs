@@ -6,6 +6,7 @@ mod linear;
 mod model_toml;
 mod nastran;
 mod output;
+mod open_format;
 mod reduction;
 mod sim;
 mod specs;
