@@ -29,7 +29,9 @@
 //! - [`reduction`]: system-level model reduction and its report (sections 6
 //!   and 8);
 //! - [`sim`]: nonlinear equations of motion, integrators, MCAP logs (section 4);
-//! - [`report`]: model.json;
+//! - [`report`]: writes model.json;
+//! - [`workflow`]: [`workflow::Study`], the one workflow the CLI and Python
+//!   drive (build, angles, linearize, reduce);
 //! - shared by all: [`units`] (SI conversion), [`frame`] (rotation
 //!   conventions), [`linalg`] (eigenproblems), [`error`] (the one error type).
 

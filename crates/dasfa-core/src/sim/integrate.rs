@@ -406,7 +406,9 @@ fn check_limits(
 /// ROS34PW2 (Rang and Angermann 2005) in its original form:
 /// `(I - gamma h J) k_i = h f(y + sum_j alpha_ij k_j) + h J sum_j gamma_ij k_j`,
 /// `y1 = y + sum b_i k_i`, the embedded solution with `bhat`.
+#[allow(clippy::excessive_precision)] // the published coefficients, digit for digit
 const ROS_GAMMA: f64 = 4.358_665_215_084_590e-1;
+#[allow(clippy::excessive_precision)] // the published coefficients, digit for digit
 const ROS_ALPHA: [[f64; 4]; 4] = [
     [0.0; 4],
     [8.717_330_430_169_180_1e-1, 0.0, 0.0, 0.0],
@@ -418,6 +420,7 @@ const ROS_ALPHA: [[f64; 4]; 4] = [
     ],
     [0.0, 0.0, 1.0, 0.0],
 ];
+#[allow(clippy::excessive_precision)] // the published coefficients, digit for digit
 const ROS_GAMMA_OFF: [[f64; 4]; 4] = [
     [0.0; 4],
     [-8.717_330_430_169_180_1e-1, 0.0, 0.0, 0.0],
@@ -434,12 +437,14 @@ const ROS_GAMMA_OFF: [[f64; 4]; 4] = [
         0.0,
     ],
 ];
+#[allow(clippy::excessive_precision)] // the published coefficients, digit for digit
 const ROS_B: [f64; 4] = [
     2.421_238_070_609_534_6e-1,
     -1.223_250_583_904_514_7,
     1.545_260_255_335_102_0,
     4.358_665_215_084_590_0e-1,
 ];
+#[allow(clippy::excessive_precision)] // the published coefficients, digit for digit
 const ROS_BHAT: [f64; 4] = [
     3.781_090_314_581_936_9e-1,
     -9.604_229_221_242_317_8e-2,

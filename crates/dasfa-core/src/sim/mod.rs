@@ -988,7 +988,7 @@ impl Simulation {
                 me.sample_controller(l, t, y)?;
                 flow = Flow::InputChanged;
             }
-            if k % ratio == 0 || t >= dur {
+            if k.is_multiple_of(ratio) || t >= dur {
                 let s = me.sample_with(t, y, lp)?;
                 sink.sample(&s)?;
                 progress(t, dur);
