@@ -7,8 +7,8 @@ use dasfa_core::assembly::Assembler;
 use dasfa_core::linear::SecondOrderModel;
 use dasfa_core::model::load_model;
 use dasfa_core::reduction::{
-    format_report, modal_system, parse_options, parse_spec, reduce, Cut, Method, Reduction,
-    ReductionSpec,
+    format_report, modal_system, parse_options, parse_spec, reduce, Cut, Method, PairError,
+    Reduction, ReductionSpec,
 };
 
 use crate::channels::ChannelArgs;
@@ -21,8 +21,10 @@ translation of MODEL's [reduction], else of [linear], else torque at O in and
 attitude and rate out), reduce it with one or more system-level methods and
 print, side by side,
 the order, the error bound, the measured H-infinity error, the largest
-relative error over the input/output pairs, the static-gain error and the
-time of each; then each method's full report (--verbose). Order or tolerance
+peak-relative error over the input/output pairs (max |dG_ij| / max |G_ij|),
+the static-gain error, the largest dropped value (a mode cost for modal_cost,
+a Hankel value otherwise), the time of each and the largest pointwise relative
+error (large near anti-resonances); then each method's full report (--verbose). Order or tolerance
 come from the command line, else from MODEL's [reduction] table.
 
 Example:
@@ -54,6 +56,25 @@ pub struct ReduceArgs {
     /// Print each method's full report (ranked values with the cut, errors per pair).
     #[arg(short, long)]
     pub verbose: bool,
+}
+
+/// What the summary's pointwise row means (printed under the table).
+pub const POINTWISE_NOTE: &str = "(*) largest pointwise |dG_ij| / |G_ij| over the pairs and the grid: it peaks near a channel's anti-resonances, where |G_ij| is small; the peak-relative error max |dG_ij| / max |G_ij| is the figure to read";
+
+/// The largest of a per-pair figure over the pairs, formatted.
+fn pair_max(r: &Reduction, f: fn(&PairError) -> Option<f64>) -> String {
+    r.report
+        .measured
+        .as_ref()
+        .map(|m| {
+            let v = m.pairs.iter().filter_map(f).fold(f64::NAN, f64::max);
+            if v.is_nan() {
+                "-".into()
+            } else {
+                format!("{v:.3e}")
+            }
+        })
+        .unwrap_or_default()
 }
 
 fn usage(msg: String) -> CliError {
@@ -129,14 +150,16 @@ pub fn run(args: &ReduceArgs) -> Result<(), CliError> {
         });
         results.push((m, r));
     }
+    let f = sys.frequencies_hz();
+    let elastic = match (f.first(), f.last()) {
+        (Some(lo), Some(hi)) => format!("{} elastic modes {lo:.4}..{hi:.4} Hz", f.len()),
+        _ => "no elastic modes (nothing to reduce)".into(),
+    };
     println!(
-        "model `{}`: {} states ({} rigid-body), {} elastic modes {:.4}..{:.4} Hz",
+        "model `{}`: {} states ({} rigid-body), {elastic}",
         model.name,
         2 * (sys.n_rigid + sys.n_flex()),
         2 * sys.n_rigid,
-        sys.n_flex(),
-        sys.frequencies_hz().first().copied().unwrap_or(0.0),
-        sys.frequencies_hz().last().copied().unwrap_or(0.0)
     );
     println!(
         "inputs: {}\noutputs: {}",
@@ -150,7 +173,7 @@ pub fn run(args: &ReduceArgs) -> Result<(), CliError> {
     }
     println!("{head}");
     type Row = fn(&Reduction) -> String;
-    let rows: [(&str, Row); 8] = [
+    let rows: [(&str, Row); 9] = [
         ("order", |r| r.report.order.to_string()),
         ("error bound", |r| match r.report.error_bound {
             Some(b) => format!(
@@ -177,20 +200,8 @@ pub fn run(args: &ReduceArgs) -> Result<(), CliError> {
                 .map(|m| format!("{:.4}", m.hinf_at_hz))
                 .unwrap_or_default()
         }),
-        ("max rel. error (pairs)", |r| {
-            r.report
-                .measured
-                .as_ref()
-                .map(|m| {
-                    format!(
-                        "{:.3e}",
-                        m.pairs
-                            .iter()
-                            .filter_map(|p| p.max_relative_error)
-                            .fold(0.0, f64::max)
-                    )
-                })
-                .unwrap_or_default()
+        ("peak rel. error (pairs)", |r| {
+            pair_max(r, |p| p.peak_relative_error)
         }),
         ("static-gain error", |r| {
             r.report
@@ -201,12 +212,14 @@ pub fn run(args: &ReduceArgs) -> Result<(), CliError> {
         }),
         ("largest dropped value", |r| {
             r.report
-                .states
-                .get(r.report.cut_after)
-                .map(|s| format!("{:.3e}", s.value))
+                .largest_dropped_value()
+                .map(|v| format!("{v:.3e}"))
                 .unwrap_or_else(|| "-".into())
         }),
         ("time [ms]", |r| format!("{:.2}", 1e3 * r.report.seconds)),
+        ("pointwise rel. error (*)", |r| {
+            pair_max(r, |p| p.max_relative_error)
+        }),
     ];
     for (name, f) in rows {
         let mut line = format!("{name:<26}");
@@ -218,6 +231,20 @@ pub fn run(args: &ReduceArgs) -> Result<(), CliError> {
             line.push_str(&format!("{cell:>w$}"));
         }
         println!("{line}");
+    }
+    println!("{POINTWISE_NOTE}");
+    let mut order_notes: Vec<&String> = Vec::new();
+    for n in results
+        .iter()
+        .filter_map(|(_, r)| r.as_ref().ok())
+        .flat_map(|r| r.report.order_notes())
+    {
+        if !order_notes.contains(&n) {
+            order_notes.push(n);
+        }
+    }
+    for n in order_notes {
+        println!("note: {n}");
     }
     for (m, r) in &results {
         match r {

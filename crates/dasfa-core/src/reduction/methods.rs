@@ -26,6 +26,7 @@ pub(crate) struct FlexReduction {
     pub realization: Realization,
     pub state_names: Vec<String>,
     pub states: Vec<StateValue>,
+    pub mode_costs: Vec<super::ModeCost>,
     pub error_bound: Option<f64>,
     pub bound_kind: &'static str,
     pub lyapunov_residual: Option<f64>,
@@ -125,6 +126,7 @@ pub(crate) fn balanced(sys: &ModalSystem, spec: &ReductionSpec) -> Result<FlexRe
         realization: reduced,
         state_names: (1..=r).map(|k| format!("balanced_{k}")).collect(),
         states,
+        mode_costs: vec![],
         error_bound: Some(bound),
         bound_kind: "rigorous",
         lyapunov_residual: Some(bal.residuals.0.max(bal.residuals.1)),
@@ -236,6 +238,7 @@ pub(crate) fn modal_balanced(sys: &ModalSystem, spec: &ReductionSpec) -> Result<
         realization: real,
         state_names: names,
         states,
+        mode_costs: vec![],
         error_bound: Some(bound),
         bound_kind: "estimate",
         lyapunov_residual: None,
@@ -285,8 +288,20 @@ pub(crate) fn modal_cost(sys: &ModalSystem, spec: &ReductionSpec) -> Result<Flex
             cluster: None,
         })
         .collect();
-    let v_all: f64 = total.iter().sum();
-    let v_drop: f64 = order[kp..].iter().map(|&i| total[i]).sum();
+    // folds from +0.0: an empty f64 sum is -0.0
+    let v_all = total.iter().fold(0.0, |a, v| a + v);
+    let v_drop = order[kp..].iter().fold(0.0, |a, &i| a + total[i]);
+    let mode_costs = order
+        .iter()
+        .enumerate()
+        .map(|(rank, &i)| super::ModeCost {
+            mode: i + 1,
+            frequency_hz: freq_hz(sys, i),
+            cost: total[i],
+            fraction: if v_all != 0.0 { total[i] / v_all } else { 0.0 },
+            kept: rank < kp,
+        })
+        .collect();
     notes.push(format!(
         "output energy (H2 norm squared of the elastic part, unit output weights) {v_all:.4e}; discarded modes' share {:.3e}; modal cost gives no H-infinity bound",
         if v_all != 0.0 { v_drop / v_all } else { 0.0 }
@@ -295,6 +310,7 @@ pub(crate) fn modal_cost(sys: &ModalSystem, spec: &ReductionSpec) -> Result<Flex
         realization,
         state_names: names,
         states,
+        mode_costs,
         error_bound: None,
         bound_kind: "none",
         lyapunov_residual: None,
@@ -436,6 +452,7 @@ pub(crate) fn subsystem_balanced(sys: &ModalSystem, spec: &ReductionSpec) -> Res
         realization: block_diag(&blocks, sys.n_outputs(), sys.n_inputs()),
         state_names: names,
         states,
+        mode_costs: vec![],
         error_bound: Some(bound),
         bound_kind: "rigorous",
         lyapunov_residual: Some(resid),

@@ -19,14 +19,19 @@
 //! correction for the modal ones). Every reduction comes with a
 //! [`ReductionReport`]: the value of every state with the cut marked, the
 //! bound, and the error measured from frequency responses.
+//!
+//! [`completeness`] checks the component-level selection against the usual
+//! 90 % per-axis target and says which modes (or which FE run) would raise it.
 #![allow(non_snake_case)]
 
+pub mod completeness;
 mod gramian;
 mod methods;
 pub mod modal;
 mod response;
 mod spec;
 
+pub use completeness::{completeness_shortfalls, CompletenessShortfall, COMPLETENESS_TARGET};
 pub use methods::{CLUSTER_CAP, KAPPA_TOL};
 pub use modal::{modal_system, ModalSystem};
 pub use response::{frequency_grid, MeasuredError, PairError};
@@ -121,6 +126,23 @@ pub struct StateValue {
     pub cluster: Option<usize>,
 }
 
+/// One elastic mode's modal cost (Skelton), `modal_cost` only.
+#[derive(Debug, Clone, Serialize)]
+pub struct ModeCost {
+    /// The elastic mode (1-based, ascending frequency).
+    pub mode: usize,
+    /// Its frequency, Hz.
+    pub frequency_hz: f64,
+    /// Its cost `V_i = sum over its two states s of [P C^T C]_ss`, in
+    /// (output unit)^2 per (input unit)^2 per second (the H2 norm squared of
+    /// its share of the output energy, unit output weights).
+    pub cost: f64,
+    /// `V_i / tr(C P C^T)`: its share of the elastic part's output energy.
+    pub fraction: f64,
+    /// Kept by the cut.
+    pub kept: bool,
+}
+
 /// One group of `subsystem_balanced`.
 #[derive(Debug, Clone, Serialize)]
 pub struct ClusterInfo {
@@ -160,7 +182,13 @@ pub struct ReductionReport {
     /// The rigid-body modes (dominant coordinate of each).
     pub rigid_modes: Vec<String>,
     /// Every elastic state, ranked (descending value), cut marked by `kept`.
+    /// For `modal_cost` the states come in their mode's rank (descending
+    /// mode cost) and each `value` is the state's own diagonal entry of
+    /// `P C^T C`, so the pair sums are the `mode_costs`.
     pub states: Vec<StateValue>,
+    /// `modal_cost`: every elastic mode's cost, ranked as the cut ranks them
+    /// (descending cost); empty for the other methods.
+    pub mode_costs: Vec<ModeCost>,
     /// Elastic states kept (the cut is after this many in `states`).
     pub cut_after: usize,
     /// Bound on the H-infinity error: `2 sum` of discarded Hankel values.
@@ -177,6 +205,26 @@ pub struct ReductionReport {
     pub seconds: f64,
     /// Remarks (rounding of the order, ignored couplings, ...).
     pub notes: Vec<String>,
+}
+
+impl ReductionReport {
+    /// The value of the first dropped item in the ranking: for `modal_cost`
+    /// the largest cost among the dropped modes ([`ModeCost::cost`]), for
+    /// the balanced methods the largest dropped (approximate) Hankel value
+    /// (output unit per input unit). `None` when nothing is dropped.
+    pub fn largest_dropped_value(&self) -> Option<f64> {
+        if self.method == Method::ModalCost {
+            self.mode_costs.iter().find(|m| !m.kept).map(|m| m.cost)
+        } else {
+            self.states.get(self.cut_after).map(|s| s.value)
+        }
+    }
+
+    /// Notes about the order: rounded up to keep a mode's pair of states,
+    /// or above the model's states (all kept).
+    pub fn order_notes(&self) -> impl Iterator<Item = &String> {
+        self.notes.iter().filter(|n| n.starts_with("order "))
+    }
 }
 
 /// A reduced model and its report.
@@ -281,8 +329,10 @@ pub fn reduce(sys: &ModalSystem, spec: &ReductionSpec) -> Result<Reduction> {
         order: n,
         rigid_modes: sys.rigid_names.clone(),
         states: fr.states,
+        mode_costs: fr.mode_costs,
         cut_after,
-        error_bound: fr.error_bound,
+        // an empty sum is -0.0 in Rust: a model without discarded states has bound 0
+        error_bound: fr.error_bound.map(|b| if b == 0.0 { 0.0 } else { b }),
         bound_kind: fr.bound_kind,
         lyapunov_residual: fr.lyapunov_residual,
         clusters: fr.clusters,
@@ -345,22 +395,15 @@ pub fn reduction_json(r: &Reduction) -> Value {
     v
 }
 
+/// The legend under the per-pair error table of [`format_report`].
+pub const PAIR_COLUMNS: &str = "err / peak = max |dG_ij| / max |G_ij| (the figure to read); pointwise rel = max |dG_ij| / |G_ij| at the frequency given, large near the pair's anti-resonances";
+
 fn opt(x: Option<f64>) -> String {
     x.map(|v| format!("{v:.3e}")).unwrap_or_else(|| "-".into())
 }
 
-/// The readable report (what `dasfa build` and `dasfa reduce` print).
-pub fn format_report(r: &ReductionReport) -> String {
-    let mut s = String::new();
-    let _ = writeln!(
-        s,
-        "reduction `{}`: {} -> {} states ({} rigid-body, always kept){}",
-        r.method.name(),
-        r.n_full_states,
-        r.order,
-        r.n_rigid_states,
-        if r.residualize { ", residualized" } else { "" }
-    );
+/// The ranked elastic states with the cut (the balanced methods).
+fn format_states(s: &mut String, r: &ReductionReport) {
     let _ = writeln!(s, "   rank  {:<34}  mode  freq [Hz]  cluster", r.value_kind);
     for (k, st) in r.states.iter().enumerate() {
         if k == r.cut_after {
@@ -394,6 +437,64 @@ pub fn format_report(r: &ReductionReport) -> String {
             r.cut_after
         );
     }
+}
+
+/// The ranked mode costs with the cut (`modal_cost`: the cut keeps or drops
+/// a mode's two states together, so the ranking is by mode).
+fn format_mode_costs(s: &mut String, r: &ReductionReport) {
+    let _ = writeln!(
+        s,
+        "   rank  modal cost (sum of the mode's 2 states)  share of energy  mode  freq [Hz]"
+    );
+    let kept = r.mode_costs.iter().filter(|m| m.kept).count();
+    let n = r.mode_costs.len();
+    for (k, m) in r.mode_costs.iter().enumerate() {
+        if k == kept {
+            let _ = writeln!(
+                s,
+                "   ----- cut: {kept} modes ({} elastic states) kept, {} dropped -----",
+                2 * kept,
+                n - kept
+            );
+        }
+        if k >= kept + 10 && k + 1 < n {
+            let _ = writeln!(s, "   ... {} more dropped", n - k);
+            break;
+        }
+        let _ = writeln!(
+            s,
+            "   {:>4}  {:<39.6e}  {:>15.3e}  {:>4}  {:>9.4}",
+            k + 1,
+            m.cost,
+            m.fraction,
+            m.mode,
+            m.frequency_hz
+        );
+    }
+    if kept == n {
+        let _ = writeln!(s, "   ----- cut: all {n} modes kept -----");
+    }
+}
+
+/// The readable report (what `dasfa build` and `dasfa reduce` print).
+pub fn format_report(r: &ReductionReport) -> String {
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "reduction `{}`: {} -> {} states ({} rigid-body, always kept){}",
+        r.method.name(),
+        r.n_full_states,
+        r.order,
+        r.n_rigid_states,
+        if r.residualize { ", residualized" } else { "" }
+    );
+    if r.states.is_empty() {
+        let _ = writeln!(s, "   no elastic modes: the model is its rigid-body part");
+    } else if r.method == Method::ModalCost {
+        format_mode_costs(&mut s, r);
+    } else {
+        format_states(&mut s, r);
+    }
     let _ = writeln!(
         s,
         "   error bound (H-infinity, {}): {}",
@@ -419,28 +520,29 @@ pub fn format_report(r: &ReductionReport) -> String {
         );
         let _ = writeln!(
             s,
-            "   {:<16} {:<16} {:>14} {:>11} {:>12} {:>12} {:>12}",
+            "   {:<16} {:<16} {:>12} {:>14} {:>11} {:>12} {:>12}",
             "input",
             "output",
-            "max rel. err",
+            "err / peak",
+            "pointwise rel",
             "at [Hz]",
             "max abs err",
-            "err / peak",
             "DC-gain err"
         );
         for p in &m.pairs {
             let _ = writeln!(
                 s,
-                "   {:<16} {:<16} {:>14} {:>11.4} {:>12.3e} {:>12} {:>12}",
+                "   {:<16} {:<16} {:>12} {:>14} {:>11.4} {:>12.3e} {:>12}",
                 p.input,
                 p.output,
+                opt(p.peak_relative_error),
                 opt(p.max_relative_error),
                 p.at_hz,
                 p.max_abs_error,
-                opt(p.peak_relative_error),
                 opt(p.dc_gain_error)
             );
         }
+        let _ = writeln!(s, "   {PAIR_COLUMNS}");
     }
     for n in &r.notes {
         let _ = writeln!(s, "   note: {n}");

@@ -427,3 +427,102 @@ fn clusters_respect_the_cap_and_one_cluster_is_exact_balancing() {
         assert!((a - b).abs() <= 1e-10 * e.values()[0]);
     }
 }
+
+/// Regression (issue 10): `modal_cost` printed one state's diagonal entry of
+/// `P C^T C` as "largest dropped value" and ranked its states out of order.
+/// Mode costs are the pair sums, ranked as the cut ranks them.
+#[test]
+fn modal_cost_reports_mode_costs_ranked_as_the_cut() {
+    let sys = random_modal(30, 2, 3, 11, 0.4, 0.3, 0.01);
+    let red = reduce(&sys, &spec(Method::ModalCost, Cut::Order(12))).unwrap();
+    let r = &red.report;
+    assert_eq!(r.mode_costs.len(), 30);
+    // each mode's cost is the sum of its two states' entries, independently
+    // summed here from the per-state list
+    for mc in &r.mode_costs {
+        let s: f64 = r
+            .states
+            .iter()
+            .filter(|st| st.mode == Some(mc.mode))
+            .map(|st| st.value)
+            .sum();
+        assert!(
+            (s - mc.cost).abs() <= 1e-12 * mc.cost.abs(),
+            "mode {}",
+            mc.mode
+        );
+    }
+    // descending, kept first: 6 modes for order 12 (no rigid modes here)
+    assert!(r.mode_costs.windows(2).all(|w| w[0].cost >= w[1].cost));
+    let kept: Vec<bool> = r.mode_costs.iter().map(|m| m.kept).collect();
+    assert_eq!(kept.iter().filter(|k| **k).count(), 6);
+    assert!(kept[..6].iter().all(|k| *k) && kept[6..].iter().all(|k| !*k));
+    // the largest dropped value is the 7th mode's cost, not a state entry
+    let seventh = r.mode_costs[6].cost;
+    assert_eq!(r.largest_dropped_value(), Some(seventh));
+    let dropped_max = r
+        .mode_costs
+        .iter()
+        .filter(|m| !m.kept)
+        .map(|m| m.cost)
+        .fold(f64::MIN, f64::max);
+    assert_eq!(seventh, dropped_max);
+    // shares add up to 1
+    let share: f64 = r.mode_costs.iter().map(|m| m.fraction).sum();
+    assert!((share - 1.0).abs() < 1e-12);
+    // the printed ranking is the mode ranking, in decreasing order
+    let text = format_report(r);
+    let printed: Vec<f64> = text
+        .lines()
+        .filter_map(|l| {
+            let w: Vec<&str> = l.split_whitespace().collect();
+            (w.len() == 5 && w[0].parse::<usize>().is_ok())
+                .then(|| w[1].parse::<f64>().ok())
+                .flatten()
+        })
+        .collect();
+    assert!(printed.len() >= 7, "{text}");
+    assert!(printed.windows(2).all(|w| w[0] >= w[1]), "{text}");
+    assert!(
+        text.contains("----- cut: 6 modes (12 elastic states) kept, 24 dropped -----"),
+        "{text}"
+    );
+    // model.json carries them
+    let j = reduction_json(&red);
+    assert_eq!(j["mode_costs"].as_array().unwrap().len(), 30);
+    assert_eq!(j["mode_costs"][6]["cost"].as_f64(), Some(seventh));
+}
+
+/// Regression (issue 10): a model without elastic modes reported a bound of
+/// `-0.000e0` (an empty sum is -0.0) and cut `order` silently.
+#[test]
+fn no_elastic_modes_bound_is_zero_and_the_order_cut_is_noted() {
+    let sys = ModalSystem::from_modes(
+        vec![],
+        vec![],
+        DMatrix::zeros(0, 1),
+        DMatrix::zeros(2, 0),
+        DMatrix::zeros(2, 0),
+    )
+    .unwrap();
+    for m in Method::ALL {
+        let red = reduce(&sys, &spec(m, Cut::Order(4))).unwrap();
+        let r = &red.report;
+        assert_eq!(r.order, 0, "{m:?}");
+        if let Some(b) = r.error_bound {
+            assert!(b == 0.0 && b.is_sign_positive(), "{m:?}: {b:e}");
+        }
+        let text = format_report(r);
+        assert!(!text.contains("-0.000e0"), "{text}");
+        assert!(
+            text.contains("no elastic modes: the model is its rigid-body part"),
+            "{text}"
+        );
+        let notes: Vec<&String> = r.order_notes().collect();
+        assert_eq!(
+            notes,
+            vec!["order 4 exceeds the 0 states of the model; all kept"],
+            "{m:?}"
+        );
+    }
+}
