@@ -1,6 +1,9 @@
 //! The readable summary `dasfa build` prints.
 
-use dasfa_core::assembly::{Assembler, HingeRotationEffect, SystemModel, SystemModes};
+use dasfa_core::assembly::{
+    Assembler, ConstrainedModes, HingeRotationEffect, SystemModel, SystemModes,
+};
+use dasfa_core::reduction::{completeness_shortfalls, CompletenessShortfall, COMPLETENESS_TARGET};
 
 pub fn print_summary(
     asm: &Assembler,
@@ -19,6 +22,7 @@ pub fn print_summary(
         o.x, o.y, o.z
     );
     let comps = asm.completeness();
+    let short = completeness_shortfalls(asm, COMPLETENESS_TARGET);
     let mut k = 0;
     if let Some(b) = &sc.body {
         component(
@@ -29,6 +33,7 @@ pub fn print_summary(
             &b.selection.criterion,
             b.selection.dropped.len(),
             &b.data.notes,
+            &short,
         );
         k += 1;
     }
@@ -41,21 +46,29 @@ pub fn print_summary(
             &a.selection.criterion,
             a.selection.dropped.len(),
             &a.data.notes,
+            &short,
         );
         k += 1;
     }
     let f = &modes.frequencies_hz;
-    println!(
-        "system modes (free-free): {} rigid-body, first elastic frequencies [Hz]:",
-        modes.n_rigid
-    );
     let elastic: Vec<String> = f
         .iter()
         .skip(modes.n_rigid)
         .take(10)
         .map(|x| format!("{x:.4}"))
         .collect();
-    println!("  {}", elastic.join("  "));
+    if elastic.is_empty() {
+        println!(
+            "system modes (free-free): {} rigid-body, no elastic modes",
+            modes.n_rigid
+        );
+    } else {
+        println!(
+            "system modes (free-free): {} rigid-body, first elastic frequencies [Hz]:",
+            modes.n_rigid
+        );
+        println!("  {}", elastic.join("  "));
+    }
     if let Some(e) = effect {
         let worst = e
             .relative_difference
@@ -75,14 +88,74 @@ pub fn print_summary(
             100.0 * worst
         );
     }
-    let cf: Vec<String> = modes
-        .constrained
-        .frequencies_hz
-        .iter()
-        .take(10)
-        .map(|x| format!("{x:.4}"))
-        .collect();
-    println!("core-fixed modes [Hz]: {}", cf.join("  "));
+    core_fixed_table(&modes.constrained);
+}
+
+/// Rows of the core-fixed table: the first modes, then only those that carry
+/// at least [`CORE_FIXED_MIN_FRACTION`] on some axis, up to this many rows.
+const CORE_FIXED_ROWS: usize = 20;
+/// Modes past the first [`CORE_FIXED_FIRST`] are listed when their largest
+/// fraction reaches this.
+const CORE_FIXED_MIN_FRACTION: f64 = 0.01;
+/// Modes always listed (ascending frequency).
+const CORE_FIXED_FIRST: usize = 10;
+
+/// The core-fixed effective-mass table (what AOCS engineers read first):
+/// per mode the fraction of the spacecraft's rigid mass on each axis, and
+/// the cumulative fraction.
+fn core_fixed_table(c: &ConstrainedModes) {
+    let n = c.frequencies_hz.len();
+    if n == 0 {
+        println!("core-fixed modes: none (the model has no flexible coordinates)");
+        return;
+    }
+    let m = &c.rigid_mass;
+    println!(
+        "core-fixed modes (core held, v = omega = 0): {n} modes; effective mass about O as a fraction of m = {:.3} kg (Tx Ty Tz) and J_O = diag({:.4e}, {:.4e}, {:.4e}) kg m^2 (Rx Ry Rz)",
+        m[0], m[3], m[4], m[5]
+    );
+    let f = &c.effective_mass_fraction;
+    let cum = c.cumulative_fraction();
+    println!(
+        "   mode   freq [Hz]    Tx     Ty     Tz     Rx     Ry     Rz   | cumulative  Tx     Ty     Tz     Rx     Ry     Rz"
+    );
+    let row = |k: usize| -> String {
+        let a: Vec<String> = (0..6).map(|a| format!("{:.3}", f[(k, a)])).collect();
+        let b: Vec<String> = (0..6).map(|a| format!("{:.3}", cum[(k, a)])).collect();
+        format!(
+            "   {:>4} {:>11.4}  {}  |             {}",
+            k + 1,
+            c.frequencies_hz[k],
+            a.join("  "),
+            b.join("  ")
+        )
+    };
+    let mut shown = 0;
+    let mut last = None;
+    for k in 0..n {
+        let big = (0..6).any(|a| f[(k, a)] >= CORE_FIXED_MIN_FRACTION);
+        if shown < CORE_FIXED_ROWS && (k < CORE_FIXED_FIRST || big) {
+            if let Some(l) = last {
+                if k > l + 1 {
+                    println!(
+                        "   ...  ({} modes below {CORE_FIXED_MIN_FRACTION} on every axis)",
+                        k - l - 1
+                    );
+                }
+            }
+            println!("{}", row(k));
+            shown += 1;
+            last = Some(k);
+        }
+    }
+    if last != Some(n - 1) {
+        println!("   ... {} more modes not listed", n - 1 - last.unwrap_or(0));
+    }
+    let all: Vec<String> = (0..6).map(|a| format!("{:.3}", cum[(n - 1, a)])).collect();
+    println!(
+        "   all {n} modes: {}   (1 - this: the share held by the core)",
+        all.join("  ")
+    );
 }
 
 fn component(
@@ -93,6 +166,7 @@ fn component(
     crit: &str,
     dropped: usize,
     notes: &[String],
+    short: &[CompletenessShortfall],
 ) {
     println!(
         "{kind} `{name}`: {} modes kept ({crit}; {dropped} dropped)",
@@ -127,4 +201,13 @@ fn component(
         c.rotation[1],
         c.rotation[2]
     );
+    for sh in short.iter().filter(|s| s.component == name) {
+        println!(
+            "   below {:.2} on {}: {:.4}; {}",
+            sh.target,
+            sh.axis_name(),
+            sh.reached,
+            sh.advice()
+        );
+    }
 }

@@ -552,3 +552,184 @@ duration = 0.2
     );
     check_mcap(&log, 1, "error", "step size fell");
 }
+
+/// Issue 10: the build summary flags completeness below 0.90 per axis with
+/// what would raise it, and prints the core-fixed effective-mass table.
+#[test]
+fn build_summary_flags_low_completeness_and_prints_core_fixed_masses() {
+    let out = tempfile::tempdir().unwrap();
+    let o = build(examples().join("dasfa2/model.toml"), out.path());
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let j = json_file(&out.path().join("model.json"));
+    // every flagged axis is below 0.90 in model.json's completeness, and the
+    // modes it proposes reach 0.90 by the selection report's own fractions
+    let below = j["completeness_check"]["below_target"].as_array().unwrap();
+    assert!(!below.is_empty());
+    for b in below {
+        let name = b["component"].as_str().unwrap();
+        let a = b["axis"].as_u64().unwrap() as usize;
+        let comp = j["components"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|c| c["name"] == name)
+            .unwrap();
+        let c = &comp["completeness"];
+        let reached = if a < 3 {
+            c["translation"][a].as_f64().unwrap()
+        } else {
+            c["rotation"][a - 3].as_f64().unwrap()
+        };
+        assert!(reached < 0.90, "{name} axis {a}: {reached}");
+        assert!((reached - b["reached"].as_f64().unwrap()).abs() < 1e-12);
+        let sel = &comp["selection"];
+        let add: Vec<u64> = b["add_modes"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|v| v.as_u64().unwrap())
+            .collect();
+        if add.is_empty() {
+            let all = sel["completeness_all_modes"][a].as_f64().unwrap();
+            assert!(all < 0.90, "{name} axis {a}: all modes give {all}");
+        } else {
+            let dropped = sel["dropped"].as_array().unwrap();
+            let extra: f64 = add
+                .iter()
+                .map(|id| {
+                    let k = dropped
+                        .iter()
+                        .position(|d| d.as_u64() == Some(*id))
+                        .unwrap();
+                    sel["dropped_effective_mass_fraction"][k][a]
+                        .as_f64()
+                        .unwrap()
+                })
+                .sum();
+            assert!(
+                reached + extra >= 0.90,
+                "{name} axis {a}: {reached} + {extra}"
+            );
+        }
+    }
+    for line in EXPECTED_FLAGS {
+        assert!(stdout.contains(line), "missing `{line}` in\n{stdout}");
+    }
+    // the core-fixed table: header, and the all-modes row equals the column
+    // sums of model.json's effective-mass fractions
+    assert!(
+        stdout.contains("core-fixed modes (core held, v = omega = 0):"),
+        "{stdout}"
+    );
+    let fr = matrix(&j["system_modes"]["core_fixed"]["effective_mass_fraction"]);
+    let n = fr.len();
+    let sums: Vec<String> = (0..6)
+        .map(|a| format!("{:.3}", fr.iter().map(|r| r[a]).sum::<f64>()))
+        .collect();
+    let row = format!("   all {n} modes: {}", sums.join("  "));
+    assert!(stdout.contains(&row), "missing `{row}` in\n{stdout}");
+}
+
+/// Flags `dasfa build examples/dasfa2/model.toml` prints (issue 10: the
+/// truss module's Tz 0.34, array_py's Tx that only a longer FE run raises,
+/// the antenna's Tx 0.00).
+const EXPECTED_FLAGS: [&str; 3] = [
+    "   completeness: translation 0.9277 0.9361 0.3427   rotation 0.9989 0.9982 0.9994\n   below 0.90 on Tz: 0.3427; keeping modes 28, 24, 18, 33 too gives 0.92 (add them to `modes`, or use modes = { completeness = 0.9 })\n",
+    "   below 0.90 on Tx: 0.8665; all the modes of the modal file give 0.87: extract more modes in the FE run (a higher upper frequency or more roots on EIGRL) until this axis reaches 0.90\n",
+    "   below 0.90 on Tx: 0.0000; keeping mode 10 too gives 0.90 (add it to `modes`, or use modes = { completeness = 0.9 })\n",
+];
+
+/// Issue 10: `dasfa reduce --method modal_cost` reports mode costs ranked as
+/// the cut ranks them, its "largest dropped value" is the first dropped
+/// mode's cost, and the pointwise relative error is explained, not the headline.
+#[test]
+fn reduce_reports_mode_costs_and_explains_the_pointwise_error() {
+    let o = dasfa()
+        .arg("reduce")
+        .arg(examples().join("dasfa2/model.toml"))
+        .args(["--order", "20", "--method", "modal_cost", "--verbose"])
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let cell = |label: &str| -> String {
+        stdout
+            .lines()
+            .find(|l| l.starts_with(label))
+            .unwrap_or_else(|| panic!("no `{label}` row in\n{stdout}"))
+            .split_whitespace()
+            .last()
+            .unwrap()
+            .to_string()
+    };
+    // the verbose ranking: rows `rank cost share mode freq`, decreasing cost
+    let rows: Vec<Vec<String>> = stdout
+        .lines()
+        .map(|l| l.split_whitespace().map(String::from).collect::<Vec<_>>())
+        .filter(|w| w.len() == 5 && w[0].parse::<usize>().is_ok() && w[1].contains('e'))
+        .collect();
+    let costs: Vec<f64> = rows.iter().map(|w| w[1].parse().unwrap()).collect();
+    assert!(costs.len() > 7, "{stdout}");
+    assert!(costs.windows(2).all(|w| w[0] >= w[1]), "{stdout}");
+    // the rigid part has 6 states: order 20 keeps 7 modes; the 8th is the largest dropped
+    assert!(
+        stdout.contains("----- cut: 7 modes (14 elastic states) kept,"),
+        "{stdout}"
+    );
+    let dropped: f64 = cell("largest dropped value").parse().unwrap();
+    assert!(
+        (dropped - costs[7]).abs() <= 1e-3 * costs[7],
+        "{dropped} vs {}",
+        costs[7]
+    );
+    assert!(dropped > 0.0);
+    // the headline is the peak-relative error; the pointwise one is explained
+    let peak: f64 = cell("peak rel. error (pairs)").parse().unwrap();
+    let pointwise: f64 = cell("pointwise rel. error (*)").parse().unwrap();
+    assert!(peak <= pointwise, "{peak} > {pointwise}");
+    assert!(stdout.contains("(*) largest pointwise |dG_ij| / |G_ij| over the pairs and the grid: it peaks near a channel's anti-resonances, where |G_ij| is small; the peak-relative error max |dG_ij| / max |G_ij| is the figure to read"), "{stdout}");
+    assert!(!stdout.contains("max rel. error (pairs)"), "{stdout}");
+}
+
+/// Issue 10: a rigid-core-only model has no elastic modes to report, a zero
+/// (not -0) bound, and an order above its states is said, not cut silently.
+#[test]
+fn reduce_rigid_core_only_says_so() {
+    let dir = tempfile::tempdir().unwrap();
+    let model = dir.path().join("model.toml");
+    std::fs::write(
+        &model,
+        "[model]\nname = \"rigid\"\n\n[core]\nmass = 100.0\ncenter_of_mass = [0.0, 0.0, 0.0]\ninertia = [[10.0, 0.0, 0.0], [0.0, 12.0, 0.0], [0.0, 0.0, 8.0]]\n",
+    )
+    .unwrap();
+    let o = dasfa()
+        .arg("reduce")
+        .arg(&model)
+        .args(["--order", "10", "--verbose"])
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(
+        stdout.contains(
+            "model `rigid`: 6 states (6 rigid-body), no elastic modes (nothing to reduce)"
+        ),
+        "{stdout}"
+    );
+    assert!(
+        stdout.contains("note: order 10 exceeds the 6 states of the model; all kept"),
+        "{stdout}"
+    );
+    assert!(!stdout.contains("-0.0"), "{stdout}");
+    assert!(!stdout.contains("0 elastic modes"), "{stdout}");
+    assert!(!stdout.contains("failed"), "{stdout}");
+    let o = build(&model, dir.path().join("out"));
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(
+        stdout.contains("system modes (free-free): 6 rigid-body, no elastic modes\n")
+            && stdout.contains("core-fixed modes: none (the model has no flexible coordinates)\n"),
+        "{stdout}"
+    );
+}

@@ -194,9 +194,18 @@ pub fn model_json(
                 "frequencies_hz": cm.frequencies_hz,
                 "effective_mass": mat(&cm.effective_mass),
                 "effective_mass_fraction": mat(&cm.effective_mass_fraction),
+                "cumulative_effective_mass_fraction": mat(&cm.cumulative_fraction()),
+                "rigid_mass": cm.rigid_mass,
             },
         },
         "hinge_rotation_effect": effect,
+        "completeness_check": {
+            "target": crate::reduction::COMPLETENESS_TARGET,
+            "below_target": crate::reduction::completeness_shortfalls(
+                asm,
+                crate::reduction::COMPLETENESS_TARGET,
+            ),
+        },
         "components": components,
         "appendages": appendages,
         "coefficients": Value::Object(system_coeffs),

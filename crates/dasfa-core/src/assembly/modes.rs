@@ -40,6 +40,27 @@ pub struct ConstrainedModes {
     pub effective_mass: DMatrix<f64>,
     /// Effective mass fraction per mode and axis (`Gamma^2 / M_rr,aa`).
     pub effective_mass_fraction: DMatrix<f64>,
+    /// The rigid mass per axis `M_rr,aa` the fractions are of: total mass,
+    /// kg (x, y, z), and the whole spacecraft's moments of inertia about
+    /// `O`, kg m^2 (x, y, z in B).
+    pub rigid_mass: [f64; 6],
+}
+
+impl ConstrainedModes {
+    /// Cumulative effective mass fraction (n x 6): row `k` is the sum of the
+    /// fractions of modes `0..=k` (ascending frequency) on each axis. With
+    /// all the modes of complete components the last row is the share of
+    /// the rigid mass not held by the core (THEORY.md section 7, item 1).
+    pub fn cumulative_fraction(&self) -> DMatrix<f64> {
+        let f = &self.effective_mass_fraction;
+        let mut c = f.clone();
+        for k in 1..c.nrows() {
+            for a in 0..c.ncols() {
+                c[(k, a)] += c[(k - 1, a)];
+            }
+        }
+        c
+    }
 }
 
 /// Solve the free-free and core-fixed eigenproblems of `model`.
@@ -106,6 +127,7 @@ pub fn system_modes(model: &SystemModel, hinge_kinds: &[HingeKind]) -> Result<Sy
             participation: G,
             effective_mass: eff,
             effective_mass_fraction: frac,
+            rigid_mass: std::array::from_fn(|a| Mrr[(a, a)]),
         },
     })
 }
