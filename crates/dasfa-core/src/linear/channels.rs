@@ -294,7 +294,7 @@ fn hinge_dof(sc: &Spacecraft, model: &SystemModel, name: &str, what: &str) -> Re
         (HingeKind::Free, Some(h)) => Ok(h),
         (k, _) => Err(Error::invalid(
             format!("{what}:{name}"),
-            format!("the hinge of `{name}` is {k:?}; only a free hinge is a coordinate of the linear model"),
+            format!("the hinge of `{name}` has kind = \"{}\"; only a hinge with kind = \"free\" is a coordinate of the linear model", k.name()),
         )),
     }
 }

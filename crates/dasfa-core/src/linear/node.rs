@@ -15,6 +15,50 @@ use crate::error::{Error, Result};
 use crate::frame::skew;
 use crate::model::Spacecraft;
 
+/// Ranges shown at most by [`grid_ranges`]; the rest are counted.
+const MAX_RANGES: usize = 12;
+
+/// The grid ids `ids` as sorted ranges of consecutive ids, `1-3, 100-106, 200`
+/// (at most [`MAX_RANGES`], then `... and N more ranges`).
+pub(crate) fn grid_ranges(ids: &[crate::modal::GridId]) -> String {
+    let mut v: Vec<u32> = ids.iter().map(|g| g.0).collect();
+    v.sort_unstable();
+    v.dedup();
+    let mut ranges: Vec<(u32, u32)> = Vec::new();
+    for g in v {
+        match ranges.last_mut() {
+            Some((_, hi)) if g == *hi + 1 => *hi = g,
+            _ => ranges.push((g, g)),
+        }
+    }
+    let mut parts: Vec<String> = ranges
+        .iter()
+        .take(MAX_RANGES)
+        .map(|&(lo, hi)| {
+            if lo == hi {
+                lo.to_string()
+            } else {
+                format!("{lo}-{hi}")
+            }
+        })
+        .collect();
+    if ranges.len() > MAX_RANGES {
+        parts.push(format!("... and {} more ranges", ranges.len() - MAX_RANGES));
+    }
+    parts.join(", ")
+}
+
+/// The message for a grid id that is not among `ids`, the nodes of `comp`.
+fn not_a_node(grid: u32, comp: &str, ids: &[crate::modal::GridId]) -> String {
+    if ids.is_empty() {
+        return format!("grid {grid} is not a node of `{comp}` (its modal data has no nodes)");
+    }
+    format!(
+        "grid {grid} is not a node of `{comp}` (grids {})",
+        grid_ranges(ids)
+    )
+}
+
 /// Where a named node sits, with the data its Jacobian needs (hinge-angle independent).
 #[derive(Debug, Clone)]
 pub enum NodeKind {
@@ -67,7 +111,7 @@ impl NodeRef {
             let k = a
                 .data
                 .node_index(g)
-                .ok_or_else(|| bad(format!("grid {grid} is not a node of appendage `{comp}`")))?;
+                .ok_or_else(|| bad(not_a_node(grid, comp, &a.data.node_ids)))?;
             let jc = a
                 .data
                 .node_index(a.clamp)
@@ -92,7 +136,7 @@ impl NodeRef {
             let j = b
                 .data
                 .node_index(g)
-                .ok_or_else(|| bad(format!("grid {grid} is not a node of the body `{comp}`")))?;
+                .ok_or_else(|| bad(not_a_node(grid, comp, &b.data.node_ids)))?;
             let shapes = b.data.shapes.as_ref().ok_or_else(|| {
                 bad(format!(
                     "the body `{comp}` has no mode shapes: node outputs need them"
@@ -171,5 +215,25 @@ impl NodeRef {
             }
         }
         J
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::grid_ranges;
+    use crate::modal::GridId;
+
+    #[test]
+    fn grid_ranges_merge_consecutive_ids_in_order() {
+        let ids: Vec<GridId> = [200, 3, 1, 2, 100, 101, 102, 7, 201]
+            .into_iter()
+            .map(GridId)
+            .collect();
+        assert_eq!(grid_ranges(&ids), "1-3, 7, 100-102, 200-201");
+        let many: Vec<GridId> = (0..15).map(|k| GridId(10 * k)).collect();
+        assert_eq!(
+            grid_ranges(&many),
+            "0, 10, 20, 30, 40, 50, 60, 70, 80, 90, 100, 110, ... and 3 more ranges"
+        );
     }
 }

@@ -62,6 +62,17 @@ pub enum HingeKind {
     Driven,
 }
 
+impl HingeKind {
+    /// The model.toml spelling (`hinge.kind`): `fixed`, `free` or `driven`.
+    pub fn name(self) -> &'static str {
+        match self {
+            HingeKind::Fixed => "fixed",
+            HingeKind::Free => "free",
+            HingeKind::Driven => "driven",
+        }
+    }
+}
+
 /// A revolute hinge between an appendage and its mount.
 #[derive(Debug, Clone)]
 pub struct Hinge {
