@@ -3,6 +3,7 @@
 mod assembly;
 mod hub_beam;
 mod linear;
+mod messages;
 mod model_toml;
 mod nastran;
 mod reduction;

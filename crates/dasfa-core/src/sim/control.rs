@@ -5,7 +5,9 @@
 //! `e = 2 sign(q_e,w) q_e,xyz` (rad, B components, the rotation vector for
 //! small errors) and the torque about `O`, B components,
 //! `tau = sat(-K_p e - K_d (omega - omega_T,B))`, each axis clipped to the
-//! torque limit. A slew turns the target from `q_0` about a fixed axis by
+//! torque limit. The target without `target_quaternion` is the identity
+//! attitude ([`PdController::DEFAULT_TARGET`], B aligned with N), whatever
+//! the initial attitude. A slew turns the target from `q_T(0)` about a fixed axis by
 //! `angle (s - sin(2 pi s) / (2 pi))`, `s = (t - start) / duration` in [0, 1]
 //! (a cycloid: commanded rate and acceleration start and end at zero).
 
@@ -14,7 +16,8 @@ use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 /// A slew of the target attitude.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Slew {
-    /// Unit axis, in the initial target frame (= B at the start).
+    /// Unit axis, in the initial target frame `T(0)` (N for the default
+    /// identity target).
     pub axis: Vector3<f64>,
     /// Angle, rad.
     pub angle: f64,
@@ -33,13 +36,54 @@ pub struct PdController {
     pub kd: Vector3<f64>,
     /// Torque limit per axis, N m (infinite when `None`).
     pub torque_limit: Option<f64>,
-    /// Target attitude `q_NT` at the start (w, x, y, z).
+    /// Target attitude `q_NT` at the start (w, x, y, z);
+    /// [`PdController::DEFAULT_TARGET`] unless the scenario gives one.
     pub target: UnitQuaternion<f64>,
     /// Optional slew from `target`.
     pub slew: Option<Slew>,
 }
 
 impl PdController {
+    /// The target without `target_quaternion`: the identity attitude
+    /// `q_NT = [1, 0, 0, 0]` (B aligned with N), for a scenario file and for
+    /// the Python module's `controller=` dict alike.
+    pub const DEFAULT_TARGET: UnitQuaternion<f64> =
+        UnitQuaternion::new_unchecked(Quaternion::new(1.0, 0.0, 0.0, 0.0));
+
+    /// One line for the log metadata (`controller`): law, gains (N m/rad,
+    /// N m s/rad), torque limit (N m), target `q_NT` (w, x, y, z) and slew.
+    pub fn describe(&self) -> String {
+        let v = |x: &Vector3<f64>| format!("[{}, {}, {}]", x.x, x.y, x.z);
+        let q = self.target.quaternion();
+        let mut s = format!(
+            "quaternion_pd kp={} kd={} torque_limit={} target_quaternion=[{}, {}, {}, {}]{}",
+            v(&self.kp),
+            v(&self.kd),
+            self.torque_limit
+                .map(|l| l.to_string())
+                .unwrap_or_else(|| "none".into()),
+            q.w,
+            q.i,
+            q.j,
+            q.k,
+            if self.target == Self::DEFAULT_TARGET {
+                " (identity, the default)"
+            } else {
+                ""
+            }
+        );
+        if let Some(sl) = &self.slew {
+            s.push_str(&format!(
+                " slew axis={} angle_deg={} start={} duration={}",
+                v(&sl.axis),
+                sl.angle.to_degrees(),
+                sl.start,
+                sl.duration
+            ));
+        }
+        s
+    }
+
     /// Target attitude and its rate (in the target frame, rad/s) at `t`.
     pub fn target_at(&self, t: f64) -> (UnitQuaternion<f64>, Vector3<f64>) {
         match &self.slew {

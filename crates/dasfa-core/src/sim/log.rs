@@ -323,8 +323,10 @@ impl Sink for McapSink {
 
 /// The common entries of a run's `dasfa` metadata record: `model`,
 /// `scenario`, `dasfa_version`, `units`, `equations`, `integrator`,
-/// `duration_s` and `max_frequency_hz` (the model's highest natural
-/// frequency, Hz). Callers add the file names and the input hash.
+/// `duration_s`, `max_frequency_hz` (the model's highest natural
+/// frequency, Hz) and, with a built-in controller, `controller` (its gains
+/// and target, [`super::PdController::describe`]). Callers add the file
+/// names and the input hash.
 pub fn run_metadata(
     model: &str,
     scen: &super::Scenario,
@@ -352,6 +354,9 @@ pub fn run_metadata(
     );
     md.insert("duration_s".to_string(), scen.duration.to_string());
     md.insert("max_frequency_hz".to_string(), max_frequency_hz.to_string());
+    if let Some(c) = &scen.controller {
+        md.insert("controller".to_string(), c.describe());
+    }
     md
 }
 

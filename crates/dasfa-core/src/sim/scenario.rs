@@ -501,7 +501,7 @@ pub fn parse_scenario(text: &str, path: &Path) -> Result<Scenario> {
         let kd = vec3(&c.kd, "controller.kd", &e)?;
         let target = match c.target_quaternion {
             Some(q) => quat(q).map_err(|m| e("controller.target_quaternion", m))?,
-            None => sc.initial.attitude,
+            None => PdController::DEFAULT_TARGET,
         };
         let slew = match c.slew {
             None => None,
