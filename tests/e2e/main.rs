@@ -8,3 +8,4 @@ mod model_toml;
 mod nastran;
 mod reduction;
 mod sim;
+mod specs;

@@ -1,4 +1,4 @@
-//! Nonlinear time simulation (THEORY.md section 4): equations of motion in
+//! Nonlinear time simulation (docs/theory.md section 4): equations of motion in
 //! quasi-coordinates with quaternion attitude, hinges fixed / free / driven
 //! with the coupling updated as they turn, RK4 and Dormand-Prince 5(4), and
 //! MCAP logs. `docs/simulation.md` is the user's reference.
@@ -20,7 +20,9 @@ pub use dynamics::{Dynamics, Equations, Evaluation, Workspace};
 pub use integrate::{integrate, Method, OdeSystem, Stats};
 pub use log::{input_hash, run_metadata, work_metadata, McapSink, SCHEMAS};
 pub use profile::{HingeProfile, Profile};
-pub use scenario::{load_scenario, parse_scenario, Initial, InputProfile, Scenario};
+pub use scenario::{
+    load_scenario, parse_scenario, scenario_from_table, Initial, InputProfile, Scenario,
+};
 
 use nalgebra::{DVector, Matrix3, Quaternion, UnitQuaternion, Vector3};
 
