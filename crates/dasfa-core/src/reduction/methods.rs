@@ -76,6 +76,15 @@ fn pairs_to_keep(
     }
 }
 
+/// `x`, with an empty sum's `-0.0` (Rust's `f64` sum starts there) made `+0.0`.
+pub(crate) fn plus_zero(x: f64) -> f64 {
+    if x == 0.0 {
+        0.0
+    } else {
+        x
+    }
+}
+
 fn freq_hz(sys: &ModalSystem, i: usize) -> f64 {
     sys.omega[i] / (2.0 * std::f64::consts::PI)
 }
@@ -289,9 +298,8 @@ pub(crate) fn modal_cost(sys: &ModalSystem, spec: &ReductionSpec) -> Result<Flex
             cluster: None,
         })
         .collect();
-    // folds from +0.0: an empty f64 sum is -0.0
-    let v_all = total.iter().fold(0.0, |a, v| a + v);
-    let v_drop = order[kp..].iter().fold(0.0, |a, &i| a + total[i]);
+    let v_all = plus_zero(total.iter().sum());
+    let v_drop = plus_zero(order[kp..].iter().map(|&i| total[i]).sum());
     let mode_costs = order
         .iter()
         .enumerate()

@@ -331,8 +331,8 @@ pub fn reduce(sys: &ModalSystem, spec: &ReductionSpec) -> Result<Reduction> {
         states: fr.states,
         mode_costs: fr.mode_costs,
         cut_after,
-        // an empty sum is -0.0 in Rust: a model without discarded states has bound 0
-        error_bound: fr.error_bound.map(|b| if b == 0.0 { 0.0 } else { b }),
+        // a model without discarded states has bound 0, not an empty sum's -0
+        error_bound: fr.error_bound.map(methods::plus_zero),
         bound_kind: fr.bound_kind,
         lyapunov_residual: fr.lyapunov_residual,
         clusters: fr.clusters,
