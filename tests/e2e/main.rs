@@ -6,6 +6,7 @@ mod linear;
 mod messages;
 mod model_toml;
 mod nastran;
+mod output;
 mod reduction;
 mod sim;
 mod specs;

@@ -1,11 +1,14 @@
-//! `Model.simulate` and `read_log` (the core's `sim` module).
+//! `Model.simulate` and `read_log` (the core's `sim` module; the log reader
+//! is the core's `io::mcap_log`, wrapped here as numpy arrays).
 //!
 //! A Python controller closes the loop as a sampled controller with a
 //! zero-order hold: at `t_k = k h` (`h` = `control_interval`, default the
 //! scenario's `log_interval`) it is called as `u = controller(t_k, y_k)` with
 //! the GIL held, and the torque `u` is applied about `O` until `t_(k+1)`,
-//! while the integrator runs with the GIL released. Each hold interval is
-//! integrated on its own, so the input is exactly piecewise constant.
+//! while the integrator runs with the GIL released. The callable is adapted
+//! to the core's `Controller` trait and the core's one loop
+//! (`Simulation::run_with`) steps the integrator: it stops on every sample
+//! and goes on with its step size.
 #![allow(non_snake_case)]
 
 use std::collections::BTreeMap;
@@ -13,11 +16,15 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 use dasfa_core::assembly::Assembler;
-use dasfa_core::sim::{
-    integrate, load_scenario, run_metadata, scenario_from_table, work_metadata, McapSink, Method,
-    Rhs, Sample, Scenario, Simulation, Sink, Stats,
+use dasfa_core::io::mcap_log::{
+    read_log_metadata as core_read_log_metadata, read_log_topics, LogColumn,
 };
-use nalgebra::Vector3;
+use std::sync::Mutex;
+
+use dasfa_core::sim::{
+    load_scenario, run_metadata, scenario_from_table, work_metadata, ControlLoop, Controller,
+    McapSink, Method, Sample, Scenario, Simulation, Sink, Stats, PD_ACTUATORS, PD_SENSORS,
+};
 use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
@@ -172,7 +179,7 @@ pub fn simulate<'py>(
         None => py
             .detach(|| sim.run(&mut tee, &mut |_, _| {}))
             .map_err(BindError::from),
-        Some(c) => closed_loop(py, &mut sim, &mut tee, c, control_interval),
+        Some(c) => closed_loop(py, &asm, &mut sim, &mut tee, c, control_interval),
     };
     let wall = start.elapsed().as_secs_f64();
     match result {
@@ -199,18 +206,59 @@ pub fn simulate<'py>(
     }
 }
 
+/// A Python callable `u = controller(t, y)` as a sampled [`Controller`];
+/// an exception it raises is kept in `error` (the core sees a
+/// `Numerical` error) and re-raised as itself after the run.
+struct PyController {
+    callable: Py<PyAny>,
+    interval: f64,
+    error: Arc<Mutex<Option<PyErr>>>,
+}
+
+impl Controller for PyController {
+    fn sensors(&self) -> Vec<String> {
+        PD_SENSORS.iter().map(|s| s.to_string()).collect()
+    }
+    fn actuators(&self) -> Vec<String> {
+        PD_ACTUATORS.iter().map(|s| s.to_string()).collect()
+    }
+    fn sample_interval(&self) -> Option<f64> {
+        Some(self.interval)
+    }
+    fn update(&mut self, t: f64, y: &[f64], u: &mut [f64]) -> dasfa_core::Result<()> {
+        Python::attach(|py| -> PyResult<()> {
+            py.check_signals()?;
+            let r = self.callable.bind(py).call1((t, vector(py, y)?))?;
+            let (_, v) = read_array(
+                &r,
+                "controller(t, y) return value (torque about O, N m, B)",
+                &[Ext::Is(3, "")],
+            )?;
+            u[..3].copy_from_slice(&v[..3]);
+            Ok(())
+        })
+        .map_err(|e| {
+            let msg = format!("controller raised {e}");
+            if let Ok(mut g) = self.error.lock() {
+                *g = Some(e);
+            }
+            dasfa_core::Error::numerical("controller", msg)
+        })
+    }
+    fn describe(&self) -> String {
+        format!("python callable, sampled every {} s", self.interval)
+    }
+}
+
 fn closed_loop(
     py: Python<'_>,
+    asm: &Assembler,
     sim: &mut Simulation,
     tee: &mut Tee,
     controller: &Bound<'_, PyAny>,
     control_interval: Option<f64>,
 ) -> BindResult<Stats> {
-    let (dur, dt_log, method) = (
-        sim.scenario.duration,
-        sim.scenario.log_interval,
-        sim.scenario.method,
-    );
+    let (dt_log, method) = (sim.scenario.log_interval, sim.scenario.method);
     let h = control_interval.unwrap_or(dt_log);
     if !(h.is_finite() && h > 0.0) {
         return Err(PyValueError::new_err(format!(
@@ -234,46 +282,18 @@ fn closed_loop(
             .into());
         }
     }
-    let ratio = ratio as u64;
-    let n_steps = ((dur / h) - 1e-9).ceil().max(0.0) as u64;
-    let n = sim.dynamics.n();
-    let nu0 = n + 1;
-    let mut y = sim.initial_state().to_vec();
-    let mut y_next = y.clone();
-    let mut stats = Stats::default();
-    for k in 0..=n_steps {
-        py.check_signals()?;
-        let t = (k as f64 * h).min(dur);
-        let meas = [y[3], y[4], y[5], y[6], y[nu0 + 3], y[nu0 + 4], y[nu0 + 5]];
-        let u = controller.call1((t, vector(py, &meas)?))?;
-        let (_, u) = read_array(
-            &u,
-            "controller(t, y) return value (torque about O, N m, B)",
-            &[Ext::Is(3, "")],
-        )?;
-        sim.external_torque = Vector3::new(u[0], u[1], u[2]);
-        if k % ratio == 0 || k == n_steps {
-            let s = sim.sample(t, &y)?;
-            tee.sample(&s)?;
-        }
-        if k == n_steps {
-            break;
-        }
-        let t1 = ((k + 1) as f64 * h).min(dur);
-        let me: &Simulation = sim;
-        let s = py.detach(|| {
-            let mut rhs = Rhs::new(me);
-            integrate(&mut rhs, method, &y, t, t1, t1 - t, &mut |_, yy| {
-                y_next.copy_from_slice(yy);
-                Ok(true)
-            })
-        })?;
-        std::mem::swap(&mut y, &mut y_next);
-        stats.rhs_evaluations += s.rhs_evaluations;
-        stats.steps += s.steps;
-        stats.rejected += s.rejected;
+    let error = Arc::new(Mutex::new(None));
+    let c = PyController {
+        callable: controller.clone().unbind(),
+        interval: h,
+        error: error.clone(),
+    };
+    let lp = ControlLoop::new(asm, sim, Box::new(c))?;
+    let result = py.detach(|| sim.run_with(tee, &mut |_, _| {}, Some(lp)));
+    if let Some(e) = error.lock().ok().and_then(|mut g| g.take()) {
+        return Err(BindError::Py(e));
     }
-    Ok(stats)
+    Ok(result?)
 }
 
 fn metadata(
@@ -391,121 +411,6 @@ fn histories<'py>(py: Python<'py>, s: &[Sample]) -> PyResult<Bound<'py, PyDict>>
     Ok(d)
 }
 
-/// One field of a channel over all its messages.
-enum Column {
-    Num(Vec<f64>, Option<usize>),
-    Str(Vec<String>),
-}
-
-fn bad(path: &Path, what: String) -> dasfa_core::Error {
-    dasfa_core::Error::Parse {
-        path: path.to_path_buf(),
-        location: "MCAP message".into(),
-        message: what,
-    }
-}
-
-/// Append the leaves of one JSON message to `cols` (`a.b` for nested objects).
-fn flatten(
-    path: &Path,
-    topic: &str,
-    prefix: &str,
-    v: &serde_json::Value,
-    cols: &mut BTreeMap<String, Column>,
-) -> dasfa_core::Result<()> {
-    use serde_json::Value;
-    let obj = match v {
-        Value::Object(o) => o,
-        _ => return Err(bad(path, format!("{topic}: expected a JSON object"))),
-    };
-    for (k, x) in obj {
-        let key = if prefix.is_empty() {
-            k.clone()
-        } else {
-            format!("{prefix}.{k}")
-        };
-        let mismatch = || {
-            bad(
-                path,
-                format!("{topic}: field `{key}` changes type or length"),
-            )
-        };
-        match x {
-            Value::Object(_) => flatten(path, topic, &key, x, cols)?,
-            Value::Number(n) => {
-                let e = cols
-                    .entry(key.clone())
-                    .or_insert_with(|| Column::Num(Vec::new(), None));
-                match e {
-                    Column::Num(d, None) => d.push(n.as_f64().unwrap_or(f64::NAN)),
-                    _ => return Err(mismatch()),
-                }
-            }
-            Value::Null => {
-                let e = cols
-                    .entry(key.clone())
-                    .or_insert_with(|| Column::Num(Vec::new(), None));
-                match e {
-                    Column::Num(d, None) => d.push(f64::NAN),
-                    _ => return Err(mismatch()),
-                }
-            }
-            Value::String(s) => {
-                let e = cols
-                    .entry(key.clone())
-                    .or_insert_with(|| Column::Str(Vec::new()));
-                match e {
-                    Column::Str(d) => d.push(s.clone()),
-                    _ => return Err(mismatch()),
-                }
-            }
-            Value::Bool(b) => {
-                let e = cols
-                    .entry(key.clone())
-                    .or_insert_with(|| Column::Num(Vec::new(), None));
-                match e {
-                    Column::Num(d, None) => d.push(if *b { 1.0 } else { 0.0 }),
-                    _ => return Err(mismatch()),
-                }
-            }
-            Value::Array(a) => {
-                let vals: Option<Vec<f64>> = a.iter().map(|e| e.as_f64()).collect();
-                let vals = vals.ok_or_else(|| {
-                    bad(
-                        path,
-                        format!("{topic}: field `{key}` is not an array of numbers"),
-                    )
-                })?;
-                let e = cols
-                    .entry(key.clone())
-                    .or_insert_with(|| Column::Num(Vec::new(), Some(vals.len())));
-                match e {
-                    Column::Num(d, Some(w)) if *w == vals.len() => d.extend(vals),
-                    _ => return Err(mismatch()),
-                }
-            }
-        }
-    }
-    Ok(())
-}
-
-type Channels = BTreeMap<String, BTreeMap<String, Column>>;
-
-fn read_channels(path: &Path) -> dasfa_core::Result<Channels> {
-    let bytes = std::fs::read(path).map_err(|e| dasfa_core::Error::io(path, e))?;
-    let mut out: Channels = BTreeMap::new();
-    let stream = mcap::MessageStream::new(&bytes).map_err(|e| bad(path, e.to_string()))?;
-    for m in stream {
-        let m = m.map_err(|e| bad(path, e.to_string()))?;
-        let topic = m.channel.topic.clone();
-        let v: serde_json::Value = serde_json::from_slice(&m.data)
-            .map_err(|e| bad(path, format!("{topic}: message is not JSON: {e}")))?;
-        let cols = out.entry(topic.clone()).or_default();
-        flatten(path, &topic, "", &v, cols)?;
-    }
-    Ok(out)
-}
-
 /// Read an MCAP log written by dasfa (`dasfa simulate`, `Model.simulate`):
 /// `{topic: {field: array}}`, one entry per message along the first axis
 /// (`t` `(n,)`, `quaternion` `(n, 4)`, nested fields as `name.field`, e.g.
@@ -513,22 +418,23 @@ fn read_channels(path: &Path) -> dasfa_core::Result<Channels> {
 /// Every array is a new float64 C-contiguous array. GIL released while reading.
 #[pyfunction]
 pub fn read_log<'py>(py: Python<'py>, path: PathBuf) -> BindResult<Bound<'py, PyDict>> {
-    let chans = py.detach(|| read_channels(&path))?;
+    let chans = py.detach(|| read_log_topics(&path))?;
     let np = py.import("numpy")?;
     let d = PyDict::new(py);
     for (topic, cols) in chans {
         let c = PyDict::new(py);
         for (k, col) in cols {
+            let rows = col.rows();
             match col {
-                Column::Num(v, None) => {
-                    let n = v.len();
-                    c.set_item(k, array(py, &[n], v)?)?;
-                }
-                Column::Num(v, Some(w)) => {
-                    let n = v.len().checked_div(w).unwrap_or(0);
-                    c.set_item(k, array(py, &[n, w], v)?)?;
-                }
-                Column::Str(s) => {
+                LogColumn::Numbers {
+                    values,
+                    width: None,
+                } => c.set_item(k, array(py, &[rows], values)?)?,
+                LogColumn::Numbers {
+                    values,
+                    width: Some(w),
+                } => c.set_item(k, array(py, &[rows, w], values)?)?,
+                LogColumn::Text(s) => {
                     c.set_item(k, np.getattr("array")?.call1((PyList::new(py, s)?,))?)?;
                 }
             }
@@ -542,20 +448,7 @@ pub fn read_log<'py>(py: Python<'py>, path: PathBuf) -> BindResult<Bound<'py, Py
 /// (`dasfa`: model, units, integrator, ...; `result`: status, message, work).
 #[pyfunction]
 pub fn read_log_metadata<'py>(py: Python<'py>, path: PathBuf) -> BindResult<Bound<'py, PyDict>> {
-    let recs = py.detach(
-        || -> dasfa_core::Result<Vec<(String, BTreeMap<String, String>)>> {
-            let bytes = std::fs::read(&path).map_err(|e| dasfa_core::Error::io(&path, e))?;
-            let summary = mcap::Summary::read(&bytes)
-                .map_err(|e| bad(&path, e.to_string()))?
-                .ok_or_else(|| bad(&path, "no summary section (an incomplete log)".into()))?;
-            let mut out = Vec::new();
-            for idx in &summary.metadata_indexes {
-                let m = mcap::read::metadata(&bytes, idx).map_err(|e| bad(&path, e.to_string()))?;
-                out.push((m.name, m.metadata));
-            }
-            Ok(out)
-        },
-    )?;
+    let recs = py.detach(|| core_read_log_metadata(&path))?;
     let d = PyDict::new(py);
     for (name, md) in recs {
         d.set_item(name, md)?;
