@@ -4,7 +4,9 @@ use std::path::PathBuf;
 
 use clap::Args;
 use dasfa_core::linear::SecondOrderModel;
-use dasfa_core::reduction::{format_report, modal_system, reduce, Method, ModalSystem, Reduction};
+use dasfa_core::reduction::{
+    format_report, modal_system, reduce, Method, ModalSystem, PairError, Reduction,
+};
 use dasfa_core::workflow::{ReductionArgs as WfReductionArgs, Stage, Study};
 
 use dasfa_core::io::linear_json::{eigen_frequencies_hz, reduced_linear_json};
@@ -21,8 +23,10 @@ translation of MODEL's [reduction], else of [linear], else torque at O in and
 attitude and rate out), reduce it with one or more system-level methods and
 print, side by side,
 the order, the error bound, the measured H-infinity error, the largest
-relative error over the input/output pairs, the static-gain error and the
-time of each; then each method's full report (--verbose). Order or tolerance
+peak-relative error over the input/output pairs (max |dG_ij| / max |G_ij|),
+the static-gain error, the largest dropped value (a mode cost for modal_cost,
+a Hankel value otherwise), the time of each and the largest pointwise relative
+error (large near anti-resonances); then each method's full report (--verbose). Order or tolerance
 come from the command line, else from MODEL's [reduction] table.
 
 Example:
@@ -155,6 +159,25 @@ pub fn run(args: &ReduceArgs) -> Result<(), CliError> {
     Ok(())
 }
 
+/// What the summary's pointwise row means (printed under the table).
+pub const POINTWISE_NOTE: &str = "(*) largest pointwise |dG_ij| / |G_ij| over the pairs and the grid: it peaks near a channel's anti-resonances, where |G_ij| is small; the peak-relative error max |dG_ij| / max |G_ij| is the figure to read";
+
+/// The largest of a per-pair figure over the pairs, formatted.
+fn pair_max(r: &Reduction, f: fn(&PairError) -> Option<f64>) -> String {
+    r.report
+        .measured
+        .as_ref()
+        .map(|m| {
+            let v = m.pairs.iter().filter_map(f).fold(f64::NAN, f64::max);
+            if v.is_nan() {
+                "-".into()
+            } else {
+                format!("{v:.3e}")
+            }
+        })
+        .unwrap_or_default()
+}
+
 /// The side-by-side table of `results`, then each failure and (`verbose`) each report.
 fn print_comparison(
     name: &str,
@@ -162,14 +185,15 @@ fn print_comparison(
     results: &[(Method, Result<Reduction, dasfa_core::Error>)],
     verbose: bool,
 ) {
+    let f = sys.frequencies_hz();
+    let elastic = match (f.first(), f.last()) {
+        (Some(lo), Some(hi)) => format!("{} elastic modes {lo:.4}..{hi:.4} Hz", f.len()),
+        _ => "no elastic modes (nothing to reduce)".into(),
+    };
     println!(
-        "model `{}`: {} states ({} rigid-body), {} elastic modes {:.4}..{:.4} Hz",
-        name,
+        "model `{name}`: {} states ({} rigid-body), {elastic}",
         2 * (sys.n_rigid + sys.n_flex()),
         2 * sys.n_rigid,
-        sys.n_flex(),
-        sys.frequencies_hz().first().copied().unwrap_or(0.0),
-        sys.frequencies_hz().last().copied().unwrap_or(0.0)
     );
     println!(
         "inputs: {}\noutputs: {}",
@@ -183,7 +207,7 @@ fn print_comparison(
     }
     println!("{head}");
     type Row = fn(&Reduction) -> String;
-    let rows: [(&str, Row); 8] = [
+    let rows: [(&str, Row); 9] = [
         ("order", |r| r.report.order.to_string()),
         ("error bound", |r| match r.report.error_bound {
             Some(b) => format!(
@@ -210,20 +234,8 @@ fn print_comparison(
                 .map(|m| format!("{:.4}", m.hinf_at_hz))
                 .unwrap_or_default()
         }),
-        ("max rel. error (pairs)", |r| {
-            r.report
-                .measured
-                .as_ref()
-                .map(|m| {
-                    format!(
-                        "{:.3e}",
-                        m.pairs
-                            .iter()
-                            .filter_map(|p| p.max_relative_error)
-                            .fold(0.0, f64::max)
-                    )
-                })
-                .unwrap_or_default()
+        ("peak rel. error (pairs)", |r| {
+            pair_max(r, |p| p.peak_relative_error)
         }),
         ("static-gain error", |r| {
             r.report
@@ -234,12 +246,14 @@ fn print_comparison(
         }),
         ("largest dropped value", |r| {
             r.report
-                .states
-                .get(r.report.cut_after)
-                .map(|s| format!("{:.3e}", s.value))
+                .largest_dropped_value()
+                .map(|v| format!("{v:.3e}"))
                 .unwrap_or_else(|| "-".into())
         }),
         ("time [ms]", |r| format!("{:.2}", 1e3 * r.report.seconds)),
+        ("pointwise rel. error (*)", |r| {
+            pair_max(r, |p| p.max_relative_error)
+        }),
     ];
     for (name, f) in rows {
         let mut line = format!("{name:<26}");
@@ -251,6 +265,20 @@ fn print_comparison(
             line.push_str(&format!("{cell:>w$}"));
         }
         println!("{line}");
+    }
+    println!("{POINTWISE_NOTE}");
+    let mut order_notes: Vec<&String> = Vec::new();
+    for n in results
+        .iter()
+        .filter_map(|(_, r)| r.as_ref().ok())
+        .flat_map(|r| r.report.order_notes())
+    {
+        if !order_notes.contains(&n) {
+            order_notes.push(n);
+        }
+    }
+    for n in order_notes {
+        println!("note: {n}");
     }
     for (m, r) in results {
         match r {
