@@ -377,7 +377,8 @@ pub fn broken_example_lines(text: &str) -> Vec<String> {
     for (n, l) in example_lines(text) {
         let t = l.trim();
         let command = t.starts_with("dasfa ") || t.starts_with("python");
-        if !command && !(continued && n == last + 1) {
+        let continues = continued && n == last + 1;
+        if !command && !continues {
             out.push(l.to_string());
         }
         continued = t.ends_with('\\');
