@@ -5,6 +5,8 @@ mod hub_beam;
 mod linear;
 mod model_toml;
 mod nastran;
+mod output;
+mod open_format;
 mod reduction;
 mod sim;
 mod specs;

@@ -7,6 +7,10 @@ use dasfa_core::linear::SecondOrderModel;
 use dasfa_core::reduction::{format_report, modal_system, reduce, Method, ModalSystem, Reduction};
 use dasfa_core::workflow::{ReductionArgs as WfReductionArgs, Stage, Study};
 
+use dasfa_core::io::linear_json::{eigen_frequencies_hz, reduced_linear_json};
+use dasfa_core::io::mat::state_space_mat_bytes;
+use dasfa_core::io::{check_output_dir, json, OutputSet};
+
 use crate::channels::ChannelArgs;
 use crate::CliError;
 
@@ -26,7 +30,12 @@ Example:
     dasfa reduce examples/dasfa2/model.toml --method balanced,subsystem_balanced \\
         --tolerance 1e-3 --residualize
     dasfa reduce examples/dasfa2/model.toml --order 12 --input force_z@array_py:106 \\
-        --output rate_z@array_py:106";
+        --output rate_z@array_py:106
+    dasfa reduce examples/dasfa2/model.toml --order 20 --method balanced -o out/
+
+With -o OUT and one --method, the reduced model is also written as
+OUT/linear.json and OUT/linear.mat (the format of `dasfa linearize`; both
+renamed into place together once complete).";
 
 #[derive(Args)]
 pub struct ReduceArgs {
@@ -52,6 +61,9 @@ pub struct ReduceArgs {
     /// Print each method's full report (ranked values with the cut, errors per pair).
     #[arg(short, long)]
     pub verbose: bool,
+    /// Write the reduced model (one --method) to OUT/linear.json and OUT/linear.mat, as `dasfa linearize` does.
+    #[arg(short, long, value_name = "OUT")]
+    pub out: Option<PathBuf>,
 }
 
 fn method(s: &str) -> Result<Method, String> {
@@ -90,6 +102,23 @@ pub fn run(args: &ReduceArgs) -> Result<(), CliError> {
         )));
     }
     let specs = study.reduction_specs(&args.method, &rargs)?;
+    if let Some(dir) = &args.out {
+        if specs.len() != 1 {
+            return Err(CliError(dasfa_core::Error::invalid(
+                "command line",
+                format!(
+                    "-o writes one reduced model: give one --method (now {}: {})",
+                    specs.len(),
+                    specs
+                        .iter()
+                        .map(|s| s.method.name())
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                ),
+            )));
+        }
+        check_output_dir(dir)?;
+    }
     let angles = study.angles(Stage::Build, &[])?;
     let model = study.at_angles(&angles)?;
     let mut opts = study.reduction_channels()?;
@@ -107,6 +136,22 @@ pub fn run(args: &ReduceArgs) -> Result<(), CliError> {
         })
         .collect();
     print_comparison(&model.name, &sys, &results, args.verbose);
+    if let Some(dir) = &args.out {
+        match results.into_iter().next() {
+            Some((_, Ok(r))) => {
+                let doc = reduced_linear_json(&r, &model, study.spacecraft(), opts.translation);
+                let freqs = eigen_frequencies_hz(&r.model.A);
+                let (jpath, mpath) = (dir.join("linear.json"), dir.join("linear.mat"));
+                let mut outputs = OutputSet::new();
+                outputs.write_bytes(&jpath, json::to_text(&jpath, &doc)?.as_bytes())?;
+                outputs.write_bytes(&mpath, &state_space_mat_bytes(&r.model, &freqs)?)?;
+                outputs.commit()?;
+                println!("wrote {} and {}", jpath.display(), mpath.display());
+            }
+            Some((_, Err(e))) => return Err(CliError(e)),
+            None => {}
+        }
+    }
     Ok(())
 }
 

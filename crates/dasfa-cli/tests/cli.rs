@@ -3,6 +3,7 @@
 #[path = "cli/docs.rs"]
 mod docs;
 mod golden;
+mod outputs;
 
 use std::path::Path;
 use std::process::Command;
@@ -582,4 +583,147 @@ duration = 0.2
         "{stderr}"
     );
     check_mcap(&log, 2, "error", "step size fell");
+}
+
+#[test]
+fn model_errors_show_the_offending_line_of_the_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let bad = std::fs::read_to_string(examples().join("dasfa2/model.toml"))
+        .unwrap()
+        .replace("body_grid = 120", "body_grid = 999");
+    std::fs::write(dir.path().join("model.toml"), bad).unwrap();
+    for f in ["truss_module.json", "solar_array.json", "antenna.json"] {
+        std::fs::copy(examples().join("dasfa2").join(f), dir.path().join(f)).unwrap();
+    }
+    let o = build(dir.path().join("model.toml"), dir.path().join("out"));
+    assert_eq!(o.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&o.stderr);
+    // the message names file, line and key; the snippet shows that line, the key marked
+    assert!(err.contains("line 28"), "{err}");
+    assert!(err.contains("attach = { body_grid = 999 }"), "{err}");
+    assert!(err.contains("`appendage[0].attach.body_grid`"), "{err}");
+}
+
+#[test]
+fn malformed_arguments_are_usage_errors() {
+    let model = examples().join("dasfa2/model.toml");
+    let out = tempfile::tempdir().unwrap();
+    let o_dir = out.path().to_str().unwrap();
+    for args in [
+        vec!["build", "--angle", "array_py", "-o", o_dir],
+        vec!["build", "--angle", "array_py=thirty", "-o", o_dir],
+        vec!["build", "--format", "yaml", "-o", o_dir],
+        vec!["linearize", "--bode-range", "10,1,5", "-o", o_dir],
+        vec!["linearize", "--input", "torqu", "-o", o_dir],
+        vec!["reduce", "--tolerance", "2"],
+        vec!["reduce", "--method", "balance"],
+    ] {
+        let o = dasfa()
+            .args(&args[..1])
+            .arg(&model)
+            .args(&args[1..])
+            .output()
+            .unwrap();
+        let stderr = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {stderr}");
+        assert!(stderr.contains("invalid value"), "{args:?}: {stderr}");
+    }
+    let o = dasfa()
+        .arg("simulate")
+        .arg(&model)
+        .args(["--scenario", "x.toml", "--equations", "exact"])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        String::from_utf8_lossy(&o.stderr).contains("`exact`: expected \"full\" or \"paper\""),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+}
+
+fn boom_fixture(f: &str) -> std::path::PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../tests/data/nastran/mystran_antenna_boom_mm_t")
+        .join(f)
+}
+
+#[test]
+fn inspect_warns_of_a_truncated_f06_and_build_of_assumed_units() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    std::fs::copy(boom_fixture("antenna_boom.bdf"), d.join("boom.bdf")).unwrap();
+    // the f06 cut where the block of mode 23 begins
+    let text = std::fs::read(boom_fixture("antenna_boom.F06")).unwrap();
+    let s: String = text.iter().map(|&c| c as char).collect();
+    let i = s.find("OUTPUT FOR EIGENVECTOR       23").unwrap();
+    let i = s[..i].rfind('\n').unwrap() + 1;
+    std::fs::write(d.join("boom.F06"), &text[..i]).unwrap();
+    let o = dasfa()
+        .arg("inspect")
+        .arg(d.join("boom.F06"))
+        .output()
+        .unwrap();
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{out}");
+    assert!(out.contains("48 eigenvalue rows, 22 eigenvectors"), "{out}");
+    assert!(
+        out.contains("WARNING: no model can be built from this file: ")
+            && out.contains("eigenvector of mode 23"),
+        "{out}"
+    );
+    // the whole file under [model].units = m / kg: build prints the units WARNING
+    std::fs::copy(boom_fixture("antenna_boom.F06"), d.join("boom.F06")).unwrap();
+    std::fs::write(
+        d.join("model.toml"),
+        "[model]\nname = \"boom\"\nunits = { length = \"m\", mass = \"kg\" }\n\n[core]\nmass = 20.0\n\
+         inertia = [[2.0, 0.0, 0.0], [0.0, 3.0, 0.0], [0.0, 0.0, 4.0]]\n\n[[appendage]]\nname = \"boom\"\n\
+         modal = \"boom.F06\"\nclamp_grid = 301\nattach = { core = [0.5, 0.0, 0.0] }\n",
+    )
+    .unwrap();
+    let o = build(d.join("model.toml"), d.join("out"));
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        o.status.success(),
+        "{out}{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    assert!(
+        out.contains("WARNING: ")
+            && out.contains("m/kg assumed from model.toml `[model].units`")
+            && out.contains("total mass 7.0000e-3 kg and its size 2.0000e3 m"),
+        "{out}"
+    );
+}
+
+#[test]
+fn inspect_reads_the_open_format() {
+    let f = examples().join("dasfa1/solar_array.json");
+    let o = dasfa().arg("inspect").arg(&f).output().unwrap();
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        o.status.success(),
+        "{out}{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    assert!(out.contains("(open modal format)"), "{out}");
+    assert!(
+        out.contains("invariants from: nodal masses + mode shapes"),
+        "{out}"
+    );
+    let o = dasfa()
+        .arg("inspect")
+        .arg(&f)
+        .arg("--json")
+        .output()
+        .unwrap();
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["format"], "open");
+    let n = v["modes"].as_u64().unwrap() as usize;
+    assert!(n > 0);
+    assert_eq!(v["frequencies_hz"].as_array().unwrap().len(), n);
+    let c = v["completeness"]["translation"].as_array().unwrap();
+    assert!(c
+        .iter()
+        .all(|x| x.as_f64().unwrap() > 0.0 && x.as_f64().unwrap() <= 1.0 + 1e-9));
 }

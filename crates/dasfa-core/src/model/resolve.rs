@@ -20,10 +20,13 @@ pub(crate) fn resolve_modal(
     base_dir: &Path,
     file_units: Option<UnitSystem>,
     model_units: Option<UnitSystem>,
+    modes_selected: bool,
 ) -> Result<Arc<ModalData>> {
     match input {
         ModalInput::Memory(d) => Ok(d.clone()),
-        ModalInput::File(f) => read_file(key, f, base_dir, file_units, model_units).map(Arc::new),
+        ModalInput::File(f) => {
+            read_file(key, f, base_dir, file_units, model_units, modes_selected).map(Arc::new)
+        }
     }
 }
 
@@ -33,6 +36,7 @@ fn read_file(
     base_dir: &Path,
     units: Option<UnitSystem>,
     default_units: Option<UnitSystem>,
+    modes_selected: bool,
 ) -> Result<ModalData> {
     let src = ModalSource {
         path: base_dir.join(&f.path),
@@ -40,6 +44,9 @@ fn read_file(
         subcase: f.subcase,
         units,
         default_units,
+        // `modes = {...}` asks for fewer modes: a truncated file is noted
+        partial_modes: modes_selected,
+        ..Default::default()
     };
     if !src.path.exists() {
         return Err(Error::spec(
