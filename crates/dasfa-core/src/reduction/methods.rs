@@ -26,6 +26,7 @@ pub(crate) struct FlexReduction {
     pub realization: Realization,
     pub state_names: Vec<String>,
     pub states: Vec<StateValue>,
+    pub mode_costs: Vec<super::ModeCost>,
     pub error_bound: Option<f64>,
     pub bound_kind: &'static str,
     pub lyapunov_residual: Option<f64>,
@@ -72,6 +73,15 @@ fn pairs_to_keep(
             let top = pair_values.first().copied().unwrap_or(0.0);
             Ok(pair_values.iter().filter(|&&v| v > tol * top).count())
         }
+    }
+}
+
+/// `x`, with an empty sum's `-0.0` (Rust's `f64` sum starts there) made `+0.0`.
+pub(crate) fn plus_zero(x: f64) -> f64 {
+    if x == 0.0 {
+        0.0
+    } else {
+        x
     }
 }
 
@@ -125,6 +135,7 @@ pub(crate) fn balanced(sys: &ModalSystem, spec: &ReductionSpec) -> Result<FlexRe
         realization: reduced,
         state_names: (1..=r).map(|k| format!("balanced_{k}")).collect(),
         states,
+        mode_costs: vec![],
         error_bound: Some(bound),
         bound_kind: "rigorous",
         lyapunov_residual: Some(bal.residuals.0.max(bal.residuals.1)),
@@ -237,6 +248,7 @@ pub(crate) fn modal_balanced(sys: &ModalSystem, spec: &ReductionSpec) -> Result<
         realization: real,
         state_names: names,
         states,
+        mode_costs: vec![],
         error_bound: Some(bound),
         bound_kind: "estimate",
         lyapunov_residual: None,
@@ -286,8 +298,19 @@ pub(crate) fn modal_cost(sys: &ModalSystem, spec: &ReductionSpec) -> Result<Flex
             cluster: None,
         })
         .collect();
-    let v_all: f64 = total.iter().sum();
-    let v_drop: f64 = order[kp..].iter().map(|&i| total[i]).sum();
+    let v_all = plus_zero(total.iter().sum());
+    let v_drop = plus_zero(order[kp..].iter().map(|&i| total[i]).sum());
+    let mode_costs = order
+        .iter()
+        .enumerate()
+        .map(|(rank, &i)| super::ModeCost {
+            mode: i + 1,
+            frequency_hz: freq_hz(sys, i),
+            cost: total[i],
+            fraction: if v_all != 0.0 { total[i] / v_all } else { 0.0 },
+            kept: rank < kp,
+        })
+        .collect();
     notes.push(format!(
         "output energy (H2 norm squared of the elastic part, unit output weights) {v_all:.4e}; discarded modes' share {:.3e}; modal cost gives no H-infinity bound",
         if v_all != 0.0 { v_drop / v_all } else { 0.0 }
@@ -296,6 +319,7 @@ pub(crate) fn modal_cost(sys: &ModalSystem, spec: &ReductionSpec) -> Result<Flex
         realization,
         state_names: names,
         states,
+        mode_costs,
         error_bound: None,
         bound_kind: "none",
         lyapunov_residual: None,
@@ -437,6 +461,7 @@ pub(crate) fn subsystem_balanced(sys: &ModalSystem, spec: &ReductionSpec) -> Res
         realization: block_diag(&blocks, sys.n_outputs(), sys.n_inputs()),
         state_names: names,
         states,
+        mode_costs: vec![],
         error_bound: Some(bound),
         bound_kind: "rigorous",
         lyapunov_residual: Some(resid),
