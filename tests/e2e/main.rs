@@ -3,8 +3,10 @@
 mod assembly;
 mod hub_beam;
 mod linear;
+mod messages;
 mod model_toml;
 mod nastran;
+mod open_format;
 mod output;
 mod reduction;
 mod sim;

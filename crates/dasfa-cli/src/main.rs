@@ -24,7 +24,7 @@ that attitude-control engineers design and simulate with.
 
 Example:
     dasfa build examples/dasfa1/model.toml -o out/
-    python3 -c \"import json; m = json.load(open('out/model.json')); print(m['system_modes']['frequencies_hz'][:10])\"
+    python3 -c \"import json; print(json.load(open('out/model.json'))['dof_names'][:8])\"
 
 Exit codes: 0 success, 1 input rejected or computation failed, 2 usage error,
 130 interrupted (simulate: the log is complete, with /status \"interrupted\").
@@ -158,13 +158,14 @@ impl From<CliError> for Shown {
                         .take(line - 1)
                         .map(str::len)
                         .sum();
-                    let len = text.get(start..)?.lines().next().map_or(0, str::len);
-                    (start < text.len()).then(|| {
-                        (
-                            miette::NamedSource::new(path.display().to_string(), text.clone()),
-                            miette::SourceSpan::new(start.into(), len),
-                        )
-                    })
+                    if start >= text.len() {
+                        return None;
+                    }
+                    let len = text[start..].lines().next().map_or(0, str::len);
+                    Some((
+                        miette::NamedSource::new(path.display().to_string(), text),
+                        miette::SourceSpan::new(start.into(), len),
+                    ))
                 })
             }
             _ => None,

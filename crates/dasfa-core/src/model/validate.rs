@@ -118,11 +118,14 @@ fn reference_of(r: Option<&toml::Value>, u: &UnitSystem) -> Result<Reference> {
 }
 
 /// The component's modal data: `modal` resolved, its own `units` applied.
+/// `modes_selected`: the component has a `modes = {...}` criterion, so a
+/// NASTRAN file's eigenvalue rows without eigenvectors are noted, not an error.
 fn data_of(
     key: &str,
     modal: Option<&ModalInput>,
     st: &Settled,
     base_dir: &Path,
+    modes_selected: bool,
 ) -> Result<Arc<ModalData>> {
     let Some(m) = modal else {
         let parent = key.trim_end_matches(".modal");
@@ -140,12 +143,19 @@ fn data_of(
         base_dir,
         file_units,
         st.units_given.then_some(st.units),
+        modes_selected,
     )
 }
 
 fn body_of(b: &BodySpec, st: &Settled, base_dir: &Path) -> Result<FlexBody> {
     let crit = criterion("body.modes", b.modes.as_ref())?;
-    let data = data_of("body.modal", b.modal.as_ref(), st, base_dir)?;
+    let data = data_of(
+        "body.modal",
+        b.modal.as_ref(),
+        st,
+        base_dir,
+        b.modes.is_some(),
+    )?;
     let interface = GridId(b.interface_grid);
     let Some(ji) = data.node_index(interface) else {
         return Err(err(
@@ -195,7 +205,13 @@ fn appendage_of(
         Some(h) => hinge_of(&key("hinge"), h, &st.units)?,
     };
     let crit = criterion(&key("modes"), a.modes.as_ref())?;
-    let data = data_of(&key("modal"), a.modal.as_ref(), st, base_dir)?;
+    let data = data_of(
+        &key("modal"),
+        a.modal.as_ref(),
+        st,
+        base_dir,
+        a.modes.is_some(),
+    )?;
     let clamp = GridId(a.clamp_grid);
     let Some(jc) = data.node_index(clamp) else {
         return Err(err(

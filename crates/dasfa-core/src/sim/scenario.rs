@@ -544,7 +544,7 @@ pub fn scenario_from_table(table: toml::Table, path: Option<&Path>) -> Result<Sc
         let kd = vec3(&c.kd, "controller.kd", &e)?;
         let target = match c.target_quaternion {
             Some(q) => quat(q).map_err(|m| e("controller.target_quaternion", m))?,
-            None => sc.initial.attitude,
+            None => PdController::DEFAULT_TARGET,
         };
         let slew = match c.slew {
             None => None,
