@@ -351,7 +351,7 @@ fn reduce_writes_the_reduced_model() {
         .unwrap()
         .assemble()
         .unwrap();
-    let opts = parse_options(doc.reduction.as_ref(), doc.linear.as_ref(), &doc.path).unwrap();
+    let opts = parse_options(doc.reduction.as_ref(), doc.linear.as_ref(), &doc.origin).unwrap();
     let som = dasfa_core::linear::SecondOrderModel::from_system(sc, &m, &opts).unwrap();
     let sys = modal_system(&som).unwrap();
     let spec = ReductionSpec {
