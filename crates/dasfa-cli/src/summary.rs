@@ -158,6 +158,7 @@ fn core_fixed_table(c: &ConstrainedModes) {
     );
 }
 
+#[allow(clippy::too_many_arguments)] // one printed block per component: every argument is a column of it
 fn component(
     name: &str,
     kind: &str,

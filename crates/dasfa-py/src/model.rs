@@ -147,14 +147,6 @@ impl PyModel {
         Ok(Arc::new(py.detach(|| study.at_angles(&th))?))
     }
 
-    /// The raw `[linear]` or `[reduction]` table, if the model has it.
-    fn table(&self, name: &str) -> Option<&toml::Table> {
-        match name {
-            "linear" => self.study.linear_table(),
-            _ => self.study.reduction_table(),
-        }
-    }
-
     fn json(&self, py: Python<'_>) -> BindResult<serde_json::Value> {
         let modes = self.modes(py)?;
         let effect = self.effect(py)?;

@@ -50,7 +50,7 @@ impl ConstrainedModes {
     /// Cumulative effective mass fraction (n x 6): row `k` is the sum of the
     /// fractions of modes `0..=k` (ascending frequency) on each axis. With
     /// all the modes of complete components the last row is the share of
-    /// the rigid mass not held by the core (THEORY.md section 7, item 1).
+    /// the rigid mass not held by the core (docs/theory.md section 7, item 1).
     pub fn cumulative_fraction(&self) -> DMatrix<f64> {
         let f = &self.effective_mass_fraction;
         let mut c = f.clone();

@@ -5,7 +5,7 @@
 //!
 //! Per axis `a` the completeness of the kept modes is
 //! `sum_k L_ak^2 / m_free` (translation) or `sum_k H_ak^2 / J_free,aa`
-//! (rotation about the clamp, THEORY.md section 2); an axis without mass or
+//! (rotation about the clamp, docs/theory.md section 2); an axis without mass or
 //! inertia (`J_free,aa <= 1e-12 tr J_free`, e.g. rotation about the line of a
 //! row of point masses) has nothing to represent and is never flagged.
 
