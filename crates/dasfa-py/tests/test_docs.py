@@ -152,6 +152,9 @@ def _all_steps() -> list[Step]:
 def run_steps(steps: list[Step], workdir: pathlib.Path, cli: pathlib.Path | None) -> None:
     """Runs the steps in order in `workdir` (a copy of examples/ in it)."""
     shutil.copytree(REPO / "examples", workdir / "examples")
+    if any("tests/data/" in s.text for s in steps):
+        # commands on the real NASTRAN files the tests read (tests/data/nastran)
+        shutil.copytree(REPO / "tests" / "data", workdir / "tests" / "data")
     env = dict(os.environ)
     if cli is not None:
         env["PATH"] = f"{cli.parent}{os.pathsep}{env.get('PATH', '')}"
@@ -200,7 +203,11 @@ def test_python_in_the_docs_runs_as_written(doc: str, tmp_path: pathlib.Path) ->
 
 def test_python_in_the_help_runs_as_written(cli: pathlib.Path, tmp_path: pathlib.Path) -> None:
     def helptext(*args: str) -> str:
-        return subprocess.run([str(cli), *args, "--help"], capture_output=True, text=True, check=True).stdout
+        # clap wraps at $COLUMNS when set (pytest may set it): read the help at clap's default width
+        env = {**os.environ, "COLUMNS": "100"}
+        return subprocess.run(
+            [str(cli), *args, "--help"], capture_output=True, text=True, check=True, env=env
+        ).stdout
 
     main = helptext()
     subs = []
@@ -211,6 +218,8 @@ def test_python_in_the_help_runs_as_written(cli: pathlib.Path, tmp_path: pathlib
     for line in lines:
         if not line.strip():
             break
+        if not re.match(r"  \S", line):
+            continue  # a wrapped description, not a command
         name = line.split()[0]
         if name != "help":
             subs.append(name)
@@ -237,8 +246,8 @@ def test_a_broken_snippet_is_reported(tmp_path: pathlib.Path) -> None:
     """The safety net itself: a block that continues an earlier one runs in its
     namespace; a block that fails and a failing command are reported with their line."""
     md = (
-        "```python\nimport json\nx = 2\n```\n\ntext\n\n"
-        "```python\nassert x == 2\njson.dump({'x': x}, open('x.json', 'w'))\n```\n\n"
+        "```python\nimport json, pathlib\nx = 2\n```\n\ntext\n\n"
+        "```python\nassert x == 2\npathlib.Path('x.json').write_text(json.dumps({'x': x}))\n```\n\n"
         "```sh\npython -c \"import json; assert json.load(open('x.json'))['x'] == 2\"\n```\n"
     )
     steps = steps_of_markdown("ok.md", md)
