@@ -6,13 +6,9 @@ use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::Arc;
 
 use clap::Args;
-use dasfa_core::assembly::Assembler;
 use dasfa_core::io::check_output_file;
-use dasfa_core::model::load_model;
-use dasfa_core::sim::{
-    load_scenario, run_metadata, work_metadata, Equations, McapSink, RunEnd, RunStatus, Simulation,
-};
-use dasfa_core::workflow::run_hash;
+use dasfa_core::sim::{load_scenario, work_metadata, Equations, McapSink, RunEnd, RunStatus};
+use dasfa_core::workflow::Study;
 
 use crate::CliError;
 
@@ -51,21 +47,14 @@ pub struct SimulateArgs {
 
 pub fn run(args: &SimulateArgs) -> Result<(), CliError> {
     check_output_file(&args.out)?;
-    let doc = load_model(&args.model)?;
+    let study = Study::load(&args.model)?;
     let mut scen = load_scenario(&args.scenario)?;
     if let Some(eq) = args.equations {
         scen.equations = eq;
     }
-    let asm = Assembler::new(&doc.spacecraft)?;
-    let mut sim = Simulation::new(&asm, &scen)?;
-    let sc = &doc.spacecraft;
-    let mut md = run_metadata(&sc.name, &scen, sim.max_frequency_hz);
-    md.insert("model_file".to_string(), args.model.display().to_string());
-    md.insert(
-        "scenario_file".to_string(),
-        args.scenario.display().to_string(),
-    );
-    md.insert("input_hash_fnv1a64".to_string(), run_hash(sc, &scen));
+    let mut setup = study.simulation(scen, None)?;
+    let mut md = setup.metadata.clone();
+    md.insert("written_by".to_string(), "dasfa simulate".to_string());
     // the handler before the log: a signal from here on closes the log
     let stop = Stop::install()?;
     let mut sink = McapSink::create(&args.out, md)?;
@@ -82,7 +71,9 @@ pub fn run(args: &SimulateArgs) -> Result<(), CliError> {
         b
     };
     let start = std::time::Instant::now();
-    let result = sim.run_cancellable(
+    let result = study.simulate(
+        &mut setup,
+        None,
         &mut sink,
         &mut |t, d| {
             bar.set_position((1000.0 * t / d) as u64);
@@ -90,6 +81,7 @@ pub fn run(args: &SimulateArgs) -> Result<(), CliError> {
         },
         &stop.flag,
     );
+    let scen = &setup.scenario;
     bar.finish_and_clear();
     let wall = start.elapsed().as_secs_f64();
     match result {

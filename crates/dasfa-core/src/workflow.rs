@@ -15,10 +15,20 @@
 //!   `tolerance` replace each other; every key not given comes from the file
 //!   (so `--order N` keeps the file's `residualize`); `cluster_tolerance`,
 //!   given or from the file, is used by `subsystem_balanced` only.
+//! - **Initial hinge angles of a simulation** ([`Study::simulation`]): the
+//!   scenario's `[initial] hinge_angles_deg` win; every hinge the scenario
+//!   does not name starts at the angle of the model being simulated (the
+//!   model.toml's `angle_deg`, or the angles of Python's `at_angles`).
+//! - **Simulation** ([`Study::simulate`]): one run loop for the scenario's PD
+//!   controller, open loop, or any [`Controller`] (a Rust type or closure,
+//!   a Python callable); the log metadata and its input hash
+//!   ([`run_hash`]) are made here.
 #![allow(non_snake_case)]
 
+use std::collections::BTreeMap;
 use std::path::Path;
 use std::str::FromStr;
+use std::sync::atomic::AtomicBool;
 use std::sync::Arc;
 
 use crate::assembly::{
@@ -32,6 +42,9 @@ use crate::reduction::{
     ReductionSpec,
 };
 use crate::report::{insert_reduction, model_json};
+use crate::sim::{
+    run_metadata, ControlLoop, Controller, RunEnd, Scenario, Simulation, Sink, Stats,
+};
 
 /// One hinge-angle override, `NAME=DEG` on the command line.
 #[derive(Debug, Clone, PartialEq)]
@@ -170,6 +183,20 @@ pub struct Build {
     pub linear: Option<Linearization>,
     /// model.json.
     pub json: serde_json::Value,
+}
+
+/// A simulation set up by [`Study::simulation`], run by [`Study::simulate`].
+#[derive(Debug, Clone)]
+pub struct SimulationSetup {
+    /// The scenario with the initial-angle rule applied: every hinge has an
+    /// entry in `initial.hinge_angles` (rad).
+    pub scenario: Scenario,
+    /// The simulation ready to run.
+    pub simulation: Simulation,
+    /// The log's run metadata (`model`, `scenario`, `integrator`, ...,
+    /// `model_file` / `scenario_file` when they are files,
+    /// `input_hash_fnv1a64`); the fronts add `written_by`.
+    pub metadata: BTreeMap<String, String>,
 }
 
 /// One spacecraft model and the workflow on it (module doc).
@@ -402,6 +429,84 @@ impl Study {
         reduce_assembled(self.spacecraft(), model, options, spec)
     }
 
+    /// Set up `scenario` on this model, whose hinges stand at `angles` (rad,
+    /// one per appendage; `None`: each hinge's `angle_deg`). A hinge the
+    /// scenario's `[initial] hinge_angles_deg` does not name starts at its
+    /// entry of `angles` (module doc).
+    pub fn simulation(
+        &self,
+        mut scenario: Scenario,
+        angles: Option<&[f64]>,
+    ) -> Result<SimulationSetup> {
+        let sc = self.spacecraft();
+        let defaults = sc.default_angles();
+        let angles = angles.unwrap_or(&defaults);
+        if angles.len() != sc.appendages.len() {
+            return Err(Error::invalid(
+                "hinge angles",
+                format!(
+                    "{} given: expected one per appendage ({})",
+                    angles.len(),
+                    sc.appendages.len()
+                ),
+            ));
+        }
+        for (a, th) in sc.appendages.iter().zip(angles) {
+            scenario
+                .initial
+                .hinge_angles
+                .entry(a.name.clone())
+                .or_insert(*th);
+        }
+        let simulation = Simulation::new(&self.assembler, &scenario)?;
+        let mut metadata = run_metadata(&sc.name, &scenario, simulation.max_frequency_hz);
+        if let Some(p) = self.origin.path() {
+            metadata.insert("model_file".to_string(), p.display().to_string());
+        }
+        if !scenario.path.as_os_str().is_empty() {
+            metadata.insert(
+                "scenario_file".to_string(),
+                scenario.path.display().to_string(),
+            );
+        }
+        metadata.insert("input_hash_fnv1a64".to_string(), run_hash(sc, &scenario));
+        Ok(SimulationSetup {
+            scenario,
+            simulation,
+            metadata,
+        })
+    }
+
+    /// Run `setup`: every log sample goes to `sink`, `progress(t, duration)`
+    /// is called after each, and `cancel` is polled there (the run then ends
+    /// with [`RunEnd::Cancelled`]). `controller` `None` runs the scenario's
+    /// PD controller (or open loop without one); `Some(c)` closes the loop
+    /// with `c` instead (the scenario must have no `[controller]` then).
+    /// On an error the samples up to it have been sent.
+    pub fn simulate(
+        &self,
+        setup: &mut SimulationSetup,
+        controller: Option<Box<dyn Controller>>,
+        sink: &mut dyn Sink,
+        progress: &mut dyn FnMut(f64, f64),
+        cancel: &AtomicBool,
+    ) -> Result<(Stats, RunEnd)> {
+        let sim = &mut setup.simulation;
+        let control = match controller {
+            None => sim.scenario_loop(true)?,
+            Some(c) => {
+                if setup.scenario.controller.is_some() {
+                    return Err(Error::invalid(
+                        "controller",
+                        "the scenario has a [controller] table and another controller is given; use one",
+                    ));
+                }
+                Some(ControlLoop::new(&self.assembler, sim, c)?)
+            }
+        };
+        sim.run_loop(sink, progress, control, cancel)
+    }
+
     /// Everything `dasfa build` writes, at the [`Stage::Build`] angles with
     /// `overrides` (which also win over `[linear].angles` for the linear model).
     pub fn build(&self, overrides: &[AngleOverride]) -> Result<Build> {
@@ -447,8 +552,10 @@ impl Study {
 /// (`input_hash_fnv1a64`): FNV-1a 64 of the content of the validated
 /// spacecraft (SI numbers, names, modal data; not the names of the files it
 /// came from) and of the scenario (not its path). The CLI and Python give
-/// the same run the same hash whichever way the model was given.
-pub fn run_hash(sc: &Spacecraft, scenario: &crate::sim::Scenario) -> String {
+/// the same run the same hash whichever way the model was given: hinges
+/// the scenario does not start at an angle of its own are hashed at the
+/// model's angle, as [`Study::simulation`] starts them.
+pub fn run_hash(sc: &Spacecraft, scenario: &Scenario) -> String {
     let mut sc = sc.clone();
     let anonymous = |d: &mut crate::modal::ModalData| {
         d.name.clear();
@@ -463,6 +570,12 @@ pub fn run_hash(sc: &Spacecraft, scenario: &crate::sim::Scenario) -> String {
     }
     let mut scen = scenario.clone();
     scen.path = Default::default();
+    for a in &sc.appendages {
+        scen.initial
+            .hinge_angles
+            .entry(a.name.clone())
+            .or_insert(a.hinge.angle);
+    }
     let (a, b) = (format!("{sc:?}"), format!("{scen:?}"));
     crate::sim::input_hash([a.as_bytes(), b.as_bytes()])
 }

@@ -412,9 +412,8 @@ impl PyModel {
         }
         let scen = scenario_from(scenario.as_deref(), &kv)?;
         let m = SimModel {
-            asm: self.asm().clone(),
+            study: &self.study,
             angles: &self.sys.angles,
-            path: self.study.origin().path(),
         };
         simulate(py, m, scen, callable, control_interval, log)
     }

@@ -13,17 +13,17 @@
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
+use std::sync::atomic::AtomicBool;
 use std::sync::Arc;
 
-use dasfa_core::assembly::Assembler;
 use dasfa_core::io::mcap_log::{
     read_log_metadata as core_read_log_metadata, read_log_topics, LogColumn,
 };
 use std::sync::Mutex;
 
 use dasfa_core::sim::{
-    load_scenario, run_metadata, scenario_from_table, work_metadata, ControlLoop, Controller,
-    McapSink, Method, Sample, Scenario, Simulation, Sink, Stats, PD_ACTUATORS, PD_SENSORS,
+    load_scenario, scenario_from_table, work_metadata, Controller, McapSink, Method, Sample,
+    Scenario, Sink, Stats, PD_ACTUATORS, PD_SENSORS,
 };
 use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
@@ -32,7 +32,7 @@ use pyo3::types::{PyDict, PyList};
 use crate::convert::{array, py_to_toml, read_array, vector, Ext};
 use crate::errors::{BindError, BindResult};
 use dasfa_core::model::TomlSpans;
-use dasfa_core::workflow::run_hash;
+use dasfa_core::workflow::{SimulationSetup, Study};
 
 fn read_all(p: &Path) -> dasfa_core::Result<String> {
     std::fs::read_to_string(p).map_err(|e| dasfa_core::Error::io(p, e))
@@ -124,30 +124,21 @@ impl Sink for Tee {
 
 /// What `simulate` needs from the model.
 pub struct SimModel<'a> {
-    /// The assembler (spacecraft and component invariants).
-    pub asm: Arc<Assembler>,
+    /// The study (spacecraft, assembler, the one simulation loop).
+    pub study: &'a Study,
     /// The model's hinge angles, rad (initial angles unless the scenario gives them).
     pub angles: &'a [f64],
-    /// model.toml, if the model came from one.
-    pub path: Option<&'a Path>,
 }
 
 /// Run `scen` (see the module docs); returns the time histories.
 pub fn simulate<'py>(
     py: Python<'py>,
     m: SimModel<'_>,
-    mut scen: Scenario,
+    scen: Scenario,
     controller: Option<Bound<'py, PyAny>>,
     control_interval: Option<f64>,
     log: Option<PathBuf>,
 ) -> BindResult<Bound<'py, PyDict>> {
-    let sc = &m.asm.spacecraft;
-    for (a, th) in sc.appendages.iter().zip(m.angles) {
-        scen.initial
-            .hinge_angles
-            .entry(a.name.clone())
-            .or_insert(*th);
-    }
     if controller.is_some() && scen.controller.is_some() {
         return Err(PyValueError::new_err(
             "Model.simulate: the scenario has a [controller] table and a controller callable is given; use one",
@@ -162,24 +153,23 @@ pub fn simulate<'py>(
             .into());
         }
     }
-    let asm = m.asm.clone();
-    let mut sim = py.detach(|| Simulation::new(&asm, &scen))?;
+    let study = m.study;
+    let mut setup = py.detach(|| study.simulation(scen, Some(m.angles)))?;
     let mut tee = Tee {
         samples: Vec::new(),
         log: None,
     };
     if let Some(p) = &log {
-        tee.log = Some(McapSink::create(
-            p,
-            metadata(&m, &scen, &sim, controller.as_ref())?,
-        )?);
+        tee.log = Some(McapSink::create(p, metadata(&setup, controller.as_ref()))?);
     }
     let start = std::time::Instant::now();
+    let never = AtomicBool::new(false);
     let result = match &controller {
         None => py
-            .detach(|| sim.run(&mut tee, &mut |_, _| {}))
+            .detach(|| study.simulate(&mut setup, None, &mut tee, &mut |_, _| {}, &never))
+            .map(|(stats, _)| stats)
             .map_err(BindError::from),
-        Some(c) => closed_loop(py, &asm, &mut sim, &mut tee, c, control_interval),
+        Some(c) => closed_loop(py, study, &mut setup, &mut tee, c, control_interval),
     };
     let wall = start.elapsed().as_secs_f64();
     match result {
@@ -252,13 +242,13 @@ impl Controller for PyController {
 
 fn closed_loop(
     py: Python<'_>,
-    asm: &Assembler,
-    sim: &mut Simulation,
+    study: &Study,
+    setup: &mut SimulationSetup,
     tee: &mut Tee,
     controller: &Bound<'_, PyAny>,
     control_interval: Option<f64>,
 ) -> BindResult<Stats> {
-    let (dt_log, method) = (sim.scenario.log_interval, sim.scenario.method);
+    let (dt_log, method) = (setup.scenario.log_interval, setup.scenario.method);
     let h = control_interval.unwrap_or(dt_log);
     if !(h.is_finite() && h > 0.0) {
         return Err(PyValueError::new_err(format!(
@@ -288,8 +278,12 @@ fn closed_loop(
         interval: h,
         error: error.clone(),
     };
-    let lp = ControlLoop::new(asm, sim, Box::new(c))?;
-    let result = py.detach(|| sim.run_with(tee, &mut |_, _| {}, Some(lp)));
+    let never = AtomicBool::new(false);
+    let result = py.detach(|| {
+        study
+            .simulate(setup, Some(Box::new(c)), tee, &mut |_, _| {}, &never)
+            .map(|(stats, _)| stats)
+    });
     if let Some(e) = error.lock().ok().and_then(|mut g| g.take()) {
         return Err(BindError::Py(e));
     }
@@ -297,20 +291,10 @@ fn closed_loop(
 }
 
 fn metadata(
-    m: &SimModel<'_>,
-    scen: &Scenario,
-    sim: &Simulation,
+    setup: &SimulationSetup,
     controller: Option<&Bound<'_, PyAny>>,
-) -> BindResult<BTreeMap<String, String>> {
-    let sc = &m.asm.spacecraft;
-    let mut md = run_metadata(&sc.name, scen, sim.max_frequency_hz);
-    if let Some(p) = m.path {
-        md.insert("model_file".to_string(), p.display().to_string());
-    }
-    if !scen.path.as_os_str().is_empty() {
-        md.insert("scenario_file".to_string(), scen.path.display().to_string());
-    }
-    md.insert("input_hash_fnv1a64".to_string(), run_hash(sc, scen));
+) -> BTreeMap<String, String> {
+    let mut md = setup.metadata.clone();
     md.insert(
         "written_by".to_string(),
         "dasfa Python module (Model.simulate)".to_string(),
@@ -323,7 +307,7 @@ fn metadata(
             .unwrap_or_else(|_| "?".into());
         md.insert("controller".to_string(), format!("python callable {name}"));
     }
-    Ok(md)
+    md
 }
 
 /// Stack rows of equal width into a `(n, width)` array (`(n,)` when `width` is None).

@@ -118,11 +118,6 @@ def test_cli_and_python_give_the_same_results(example, cli, tmp_path):
                 np.testing.assert_array_equal(py_log[topic][name], values, err_msg=f"{topic} {name}")
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="known bug (issue 11): Model.simulate and dasfa simulate hash the same run differently; "
-    "run_hash hashes Debug text of the spacecraft and scenario, which the fronts still build differently",
-)
 def test_cli_and_python_give_the_same_run_hash(example, cli, tmp_path):
     """One run-metadata hash: of the content, whichever front and input form."""
     model_toml = example / "model.toml"

@@ -184,7 +184,7 @@ def test_integration_releases_the_gil(two_panels):  # noqa: F811
     result = {}
 
     def work():
-        result["run"] = model.simulate(**dict(SCEN, duration=200.0, log_interval=10.0))
+        result["run"] = model.simulate(**dict(SCEN, duration=20000.0, log_interval=100.0))
         done.set()
 
     th = threading.Thread(target=work)
@@ -193,5 +193,5 @@ def test_integration_releases_the_gil(two_panels):  # noqa: F811
     while not done.is_set():
         turns += 1
     th.join()
-    assert result["run"]["t"][-1] == pytest.approx(200.0)
+    assert result["run"]["t"][-1] == pytest.approx(20000.0)
     assert turns > 1000  # with the GIL held for the whole run: a handful at most

@@ -121,7 +121,7 @@ fn json_file(p: &Path) -> Value {
 
 /// What a log holds, without the numbers: per topic its schema name and
 /// encoding, message encoding and message count; per metadata record its
-/// keys.
+/// keys (as `{key: true}`).
 fn mcap_outline(path: &Path) -> Value {
     let bytes = std::fs::read(path).unwrap();
     let summary = mcap::Summary::read(&bytes).unwrap().unwrap();
@@ -142,8 +142,13 @@ fn mcap_outline(path: &Path) -> Value {
     let mut metadata = Map::new();
     for idx in &summary.metadata_indexes {
         let m = mcap::read::metadata(&bytes, idx).unwrap();
-        let keys: Vec<&String> = m.metadata.keys().collect();
-        metadata.insert(m.name.clone(), json!(keys));
+        // keys as an object, so that added keys are allowed
+        let keys: Map<String, Value> = m
+            .metadata
+            .keys()
+            .map(|k| (k.clone(), Value::Bool(true)))
+            .collect();
+        metadata.insert(m.name.clone(), Value::Object(keys));
     }
     let mut topics: Vec<(String, Value)> = topics.into_iter().collect();
     topics.sort_by(|a, b| a.0.cmp(&b.0));

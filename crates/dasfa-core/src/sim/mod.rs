@@ -816,7 +816,7 @@ impl Simulation {
 
     /// The scenario's PD controller as a control loop (continuous, or
     /// sampled at `[controller] sample_interval` when `sampled`).
-    fn scenario_loop(&self, sampled: bool) -> Result<Option<ControlLoop>> {
+    pub(crate) fn scenario_loop(&self, sampled: bool) -> Result<Option<ControlLoop>> {
         let (Some(pd), Some(wiring)) = (&self.scenario.controller, &self.pd_wiring) else {
             return Ok(None);
         };
@@ -985,7 +985,7 @@ impl Simulation {
 
     /// The run loop of [`Simulation::run_with`], polling `cancel` after
     /// each log sample ([`Simulation::run_cancellable`]).
-    fn run_loop(
+    pub(crate) fn run_loop(
         &mut self,
         sink: &mut dyn Sink,
         progress: &mut dyn FnMut(f64, f64),
