@@ -249,16 +249,10 @@ impl Assembler {
         let mut M = DMatrix::zeros(n_ext, n_ext);
         // M_b: core + body modules about O, in B.
         {
-            let d = core.center_of_mass - O;
-            let mut m = core.mass;
-            let mut s = core.mass * d;
-            let mut J =
-                core.inertia + core.mass * (d.dot(&d) * Matrix3::identity() - d * d.transpose());
+            let mut rigid = core.about(&O);
             if let Some(b) = &self.body {
                 let bo = b.about(&O);
-                m += bo.m;
-                s += bo.s;
-                J += bo.J;
+                rigid += bo.rigid();
                 M.view_mut((0, ext_body.start), (3, nb)).copy_from(&bo.L);
                 M.view_mut((3, ext_body.start), (3, nb)).copy_from(&bo.H);
                 M.view_mut((ext_body.start, 0), (nb, 3))
@@ -269,11 +263,7 @@ impl Assembler {
                     M[(ext_body.start + k, ext_body.start + k)] = 1.0;
                 }
             }
-            M.view_mut((0, 0), (3, 3))
-                .copy_from(&(m * Matrix3::identity()));
-            M.view_mut((0, 3), (3, 3)).copy_from(&(-skew(&s)));
-            M.view_mut((3, 0), (3, 3)).copy_from(&skew(&s));
-            M.view_mut((3, 3), (3, 3)).copy_from(&J);
+            M.view_mut((0, 0), (6, 6)).copy_from(&rigid.matrix6());
         }
 
         // Appendages: M += T_i^T M_ai T_i on the columns T_i touches.
@@ -424,11 +414,7 @@ fn mode_id(ids: &[u32], k: usize) -> u32 {
 pub fn component_mass_matrix(inv: &Invariants) -> DMatrix<f64> {
     let n = inv.n_modes();
     let mut M = DMatrix::zeros(6 + n, 6 + n);
-    M.view_mut((0, 0), (3, 3))
-        .copy_from(&(inv.m * Matrix3::identity()));
-    M.view_mut((0, 3), (3, 3)).copy_from(&(-skew(&inv.s)));
-    M.view_mut((3, 0), (3, 3)).copy_from(&skew(&inv.s));
-    M.view_mut((3, 3), (3, 3)).copy_from(&inv.J);
+    M.view_mut((0, 0), (6, 6)).copy_from(&inv.rigid().matrix6());
     M.view_mut((0, 6), (3, n)).copy_from(&inv.L);
     M.view_mut((3, 6), (3, n)).copy_from(&inv.H);
     M.view_mut((6, 0), (n, 3)).copy_from(&inv.L.transpose());

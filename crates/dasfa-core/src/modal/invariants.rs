@@ -4,7 +4,7 @@
 use nalgebra::{Matrix3, Matrix3xX, Vector3};
 use rayon::prelude::*;
 
-use super::{GridId, ModalData};
+use super::{GridId, ModalData, RigidBody};
 use crate::error::{Error, Result};
 use crate::frame::skew;
 
@@ -78,12 +78,31 @@ impl Invariants {
         let d = self.reference_point - p;
         let mut out = self.clone();
         out.reference_point = *p;
-        out.s = self.s + self.m * d;
-        out.J = shift_inertia(&self.J, self.m, &self.s, &out.s);
-        out.s_free = self.s_free + self.m_free * d;
-        out.J_free = shift_inertia(&self.J_free, self.m_free, &self.s_free, &out.s_free);
+        let all = self.rigid().about(&-d);
+        (out.s, out.J) = (all.s, all.J);
+        let free = self.rigid_free().about(&-d);
+        (out.s_free, out.J_free) = (free.s, free.J);
         out.H = &self.H + skew(&d) * &self.L;
         out
+    }
+
+    /// The rigid-body properties `m`, `s`, `J` about the reference point.
+    pub fn rigid(&self) -> RigidBody {
+        RigidBody {
+            m: self.m,
+            s: self.s,
+            J: self.J,
+        }
+    }
+
+    /// The rigid-body properties of the unclamped nodes, `m_free`,
+    /// `s_free`, `J_free`, about the reference point.
+    pub fn rigid_free(&self) -> RigidBody {
+        RigidBody {
+            m: self.m_free,
+            s: self.s_free,
+            J: self.J_free,
+        }
     }
 
     /// Inertia completeness of these modes (meaningful about the clamp point).
@@ -121,24 +140,6 @@ fn frac(x: f64, full: f64) -> f64 {
     } else {
         0.0
     }
-}
-
-/// `J` about a new point from `J` about an old one, given the first moments
-/// `s_old`, `s_new` about the old and new points (mass `m`).
-fn shift_inertia(
-    J_old: &Matrix3<f64>,
-    m: f64,
-    s_old: &Vector3<f64>,
-    s_new: &Vector3<f64>,
-) -> Matrix3<f64> {
-    if m <= 0.0 {
-        return *J_old;
-    }
-    // J_P = J_C + m (c_P^T c_P I - c_P c_P^T), with c = s / m the centre of mass.
-    let pa = |c: &Vector3<f64>| m * (c.dot(c) * Matrix3::identity() - c * c.transpose());
-    let c_old = s_old / m;
-    let c_new = s_new / m;
-    J_old - pa(&c_old) + pa(&c_new)
 }
 
 impl ModalData {
@@ -262,10 +263,7 @@ impl ModalData {
                 format!("rigid mass matrix has mass {m}, expected > 0"),
             ));
         }
-        // M0 = [[m I, -s~], [s~, J]]: s~ is the lower-left block.
-        let sk = M0.fixed_view::<3, 3>(3, 0);
-        let s0 = Vector3::new(sk[(2, 1)], sk[(0, 2)], sk[(1, 0)]);
-        let J0: Matrix3<f64> = M0.fixed_view::<3, 3>(3, 3).into_owned();
+        let RigidBody { s: s0, J: J0, .. } = RigidBody::from_matrix6(M0);
         let n = pf.factors.ncols();
         let L = Matrix3xX::from_fn(n, |a, k| pf.factors[(a, k)]);
         let H0 = Matrix3xX::from_fn(n, |a, k| pf.factors[(a + 3, k)]);

@@ -14,10 +14,12 @@
 mod check;
 mod invariants;
 mod orthonormal;
+mod rigid;
 
 pub use check::{check_invariants, Discrepancy, InvariantCheck};
 pub use invariants::{Completeness, InvariantSource, Invariants};
 pub use orthonormal::{Orthonormalization, PRINT_TOLERANCE};
+pub use rigid::{parallel_axis, RigidBody};
 
 use std::collections::HashMap;
 use std::sync::Arc;

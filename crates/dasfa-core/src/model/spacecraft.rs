@@ -4,7 +4,7 @@
 
 use nalgebra::{Matrix3, Vector3};
 
-use crate::modal::{GridId, ModalData};
+use crate::modal::{GridId, ModalData, RigidBody};
 
 /// The point `O` the body frame B's equations are written about.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -24,6 +24,13 @@ pub struct RigidCore {
     pub center_of_mass: Vector3<f64>,
     /// Inertia about its centre of mass, kg m^2, B axes.
     pub inertia: Matrix3<f64>,
+}
+
+impl RigidCore {
+    /// The core's `m`, `s`, `J` about the point `p` (m, B).
+    pub fn about(&self, p: &Vector3<f64>) -> RigidBody {
+        RigidBody::from_center_of_mass(self.mass, &(self.center_of_mass - p), &self.inertia)
+    }
 }
 
 /// The flexible modules clamped to the core (the central body's FE model), in B.

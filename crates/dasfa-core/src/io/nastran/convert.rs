@@ -23,7 +23,9 @@ use super::coord::Resolver;
 use super::results::{EigenvalueRow, Eigenvector, Format, NastranResults, PointKind, Subcase};
 use super::{f06, find_sibling_f06, missing, ModalSource};
 use crate::error::{Error, Result};
-use crate::modal::{GridId, Matrix6xX, ModalData, ModeShapes, Participation, RigidMass};
+use crate::modal::{
+    parallel_axis, GridId, Matrix6xX, ModalData, ModeShapes, Participation, RigidMass,
+};
 use crate::units::{MassUnit, UnitSystem};
 
 /// Where the units of a NASTRAN source came from. NASTRAN files carry no
@@ -632,8 +634,7 @@ fn lumped_masses(
             }
         };
         let m = c.mass * wtmass;
-        let J = T * Jc * T.transpose() * wtmass
-            + m * (d.dot(&d) * Matrix3::identity() - d * d.transpose());
+        let J = T * Jc * T.transpose() * wtmass + parallel_axis(m, &d);
         if d.norm() > 0.0 {
             offsets += 1;
         }
