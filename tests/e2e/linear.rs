@@ -10,6 +10,7 @@ use dasfa_core::linear::{
 };
 use dasfa_core::model::{HingeKind, Reference};
 use dasfa_core::sim::{Dynamics, Equations};
+use dasfa_tests::python::python;
 use dasfa_tests::spacecraft::{composite_spacecraft, linear_options};
 use nalgebra::{DMatrix, Matrix3};
 
@@ -175,23 +176,14 @@ fn rigid_low_frequency_gain_is_inverse_inertia() {
     }
 }
 
-fn python_has(modules: &str) -> bool {
-    std::process::Command::new("python3")
-        .args(["-c", &format!("import {modules}")])
-        .status()
-        .map(|s| s.success())
-        .unwrap_or(false)
-}
-
 /// The MAT-file read back by scipy.io.loadmat gives the same matrices and
 /// names; numpy's frequency response of (A, B, C, D) equals ours from the
 /// second-order form.
 #[test]
 fn mat_export_reads_back_in_scipy() {
-    if !python_has("scipy.io, numpy") {
-        eprintln!("SKIPPED mat_export_reads_back_in_scipy: python3 with scipy and numpy is not importable (pip install scipy)");
+    let Some(py) = python("mat_export_reads_back_in_scipy", "scipy.io, numpy") else {
         return;
-    }
+    };
     let mut fs = composite_spacecraft(true);
     fs.spacecraft.appendages[1].hinge.kind = HingeKind::Free;
     fs.spacecraft.appendages[1].hinge.damping = 0.3;
@@ -264,16 +256,7 @@ for fi, f in enumerate(r["grid"]):
 assert worst < 1e-8, worst
 print("ok", worst)
 "#;
-    let out = std::process::Command::new("python3")
-        .args(["-c", script, mat.to_str().unwrap(), rj.to_str().unwrap()])
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "python: {}\n{}",
-        String::from_utf8_lossy(&out.stdout),
-        String::from_utf8_lossy(&out.stderr)
-    );
+    py.run(script, [&mat, &rj]);
 }
 
 /// A gyro on the flexible module sees `omega + Psi etadot`: the rate output at

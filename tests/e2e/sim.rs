@@ -12,6 +12,7 @@ use dasfa_core::sim::{
     integrate, Equations, HingeProfile, McapSink, Method, OdeSystem, Profile, Sample, Scenario,
     Simulation, Sink,
 };
+use dasfa_tests::python::python;
 use dasfa_tests::spacecraft::{
     composite_spacecraft, linear_options, reduced_composite, two_body_paddle, PADDLE_CORE_J,
     PADDLE_J,
@@ -331,20 +332,9 @@ impl Sink for FailAfter<'_> {
 /// stopped on an error.
 #[test]
 fn mcap_log_reads_back_in_python() {
-    let ok = std::process::Command::new("python3")
-        .args(["-c", "import mcap.reader, jsonschema"])
-        .status()
-        .map(|s| s.success())
-        .unwrap_or(false);
-    let ok_basic = std::process::Command::new("python3")
-        .args(["-c", "import mcap.reader"])
-        .status()
-        .map(|s| s.success())
-        .unwrap_or(false);
-    if !ok_basic {
-        eprintln!("SKIPPED mcap_log_reads_back_in_python: the `mcap` Python package is not importable (pip install mcap)");
+    let Some(py) = python("mcap_log_reads_back_in_python", "mcap.reader") else {
         return;
-    }
+    };
     let mut sc = reduced_composite(2, None);
     sc.appendages[0].hinge.kind = HingeKind::Driven;
     sc.appendages[0].hinge.rate = 0.01;
@@ -431,17 +421,7 @@ assert st["level"] == "error" and "stopped on purpose" in st["message"], st
 assert md["result"]["status"] == "error"
 print("ok")
 "#;
-    let _ = ok;
-    let out = std::process::Command::new("python3")
-        .args(["-c", script, good.to_str().unwrap(), bad.to_str().unwrap()])
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "python: {}\n{}",
-        String::from_utf8_lossy(&out.stdout),
-        String::from_utf8_lossy(&out.stderr)
-    );
+    py.run(script, [&good, &bad]);
 }
 
 /// The allocation-free right-hand side (`Dynamics::accelerations`, block

@@ -7,6 +7,7 @@
 //! checked against. Eigen-solutions use nalgebra (the core uses faer).
 #![allow(non_snake_case, missing_docs, clippy::needless_range_loop)]
 
+pub mod python;
 pub mod spacecraft;
 
 use std::collections::HashMap;

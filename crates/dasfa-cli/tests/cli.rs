@@ -8,6 +8,8 @@ mod outputs;
 use std::path::Path;
 use std::process::Command;
 
+use dasfa_tests::python::python;
+
 fn dasfa() -> Command {
     Command::new(env!("CARGO_BIN_EXE_dasfa"))
 }
@@ -260,14 +262,6 @@ fn matrix(v: &serde_json::Value) -> Vec<Vec<f64>> {
         .collect()
 }
 
-fn python_has(modules: &str) -> bool {
-    Command::new("python3")
-        .args(["-c", &format!("import {modules}")])
-        .status()
-        .map(|s| s.success())
-        .unwrap_or(false)
-}
-
 /// `dasfa linearize` writes linear.json and linear.mat with the requested
 /// named channels, and the same matrices as a direct library call.
 #[test]
@@ -354,7 +348,7 @@ fn linearize_writes_named_channels_equal_to_the_library() {
     let mat = out.path().join("linear.mat");
     let head = std::fs::read(&mat).unwrap();
     assert!(head.starts_with(b"MATLAB 5.0 MAT-file"));
-    if python_has("scipy.io, numpy") {
+    if let Some(py) = python("linearize: linear.mat in scipy", "scipy.io, numpy") {
         let script = r#"
 import json, sys
 import numpy as np, scipy.io
@@ -366,15 +360,7 @@ assert [str(x[0]) for x in m["input_names"].ravel()] == j["input_names"]
 assert [str(x[0]) for x in m["output_names"].ravel()] == j["output_names"]
 print("ok")
 "#;
-        let p = Command::new("python3")
-            .args(["-c", script])
-            .arg(&mat)
-            .arg(out.path().join("linear.json"))
-            .output()
-            .unwrap();
-        assert!(p.status.success(), "{}", String::from_utf8_lossy(&p.stderr));
-    } else {
-        eprintln!("scipy not importable: linear.mat checked by its header only");
+        py.run(script, [&mat, &out.path().join("linear.json")]);
     }
 }
 
@@ -446,13 +432,9 @@ fn check_mcap(path: &Path, n: usize, status: &str, message: &str) {
         bytes.starts_with(MCAP_MAGIC) && bytes.ends_with(MCAP_MAGIC),
         "not a complete MCAP file"
     );
-    if !python_has("mcap.reader") {
-        eprintln!(
-            "the `mcap` Python package is not importable: {} checked by its magic only",
-            path.display()
-        );
+    let Some(py) = python("check_mcap", "mcap.reader") else {
         return;
-    }
+    };
     let script = r#"
 import json, sys
 from mcap.reader import make_reader
@@ -476,18 +458,9 @@ assert md["dasfa"]["model"] == "dasfa2_example", md
 assert md["result"]["status"] == sys.argv[3], md
 print("ok")
 "#;
-    let p = Command::new("python3")
-        .args(["-c", script])
-        .arg(path)
-        .args([n.to_string(), status.to_string(), message.to_string()])
-        .output()
-        .unwrap();
-    assert!(
-        p.status.success(),
-        "{}{}",
-        String::from_utf8_lossy(&p.stdout),
-        String::from_utf8_lossy(&p.stderr)
-    );
+    let n = n.to_string();
+    let args = [n.as_str(), status, message].map(std::ffi::OsStr::new);
+    py.run(script, std::iter::once(path.as_os_str()).chain(args));
 }
 
 /// `dasfa simulate`: a short run writes a complete, readable log; a run that

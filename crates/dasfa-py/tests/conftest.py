@@ -222,3 +222,15 @@ def cli() -> pathlib.Path:
             pytest.fail("DASFA_REQUIRE_CLI is set but the dasfa CLI was not found (set DASFA_CLI)")
         pytest.skip("the dasfa CLI is not built (scripts/test.sh builds it)")
     return p
+
+
+@pytest.hookimpl(hookwrapper=True)
+def pytest_runtest_makereport(item, call):
+    """Under ``DASFA_REQUIRE_PY=1`` (set by ``.ci/run``) a test that skips,
+    e.g. for a missing package (``pytest.importorskip``), fails instead: CI
+    never skips a check silently."""
+    outcome = yield
+    report = outcome.get_result()
+    if os.environ.get("DASFA_REQUIRE_PY") == "1" and report.skipped and not hasattr(report, "wasxfail"):
+        report.outcome = "failed"
+        report.longrepr = f"skipped under DASFA_REQUIRE_PY=1 (a missing package fails in CI): {report.longrepr}"
