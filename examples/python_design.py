@@ -54,8 +54,10 @@ inputs, outputs = ["torque"], ["attitude", "rate"]
 full = model.linearize(inputs, outputs)
 red, report = model.reduce("balanced", order=20, inputs=inputs, outputs=outputs)
 print(report["text"])
+measured = report["measured"]  # the error measured on the default frequency grid
+assert measured is not None
 print(f"{full.n_states} -> {red.n_states} states; H-inf error bound {report['error_bound']:.3e}, "
-      f"measured {report['measured']['hinf_error']:.3e}")
+      f"measured {measured['hinf_error']:.3e}")
 
 # %% 3. PD design per axis on the rigid inertia, checked on the reduced flexible model
 inertia = np.diag(model.coefficients()["I_s"])  # kg m^2, about the reference point

@@ -5,7 +5,7 @@ use std::path::PathBuf;
 use clap::Args;
 use dasfa_core::linear::SecondOrderModel;
 use dasfa_core::reduction::{
-    format_report, modal_system, reduce, Method, ModalSystem, PairError, Reduction,
+    format_report, modal_system, reduce, BoundKind, Method, ModalSystem, PairError, Reduction,
 };
 use dasfa_core::workflow::{ReductionArgs as WfReductionArgs, Stage, Study};
 
@@ -212,7 +212,7 @@ fn print_comparison(
         ("error bound", |r| match r.report.error_bound {
             Some(b) => format!(
                 "{b:.3e}{}",
-                if r.report.bound_kind == "estimate" {
+                if r.report.bound_kind == BoundKind::Estimate {
                     " (est)"
                 } else {
                     ""

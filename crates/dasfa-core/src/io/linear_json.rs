@@ -121,7 +121,7 @@ pub fn reduced_linear_json(
             "n_full_states": rep.n_full_states,
             "residualize": rep.residualize,
             "error_bound": rep.error_bound,
-            "bound_kind": rep.bound_kind,
+            "bound_kind": rep.bound_kind.as_str(),
             "measured_hinf_error": rep.measured.as_ref().map(|m| m.hinf_error),
         },
     })

@@ -159,6 +159,58 @@ pub struct ClusterInfo {
     pub split_from_band: bool,
 }
 
+/// What the ranked values of a reduction are.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ValueKind {
+    /// Hankel singular values of the (exact) Gramians.
+    HankelSingularValue,
+    /// Hankel singular values of the modal (approximate) Gramians.
+    ApproximateHankelSingularValue,
+    /// Modal costs (Skelton).
+    ModalCost,
+}
+
+/// How far the reduction's H-infinity error bound can be trusted.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum BoundKind {
+    /// `2 sum` of the discarded exact Hankel values: a proven bound.
+    Rigorous,
+    /// From approximate Hankel values: an estimate.
+    Estimate,
+    /// No bound (modal cost truncation).
+    None,
+}
+
+/// The `as_str` / `Display` / `== "text"` of a unit enum, by its JSON name.
+macro_rules! named_kind {
+    ($t:ty, $($v:ident => $s:literal),+ $(,)?) => {
+        impl $t {
+            /// The name written in the JSON outputs.
+            pub fn as_str(self) -> &'static str {
+                match self { $(Self::$v => $s),+ }
+            }
+        }
+        impl std::fmt::Display for $t {
+            fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+                f.pad(self.as_str())
+            }
+        }
+        impl PartialEq<&str> for $t {
+            fn eq(&self, other: &&str) -> bool {
+                self.as_str() == *other
+            }
+        }
+    };
+}
+named_kind!(ValueKind,
+    HankelSingularValue => "hankel_singular_value",
+    ApproximateHankelSingularValue => "approximate_hankel_singular_value",
+    ModalCost => "modal_cost",
+);
+named_kind!(BoundKind, Rigorous => "rigorous", Estimate => "estimate", None => "none");
+
 /// What a reduction did and what it cost.
 #[derive(Debug, Clone, Serialize)]
 pub struct ReductionReport {
@@ -166,7 +218,7 @@ pub struct ReductionReport {
     pub method: Method,
     /// What the values are: `hankel_singular_value`,
     /// `approximate_hankel_singular_value` or `modal_cost`.
-    pub value_kind: &'static str,
+    pub value_kind: ValueKind,
     /// Order asked for, if any.
     pub order_requested: Option<usize>,
     /// Tolerance asked for, if any.
@@ -194,7 +246,7 @@ pub struct ReductionReport {
     /// Bound on the H-infinity error: `2 sum` of discarded Hankel values.
     pub error_bound: Option<f64>,
     /// `rigorous` (exact Hankel values), `estimate` (approximate ones) or `none`.
-    pub bound_kind: &'static str,
+    pub bound_kind: BoundKind,
     /// Largest relative Lyapunov residual of the Gramians used.
     pub lyapunov_residual: Option<f64>,
     /// The groups of `subsystem_balanced`.
@@ -317,9 +369,9 @@ pub fn reduce(sys: &ModalSystem, spec: &ReductionSpec) -> Result<Reduction> {
     let report = ReductionReport {
         method: spec.method,
         value_kind: match spec.method {
-            Method::ModalCost => "modal_cost",
-            Method::ModalBalanced => "approximate_hankel_singular_value",
-            _ => "hankel_singular_value",
+            Method::ModalCost => ValueKind::ModalCost,
+            Method::ModalBalanced => ValueKind::ApproximateHankelSingularValue,
+            _ => ValueKind::HankelSingularValue,
         },
         order_requested,
         tolerance,

@@ -31,6 +31,10 @@ Errors: :class:`DasfaError` is the base of :class:`ModelError`,
 ``FileNotFoundError`` and an array of the wrong shape ``ValueError``.
 """
 
+# The names are those of the native module's ``__all__``; stubtest checks
+# that this list, the stub's and the module's agree (mypy does not follow an
+# ``__all__`` computed from the native module's).
+from . import schema
 from ._dasfa import (
     CONTROLLER_Y_NAMES,
     Completeness,
