@@ -1,8 +1,6 @@
 //! `dasfa inspect`: what a NASTRAN or open-format modal file holds.
 
-use std::io::IsTerminal;
 use std::path::PathBuf;
-use std::time::Instant;
 
 use clap::Args;
 use dasfa_core::io::nastran::{self, summary::summarize};
@@ -48,27 +46,13 @@ pub fn run(args: &InspectArgs) -> Result<(), CliError> {
         bdf: args.bdf.clone(),
         ..Default::default()
     };
-    let start = Instant::now();
-    let tty = std::io::stderr().is_terminal();
-    let mut shown = false;
-    let mut bar = |done: u64, total: u64| {
-        if tty && start.elapsed().as_secs_f64() > 1.0 && total > 0 {
-            let f = done as f64 / total as f64;
-            let w = 40;
-            let k = (f * w as f64) as usize;
-            eprint!(
-                "\rreading [{}{}] {:5.1}% ",
-                "#".repeat(k.min(w)),
-                " ".repeat(w - k.min(w)),
-                100.0 * f
-            );
-            shown = true;
-        }
+    let bar = crate::progress::bar(false, 0, "reading {bar:40} {percent:>3}% [{eta}]");
+    let mut progress = |done: u64, total: u64| {
+        bar.set_length(total);
+        bar.set_position(done);
     };
-    let loaded = nastran::load(&src, Some(&mut bar));
-    if shown {
-        eprintln!();
-    }
+    let loaded = nastran::load(&src, Some(&mut progress));
+    bar.finish_and_clear();
     let (res, deck) = loaded?;
     let s = summarize(&res, deck.as_ref(), &src);
     // What building a model from the file would say (its WARNING notes, or

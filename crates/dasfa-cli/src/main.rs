@@ -9,6 +9,7 @@ mod build;
 mod channels;
 mod inspect;
 mod linearize;
+mod progress;
 mod reduce;
 mod simulate;
 mod summary;

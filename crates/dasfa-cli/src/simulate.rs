@@ -58,18 +58,11 @@ pub fn run(args: &SimulateArgs) -> Result<(), CliError> {
     // the handler before the log: a signal from here on closes the log
     let stop = Stop::install()?;
     let mut sink = McapSink::create(&args.out, md)?;
-    let bar = if args.quiet {
-        indicatif::ProgressBar::hidden()
-    } else {
-        let b = indicatif::ProgressBar::new(1000);
-        b.set_style(
-            indicatif::ProgressStyle::with_template(
-                "{bar:40} {percent:>3}% t = {msg} s  [{elapsed_precise} < {eta_precise}]",
-            )
-            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
-        );
-        b
-    };
+    let bar = crate::progress::bar(
+        args.quiet,
+        1000,
+        "{bar:40} {percent:>3}% t = {msg} s  [{elapsed_precise} < {eta_precise}]",
+    );
     let start = std::time::Instant::now();
     let result = study.simulate(
         &mut setup,
