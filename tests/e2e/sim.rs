@@ -444,11 +444,61 @@ print("ok")
     );
 }
 
+/// `fast == reference` for one solve of `M(theta) nudot = f`: the backward
+/// difference `|M (fast - reference)|` on the rows solved (driven rows are
+/// imposed) within `1e-13 |M| |reference|`, and the forward difference within
+/// `tol |reference|`, `tol = max(1e-13, 8 kappa(M) eps)` unless given.
+fn assert_same_solution(
+    dy: &dasfa_core::sim::Dynamics,
+    theta: &[f64],
+    driven: &[(usize, f64)],
+    reference: &DVector<f64>,
+    fast: &[f64],
+    tol: Option<f64>,
+    what: &str,
+) {
+    let M = dy.mass_matrix(theta);
+    let d = DVector::from_iterator(
+        fast.len(),
+        fast.iter().zip(reference.iter()).map(|(a, b)| a - b),
+    );
+    let md = &M * &d;
+    let back = md
+        .iter()
+        .enumerate()
+        .filter(|(i, _)| !driven.iter().any(|(j, _)| j == i))
+        .map(|(_, x)| x.abs())
+        .fold(0.0, f64::max);
+    let m_norm = M.row_iter().map(|r| r.abs().sum()).fold(0.0, f64::max);
+    let scale = reference.amax();
+    assert!(
+        back <= 1e-13 * m_norm * scale,
+        "{what}: |M (fast - reference)| = {back:e} of |M| |x| = {:e}",
+        m_norm * scale
+    );
+    let tol = tol.unwrap_or_else(|| {
+        let e = M.symmetric_eigenvalues();
+        (8.0 * e.max() / e.min() * f64::EPSILON).max(1e-13)
+    });
+    let err = d.amax();
+    assert!(
+        err <= tol * scale,
+        "{what}: |fast - reference| = {err:e} of {scale:e} (tolerance {tol:e})"
+    );
+}
+
 /// The allocation-free right-hand side (`Dynamics::accelerations`, block
 /// Schur complement) equals the dense reference (`Dynamics::evaluate`) on
 /// random states, for both equation forms, with free, driven and fixed
-/// hinges and a flexible body (appendages on the core so the fast path
-/// applies; with appendages on the body it falls back to the reference).
+/// hinges and a flexible body, appendages on the core and on the body.
+///
+/// This fixture keeps every mode of its small arrays (48 of 48), so their
+/// residual mass at the hinge is zero and `M` is nearly singular with arrays
+/// on the body (condition number ~5e7): there two correct solves agree only
+/// to `kappa(M) eps` forward (1e-12 relative measured), so the forward
+/// tolerance is `1e-13` with the appendages on the core and `8 kappa(M) eps`
+/// on the body, and the backward difference `|M (fast - reference)|` is
+/// held to 1e-13 in both ([`assert_same_solution`]).
 #[test]
 fn fast_right_hand_side_equals_reference() {
     for on_core in [true, false] {
@@ -496,15 +546,14 @@ fn fast_right_hand_side_equals_reference() {
                 let mut fast = vec![0.0; n];
                 dy.accelerations(&theta, &nu, &mut ff, &driven, &mut work, &mut fast)
                     .unwrap();
-                let scale = reference.amax();
-                let err = reference
-                    .iter()
-                    .zip(&fast)
-                    .map(|(a, b)| (a - b).abs())
-                    .fold(0.0, f64::max);
-                assert!(
-                    err <= 1e-13 * scale,
-                    "on_core {on_core}, {eq:?}, trial {trial}: |fast - reference| = {err:e} of {scale:e}"
+                assert_same_solution(
+                    &dy,
+                    &theta,
+                    &driven,
+                    &reference,
+                    &fast,
+                    on_core.then_some(1e-13),
+                    &format!("on_core {on_core}, {eq:?}, trial {trial}"),
                 );
             }
         }
@@ -842,4 +891,73 @@ fn log_interval_longer_than_duration_is_refused() {
             && e.contains("sim.toml"),
         "{e}"
     );
+}
+
+/// `fast == reference` on the DASFA 2.0 example (examples/dasfa2: two arrays
+/// on the flexible module, an antenna on the core), each array's hinge fixed,
+/// free or driven, both equation forms, random states: backward to 1e-13,
+/// forward to `8 kappa(M) eps` (`kappa` ~1e6 here, from the 0.85
+/// translation completeness of array_my: little residual mass at its hinge).
+#[test]
+fn fast_right_hand_side_equals_reference_dasfa2() {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../examples/dasfa2");
+    let doc = dasfa_core::model::load_model(&root.join("model.toml")).unwrap();
+    let kinds = [HingeKind::Fixed, HingeKind::Free, HingeKind::Driven];
+    let mut seed = 2026u64;
+    let mut rnd = move || {
+        seed = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        ((seed >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
+    };
+    for k0 in kinds {
+        for k1 in kinds {
+            let mut sc = doc.spacecraft.clone();
+            sc.appendages[0].hinge.kind = k0;
+            sc.appendages[1].hinge.kind = k1;
+            let asm = Assembler::new(&sc).unwrap();
+            let model = asm.assemble().unwrap();
+            for eq in [Equations::Full, Equations::Paper] {
+                let dy = dasfa_core::sim::Dynamics::new(&asm, &model, eq).unwrap();
+                let n = dy.n();
+                let mut work = dy.workspace();
+                for trial in 0..4 {
+                    let theta: Vec<f64> = (0..3)
+                        .map(|i| match model.layout.hinge[i] {
+                            Some(_) => rnd() * 3.0,
+                            None => dy.neutral_angle(i),
+                        })
+                        .collect();
+                    let nu: Vec<f64> = (0..n).map(|_| 0.3 * rnd()).collect();
+                    let f: Vec<f64> = (0..n).map(|_| 2.0 * rnd()).collect();
+                    let driven: Vec<(usize, f64)> = (0..2)
+                        .filter(|&i| sc.appendages[i].hinge.kind == HingeKind::Driven)
+                        .map(|i| (model.layout.hinge[i].unwrap(), 0.7 * rnd()))
+                        .collect();
+                    let reference = dy
+                        .evaluate(
+                            &theta,
+                            &DVector::from_column_slice(&nu),
+                            &DVector::from_column_slice(&f),
+                            &driven,
+                        )
+                        .unwrap()
+                        .nudot;
+                    let mut ff = f.clone();
+                    let mut fast = vec![0.0; n];
+                    dy.accelerations(&theta, &nu, &mut ff, &driven, &mut work, &mut fast)
+                        .unwrap();
+                    assert_same_solution(
+                        &dy,
+                        &theta,
+                        &driven,
+                        &reference,
+                        &fast,
+                        None,
+                        &format!("{k0:?}/{k1:?}, {eq:?}, trial {trial}"),
+                    );
+                }
+            }
+        }
+    }
 }

@@ -1,0 +1,282 @@
+//! Small dense linear algebra of the kernel, in place on column-major
+//! slices (no allocation) or on nalgebra's small matrices.
+#![allow(non_snake_case)]
+
+use nalgebra::{DMatrix, DVector, Vector6};
+
+/// The six rows of `P` stored row by row, each of length `len`.
+#[inline(always)]
+pub(super) fn rows6(Pr: &[f64], len: usize) -> [&[f64]; 6] {
+    let (p0, rest) = Pr.split_at(len);
+    let (p1, rest) = rest.split_at(len);
+    let (p2, rest) = rest.split_at(len);
+    let (p3, rest) = rest.split_at(len);
+    let (p4, p5) = rest.split_at(len);
+    [p0, p1, p2, p3, p4, &p5[..len]]
+}
+
+/// `(P a, P b)` for `P` stored as 6 rows of `a.len()`; four partial sums per
+/// row so that the loop vectorises across modes.
+#[inline(always)]
+pub(super) fn project2(Pr: &[f64], a: &[f64], b: &[f64]) -> (Vector6<f64>, Vector6<f64>) {
+    let len = a.len();
+    let b = &b[..len];
+    let rows = rows6(Pr, len);
+    let mut sa = [[0.0f64; 4]; 6];
+    let mut sb = [[0.0f64; 4]; 6];
+    let nc = len - len % 4;
+    let mut i = 0;
+    while i < nc {
+        let x = &a[i..i + 4];
+        let y = &b[i..i + 4];
+        for r in 0..6 {
+            let p = &rows[r][i..i + 4];
+            for l in 0..4 {
+                sa[r][l] += p[l] * x[l];
+                sb[r][l] += p[l] * y[l];
+            }
+        }
+        i += 4;
+    }
+    let mut pa = Vector6::zeros();
+    let mut pb = Vector6::zeros();
+    for r in 0..6 {
+        let mut ta = (sa[r][0] + sa[r][1]) + (sa[r][2] + sa[r][3]);
+        let mut tb = (sb[r][0] + sb[r][1]) + (sb[r][2] + sb[r][3]);
+        for k in nc..len {
+            ta += rows[r][k] * a[k];
+            tb += rows[r][k] * b[k];
+        }
+        pa[r] = ta;
+        pb[r] = tb;
+    }
+    (pa, pb)
+}
+
+/// `out = f - P^T y` for `P` stored as 6 rows of `out.len()`.
+#[inline(always)]
+pub(super) fn back2(Pr: &[f64], y: &Vector6<f64>, f: &[f64], out: &mut [f64]) {
+    let len = out.len();
+    if len == 0 {
+        return;
+    }
+    let f = &f[..len];
+    let [p0, p1, p2, p3, p4, p5] = rows6(Pr, len);
+    let (y0, y1, y2, y3, y4, y5) = (y[0], y[1], y[2], y[3], y[4], y[5]);
+    for i in 0..len {
+        out[i] = f[i]
+            - (((p0[i] * y0 + p1[i] * y1) + (p2[i] * y2 + p3[i] * y3)) + (p4[i] * y4 + p5[i] * y5));
+    }
+}
+
+/// `out -= P^T y` for `P` stored as 6 rows of `out.len()`.
+#[inline(always)]
+pub(super) fn back_acc(Pr: &[f64], y: &Vector6<f64>, out: &mut [f64]) {
+    let len = out.len();
+    if len == 0 {
+        return;
+    }
+    let [p0, p1, p2, p3, p4, p5] = rows6(Pr, len);
+    let (y0, y1, y2, y3, y4, y5) = (y[0], y[1], y[2], y[3], y[4], y[5]);
+    for i in 0..len {
+        out[i] -=
+            ((p0[i] * y0 + p1[i] * y1) + (p2[i] * y2 + p3[i] * y3)) + (p4[i] * y4 + p5[i] * y5);
+    }
+}
+
+/// Solve `A X = B` in place by LU with partial pivoting: `A` is `n x n`
+/// column-major (overwritten by its factors), `B` is `n x nrhs` column-major
+/// (overwritten by `X`); `false` when a pivot is zero or not finite.
+pub(super) fn lu_solve(A: &mut [f64], n: usize, B: &mut [f64], nrhs: usize) -> bool {
+    for c in 0..n {
+        let mut p = c;
+        for i in c + 1..n {
+            if A[i + c * n].abs() > A[p + c * n].abs() {
+                p = i;
+            }
+        }
+        let d = A[p + c * n];
+        if d == 0.0 || !d.is_finite() {
+            return false;
+        }
+        if p != c {
+            for j in 0..n {
+                A.swap(p + j * n, c + j * n);
+            }
+            for j in 0..nrhs {
+                B.swap(p + j * n, c + j * n);
+            }
+        }
+        let r = 1.0 / d;
+        for i in c + 1..n {
+            A[i + c * n] *= r;
+        }
+        for j in c + 1..n {
+            let a = A[c + j * n];
+            if a != 0.0 {
+                for i in c + 1..n {
+                    A[i + j * n] -= A[i + c * n] * a;
+                }
+            }
+        }
+        for j in 0..nrhs {
+            let a = B[c + j * n];
+            if a != 0.0 {
+                for i in c + 1..n {
+                    B[i + j * n] -= A[i + c * n] * a;
+                }
+            }
+        }
+    }
+    for j in 0..nrhs {
+        let x = &mut B[j * n..(j + 1) * n];
+        for c in (0..n).rev() {
+            let v = x[c] / A[c + c * n];
+            x[c] = v;
+            for i in 0..c {
+                x[i] -= A[i + c * n] * v;
+            }
+        }
+    }
+    true
+}
+
+/// Solve `A x = b` in place (`A` SPD, `m x m` column-major, overwritten by
+/// its `L D L^T` factors; `inv` gets `1 / D`); `false` when `A` is not
+/// positive definite.
+#[inline(always)]
+pub(super) fn ldlt_solve(A: &mut [f64], b: &mut [f64], inv: &mut [f64], m: usize) -> bool {
+    for j in 0..m {
+        let (done, rest) = A.split_at_mut(j * m);
+        let col = &mut rest[..m];
+        // col[i] -= L_ik D_k L_jk over the finished columns k < j
+        for k in 0..j {
+            let ck = &done[k * m..(k + 1) * m];
+            let w = ck[j] * ck[k];
+            for i in j..m {
+                col[i] -= ck[i] * w;
+            }
+        }
+        let d = col[j];
+        if d <= 0.0 || !d.is_finite() {
+            return false;
+        }
+        let r = 1.0 / d;
+        inv[j] = r;
+        for x in &mut col[j + 1..m] {
+            *x *= r;
+        }
+    }
+    for i in 0..m {
+        let s = b[i];
+        let ci = &A[i * m..(i + 1) * m];
+        for k in i + 1..m {
+            b[k] -= ci[k] * s;
+        }
+    }
+    for i in (0..m).rev() {
+        let ci = &A[i * m..(i + 1) * m];
+        let mut s = b[i] * inv[i];
+        for k in i + 1..m {
+            s -= ci[k] * b[k];
+        }
+        b[i] = s;
+    }
+    true
+}
+
+/// Gaussian elimination with partial pivoting on a small dense system.
+pub(super) fn solve_small(mut A: DMatrix<f64>, mut b: DVector<f64>) -> Option<DVector<f64>> {
+    let n = A.nrows();
+    for c in 0..n {
+        let mut p = c;
+        for i in c + 1..n {
+            if A[(i, c)].abs() > A[(p, c)].abs() {
+                p = i;
+            }
+        }
+        if A[(p, c)] == 0.0 || !A[(p, c)].is_finite() {
+            return None;
+        }
+        if p != c {
+            A.swap_rows(p, c);
+            b.swap_rows(p, c);
+        }
+        let d = A[(c, c)];
+        for i in c + 1..n {
+            let l = A[(i, c)] / d;
+            if l != 0.0 {
+                for j in c..n {
+                    A[(i, j)] -= l * A[(c, j)];
+                }
+                b[i] -= l * b[c];
+            }
+        }
+    }
+    for c in (0..n).rev() {
+        let mut s = b[c];
+        for j in c + 1..n {
+            s -= A[(c, j)] * b[j];
+        }
+        b[c] = s / A[(c, c)];
+    }
+    Some(b)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn rnd(seed: &mut u64) -> f64 {
+        *seed = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        ((*seed >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
+    }
+
+    /// LU and LDL^T solves reproduce a known solution of seeded random
+    /// systems at several sizes to `c n eps cond`-sized tolerances.
+    #[test]
+    fn small_solves_recover_known_solutions() {
+        let mut seed = 7;
+        for n in [1usize, 3, 7, 12, 24] {
+            // SPD: A = B B^T + n I; general: A = B + n I
+            let B: Vec<f64> = (0..n * n).map(|_| rnd(&mut seed)).collect();
+            let mut spd = vec![0.0; n * n];
+            let mut gen = vec![0.0; n * n];
+            for i in 0..n {
+                for j in 0..n {
+                    let s: f64 = (0..n).map(|k| B[i + k * n] * B[j + k * n]).sum();
+                    spd[i + j * n] = s + if i == j { n as f64 } else { 0.0 };
+                    gen[i + j * n] = B[i + j * n] + if i == j { n as f64 } else { 0.0 };
+                }
+            }
+            let x: Vec<f64> = (0..2 * n).map(|_| rnd(&mut seed)).collect();
+            let mul = |A: &[f64], x: &[f64]| -> Vec<f64> {
+                (0..n)
+                    .map(|i| (0..n).map(|k| A[i + k * n] * x[k]).sum())
+                    .collect()
+            };
+            let tol = 100.0 * n as f64 * f64::EPSILON;
+            let mut b = mul(&spd, &x[..n]);
+            let mut inv = vec![0.0; n];
+            assert!(ldlt_solve(&mut spd.clone(), &mut b, &mut inv, n));
+            let e = b
+                .iter()
+                .zip(&x)
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0, f64::max);
+            assert!(e < tol, "ldlt n {n}: {e:e}");
+            let mut rhs = mul(&gen, &x[..n]);
+            rhs.extend(mul(&gen, &x[n..]));
+            assert!(lu_solve(&mut gen.clone(), n, &mut rhs, 2));
+            let e = rhs
+                .iter()
+                .zip(&x)
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0, f64::max);
+            assert!(e < tol, "lu n {n}: {e:e}");
+        }
+        assert!(!lu_solve(&mut [0.0; 4], 2, &mut [1.0, 1.0], 1));
+    }
+}
