@@ -5,7 +5,11 @@
 //! accurate), linearly implicit on the system's stiff linear part
 //! ([`OdeSystem::prepare_implicit`]). The adaptive methods control the error
 //! on `atol + rtol |y|`, stop with an error below a minimum step or past a
-//! step budget, and all of them stop exactly on the output times.
+//! step budget. rk4 and dopri5 stop exactly on the output times; rosw steps
+//! across them and gives the output from a cubic Hermite dense output (`y`
+//! and `f` at both ends of the step, which it has anyway), except after an
+//! output at which the inputs changed (a sampled controller's samples are
+//! discontinuities: there its steps end on the output times too).
 
 use crate::error::{Error, Result};
 
@@ -216,10 +220,11 @@ pub fn integrate_with(
     let mut y = y0.to_vec();
     let mut stats = Stats::default();
     let mut fsal = false;
-    match output(t0, &y)? {
+    let mut stop_rosw = match output(t0, &y)? {
         Flow::Stop => return Ok(stats),
-        Flow::InputChanged | Flow::Continue => {}
-    }
+        Flow::InputChanged => true,
+        Flow::Continue => false,
+    };
     let n_out = ((t_end - t0) / dt_out - 1e-9).ceil().max(0.0) as u64;
     let mut t = t0;
     let mut k: Vec<Vec<f64>> = vec![vec![0.0; n]; 7];
@@ -230,6 +235,7 @@ pub fn integrate_with(
         Method::Rosw { .. } => Some(RosState::new(n)),
         _ => None,
     };
+    let mut yout = vec![0.0; n];
     for i in 1..=n_out {
         let t_next = (t0 + i as f64 * dt_out).min(t_end);
         match method {
@@ -322,18 +328,28 @@ pub fn integrate_with(
                         first_step(sys, t, &y, rtol, atol, 3, &mut k, &mut ytmp, &mut stats)?
                     };
                 }
-                while t < t_next {
+                // steps cross output times (dense output) unless the inputs
+                // changed at the last output (a sampled controller: its
+                // samples are discontinuities) or the run ends
+                let stop_at = if stop_rosw || i == n_out {
+                    t_next
+                } else {
+                    t_end
+                };
+                while t < t_next - 1e-12 * t_next.abs().max(1.0) {
                     let mut h = h_adapt.min(hmax);
-                    let last = t + h >= t_next - 1e-12 * t_next.abs().max(1.0);
+                    let last = t + h >= stop_at - 1e-12 * stop_at.abs().max(1.0);
                     if last {
-                        h = t_next - t;
+                        h = stop_at - t;
                     }
                     let err = rs.step(sys, t, h, &y, &mut ytmp, rtol, atol, &mut stats)?;
                     if err <= 1.0 {
-                        t = if last { t_next } else { t + h };
+                        let t1 = if last { stop_at } else { t + h };
+                        sys.project(&mut ytmp);
+                        check_finite(&ytmp, t1)?;
+                        rs.accept(sys, t, &y, t1, &ytmp, &mut stats)?;
+                        t = t1;
                         std::mem::swap(&mut y, &mut ytmp);
-                        sys.project(&mut y);
-                        check_finite(&y, t)?;
                         stats.steps += 1;
                         let fac = if err == 0.0 {
                             5.0
@@ -360,10 +376,32 @@ pub fn integrate_with(
                 }
             }
         }
-        match output(t, &y)? {
+        let beyond = t > t_next + 1e-12 * t_next.abs().max(1.0);
+        if let (true, Some(rs)) = (beyond, ros.as_ref()) {
+            // rosw stepped past the output time: its dense output there
+            rs.interpolate(t, &y, t_next, &mut yout);
+            sys.project(&mut yout);
+        }
+        let flow = if beyond {
+            output(t_next, &yout)?
+        } else {
+            output(t, &y)?
+        };
+        match flow {
             Flow::Stop => break,
-            Flow::InputChanged => fsal = false,
-            Flow::Continue => {}
+            Flow::InputChanged => {
+                fsal = false;
+                stop_rosw = true;
+                if let Some(rs) = ros.as_mut() {
+                    // the system changed at the output time: restart there
+                    rs.f0_t = f64::NAN;
+                    if beyond {
+                        t = t_next;
+                        y.copy_from_slice(&yout);
+                    }
+                }
+            }
+            Flow::Continue => stop_rosw = false,
         }
     }
     Ok(stats)
@@ -465,6 +503,15 @@ struct RosState {
     ci: [f64; 4],
     u: Vec<Vec<f64>>,
     f: Vec<f64>,
+    /// `f(t0, y)` at the start of the step, valid while `f0_t` is the step's
+    /// start time (NaN: not evaluated); the accepted step's end value is the
+    /// next step's first stage and the dense output's end slope.
+    f0: Vec<f64>,
+    f0_t: f64,
+    /// The previous accepted step's start `(t, y, f)` for the dense output.
+    tp: f64,
+    yp: Vec<f64>,
+    fp: Vec<f64>,
     /// `g = gamma h` of the current preparation (0: none).
     g: f64,
 }
@@ -514,6 +561,11 @@ impl RosState {
             ci,
             u: vec![vec![0.0; n]; 4],
             f: vec![0.0; n],
+            f0: vec![0.0; n],
+            f0_t: f64::NAN,
+            tp: 0.0,
+            yp: vec![0.0; n],
+            fp: vec![0.0; n],
             g: 0.0,
         }
     }
@@ -552,9 +604,20 @@ impl RosState {
                     }
                 }
             }
-            sys.rhs(t + self.ci[i] * h, ynew, &mut self.f)?;
-            stats.rhs_evaluations += 1;
-            for (o, x) in ui.iter_mut().zip(&self.f) {
+            let f = if i == 0 {
+                // f(t, y): kept from the previous step's end when it is there
+                if self.f0_t.to_bits() != t.to_bits() {
+                    sys.rhs(t, ynew, &mut self.f0)?;
+                    stats.rhs_evaluations += 1;
+                    self.f0_t = t;
+                }
+                &self.f0
+            } else {
+                sys.rhs(t + self.ci[i] * h, ynew, &mut self.f)?;
+                stats.rhs_evaluations += 1;
+                &self.f
+            };
+            for (o, x) in ui.iter_mut().zip(f) {
                 *o = g * x;
             }
             for (j, uj) in done.iter().enumerate() {
@@ -580,6 +643,45 @@ impl RosState {
         }
         let err = (sum / n.max(1) as f64).sqrt();
         Ok(if err.is_finite() { err } else { f64::INFINITY })
+    }
+}
+
+impl RosState {
+    /// After an accepted step from `(t, y)` to `(t1, y1)` (`y1` projected):
+    /// keep `(t, y, f0)` for the dense output and evaluate `f(t1, y1)`, the
+    /// next step's first stage (no extra evaluation over the run).
+    fn accept(
+        &mut self,
+        sys: &mut dyn OdeSystem,
+        t: f64,
+        y: &[f64],
+        t1: f64,
+        y1: &[f64],
+        stats: &mut Stats,
+    ) -> Result<()> {
+        self.tp = t;
+        self.yp.copy_from_slice(y);
+        std::mem::swap(&mut self.fp, &mut self.f0);
+        sys.rhs(t1, y1, &mut self.f0)?;
+        stats.rhs_evaluations += 1;
+        self.f0_t = t1;
+        Ok(())
+    }
+
+    /// The dense output at `tau` in the last accepted step `[tp, t1]`: the
+    /// cubic Hermite interpolant of `y` and `f` at both ends (local error
+    /// `O(h^4)`, the order of the step's own local error).
+    fn interpolate(&self, t1: f64, y1: &[f64], tau: f64, out: &mut [f64]) {
+        let h = t1 - self.tp;
+        let s = (tau - self.tp) / h;
+        let (s2, s3) = (s * s, s * s * s);
+        let h00 = 2.0 * s3 - 3.0 * s2 + 1.0;
+        let h10 = (s3 - 2.0 * s2 + s) * h;
+        let h01 = -2.0 * s3 + 3.0 * s2;
+        let h11 = (s3 - s2) * h;
+        for i in 0..out.len() {
+            out[i] = h00 * self.yp[i] + h10 * self.fp[i] + h01 * y1[i] + h11 * self.f0[i];
+        }
     }
 }
 
@@ -924,5 +1026,55 @@ mod tests {
         let (b, _) = run(Method::Rk4 { step: 0.01 });
         let ratio = (a - exact).abs() / (b - exact).abs();
         assert!((ratio - 16.0).abs() < 1.5, "ratio {ratio}");
+    }
+
+    /// rosw's dense output: with outputs every 2 ms it takes far fewer
+    /// steps than outputs and every output follows the exact solution to
+    /// the tolerance's order; when the inputs change at each output (a
+    /// sampled controller) its steps end on the output times instead.
+    #[test]
+    fn rosw_dense_output_between_steps() {
+        let (k, c) = (4.0f64, 0.1f64);
+        let wd = (k - c * c / 4.0).sqrt();
+        let exact =
+            |t: f64| (-c * t / 2.0).exp() * ((wd * t).cos() + c / (2.0 * wd) * (wd * t).sin());
+        let m = Method::Rosw {
+            rtol: 1e-6,
+            atol: 1e-8,
+            initial_step: 0.0,
+            max_step: 0.0,
+        };
+        for changed in [false, true] {
+            let mut sys = Damped {
+                k,
+                c,
+                scale: 1.0,
+                g: 0.0,
+            };
+            let mut worst = 0.0f64;
+            let mut n_out = 0;
+            let st = integrate_with(&mut sys, m, &[1.0, 0.0], 0.0, 10.0, 0.002, &mut |t, y| {
+                worst = worst.max((y[0] - exact(t)).abs());
+                n_out += 1;
+                Ok(if changed {
+                    Flow::InputChanged
+                } else {
+                    Flow::Continue
+                })
+            })
+            .unwrap();
+            assert_eq!(n_out, 5001);
+            // rtol 1e-6: 2.8e-6 measured with the dense output (1079 steps),
+            // 1.9e-8 with a step ending on every output (5002 steps)
+            assert!(
+                worst < 1e-5,
+                "changed {changed}: worst output error {worst:e}"
+            );
+            if changed {
+                assert!(st.steps >= 5000, "{} steps", st.steps);
+            } else {
+                assert!(st.steps < 1500, "{} steps for 5000 outputs", st.steps);
+            }
+        }
     }
 }
