@@ -1,12 +1,15 @@
 //! CI regression bench: instruction counts (callgrind via gungraun) of a
-//! fixed, seeded, single-threaded assembly. Run it through
+//! fixed, seeded, single-threaded assembly, the invariants kernel and the
+//! DASFA 2.0 simulation right-hand side. Run it through
 //! `benches/ci_regression.sh`, which compares the counts with the committed
 //! baseline `benches/baseline/ci_regression.json` and fails on a rise.
 use std::hint::black_box;
 
 use dasfa_benches::{assemble, synthetic_component, synthetic_spacecraft, SpacecraftSize};
+use dasfa_core::assembly::Assembler;
 use dasfa_core::modal::ModalData;
 use dasfa_core::model::Spacecraft;
+use dasfa_core::sim::{load_scenario, OdeSystem, Rhs, Simulation};
 use gungraun::{library_benchmark, library_benchmark_group, main};
 use nalgebra::Vector3;
 
@@ -59,6 +62,37 @@ fn invariants(data: ModalData) -> f64 {
     black_box(inv.L.sum() + inv.H.sum())
 }
 
-library_benchmark_group!(name = ci; benchmarks = assembly, invariants);
+/// The DASFA 2.0 example (examples/dasfa2: two arrays on the flexible
+/// module, one driven, an antenna on the core) and its slew scenario.
+fn dasfa2() -> Simulation {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../examples/dasfa2");
+    let doc = dasfa_core::model::load_model(&root.join("model.toml")).expect("model");
+    let scen = load_scenario(&root.join("slew.toml")).expect("scenario");
+    let asm = Assembler::new(&doc.spacecraft).expect("assembler");
+    Simulation::new(&asm, &scen).expect("simulation")
+}
+
+// The simulation's right-hand side: 100 evaluations of the DASFA 2.0 slew at
+// fixed states and times (the drive angle changes every call).
+#[library_benchmark]
+#[bench::dasfa2(dasfa2())]
+fn dasfa2_rhs(sim: Simulation) -> f64 {
+    let y0 = sim.initial_state().to_vec();
+    let mut y1 = y0.clone();
+    for (k, v) in y1.iter_mut().enumerate().skip(7) {
+        *v += 1e-4 * (1.0 + (k % 5) as f64);
+    }
+    let mut rhs = Rhs::new(&sim);
+    let mut dy = vec![0.0; y0.len()];
+    let mut acc = 0.0;
+    for i in 0..100 {
+        let y = if i % 2 == 0 { &y0 } else { &y1 };
+        rhs.rhs(1.0 + 1e-3 * i as f64, y, &mut dy).expect("rhs");
+        acc += dy[dy.len() - 1];
+    }
+    black_box(acc)
+}
+
+library_benchmark_group!(name = ci; benchmarks = assembly, invariants, dasfa2_rhs);
 
 main!(library_benchmark_groups = ci);

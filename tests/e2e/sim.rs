@@ -643,11 +643,17 @@ fn rosw_matches_tight_dopri5_on_the_dasfa2_slew() {
     let (r, rs) = dasfa2_slew(adaptive(false, 1e-10), T);
     let (d, ds) = dasfa2_slew(adaptive(false, 1e-7), T);
     let (w, ws) = dasfa2_slew(adaptive(true, 1e-7), T);
+    let (w6, ws6) = dasfa2_slew(adaptive(true, 1e-6), T);
+    let (k4, ks) = dasfa2_slew(Method::Rk4 { step: 0.002 }, T);
     let ed = slew_errors(&d, &r);
     let ew = slew_errors(&w, &r);
+    let ew6 = slew_errors(&w6, &r);
+    let ek = slew_errors(&k4, &r);
     for (name, e, st) in [
         ("dopri5 1e-7", ed, ds),
         ("rosw 1e-7", ew, ws),
+        ("rosw 1e-6", ew6, ws6),
+        ("rk4 2 ms", ek, ks),
         ("dopri5 1e-10", [0.0; 4], rs),
     ] {
         eprintln!(
@@ -655,7 +661,9 @@ fn rosw_matches_tight_dopri5_on_the_dasfa2_slew() {
             e[0], e[1], e[2], e[3], st.steps, st.rejected, st.rhs_evaluations
         );
     }
-    for (name, e) in [("dopri5", ed), ("rosw", ew)] {
+    // rosw at rtol 1e-6 is reported, not held to the bounds: its largest
+    // attitude difference over the log is 2.2e-6 deg (final: 1.7e-7)
+    for (name, e) in [("dopri5", ed), ("rosw", ew), ("rk4", ek)] {
         assert!(e[0] < 1e-6, "{name}: attitude error {:e} deg", e[0]);
         assert!(
             e[2] < 1e-3,

@@ -112,32 +112,46 @@ fn main() {
         );
     }
     let (r, rs, rc) = run(&asm, &with(dop(1e-10)));
-    println!("| method | steps (rejected) | RHS | CPU s | final attitude error, deg | peak node acc error | drive torque error |");
-    println!("|---|---|---|---|---|---|---|");
+    println!("| method | steps (rejected) | RHS | factorisations | CPU s | final attitude error, deg | peak node acc error | drive torque error |");
+    println!("|---|---|---|---|---|---|---|---|");
     println!(
-        "| dopri5 rtol 1e-10 (reference) | {} ({}) | {} | {rc:.3} | - | - | - |",
+        "| dopri5 rtol 1e-10 (reference) | {} ({}) | {} | 0 | {rc:.3} | - | - | - |",
         rs.steps, rs.rejected, rs.rhs_evaluations
     );
     for (name, m) in [
-        ("dopri5 rtol 1e-7 (slew.toml)", dop(1e-7)),
-        ("rosw rtol 1e-7", ros(1e-7)),
+        ("dopri5 rtol 1e-7", dop(1e-7)),
+        ("rk4 step 2 ms", Method::Rk4 { step: 0.002 }),
+        ("rosw rtol 1e-7 (slew.toml)", ros(1e-7)),
+        ("rosw rtol 1e-5", ros(1e-5)),
         ("rosw rtol 1e-6", ros(1e-6)),
         ("rosw rtol 1e-8", ros(1e-8)),
     ] {
         let (a, st, c) = run(&asm, &with(m));
         let (ea, en, et) = errors(&a, &r);
         println!(
-            "| {name} | {} ({}) | {} | {c:.3} | {ea:.2e} | {en:.2e} | {et:.2e} |",
-            st.steps, st.rejected, st.rhs_evaluations
+            "| {name} | {} ({}) | {} | {} | {c:.3} | {ea:.2e} | {en:.2e} | {et:.2e} |",
+            st.steps, st.rejected, st.rhs_evaluations, st.factorizations
+        );
+    }
+    {
+        // the scenario's PD sampled at 20 Hz (a controller held between
+        // samples, as a Python controller is called): steps end on samples
+        let mut s = with(ros(1e-6));
+        s.control_interval = Some(0.05);
+        s.log_interval = 0.1;
+        let (_, st, c) = run(&asm, &s);
+        println!(
+            "sampled PD at 20 Hz (2400 samples), rosw rtol 1e-6: {} steps ({} rejected), {} RHS, {} factorisations, {c:.3} s CPU",
+            st.steps, st.rejected, st.rhs_evaluations, st.factorizations
         );
     }
     if orbit {
-        let mut s = with(ros(1e-7));
+        let mut s = with(ros(1e-6));
         s.duration = 5400.0;
         s.log_interval = 1.0;
         let (_, st, c) = run(&asm, &s);
         println!(
-            "orbit (5400 s, drive turning, log every 1 s), rosw rtol 1e-7: {} steps ({} rejected), {} RHS, {c:.3} s CPU",
+            "orbit (5400 s, drive turning, log every 1 s), rosw rtol 1e-6: {} steps ({} rejected), {} RHS, {c:.3} s CPU",
             st.steps, st.rejected, st.rhs_evaluations
         );
     }

@@ -50,6 +50,8 @@ struct Group {
     Pr: Vec<f64>,
     /// `G = P P^T` (`6 slots` square, column-major).
     G: Vec<f64>,
+    /// `G` by 6 x 6 blocks, `(s, t)` at `s + slots t`.
+    Gb: Vec<Matrix6<f64>>,
 }
 
 impl Group {
@@ -57,9 +59,9 @@ impl Group {
         &self.Pr[6 * s * self.len..6 * (s + 1) * self.len]
     }
     /// The 6 x 6 block `(s, t)` of `G`.
-    fn g(&self, s: usize, t: usize) -> Matrix6<f64> {
-        let r = 6 * self.slots;
-        Matrix6::from_fn(|i, j| self.G[6 * s + i + (6 * t + j) * r])
+    #[inline(always)]
+    fn g(&self, s: usize, t: usize) -> &Matrix6<f64> {
+        &self.Gb[s + self.slots * t]
     }
 }
 
@@ -187,12 +189,20 @@ fn group(start: usize, Ps: &[&Matrix6xX<f64>], offsets: &[usize], G: &DMatrix<f6
             }
         }
     }
+    let ns = Ps.len();
+    let Gb = (0..ns * ns)
+        .map(|k| {
+            let (s, t) = (k % ns, k / ns);
+            Matrix6::from_fn(|i, j| g[6 * s + i + (6 * t + j) * rb])
+        })
+        .collect();
     Group {
         start,
         len,
-        slots: Ps.len(),
+        slots: ns,
         Pr,
         G: g,
+        Gb,
     }
 }
 
@@ -272,6 +282,7 @@ impl Dynamics {
     }
 
     /// Refresh the cached blocks of appendage `i` at angle `th`.
+    #[inline(always)]
     fn refresh(&self, i: usize, th: f64, c: &mut AppCache) {
         let a = &self.apps[i];
         // C = C0 Rot(h, th) = C0 + sin(th) C0 h~ + (1 - cos(th)) C0 h~ h~

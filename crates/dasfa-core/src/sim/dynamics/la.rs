@@ -87,54 +87,57 @@ pub(super) fn back_acc(Pr: &[f64], y: &Vector6<f64>, out: &mut [f64]) {
 /// Solve `A X = B` in place by LU with partial pivoting: `A` is `n x n`
 /// column-major (overwritten by its factors), `B` is `n x nrhs` column-major
 /// (overwritten by `X`); `false` when a pivot is zero or not finite.
+/// Column slices throughout (no bounds checks in the inner loops, which
+/// vectorise at the caller's SIMD level: inlined into the kernel).
+#[inline(always)]
 pub(super) fn lu_solve(A: &mut [f64], n: usize, B: &mut [f64], nrhs: usize) -> bool {
+    let A = &mut A[..n * n];
+    let B = &mut B[..n * nrhs];
     for c in 0..n {
+        let (left, right) = A.split_at_mut((c + 1) * n);
+        let colc = &mut left[c * n..];
         let mut p = c;
-        for i in c + 1..n {
-            if A[i + c * n].abs() > A[p + c * n].abs() {
+        let mut big = colc[c].abs();
+        for (i, x) in colc.iter().enumerate().skip(c + 1) {
+            if x.abs() > big {
+                big = x.abs();
                 p = i;
             }
         }
-        let d = A[p + c * n];
+        let d = colc[p];
         if d == 0.0 || !d.is_finite() {
             return false;
         }
         if p != c {
-            for j in 0..n {
-                A.swap(p + j * n, c + j * n);
+            for col in left.chunks_exact_mut(n).chain(right.chunks_exact_mut(n)) {
+                col.swap(p, c);
             }
-            for j in 0..nrhs {
-                B.swap(p + j * n, c + j * n);
+            for col in B.chunks_exact_mut(n) {
+                col.swap(p, c);
             }
         }
+        let colc = &mut left[c * n..];
         let r = 1.0 / d;
-        for i in c + 1..n {
-            A[i + c * n] *= r;
+        for x in &mut colc[c + 1..] {
+            *x *= r;
         }
-        for j in c + 1..n {
-            let a = A[c + j * n];
+        let l = &colc[c + 1..];
+        for col in right.chunks_exact_mut(n).chain(B.chunks_exact_mut(n)) {
+            let a = col[c];
             if a != 0.0 {
-                for i in c + 1..n {
-                    A[i + j * n] -= A[i + c * n] * a;
-                }
-            }
-        }
-        for j in 0..nrhs {
-            let a = B[c + j * n];
-            if a != 0.0 {
-                for i in c + 1..n {
-                    B[i + j * n] -= A[i + c * n] * a;
+                for (y, x) in col[c + 1..].iter_mut().zip(l) {
+                    *y -= x * a;
                 }
             }
         }
     }
-    for j in 0..nrhs {
-        let x = &mut B[j * n..(j + 1) * n];
+    for x in B.chunks_exact_mut(n) {
         for c in (0..n).rev() {
-            let v = x[c] / A[c + c * n];
+            let colc = &A[c * n..(c + 1) * n];
+            let v = x[c] / colc[c];
             x[c] = v;
-            for i in 0..c {
-                x[i] -= A[i + c * n] * v;
+            for (y, a) in x[..c].iter_mut().zip(&colc[..c]) {
+                *y -= a * v;
             }
         }
     }

@@ -355,6 +355,7 @@ impl AppBlocks {
     }
 }
 
+#[inline(always)]
 fn app_blocks(a: &AppDyn, C: &Matrix3<f64>, deriv: bool) -> AppBlocks {
     let Ch = C * a.h;
     let S0 = C * a.s_A;
