@@ -104,16 +104,6 @@ pub struct Evaluation {
     pub kinetic: f64,
 }
 
-fn rigid6(m: f64, s: &Vector3<f64>, J: &Matrix3<f64>) -> Matrix6<f64> {
-    let mut R = Matrix6::zeros();
-    R.fixed_view_mut::<3, 3>(0, 0)
-        .copy_from(&(m * Matrix3::identity()));
-    R.fixed_view_mut::<3, 3>(0, 3).copy_from(&(-skew(s)));
-    R.fixed_view_mut::<3, 3>(3, 0).copy_from(&skew(s));
-    R.fixed_view_mut::<3, 3>(3, 3).copy_from(J);
-    R
-}
-
 fn stack(a: &nalgebra::Matrix3xX<f64>, b: &nalgebra::Matrix3xX<f64>) -> Matrix6xX<f64> {
     let n = a.ncols();
     let mut P = Matrix6xX::zeros(n);
@@ -135,24 +125,18 @@ impl Dynamics {
         let nb = lay.body.len();
         let O = model.reference_point;
         // core + body about O
-        let c = &sc.core;
-        let d = c.center_of_mass - O;
-        let mut mass = c.mass;
-        let mut s = c.mass * d;
-        let mut J = c.inertia + c.mass * (d.dot(&d) * Matrix3::identity() - d * d.transpose());
+        let mut rigid = sc.core.about(&O);
         let mut r = m;
         let mut p0 = None;
         if let Some(b) = &asm.body {
             let bo = b.about(&O);
-            mass += bo.m;
-            s += bo.s;
-            J += bo.J;
+            rigid += bo.rigid();
             if nb > 0 {
                 p0 = Some((r, stack(&bo.L, &bo.H)));
                 r += 6;
             }
         }
-        let R0 = rigid6(mass, &s, &J);
+        let R0 = rigid.matrix6();
         let mut apps = Vec::new();
         for (i, (a, inv)) in sc.appendages.iter().zip(&asm.appendages).enumerate() {
             let pl = &model.placements[i];
