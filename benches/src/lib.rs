@@ -132,6 +132,7 @@ pub fn synthetic_component(
         rigid_mass: None,
         participation: None,
         notes: Vec::new(),
+        edges: Vec::new(),
     }
 }
 

@@ -1736,3 +1736,58 @@ fn reorthonormalised_shapes_bring_coupled_frequencies_closer_to_the_whole_fe_mod
         }
     }
 }
+
+/// The element edges of the fixtures' decks, counted by hand from their
+/// element cards: ten CRODs of the ten-bar truss (all ten pairs distinct),
+/// the eight CBARs of the antenna boom (grids 301-309 in a chain), nine
+/// CBARs and a CBEAM of the beam-modes deck (grids 1-11 in a chain) and the
+/// five CBEAMs of the Svanberg beam.
+#[test]
+fn element_edges_come_from_the_bdf_element_cards() {
+    let bdf = Some(fx("cofe_tenbar_msc2013/Modes.dat"));
+    let s = ModalSource {
+        bdf,
+        ..src("cofe_tenbar_msc2013/modes.pch", None)
+    };
+    let (r, d) = nastran::load(&s, None).unwrap();
+    let t = nastran::to_modal(&r, d.as_ref(), &s).unwrap();
+    let pairs =
+        |d: &ModalData| -> Vec<(u32, u32)> { d.edges.iter().map(|(a, b)| (a.0, b.0)).collect() };
+    // CROD,1,101,5,3 ... CROD,10,901,4,1, in card order, smaller id first
+    assert_eq!(
+        pairs(&t),
+        vec![
+            (3, 5),
+            (1, 3),
+            (4, 6),
+            (2, 4),
+            (3, 4),
+            (1, 2),
+            (4, 5),
+            (3, 6),
+            (2, 3),
+            (1, 4)
+        ]
+    );
+    let boom = read("mystran_antenna_boom_mm_t/antenna_boom.F06", Some(MM_T));
+    assert_eq!(
+        pairs(&boom),
+        (301..309).map(|g| (g, g + 1)).collect::<Vec<_>>()
+    );
+    let beam = read("pynastran_beam_modes_msc2005/beam_modes.f06", None);
+    assert_eq!(
+        pairs(&beam),
+        (1..11).map(|g| (g, g + 1)).collect::<Vec<_>>()
+    );
+    let deck = read_bdf(&fx("cofe_svanberg_beam/msc2013/svanberg.bdf")).unwrap();
+    assert_eq!(deck.edges, (1..6).map(|g| (g, g + 1)).collect::<Vec<_>>());
+    // every edge joins two nodes of the component (validate checks it; the
+    // ten-bar truss has scalar masses only, which validate refuses)
+    for d in [&boom, &beam] {
+        d.validate().unwrap();
+    }
+    assert!(t
+        .edges
+        .iter()
+        .all(|(a, b)| t.node_index(*a).is_some() && t.node_index(*b).is_some()));
+}

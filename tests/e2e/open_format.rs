@@ -41,3 +41,44 @@ fn nan_in_a_modal_json_says_json_has_no_nan_and_how_to_leave_a_value_out() {
     let e = err_of(&BEAM.replace("[1.5]", "[1.5,]"));
     assert!(!e.contains("NaN"), "{e}");
 }
+
+#[test]
+fn edges_are_read_written_and_checked_against_the_nodes() {
+    let with = BEAM.replace(
+        "\"clamped\": [1],",
+        "\"clamped\": [1], \"edges\": [[1, 2]],",
+    );
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path().join("beam.json");
+    std::fs::write(&p, &with).unwrap();
+    let d = read_open(&p).unwrap();
+    assert_eq!(
+        d.edges,
+        vec![(dasfa_core::modal::GridId(1), dasfa_core::modal::GridId(2))]
+    );
+    let q = dir.path().join("again.json");
+    dasfa_core::io::open::write_open(&d, &q, false).unwrap();
+    assert_eq!(read_open(&q).unwrap().edges, d.edges);
+    // without the key: no edges (nodes only)
+    std::fs::write(&p, BEAM).unwrap();
+    assert!(read_open(&p).unwrap().edges.is_empty());
+    assert_eq!(
+        err_of(&BEAM.replace(
+            "\"clamped\": [1],",
+            "\"clamped\": [1], \"edges\": [[1, 3]],"
+        )),
+        "beam.json: key `edges[0]`: node 3 is not in `nodes.ids`"
+    );
+    assert_eq!(
+        err_of(&BEAM.replace(
+            "\"clamped\": [1],",
+            "\"clamped\": [1], \"edges\": [[1, 2.5]],"
+        )),
+        "beam.json: key `edges[0]`: 2.5 is not a node id (a non-negative integer)"
+    );
+    assert!(err_of(&BEAM.replace(
+        "\"clamped\": [1],",
+        "\"clamped\": [1], \"edges\": [[1, 2, 3]],"
+    ))
+    .starts_with("beam.json: key `edges`: has shape"),);
+}

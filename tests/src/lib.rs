@@ -55,6 +55,8 @@ pub struct FeModel {
     pub mass: Vec<f64>,
     /// lumped rotary inertia per node (about the node)
     pub rot: Vec<Matrix3<f64>>,
+    /// the beams, as node index pairs (for drawing: the modal data's edges)
+    pub beams: Vec<(usize, usize)>,
 }
 
 pub fn skew(v: &Vector3<f64>) -> Matrix3<f64> {
@@ -108,6 +110,7 @@ impl FeModel {
     /// (local x along the beam, local z = x cross up). Half the element mass
     /// goes to each end, with a small rotary inertia so that M is definite.
     pub fn add_beam(&mut self, a: usize, b: usize, p: &BeamProps, up: &Vector3<f64>) {
+        self.beams.push((a, b));
         let d = self.pos[b] - self.pos[a];
         let L = d.norm();
         let ex = d / L;
@@ -193,6 +196,11 @@ impl FeModel {
                 .map(|l| l.sqrt() / (2.0 * std::f64::consts::PI))
                 .collect(),
             shapes: Some(shapes),
+            edges: self
+                .beams
+                .iter()
+                .map(|(a, b)| (GridId(self.ids[*a]), GridId(self.ids[*b])))
+                .collect(),
             ..Default::default()
         }
     }

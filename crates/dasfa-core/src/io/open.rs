@@ -40,6 +40,8 @@ struct FileDoc {
     rigid_mass: Option<RigidDoc>,
     #[serde(default)]
     participation: Option<PartDoc>,
+    #[serde(default)]
+    edges: Option<Value>,
 }
 
 #[derive(Deserialize, Serialize)]
@@ -362,6 +364,9 @@ pub fn read_open(path: &Path) -> Result<ModalData> {
         }
     }
     data.clamped = doc.clamped.iter().map(|c| GridId(*c)).collect();
+    if let Some(e) = &doc.edges {
+        data.edges = read_edges(&ctx, e, &idx)?;
+    }
     // modes
     let f = ctx.shaped("modes.frequencies_hz", &doc.modes.frequencies_hz, &[None])?;
     let n = f.data.len();
@@ -409,6 +414,39 @@ pub fn read_open(path: &Path) -> Result<ModalData> {
     })?;
     data.convert_to_si(&units);
     Ok(data)
+}
+
+/// `edges`: (E, 2) node ids, each an integer among `nodes.ids`.
+fn read_edges(
+    ctx: &Ctx,
+    v: &Value,
+    idx: &std::collections::HashMap<GridId, usize>,
+) -> Result<Vec<(GridId, GridId)>> {
+    let a = ctx.shaped("edges", v, &[None, Some(2)])?;
+    a.data
+        .chunks_exact(2)
+        .enumerate()
+        .map(|(i, p)| {
+            let mut ends = [GridId(0); 2];
+            for (k, x) in p.iter().enumerate() {
+                if !(*x >= 0.0 && x.fract() == 0.0 && *x <= u32::MAX as f64) {
+                    return Err(ctx.err(
+                        &format!("edges[{i}]"),
+                        format!("{x} is not a node id (a non-negative integer)"),
+                    ));
+                }
+                let g = GridId(*x as u32);
+                if !idx.contains_key(&g) {
+                    return Err(ctx.err(
+                        &format!("edges[{i}]"),
+                        format!("node {g} is not in `nodes.ids`"),
+                    ));
+                }
+                ends[k] = g;
+            }
+            Ok((ends[0], ends[1]))
+        })
+        .collect()
 }
 
 /// Write `data` (SI) as an open-format file; with `npy_arrays`, positions,
@@ -473,6 +511,14 @@ pub fn write_open(data: &ModalData, path: &Path, npy_arrays: bool) -> Result<()>
         "clamped".into(),
         data.clamped.iter().map(|g| g.0).collect::<Vec<_>>().into(),
     );
+    if !data.edges.is_empty() {
+        let e: Vec<Value> = data
+            .edges
+            .iter()
+            .map(|(a, b)| serde_json::json!([a.0, b.0]))
+            .collect();
+        doc.insert("edges".into(), Value::Array(e));
+    }
     let mut modes = serde_json::Map::new();
     modes.insert("frequencies_hz".into(), data.frequencies_hz.clone().into());
     if !data.mode_ids.is_empty() {

@@ -206,6 +206,11 @@ pub struct ModalData {
     pub participation: Option<Participation>,
     /// Remarks made while reading (renormalisation, unit conversion, ...).
     pub notes: Vec<String>,
+    /// Element edges between nodes, for drawing the structure only (no
+    /// physics uses them): from the bdf's element cards or the open format's
+    /// `edges`; empty when the source gives no connectivity (the report then
+    /// draws the nodes alone).
+    pub edges: Vec<(GridId, GridId)>,
 }
 
 impl ModalData {
@@ -298,6 +303,15 @@ impl ModalData {
         for c in &self.clamped {
             if !seen.contains_key(c) {
                 return bad(format!("clamped node {c} is not among the nodes"));
+            }
+        }
+        for (k, (a, b)) in self.edges.iter().enumerate() {
+            for g in [a, b] {
+                if !seen.contains_key(g) {
+                    return bad(format!(
+                        "edge {k} ({a}, {b}): node {g} is not among the nodes"
+                    ));
+                }
             }
         }
         let n = self.frequencies_hz.len();

@@ -60,6 +60,12 @@ pub struct Deck {
     pub connected: HashSet<u32>,
     /// Number of element cards whose grids were read into `connected`.
     pub elements: usize,
+    /// Element edges for drawing the structure, `(grid a, grid b)` with
+    /// `a < b`, each once, in the order first met: the two grids of a line
+    /// element (CBAR, CBEAM, CROD, CONROD, CELAS1/2, ...), the sides of a
+    /// shell (CQUAD4, CTRIA3, ...; corner grids only), the edges of a solid,
+    /// and RBE2 / RBE3 / RBAR as links from their reference grid.
+    pub edges: Vec<(u32, u32)>,
     /// The eigenvector normalisation (EIGRL / EIGR NORM), upper case.
     pub eig_norm: Option<String>,
     /// `SOL` of the executive section.
@@ -158,6 +164,86 @@ pub fn element_grids(name: &str) -> Option<std::ops::Range<usize>> {
     })
 }
 
+/// How an element's grids (in card order) make edges to draw.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum EdgePattern {
+    /// Consecutive grids (a line element: G1-G2).
+    Chain,
+    /// A closed polygon of the first `n` grids (the corners of a shell).
+    Ring(usize),
+    /// The first grid to each of the others (rigid elements from their
+    /// independent / reference grid).
+    Star,
+    /// The 12 edges of a hexahedron (CHEXA corners G1..G8).
+    Hexa,
+    /// The 9 edges of a pentahedron (CPENTA corners G1..G6).
+    Penta,
+    /// The 6 edges of a tetrahedron (CTETRA corners G1..G4).
+    Tetra,
+}
+
+impl EdgePattern {
+    /// The node pairs of `grids` (too few grids give fewer edges, never a panic).
+    fn edges(self, g: &[u32]) -> Vec<(u32, u32)> {
+        let pairs = |list: &[(usize, usize)]| -> Vec<(u32, u32)> {
+            list.iter()
+                .filter(|(a, b)| *a < g.len() && *b < g.len())
+                .map(|(a, b)| (g[*a], g[*b]))
+                .collect()
+        };
+        match self {
+            EdgePattern::Chain => g.windows(2).map(|w| (w[0], w[1])).collect(),
+            EdgePattern::Ring(n) => {
+                let n = n.min(g.len());
+                if n < 2 {
+                    return Vec::new();
+                }
+                (0..n).map(|k| (g[k], g[(k + 1) % n])).collect()
+            }
+            EdgePattern::Star => g.iter().skip(1).map(|b| (g[0], *b)).collect(),
+            EdgePattern::Tetra => pairs(&[(0, 1), (1, 2), (2, 0), (0, 3), (1, 3), (2, 3)]),
+            EdgePattern::Penta => pairs(&[
+                (0, 1),
+                (1, 2),
+                (2, 0),
+                (3, 4),
+                (4, 5),
+                (5, 3),
+                (0, 3),
+                (1, 4),
+                (2, 5),
+            ]),
+            EdgePattern::Hexa => pairs(&[
+                (0, 1),
+                (1, 2),
+                (2, 3),
+                (3, 0),
+                (4, 5),
+                (5, 6),
+                (6, 7),
+                (7, 4),
+                (0, 4),
+                (1, 5),
+                (2, 6),
+                (3, 7),
+            ]),
+        }
+    }
+}
+
+/// The edge pattern of an element card named by [`element_grids`].
+fn edge_pattern(name: &str) -> EdgePattern {
+    match name {
+        "CTRIA3" | "CTRIAR" | "CTRIA6" => EdgePattern::Ring(3),
+        "CQUAD4" | "CQUADR" | "CSHEAR" | "CQUAD8" => EdgePattern::Ring(4),
+        "CTETRA" => EdgePattern::Tetra,
+        "CPENTA" => EdgePattern::Penta,
+        "CHEXA" => EdgePattern::Hexa,
+        "RBAR" | "RROD" => EdgePattern::Star,
+        _ => EdgePattern::Chain,
+    }
+}
+
 /// One card: its name, fields 2.. (index 0 = NASTRAN field 2), file and line.
 struct Card {
     name: String,
@@ -168,6 +254,8 @@ struct Card {
 
 struct Reader {
     deck: Deck,
+    /// The edges in `deck.edges`, for their uniqueness.
+    edge_set: HashSet<(u32, u32)>,
     cards: Vec<Card>,
     depth: usize,
 }
@@ -181,6 +269,7 @@ pub fn read_bdf(path: &Path) -> Result<Deck> {
         },
         cards: Vec::new(),
         depth: 0,
+        edge_set: HashSet::new(),
     };
     r.read_file(path, true)?;
     let cards = std::mem::take(&mut r.cards);
@@ -431,7 +520,8 @@ impl Reader {
             "RBE3" => self.rbe3(c),
             name => {
                 if let Some(r) = element_grids(name) {
-                    self.connect(c, r);
+                    let grids = self.connect(c, r);
+                    self.add_edges(&grids, edge_pattern(name));
                 }
                 Ok(())
             }
@@ -685,8 +775,9 @@ impl Reader {
 
     /// CELAS1/2, CDAMP1/2, CMASS1/2: connectivity of G1, G2.
     fn scalar_element(&mut self, c: &Card) -> Result<()> {
-        // EID, PID or value, G1, C1, G2, C2
-        self.connect(c, [2usize, 4].into_iter());
+        // EID, PID or value, G1, C1, G2, C2 (a blank G2 is ground: no edge)
+        let grids = self.connect(c, [2usize, 4].into_iter());
+        self.add_edges(&grids, EdgePattern::Chain);
         Ok(())
     }
 
@@ -694,7 +785,8 @@ impl Reader {
     fn rbe2(&mut self, c: &Card) -> Result<()> {
         // EID, GN, CM, GM1, ... (then ALPHA, a real)
         let n = c.fields.len();
-        self.connect(c, std::iter::once(1).chain(3..n));
+        let grids = self.connect(c, std::iter::once(1).chain(3..n));
+        self.add_edges(&grids, EdgePattern::Star);
         Ok(())
     }
 
@@ -718,20 +810,37 @@ impl Reader {
             }
             k += 1;
         }
-        self.connect(c, idx.into_iter());
+        let grids = self.connect(c, idx.into_iter());
+        self.add_edges(&grids, EdgePattern::Star);
         Ok(())
     }
 
     /// Record the integer grid ids of `c` at field indices `idx` (blanks and
-    /// non-integers skipped: an element card is only read for its connectivity).
-    fn connect(&mut self, c: &Card, idx: impl Iterator<Item = usize>) {
+    /// non-integers skipped: an element card is only read for its
+    /// connectivity) and return them in card order.
+    fn connect(&mut self, c: &Card, idx: impl Iterator<Item = usize>) -> Vec<u32> {
         self.deck.elements += 1;
+        let mut grids = Vec::new();
         for i in idx {
             if let Some(g) =
                 parse_int(self.field(c, i).as_bytes()).and_then(|v| u32::try_from(v).ok())
             {
                 if g > 0 {
                     self.deck.connected.insert(g);
+                    grids.push(g);
+                }
+            }
+        }
+        grids
+    }
+
+    /// Add the edges `pattern` makes of an element's `grids` (each edge once).
+    fn add_edges(&mut self, grids: &[u32], pattern: EdgePattern) {
+        for (a, b) in pattern.edges(grids) {
+            if a != b {
+                let e = (a.min(b), a.max(b));
+                if self.edge_set.insert(e) {
+                    self.deck.edges.push(e);
                 }
             }
         }
@@ -856,5 +965,41 @@ mod tests {
         let e = deck("GRID           1       0     NaN     0.0     0.0       0\n").unwrap_err();
         let s = e.to_string();
         assert!(s.contains("line 1") && s.contains("field 4"), "{s}");
+    }
+
+    #[test]
+    fn element_edges_by_kind() {
+        // a bar, a spring to ground (no edge), a spring between grids, a
+        // quad, a triangle sharing a side with it, an RBE2 star, a CONROD
+        let d = deck(concat!(
+            "CBAR,1,1,1,2,0.,0.,1.\n",
+            "CELAS2,2,1.e3,3,1\n",
+            "CELAS2,3,1.e3,3,1,4,1\n",
+            "CQUAD4,4,1,10,11,12,13\n",
+            "CTRIA3,5,1,10,13,14\n",
+            "RBE2,6,20,123456,21,22,23\n",
+            "CONROD,7,2,3,1\n",
+        ))
+        .unwrap();
+        assert_eq!(
+            d.edges,
+            vec![
+                (1, 2),
+                (3, 4),
+                (10, 11),
+                (11, 12),
+                (12, 13),
+                (10, 13),
+                (13, 14),
+                (10, 14),
+                (20, 21),
+                (20, 22),
+                (20, 23),
+                (2, 3),
+            ]
+        );
+        assert_eq!(EdgePattern::Hexa.edges(&[1, 2, 3, 4, 5, 6, 7, 8]).len(), 12);
+        assert_eq!(EdgePattern::Hexa.edges(&[1, 2]).len(), 1);
+        assert!(EdgePattern::Ring(4).edges(&[1]).is_empty());
     }
 }

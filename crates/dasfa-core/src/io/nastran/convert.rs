@@ -116,8 +116,19 @@ pub fn to_modal(res: &NastranResults, deck: Option<&Deck>, src: &ModalSource) ->
         rigid_mass,
         participation,
         notes,
+        edges: node_edges(deck, &index),
     };
     finish(data, res, deck, &gm, &consistent, (units, origin))
+}
+
+/// The deck's element edges whose two grids are nodes of the results (a
+/// grid the results do not list cannot be drawn).
+fn node_edges(deck: &Deck, index: &HashMap<u32, usize>) -> Vec<(GridId, GridId)> {
+    deck.edges
+        .iter()
+        .filter(|(a, b)| index.contains_key(a) && index.contains_key(b))
+        .map(|(a, b)| (GridId(*a), GridId(*b)))
+        .collect()
 }
 
 /// Step 1: the subcase `src.subcase`, else the first with eigenvectors.
