@@ -10,6 +10,7 @@ mod channels;
 mod inspect;
 mod linearize;
 mod reduce;
+mod report;
 mod simulate;
 mod summary;
 
@@ -54,6 +55,9 @@ enum Command {
     /// Nonlinear time simulation of a scenario, logged as MCAP.
     #[command(long_about = simulate::LONG_ABOUT)]
     Simulate(simulate::SimulateArgs),
+    /// Offline HTML report: spacecraft in 3D, modes, completeness, Bode plots, time histories.
+    #[command(long_about = report::LONG_ABOUT)]
+    Report(report::ReportArgs),
 }
 
 fn main() -> ExitCode {
@@ -64,6 +68,7 @@ fn main() -> ExitCode {
         Command::Reduce(args) => reduce::run(&args),
         Command::Linearize(args) => linearize::run(&args),
         Command::Simulate(args) => simulate::run(&args),
+        Command::Report(args) => report::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

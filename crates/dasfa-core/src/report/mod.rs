@@ -1,6 +1,12 @@
 //! model.json: the self-describing output of `dasfa build`
-//! (`docs/model-json.md` lists every key).
+//! (`docs/model-json.md` lists every key); and the HTML report of `dasfa
+//! report` ([`html`], its plots in [`figures`], the drawn spacecraft in
+//! [`scene`]; docs/report.md).
 #![allow(non_snake_case)]
+
+pub mod figures;
+pub mod html;
+pub mod scene;
 
 use nalgebra::{DMatrix, Matrix3, Vector3};
 use serde_json::{json, Map, Value};
