@@ -147,7 +147,12 @@
     drawAt(phase);
   }, { passive: false });
   // for tests and scripted screenshots: pick a mode, draw a given phase
-  window.dasfaViewer = { selectMode: selectMode, drawAt: drawAt, animate: animate };
+  // (drawAt keeps its phase: the animation loop redraws it while stopped)
+  window.dasfaViewer = {
+    selectMode: selectMode,
+    drawAt: function (p) { phase = p; drawAt(p); },
+    animate: animate
+  };
   drawAt(phase);
   window.requestAnimationFrame(tick);
 })();
