@@ -29,8 +29,9 @@ trap 'rm -rf "$venv"' EXIT
 "$py" -m venv "$venv"
 # scipy and python-control (which brings matplotlib) for the StateSpace
 # conversions, the reduction references and examples/python_design.py; mcap
-# for the log-reading snippet of docs/simulation.md (tests/test_docs.py).
-"$venv/bin/python" -m pip install --quiet --disable-pip-version-check "$wheel" pytest mypy scipy control matplotlib mcap
+# for the log-reading snippet of docs/simulation.md (tests/test_docs.py);
+# selenium drives headless Chromium in tests/test_report_browser.py.
+"$venv/bin/python" -m pip install --quiet --disable-pip-version-check "$wheel" pytest mypy scipy control matplotlib mcap selenium
 
 (
     cd crates/dasfa-py

@@ -4,6 +4,7 @@
 mod docs;
 mod golden;
 mod outputs;
+mod report;
 
 use std::path::Path;
 use std::process::Command;
