@@ -8,13 +8,15 @@ use dasfa_core::assembly::{Assembler, HingeRotationEffect, SystemModel, SystemMo
 use dasfa_core::io::write_atomic;
 use dasfa_core::modal::ModalData;
 use dasfa_core::model::{load_model, spec_from, ModalInput, ModelDocument, ModelSpec, SpecOrigin};
+use dasfa_core::report::html::{study_report, write_report};
 use dasfa_core::report::model_json;
+use dasfa_core::report::scene::{mode_vector, Scene};
 use dasfa_core::workflow::{AngleOverride, ReductionArgs, Stage, Study};
 use pyo3::exceptions::{PyKeyError, PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyInt};
 
-use crate::convert::{json_to_py, matrix, py_to_toml, set_matrices, vec3, vector, PyArr};
+use crate::convert::{array, json_to_py, matrix, py_to_toml, set_matrices, vec3, vector, PyArr};
 use crate::errors::{core_to_py, with_location, BindError, BindResult, ModelError};
 use crate::linear::{linear_options, PyStateSpace};
 use crate::modal::{PyCompleteness, PyInvariants, PyModalData};
@@ -647,6 +649,66 @@ impl PyModel {
             d.set_item(n, PyCompleteness { inner: Arc::new(c) })?;
         }
         Ok(d)
+    }
+
+    /// Write the HTML report of this model at its hinge angles to `path`
+    /// (`dasfa report`, docs/report.md), with the time histories of the
+    /// simulation log `log` (an MCAP of `simulate` / `dasfa simulate`) when
+    /// given. The file is written atomically (GIL released).
+    #[pyo3(signature = (path, log=None))]
+    fn report(&self, py: Python<'_>, path: PathBuf, log: Option<PathBuf>) -> BindResult<()> {
+        let (study, overrides) = (self.study.clone(), self.overrides.clone());
+        let label = study
+            .origin()
+            .path()
+            .map(|p| p.display().to_string())
+            .unwrap_or_else(|| format!("{} (from Python)", self.sys.name));
+        py.detach(|| -> dasfa_core::Result<()> {
+            dasfa_core::io::check_output_file(&path)?;
+            let doc = study_report(&study, &overrides, log.as_deref(), &label)?;
+            write_report(&doc, &path, None)
+        })?;
+        Ok(())
+    }
+
+    /// System mode `i` (0-based, the order of `system_modes()`) as node
+    /// displacements in B: `{component: {"node_ids": (N,) int, "positions":
+    /// (N, 3) m, "displacements": (N, 3) m per unit modal coordinate}}` for
+    /// the body and each appendage, positions from B's origin at this
+    /// model's hinge angles (mass-normalised mode; rigid motion, hinge
+    /// rotation and the component modes together). New arrays (copies).
+    fn mode_shape<'py>(&self, py: Python<'py>, i: usize) -> BindResult<Bound<'py, PyDict>> {
+        let modes = self.modes(py)?;
+        let n = modes.frequencies_hz.len();
+        if i >= n {
+            return Err(pyo3::exceptions::PyIndexError::new_err(format!(
+                "mode {i} out of range: the model has {n} system modes"
+            ))
+            .into());
+        }
+        let scene = Scene::new(&self.asm().spacecraft, &self.sys)?;
+        let disp = scene.displacements(&mode_vector(&self.sys, &modes, i));
+        let out = PyDict::new(py);
+        for (c, d) in scene
+            .components
+            .iter()
+            .zip(&disp)
+            .filter(|(c, _)| c.kind != "core")
+        {
+            let e = PyDict::new(py);
+            let ids = numpy::PyArray1::from_vec(py, c.node_ids.iter().map(|g| *g as i64).collect());
+            e.set_item("node_ids", ids)?;
+            let flat = |v: &[nalgebra::Vector3<f64>]| {
+                v.iter().flat_map(|p| [p.x, p.y, p.z]).collect::<Vec<f64>>()
+            };
+            e.set_item(
+                "positions",
+                array(py, &[c.positions.len(), 3], flat(&c.positions))?,
+            )?;
+            e.set_item("displacements", array(py, &[d.len(), 3], flat(d))?)?;
+            out.set_item(&c.name, e)?;
+        }
+        Ok(out)
     }
 
     /// Free-free and core-fixed modes of the assembled model (solved once, GIL released).

@@ -173,3 +173,43 @@ def test_report_in_a_browser_offline(browser: Any, reports: dict[str, pathlib.Pa
         figs = sorted(p.name for p in (work / "figures").iterdir())
         assert "reduction-values.svg" in figs and "log-attitude.svg" in figs
         assert page.stat().st_size < 5_000_000
+
+
+def test_model_report_and_mode_shape(tmp_path: pathlib.Path) -> None:
+    """Python's `Model.report` writes the same report; `mode_shape(i)` gives
+    node displacements in B: a rigid-body mode moves every node of every
+    component as one rigid body (d = a + w x p, fitted over all nodes)."""
+    import numpy as np
+
+    import dasfa
+
+    m = dasfa.build(str(REPO / "examples/dasfa2/model.toml"))
+    out = tmp_path / "r.html"
+    m.report(out)
+    text = out.read_text()
+    for s in SECTIONS[:-1]:
+        assert f'id="{s}"' in text
+    names = {"truss_module", "array_py", "array_my", "antenna"}
+    n_rigid = m.system_modes().n_rigid
+    for k in range(n_rigid):
+        shape = m.mode_shape(k)
+        assert set(shape) == names
+        p = np.vstack([shape[c]["positions"] for c in sorted(names)])
+        d = np.vstack([shape[c]["displacements"] for c in sorted(names)])
+        for c in names:
+            assert shape[c]["positions"].shape == shape[c]["displacements"].shape
+            assert shape[c]["positions"].dtype == np.float64
+            assert len(shape[c]["node_ids"]) == len(shape[c]["positions"])
+        # d_j = a + w x p_j  <=>  d_j = [I, -skew(p_j)] [a; w]
+        rows = []
+        for pj in p:
+            sk = np.array([[0, -pj[2], pj[1]], [pj[2], 0, -pj[0]], [-pj[1], pj[0], 0]])
+            rows.append(np.hstack([np.eye(3), -sk]))
+        A = np.vstack(rows)
+        x, *_ = np.linalg.lstsq(A, d.ravel(), rcond=None)
+        assert np.abs(A @ x - d.ravel()).max() <= 1e-9 * np.abs(d).max()
+    # an elastic mode bends the structure: not rigid
+    shape = m.mode_shape(n_rigid)
+    assert max(np.abs(v["displacements"]).max() for v in shape.values()) > 0
+    with pytest.raises(IndexError, match="out of range"):
+        m.mode_shape(10_000)

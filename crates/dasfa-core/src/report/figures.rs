@@ -117,12 +117,18 @@ impl Chart {
             let root = SVGBackend::with_string(&mut s, SIZE).into_drawing_area();
             root.fill(&WHITE).map_err(err)?;
             let bars = self.series.iter().any(|s| s.style == Style::Bars);
-            let xs = self.series.iter().flat_map(|s| s.points.iter().map(|p| p.0));
+            let xs = self
+                .series
+                .iter()
+                .flat_map(|s| s.points.iter().map(|p| p.0));
             let mut xr = range(xs, self.log_x);
             if bars {
                 xr = xr.start - 0.5..xr.end + 0.5;
             }
-            let ys = self.series.iter().flat_map(|s| s.points.iter().map(|p| p.1));
+            let ys = self
+                .series
+                .iter()
+                .flat_map(|s| s.points.iter().map(|p| p.1));
             let mut yr = range(ys, self.log_y);
             if bars && !self.log_y {
                 yr = yr.start.min(0.0)..yr.end;

@@ -230,9 +230,17 @@ pub fn report_html(
             "<tr><td>{}</td><td>{}</td><td>[{}]</td><td>{}</td><td>[{}]</td><td>{}</td></tr>\n",
             esc(&a.name),
             esc(ja["hinge"]["kind"].as_str().unwrap_or("")),
-            a.hinge.axis.iter().map(|x| num(*x, 3)).collect::<Vec<_>>().join(", "),
+            a.hinge
+                .axis
+                .iter()
+                .map(|x| num(*x, 3))
+                .collect::<Vec<_>>()
+                .join(", "),
             num(p.theta.to_degrees(), 3),
-            p.r.iter().map(|x| num(*x, 3)).collect::<Vec<_>>().join(", "),
+            p.r.iter()
+                .map(|x| num(*x, 3))
+                .collect::<Vec<_>>()
+                .join(", "),
             esc(&ja["dofs"].to_string())
         ));
     }
@@ -476,7 +484,11 @@ pub fn report_html(
                     .copied()
                     .unwrap_or(f64::NAN)
             };
-            b.push_str(&format!("<td>{}</td><td>{}</td>", num(fa, 4), num(100.0 * rel, 3)));
+            b.push_str(&format!(
+                "<td>{}</td><td>{}</td>",
+                num(fa, 4),
+                num(100.0 * rel, 3)
+            ));
         }
         for (_, s) in &mode_rows[k] {
             b.push_str(&format!("<td>{}</td>", num(100.0 * s, 1)));
@@ -486,7 +498,8 @@ pub fn report_html(
     b.push_str("</tbody></table>\n</section>\n");
 
     // 4. frequency responses
-    doc.body.push_str("<section id=\"frequency-response\"><h2>Frequency responses</h2>\n");
+    doc.body
+        .push_str("<section id=\"frequency-response\"><h2>Frequency responses</h2>\n");
     let (f0, f1, nf) = BODE_GRID;
     let grid = log_grid(f0, f1, nf);
     let cfg = study.linear_config()?;
@@ -506,7 +519,12 @@ pub fn report_html(
     for (k, (i, o)) in fr.pairs.iter().enumerate() {
         let (m, p) = (fr.magnitude_db(k), fr.phase_deg(k));
         bode_data.push(json!({"input": i, "output": o, "frequencies_hz": grid, "magnitude_db": m, "phase_deg": p}));
-        let pts = |v: &[f64]| grid.iter().copied().zip(v.iter().copied()).collect::<Vec<_>>();
+        let pts = |v: &[f64]| {
+            grid.iter()
+                .copied()
+                .zip(v.iter().copied())
+                .collect::<Vec<_>>()
+        };
         let slug = format!("bode-{}-{}", slugify(i), slugify(o));
         doc.figure(
             &format!("{slug}-magnitude"),
@@ -596,8 +614,12 @@ fn reduction_section(
         .iter()
         .filter_map(|&(i, o)| {
             Some((
-                so.input_names.iter().position(|n| *n == ss.input_names[i])?,
-                so.output_names.iter().position(|n| *n == ss.output_names[o])?,
+                so.input_names
+                    .iter()
+                    .position(|n| *n == ss.input_names[i])?,
+                so.output_names
+                    .iter()
+                    .position(|n| *n == ss.output_names[o])?,
             ))
         })
         .collect();
@@ -624,7 +646,12 @@ fn reduction_section(
         let (m, p) = (ff.magnitude_db(k), ff.phase_deg(k));
         let mr: Vec<f64> = rr[k].iter().map(db).collect();
         let pr = unwrap_deg(&rr[k]);
-        let pts = |v: &[f64]| grid.iter().copied().zip(v.iter().copied()).collect::<Vec<_>>();
+        let pts = |v: &[f64]| {
+            grid.iter()
+                .copied()
+                .zip(v.iter().copied())
+                .collect::<Vec<_>>()
+        };
         let slug = format!("reduced-{}-{}", slugify(i), slugify(o));
         let dashed = |name: &str, v: &[f64]| Series {
             name: name.into(),
@@ -659,7 +686,9 @@ fn reduction_section(
                 ],
             },
         )?;
-        red_data.push(json!({"input": i, "output": o, "magnitude_db_full": m, "magnitude_db_reduced": mr}));
+        red_data.push(
+            json!({"input": i, "output": o, "magnitude_db_full": m, "magnitude_db_reduced": mr}),
+        );
     }
     let kept: Vec<(f64, f64)> = rep
         .states
@@ -751,7 +780,8 @@ fn columns(log: &Log, topic: &str, field: &str) -> Option<(Vec<f64>, Vec<Vec<f64
 }
 
 fn time_histories(log: &Log, doc: &mut Doc) -> Result<()> {
-    doc.body.push_str("<section id=\"time-histories\"><h2>Time histories</h2>\n");
+    doc.body
+        .push_str("<section id=\"time-histories\"><h2>Time histories</h2>\n");
     if let Some(name) = log.meta("dasfa", "scenario") {
         doc.body.push_str(&format!(
             "<p>Scenario <code>{}</code>, status {}.</p>\n",
@@ -760,22 +790,23 @@ fn time_histories(log: &Log, doc: &mut Doc) -> Result<()> {
         ));
     }
     let xyz = ["x", "y", "z"];
-    let panel = |doc: &mut Doc, file: &str, title: &str, y: &str, series: Vec<Series>| -> Result<()> {
-        if series.is_empty() {
-            return Ok(());
-        }
-        doc.figure(
-            file,
-            &Chart {
-                title: title.into(),
-                x_label: "time [s]".into(),
-                y_label: y.into(),
-                log_x: false,
-                log_y: false,
-                series,
-            },
-        )
-    };
+    let panel =
+        |doc: &mut Doc, file: &str, title: &str, y: &str, series: Vec<Series>| -> Result<()> {
+            if series.is_empty() {
+                return Ok(());
+            }
+            doc.figure(
+                file,
+                &Chart {
+                    title: title.into(),
+                    x_label: "time [s]".into(),
+                    y_label: y.into(),
+                    log_x: false,
+                    log_y: false,
+                    series,
+                },
+            )
+        };
     let vec3 = |topic: &str, field: &str, label: &str| -> Vec<Series> {
         columns(log, topic, field)
             .map(|(t, cols)| {
@@ -832,7 +863,13 @@ fn time_histories(log: &Log, doc: &mut Doc) -> Result<()> {
             })
             .collect()
     };
-    panel(doc, "log-hinge-angles", "hinge angles", "angle [deg]", hinge_fields(".angle_deg"))?;
+    panel(
+        doc,
+        "log-hinge-angles",
+        "hinge angles",
+        "angle [deg]",
+        hinge_fields(".angle_deg"),
+    )?;
     panel(
         doc,
         "log-hinge-torques",
@@ -864,7 +901,10 @@ fn time_histories(log: &Log, doc: &mut Doc) -> Result<()> {
             panel(
                 doc,
                 &format!("log-modes-{}", slugify(&c)),
-                &format!("{c}: modal coordinates (first {})", cols.len().min(MAX_LOG_MODES)),
+                &format!(
+                    "{c}: modal coordinates (first {})",
+                    cols.len().min(MAX_LOG_MODES)
+                ),
                 "eta [kg^0.5 m]",
                 series,
             )?;
@@ -886,7 +926,10 @@ fn time_histories(log: &Log, doc: &mut Doc) -> Result<()> {
         .iter()
         .filter_map(|f| {
             let (t, c) = columns(log, "/energy", f)?;
-            Some(Series::line(*f, t.into_iter().zip(c.into_iter().next()?).collect()))
+            Some(Series::line(
+                *f,
+                t.into_iter().zip(c.into_iter().next()?).collect(),
+            ))
         })
         .collect();
     panel(doc, "log-energy", "energy", "energy [J]", energy)?;
