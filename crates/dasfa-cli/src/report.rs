@@ -26,7 +26,8 @@ leaves nothing behind. Sections: docs/report.md.
 Example:
     dasfa report examples/dasfa2/model.toml -o out/dasfa2-report.html
     dasfa simulate examples/dasfa2/model.toml --scenario examples/dasfa2/slew.toml -o out/slew.mcap
-    dasfa report examples/dasfa2/model.toml --log out/slew.mcap -o out/slew-report.html --figures out/figures";
+    dasfa report examples/dasfa2/model.toml --log out/slew.mcap -o out/slew-report.html \\
+        --figures out/figures";
 
 #[derive(Args)]
 pub struct ReportArgs {
