@@ -19,7 +19,7 @@ import os
 import pathlib
 import shutil
 import subprocess
-from typing import Any
+from typing import Any, NoReturn
 
 import pytest
 
@@ -28,7 +28,7 @@ from conftest import REPO, cli_binary
 SECTIONS = ["spacecraft", "components", "system-modes", "frequency-response", "time-histories"]
 
 
-def _missing(why: str) -> None:
+def _missing(why: str) -> NoReturn:
     if os.environ.get("DASFA_REQUIRE_BROWSER"):
         pytest.fail(f"DASFA_REQUIRE_BROWSER is set but {why}")
     pytest.skip(why)
