@@ -639,7 +639,7 @@ fn reduction_section(
         rep.method.name(),
         if rep.residualize { ", residualised" } else { "" },
         rep.error_bound.map_or("-".into(), |e| format!("{e:.3e}")),
-        esc(rep.bound_kind)
+        esc(&rep.bound_kind.to_string())
     ));
     let mut red_data = Vec::new();
     for (k, (i, o)) in ff.pairs.iter().enumerate() {
