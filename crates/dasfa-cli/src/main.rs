@@ -11,6 +11,7 @@ mod inspect;
 mod linearize;
 mod progress;
 mod reduce;
+mod report;
 mod simulate;
 mod summary;
 
@@ -55,6 +56,9 @@ enum Command {
     /// Nonlinear time simulation of a scenario, logged as MCAP.
     #[command(long_about = simulate::LONG_ABOUT)]
     Simulate(simulate::SimulateArgs),
+    /// Offline HTML report: spacecraft in 3D, modes, completeness, Bode plots, time histories.
+    #[command(long_about = report::LONG_ABOUT)]
+    Report(report::ReportArgs),
 }
 
 fn main() -> ExitCode {
@@ -65,6 +69,7 @@ fn main() -> ExitCode {
         Command::Reduce(args) => reduce::run(&args),
         Command::Linearize(args) => linearize::run(&args),
         Command::Simulate(args) => simulate::run(&args),
+        Command::Report(args) => report::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
