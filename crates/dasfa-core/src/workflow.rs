@@ -551,7 +551,8 @@ impl Study {
 /// The hash of a run's inputs written to the simulation log
 /// (`input_hash_fnv1a64`): FNV-1a 64 of the content of the validated
 /// spacecraft (SI numbers, names, modal data; not the names of the files it
-/// came from) and of the scenario (not its path). The CLI and Python give
+/// came from, nor the element edges kept for drawing) and of the scenario
+/// (not its path). The CLI and Python give
 /// the same run the same hash whichever way the model was given: hinges
 /// the scenario does not start at an angle of its own are hashed at the
 /// model's angle, as [`Study::simulation`] starts them.
@@ -561,6 +562,7 @@ pub fn run_hash(sc: &Spacecraft, scenario: &Scenario) -> String {
         d.name.clear();
         d.origin.clear();
         d.notes.clear();
+        d.edges.clear(); // drawing geometry only: no effect on the dynamics
     };
     if let Some(b) = &mut sc.body {
         anonymous(&mut b.data);
