@@ -14,6 +14,7 @@ mod control;
 mod controller;
 mod dynamics;
 mod integrate;
+mod plant;
 mod profile;
 mod scenario;
 
@@ -27,6 +28,7 @@ pub use dynamics::{Dynamics, Equations, Evaluation, Workspace};
 pub use integrate::{
     integrate, integrate_with, Flow, Method, OdeSystem, Stats, MAX_STEPS, MIN_STEP_FACTOR,
 };
+pub use plant::Plant;
 pub use profile::{HingeProfile, Profile};
 pub use scenario::{
     load_scenario, parse_scenario, scenario_from_table, Initial, InputProfile, Scenario,
