@@ -7,6 +7,7 @@
 
 mod build;
 mod channels;
+mod fmu;
 mod inspect;
 mod linearize;
 mod reduce;
@@ -54,6 +55,9 @@ enum Command {
     /// Nonlinear time simulation of a scenario, logged as MCAP.
     #[command(long_about = simulate::LONG_ABOUT)]
     Simulate(simulate::SimulateArgs),
+    /// Export the plant as an FMI 2.0 Co-Simulation FMU (Simulink, OpenModelica, FMPy).
+    #[command(long_about = fmu::LONG_ABOUT)]
+    Fmu(fmu::FmuArgs),
 }
 
 fn main() -> ExitCode {
@@ -64,6 +68,7 @@ fn main() -> ExitCode {
         Command::Reduce(args) => reduce::run(&args),
         Command::Linearize(args) => linearize::run(&args),
         Command::Simulate(args) => simulate::run(&args),
+        Command::Fmu(args) => fmu::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
