@@ -16,8 +16,9 @@ if ! "$py" -m maturin --version >/dev/null 2>&1; then
     "$py" -m pip install --quiet 'maturin>=1.5,<2'
 fi
 
-# The CLI, for the tests that compare with its model.json.
-cargo build --quiet -p dasfa-cli
+# The CLI, for the tests that compare with its model.json, and the FMU
+# library beside it (`dasfa fmu` reads target/debug/libdasfa_fmu.so).
+cargo build --quiet -p dasfa-cli -p dasfa-fmu
 
 wheels="$target/wheels-test"
 rm -rf "$wheels"
@@ -29,8 +30,9 @@ trap 'rm -rf "$venv"' EXIT
 "$py" -m venv "$venv"
 # scipy and python-control (which brings matplotlib) for the StateSpace
 # conversions, the reduction references and examples/python_design.py; mcap
-# for the log-reading snippet of docs/simulation.md (tests/test_docs.py).
-"$venv/bin/python" -m pip install --quiet --disable-pip-version-check "$wheel" pytest mypy scipy control matplotlib mcap
+# for the log-reading snippet of docs/simulation.md (tests/test_docs.py);
+# fmpy, the FMI client the FMU of `dasfa fmu` is checked with (tests/test_fmu.py).
+"$venv/bin/python" -m pip install --quiet --disable-pip-version-check "$wheel" pytest mypy scipy control matplotlib mcap fmpy
 
 (
     cd crates/dasfa-py

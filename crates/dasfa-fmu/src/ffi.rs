@@ -30,7 +30,9 @@ type fmi2Integer = c_int;
 type fmi2ValueReference = c_uint;
 const CO_SIMULATION: c_int = 1;
 
-/// `fmi2CallbackLogger`: variadic; called with the format `"%s"`.
+/// `fmi2CallbackLogger`: variadic in C, the message a printf format. The
+/// message is passed as the format with `%` written `%%` and no arguments
+/// (hosts that print the format as it is, such as FMPy, then show it as well).
 type Logger =
     unsafe extern "C" fn(*mut c_void, fmi2String, fmi2Status, fmi2String, fmi2String, ...);
 
@@ -64,6 +66,8 @@ struct Instance {
     mode: Mode,
     rtol_override: Option<f64>,
     plant: Option<Plant>,
+    /// The parameter values and tolerance `plant` was built with.
+    plant_key: Vec<f64>,
     outputs_fresh: bool,
     n_inputs: usize,
     n_outputs: usize,
@@ -77,23 +81,14 @@ fn cache() -> &'static Mutex<HashMap<String, Arc<Assembler>>> {
 
 fn log_to(logger: Option<Logger>, env: *mut c_void, name: &CStr, status: fmi2Status, msg: &str) {
     if let Some(l) = logger {
-        let m = CString::new(msg.replace('\0', " ")).unwrap_or_default();
+        let m = CString::new(msg.replace('\0', " ").replace('%', "%%")).unwrap_or_default();
         let cat = if status == OK {
             c"logAll"
         } else {
             c"logStatusError"
         };
-        // SAFETY: the host's logger, with a "%s" format and one C string.
-        unsafe {
-            l(
-                env,
-                name.as_ptr(),
-                status,
-                cat.as_ptr(),
-                c"%s".as_ptr(),
-                m.as_ptr(),
-            )
-        };
+        // SAFETY: the host's logger with a format that has no conversions.
+        unsafe { l(env, name.as_ptr(), status, cat.as_ptr(), m.as_ptr()) };
     }
 }
 
@@ -208,6 +203,7 @@ unsafe fn instantiate(
         mode: Mode::Instantiated,
         rtol_override: None,
         plant: None,
+        plant_key: Vec::new(),
         outputs_fresh: false,
     }))
 }
@@ -217,7 +213,19 @@ impl Instance {
         log_to(self.logger, self.env, &self.name, status, msg);
     }
 
-    fn build(&mut self) -> Result<(), String> {
+    /// The parameter values and tolerance a plant is built from.
+    fn key(&self) -> Vec<f64> {
+        let mut k: Vec<f64> = (self.vars.iter().zip(&self.values))
+            .filter(|(v, _)| v.causality == Causality::Parameter)
+            .map(|(_, x)| *x)
+            .collect();
+        k.push(self.rtol_override.unwrap_or(f64::NAN));
+        k
+    }
+
+    /// Build the plant from the parameters.
+    fn build(&mut self, key: Vec<f64>) -> Result<(), String> {
+        self.plant = None;
         let sc = &self.asm.spacecraft;
         let mut s = scenario_of(sc, &self.vars, &self.values).map_err(|e| e.to_string())?;
         if let Some(r) = self.rtol_override {
@@ -242,13 +250,22 @@ impl Instance {
         )
         .map_err(|e| e.to_string())?;
         self.plant = Some(plant);
+        self.plant_key = key;
         self.outputs_fresh = false;
         Ok(())
     }
 
+    /// The plant of the current parameters: the one built last when they
+    /// have not changed since (fmi2Reset resets it), else a new one.
     fn plant(&mut self) -> Result<&mut Plant, String> {
-        if self.plant.is_none() {
-            self.build()?;
+        let key = self.key();
+        let same = key.len() == self.plant_key.len()
+            && key
+                .iter()
+                .zip(&self.plant_key)
+                .all(|(a, b)| a.to_bits() == b.to_bits());
+        if self.plant.is_none() || !same {
+            self.build(key)?;
         }
         let p = self.plant.as_mut().ok_or("no plant")?;
         for i in 0..self.n_inputs {
@@ -344,9 +361,6 @@ impl Instance {
             }
         }
         for (&vr, &x) in vrs.iter().zip(vals) {
-            if self.vars[vr as usize].causality == Causality::Parameter {
-                self.plant = None;
-            }
             self.values[vr as usize] = x;
         }
         self.outputs_fresh = false;
@@ -541,9 +555,7 @@ pub unsafe extern "C" fn fmi2ExitInitializationMode(c: fmi2Component) -> fmi2Sta
             if i.mode != Mode::Initialization {
                 return Err("call fmi2EnterInitializationMode first".into());
             }
-            if i.plant.is_none() {
-                i.build()?;
-            }
+            i.plant()?;
             i.mode = Mode::Stepping;
             Ok(())
         })
@@ -569,7 +581,9 @@ pub unsafe extern "C" fn fmi2Reset(c: fmi2Component) -> fmi2Status {
             i.mode = Mode::Instantiated;
             i.values.clone_from(&i.starts);
             i.rtol_override = None;
-            i.plant = None;
+            if let Some(p) = i.plant.as_mut() {
+                p.reset();
+            }
             i.outputs_fresh = false;
             Ok(())
         })
