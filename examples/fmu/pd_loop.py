@@ -17,8 +17,8 @@ import shutil
 import tempfile
 
 import numpy as np
-from fmpy import extract, read_model_description
-from fmpy.fmi2 import FMU2Slave
+from fmpy import extract, read_model_description  # type: ignore[import-untyped]
+from fmpy.fmi2 import FMU2Slave  # type: ignore[import-untyped]
 
 KP, KD, LIMIT = 300.0, 1500.0, 20.0  # N m/rad, N m s/rad, N m (as examples/dasfa2/slew.toml)
 SLEW_DEG, SLEW_START, SLEW_DURATION = 30.0, 5.0, 60.0  # deg, s, s

@@ -270,7 +270,8 @@ pub fn model_description(sc: &Spacecraft, guid: &str, vars: &[Variable]) -> Stri
 }
 
 /// The FMU library: `$DASFA_FMU_LIBRARY`, else [`LIBRARY_FILE`] beside the
-/// running executable or one directory up (a test binary in `target/*/deps`).
+/// running executable or one directory up (a test binary in `target/*/deps`),
+/// else beside a `dasfa` executable on `PATH` (the Python module).
 pub fn find_library() -> Result<PathBuf> {
     if let Some(p) = std::env::var_os(LIBRARY_ENV) {
         let p = PathBuf::from(p);
@@ -284,8 +285,17 @@ pub fn find_library() -> Result<PathBuf> {
         };
     }
     let exe = std::env::current_exe().map_err(|e| Error::io("the running executable", e))?;
+    let mut dirs: Vec<PathBuf> = exe
+        .ancestors()
+        .skip(1)
+        .take(2)
+        .map(Path::to_path_buf)
+        .collect();
+    if let Some(path) = std::env::var_os("PATH") {
+        dirs.extend(std::env::split_paths(&path).filter(|d| d.join("dasfa").is_file()));
+    }
     let mut tried = Vec::new();
-    for dir in exe.ancestors().skip(1).take(2) {
+    for dir in dirs {
         let p = dir.join(LIBRARY_FILE);
         if p.is_file() {
             return Ok(p);

@@ -694,6 +694,62 @@ impl PyModel {
         Ok(t.map_err(|e| PyValueError::new_err(e.to_string()))?)
     }
 
+    /// Write the nonlinear plant as an FMI 2.0 Co-Simulation FMU to `path`
+    /// (atomically; docs/fmu.md). `inputs`: actuator channels (default
+    /// `torque_x`, `torque_y`, `torque_z`, N m); `outputs`: sensors (default
+    /// the attitude quaternion, body rate and every free or driven hinge's
+    /// angle and rate). The parameters start at `scenario`'s initial state,
+    /// integrator and equations (a file, optional; keyword arguments as in
+    /// `simulate`) and at this model's hinge angles. The FMU's library is
+    /// `$DASFA_FMU_LIBRARY`, else `libdasfa_fmu.so` beside the `dasfa` CLI
+    /// on `PATH`.
+    #[pyo3(signature = (path, inputs=None, outputs=None, *, scenario=None, **keys))]
+    fn export_fmu<'py>(
+        &self,
+        py: Python<'py>,
+        path: PathBuf,
+        inputs: Option<Vec<String>>,
+        outputs: Option<Vec<String>>,
+        scenario: Option<PathBuf>,
+        keys: Option<&Bound<'py, PyDict>>,
+    ) -> BindResult<()> {
+        let mut kv: Vec<(String, Bound<'py, PyAny>)> = Vec::new();
+        if let Some(k) = keys {
+            for (a, b) in k.iter() {
+                kv.push((a.extract()?, b));
+            }
+        }
+        let mut defaults = if scenario.is_none() && kv.is_empty() {
+            dasfa_core::sim::Scenario::new(1.0)
+        } else {
+            if scenario.is_none() && !kv.iter().any(|(k, _)| k == "duration") {
+                // a scenario needs a duration; the FMU's host sets its own
+                kv.push((
+                    "duration".into(),
+                    pyo3::types::PyFloat::new(py, 1.0).into_any(),
+                ));
+            }
+            scenario_from(scenario.as_deref(), &kv)?
+        };
+        let sc = &self.asm().spacecraft;
+        for (a, angle) in sc.appendages.iter().zip(&self.sys.angles) {
+            defaults
+                .initial
+                .hinge_angles
+                .entry(a.name.clone())
+                .or_insert(*angle);
+        }
+        let mut opts = dasfa_fmu::FmuOptions::standard(sc, defaults);
+        if let Some(i) = inputs {
+            opts.inputs = i;
+        }
+        if let Some(o) = outputs {
+            opts.outputs = o;
+        }
+        dasfa_fmu::write_fmu(&path, self.asm(), &opts)?;
+        Ok(())
+    }
+
     /// Write model.json (atomically) to `path`.
     fn write_json(&self, py: Python<'_>, path: PathBuf) -> BindResult<()> {
         let text = self.to_json(py, true)?;

@@ -23,10 +23,10 @@ REPO = pathlib.Path(__file__).resolve().parents[3]
 EXAMPLES = REPO / "examples"
 
 try:
-    import fmpy
-    import fmpy.fmi1
-    import fmpy.fmi2
-    from fmpy.validation import validate_fmu
+    import fmpy  # type: ignore[import-untyped]
+    import fmpy.fmi1  # type: ignore[import-untyped]
+    import fmpy.fmi2  # type: ignore[import-untyped]
+    from fmpy.validation import validate_fmu  # type: ignore[import-untyped]
 except ImportError:  # pragma: no cover - CI installs fmpy
     if os.environ.get("DASFA_REQUIRE_PY"):
         raise
@@ -215,7 +215,8 @@ def test_two_instances_give_what_each_gives_alone(unzipped: str) -> None:
     a, b = Slave(unzipped, "a"), Slave(unzipped, "b")
     a.start(**{"initial.rate_z": 0.01})
     b.start(**{"initial.rate_z": -0.02})
-    got_a, got_b = [], []
+    got_a: list[np.ndarray] = []
+    got_b: list[np.ndarray] = []
     for k in range(n):
         for s, got in ((a, got_a), (b, got_b)):
             s.fmu.setReal([s.vr["torque_x"]], [0.1 * k])
@@ -311,3 +312,28 @@ def test_ctypes_sees_every_fmi2_function(unzipped: str) -> None:
     assert lib.fmi2GetVersion() == b"2.0" and lib.fmi2GetTypesPlatform() == b"default"
     for f in ["fmi2DoStep", "fmi2GetFMUstate", "fmi2GetDirectionalDerivative", "fmi2CancelStep", "fmi2GetStringStatus"]:
         assert hasattr(lib, f)
+
+
+def test_model_export_fmu_from_python(tmp_path: pathlib.Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """Model.export_fmu writes the FMU `dasfa fmu` writes: the same variables,
+    and FMPy runs it; the hinge angle of at_angles is the parameter's start."""
+    from conftest import cli_binary
+
+    cli = cli_binary()
+    assert cli is not None
+    monkeypatch.setenv("DASFA_FMU_LIBRARY", str(cli.parent / "libdasfa_fmu.so"))
+    model = dasfa.Model.from_toml(EXAMPLES / "dasfa2" / "model.toml").at_angles({"array_py": 40.0}, degrees=True)
+    out = tmp_path / "py.fmu"
+    model.export_fmu(out, inputs=["torque_z"], outputs=["omega_z", "hinge_angle:array_py"], integrator={"method": "rk4", "step": 1e-3})
+    assert validate_fmu(str(out)) == []
+    md = fmpy.read_model_description(str(out))
+    v = {x.name: x for x in md.modelVariables}
+    assert [x.name for x in md.modelVariables if x.causality in ("input", "output")] == ["torque_z", "omega_z", "hinge_angle:array_py"]
+    assert float(v["initial.hinge_angle:array_py"].start) == pytest.approx(np.radians(40.0))
+    assert int(v["integrator.method"].start) == 1
+    table = np.array([(0.0, 1.0)], dtype=[("time", np.float64), ("torque_z", np.float64)])
+    res = fmpy.simulate_fmu(str(out), stop_time=0.1, output_interval=0.01, input=table)
+    assert res["omega_z"][-1] > 0 and res["hinge_angle:array_py"][0] == pytest.approx(np.radians(40.0))
+    with pytest.raises(dasfa.DasfaError, match="torque_q"):
+        model.export_fmu(tmp_path / "bad.fmu", inputs=["torque_q"])
+    assert not (tmp_path / "bad.fmu").exists()
