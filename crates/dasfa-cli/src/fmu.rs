@@ -24,7 +24,8 @@ The FMU's library is libdasfa_fmu.so beside the dasfa executable (or
 $DASFA_FMU_LIBRARY); nothing is compiled.
 
 Example:
-    dasfa fmu examples/dasfa2/model.toml -o out/dasfa2.fmu --output q_w,q_x,q_y,q_z,omega_x,omega_y,omega_z,rate_z@truss_module:120";
+    dasfa fmu examples/dasfa2/model.toml -o out/dasfa2.fmu \\
+        --output q_w,q_x,q_y,q_z,omega_x,omega_y,omega_z,rate_z@truss_module:120";
 
 #[derive(Args)]
 pub struct FmuArgs {
