@@ -10,6 +10,7 @@ mod channels;
 mod fmu;
 mod inspect;
 mod linearize;
+mod progress;
 mod reduce;
 mod simulate;
 mod summary;
