@@ -16,8 +16,9 @@ if ! "$py" -m maturin --version >/dev/null 2>&1; then
     "$py" -m pip install --quiet 'maturin>=1.5,<2'
 fi
 
-# The CLI, for the tests that compare with its model.json.
-cargo build --quiet -p dasfa-cli
+# The CLI, for the tests that compare with its model.json, and the FMU
+# library beside it (`dasfa fmu` reads target/debug/libdasfa_fmu.so).
+cargo build --quiet -p dasfa-cli -p dasfa-fmu
 
 wheels="$target/wheels-test"
 rm -rf "$wheels"
@@ -30,8 +31,9 @@ trap 'rm -rf "$venv"' EXIT
 # scipy and python-control (which brings matplotlib) for the StateSpace
 # conversions, the reduction references and examples/python_design.py; mcap
 # for the log-reading snippet of docs/simulation.md (tests/test_docs.py);
-# selenium drives headless Chromium in tests/test_report_browser.py.
-"$venv/bin/python" -m pip install --quiet --disable-pip-version-check "$wheel" pytest mypy scipy control matplotlib mcap selenium
+# selenium drives headless Chromium in tests/test_report_browser.py; fmpy is
+# the FMI client the FMU of `dasfa fmu` is checked with (tests/test_fmu.py).
+"$venv/bin/python" -m pip install --quiet --disable-pip-version-check "$wheel" pytest mypy scipy control matplotlib mcap selenium fmpy
 
 (
     cd crates/dasfa-py

@@ -7,6 +7,7 @@
 
 mod build;
 mod channels;
+mod fmu;
 mod inspect;
 mod linearize;
 mod progress;
@@ -59,6 +60,9 @@ enum Command {
     /// Offline HTML report: spacecraft in 3D, modes, completeness, Bode plots, time histories.
     #[command(long_about = report::LONG_ABOUT)]
     Report(report::ReportArgs),
+    /// Export the plant as an FMI 2.0 Co-Simulation FMU (Simulink, OpenModelica, FMPy).
+    #[command(long_about = fmu::LONG_ABOUT)]
+    Fmu(fmu::FmuArgs),
 }
 
 fn main() -> ExitCode {
@@ -70,6 +74,7 @@ fn main() -> ExitCode {
         Command::Linearize(args) => linearize::run(&args),
         Command::Simulate(args) => simulate::run(&args),
         Command::Report(args) => report::run(&args),
+        Command::Fmu(args) => fmu::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
