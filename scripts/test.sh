@@ -2,6 +2,9 @@
 # Runs every test of the project (the README's test command).
 set -euo pipefail
 cd "$(dirname "$0")/.."
+# Every target first: `cargo test` does not link the FMU library
+# (libdasfa_fmu.so, a cdylib) that `dasfa fmu` in the documented commands copies.
+cargo build --workspace
 cargo test --workspace
 # The Python module: wheel, fresh virtual environment, pytest, stubtest.
 ./scripts/test-python.sh
