@@ -9,14 +9,14 @@ use std::sync::Arc;
 use dasfa_core::assembly::Assembler;
 use dasfa_core::io::mcap_log::{read_log, LogColumn};
 use dasfa_core::sim::{
-    HingeProfile, McapSink, Method, RunEnd, RunStatus, Sample, Scenario, Simulation, Sink,
+    HingeProfile, Integrator, McapSink, RunEnd, RunStatus, Sample, Scenario, Simulation, Sink,
 };
 use dasfa_tests::spacecraft::two_body_paddle;
 
 fn paddle_scenario() -> Scenario {
     let mut s = Scenario::new(12.0);
     s.log_interval = 0.25;
-    s.method = Method::Rk4 { step: 0.01 };
+    s.method = Integrator::Rk4 { step: 0.01 };
     s.hinges.insert(
         "paddle".into(),
         HingeProfile::Slew {

@@ -9,7 +9,7 @@ use dasfa_core::assembly::Assembler;
 use dasfa_core::linear::{SecondOrderModel, Translation};
 use dasfa_core::model::{HingeKind, Mount};
 use dasfa_core::sim::{
-    integrate, Equations, HingeProfile, McapSink, Method, OdeSystem, Profile, Sample, Scenario,
+    integrate, Equations, HingeProfile, Integrator, McapSink, OdeSystem, Profile, Sample, Scenario,
     Simulation, Sink,
 };
 use dasfa_tests::python::python;
@@ -50,7 +50,7 @@ fn drift(samples: &[Sample]) -> Drift {
 }
 
 fn conservation_case(eq: Equations, duration: f64, rtol: f64) -> (Drift, u64) {
-    let method = Method::Dopri5 {
+    let method = Integrator::Dopri5 {
         rtol,
         atol: rtol * 1e-3,
         initial_step: 0.0,
@@ -59,7 +59,7 @@ fn conservation_case(eq: Equations, duration: f64, rtol: f64) -> (Drift, u64) {
     conservation_case_with(eq, duration, method)
 }
 
-fn conservation_case_with(eq: Equations, duration: f64, method: Method) -> (Drift, u64) {
+fn conservation_case_with(eq: Equations, duration: f64, method: Integrator) -> (Drift, u64) {
     let f = |c: usize, m: usize| 0.05 + 0.04 * c as f64 + 0.07 * m as f64;
     let mut sc = reduced_composite(2, Some(&f));
     sc.appendages[0].hinge.kind = HingeKind::Free;
@@ -168,7 +168,7 @@ fn small_inputs_match_the_linear_model() {
     };
     let duration = 12.0;
     let mut s = Scenario::new(duration);
-    s.method = Method::Dopri5 {
+    s.method = Integrator::Dopri5 {
         rtol: 1e-10,
         atol: 1e-14,
         initial_step: 0.0,
@@ -196,7 +196,7 @@ fn small_inputs_match_the_linear_model() {
     let x0 = vec![0.0; ss.n_states()];
     integrate(
         &mut lin,
-        Method::Dopri5 {
+        Integrator::Dopri5 {
             rtol: 1e-10,
             atol: 1e-14,
             initial_step: 0.0,
@@ -266,7 +266,7 @@ fn driven_hinge_torque_balances_the_body() {
     let asm = Assembler::new(&sc).unwrap();
     let mut s = Scenario::new(12.0);
     s.log_interval = 0.25;
-    s.method = Method::Rk4 { step: 0.01 };
+    s.method = Integrator::Rk4 { step: 0.01 };
     let turn = 90f64.to_radians();
     let prof = HingeProfile::Slew {
         theta0: 0.0,
@@ -306,7 +306,7 @@ fn rk4_refuses_a_mode_above_nyquist() {
     let sc = reduced_composite(3, None);
     let asm = Assembler::new(&sc).unwrap();
     let mut s = Scenario::new(1.0);
-    s.method = Method::Rk4 { step: 0.5 };
+    s.method = Integrator::Rk4 { step: 0.5 };
     let e = Simulation::new(&asm, &s).unwrap_err().to_string();
     assert!(e.contains("Nyquist") && e.contains("Hz"), "{e}");
 }
@@ -542,7 +542,7 @@ fn fast_right_hand_side_equals_reference() {
 
 /// The DASFA 2.0 example (examples/dasfa2) and its README slew scenario,
 /// cut to `duration` s and run with `method`.
-fn dasfa2_slew(method: Method, duration: f64) -> (Vec<Sample>, dasfa_core::sim::Stats) {
+fn dasfa2_slew(method: Integrator, duration: f64) -> (Vec<Sample>, dasfa_core::sim::Stats) {
     let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../examples/dasfa2");
     let doc = dasfa_core::model::load_model(&root.join("model.toml")).unwrap();
     let mut s = dasfa_core::sim::load_scenario(&root.join("slew.toml")).unwrap();
@@ -605,14 +605,14 @@ fn rosw_matches_tight_dopri5_on_the_dasfa2_slew() {
     let adaptive = |rosw: bool, rtol: f64| {
         let (rtol, atol, initial_step, max_step) = (rtol, rtol * 1e-2, 0.0, 0.0);
         if rosw {
-            Method::Rosw {
+            Integrator::Rosw {
                 rtol,
                 atol,
                 initial_step,
                 max_step,
             }
         } else {
-            Method::Dopri5 {
+            Integrator::Dopri5 {
                 rtol,
                 atol,
                 initial_step,
@@ -624,7 +624,7 @@ fn rosw_matches_tight_dopri5_on_the_dasfa2_slew() {
     let (d, ds) = dasfa2_slew(adaptive(false, 1e-7), T);
     let (w, ws) = dasfa2_slew(adaptive(true, 1e-7), T);
     let (w6, ws6) = dasfa2_slew(adaptive(true, 1e-6), T);
-    let (k4, ks) = dasfa2_slew(Method::Rk4 { step: 0.002 }, T);
+    let (k4, ks) = dasfa2_slew(Integrator::Rk4 { step: 0.002 }, T);
     let ed = slew_errors(&d, &r);
     let ew = slew_errors(&w, &r);
     let ew6 = slew_errors(&w6, &r);
@@ -669,7 +669,7 @@ fn conservation_per_method() {
     let (w, nw) = conservation_case_with(
         Equations::Full,
         100.0,
-        Method::Rosw {
+        Integrator::Rosw {
             rtol: 1e-8,
             atol: 1e-11,
             initial_step: 0.0,
@@ -701,7 +701,7 @@ fn trait_object_controller_equals_the_built_in_pd() {
     let asm = Assembler::new(&sc).unwrap();
     let mut s = Scenario::new(4.0);
     s.log_interval = 0.1;
-    s.method = Method::Rosw {
+    s.method = Integrator::Rosw {
         rtol: 1e-8,
         atol: 1e-10,
         initial_step: 0.0,

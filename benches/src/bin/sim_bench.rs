@@ -13,7 +13,7 @@ use std::time::Instant;
 use dasfa_core::assembly::Assembler;
 use dasfa_core::modal::GridId;
 use dasfa_core::model::{Appendage, Hinge, HingeKind, ModeSelection, Mount, Reference, Spacecraft};
-use dasfa_core::sim::{integrate, Method, OdeSystem, Rhs, Scenario, Simulation};
+use dasfa_core::sim::{integrate, Integrator, OdeSystem, Rhs, Scenario, Simulation};
 use dasfa_tests::spacecraft::{array_fe, core};
 use nalgebra::{Matrix3, Vector3};
 use serde_json::json;
@@ -84,7 +84,7 @@ fn main() {
     let sc = spacecraft(n_modes);
     let asm = Assembler::new(&sc).expect("assembler");
     let mut scen = Scenario::new(duration);
-    scen.method = Method::Dopri5 {
+    scen.method = Integrator::Dopri5 {
         rtol,
         atol: rtol * 1e-2,
         initial_step: 0.0,

@@ -14,7 +14,9 @@
 use std::path::Path;
 
 use dasfa_core::assembly::Assembler;
-use dasfa_core::sim::{load_scenario, Method, OdeSystem, Rhs, Sample, Scenario, Simulation, Stats};
+use dasfa_core::sim::{
+    load_scenario, Integrator, OdeSystem, Rhs, Sample, Scenario, Simulation, Stats,
+};
 use nalgebra::{Quaternion, UnitQuaternion};
 
 fn cpu_time() -> f64 {
@@ -67,18 +69,18 @@ fn main() {
     let doc = dasfa_core::model::load_model(&root.join("model.toml")).expect("model");
     let scen = load_scenario(&root.join("slew.toml")).expect("scenario");
     let asm = Assembler::new(&doc.spacecraft).expect("assembler");
-    let with = |m: Method| {
+    let with = |m: Integrator| {
         let mut s = scen.clone();
         s.method = m;
         s
     };
-    let dop = |rtol: f64| Method::Dopri5 {
+    let dop = |rtol: f64| Integrator::Dopri5 {
         rtol,
         atol: rtol * 1e-2,
         initial_step: 0.0,
         max_step: 0.0,
     };
-    let ros = |rtol: f64| Method::Rosw {
+    let ros = |rtol: f64| Integrator::Rosw {
         rtol,
         atol: rtol * 1e-2,
         initial_step: 0.0,
@@ -120,7 +122,7 @@ fn main() {
     );
     for (name, m) in [
         ("dopri5 rtol 1e-7", dop(1e-7)),
-        ("rk4 step 2 ms", Method::Rk4 { step: 0.002 }),
+        ("rk4 step 2 ms", Integrator::Rk4 { step: 0.002 }),
         ("rosw rtol 1e-7 (slew.toml)", ros(1e-7)),
         ("rosw rtol 1e-5", ros(1e-5)),
         ("rosw rtol 1e-6", ros(1e-6)),

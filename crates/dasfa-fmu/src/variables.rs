@@ -6,7 +6,7 @@ use std::collections::BTreeMap;
 
 use dasfa_core::error::{Error, Result};
 use dasfa_core::model::{HingeKind, Spacecraft};
-use dasfa_core::sim::{Equations, Method, Scenario};
+use dasfa_core::sim::{Equations, Integrator, Scenario};
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 
 /// What a variable is to the host.
@@ -32,7 +32,7 @@ pub enum Param {
     /// `initial.hinge_rate:NAME`: the initial rate of free hinge `i`, rad/s.
     HingeRate(usize),
     /// `integrator.method`: 1 rk4, 2 dopri5, 3 rosw.
-    Method,
+    Integrator,
     /// `integrator.step`: the rk4 step, s.
     Step,
     /// `integrator.rtol`: relative tolerance of dopri5 / rosw.
@@ -149,11 +149,11 @@ fn output_unit(name: &str) -> (Option<&'static str>, String, bool) {
 }
 
 /// The method code of `integrator.method`.
-fn method_code(m: &Method) -> f64 {
+fn method_code(m: &Integrator) -> f64 {
     match m {
-        Method::Rk4 { .. } => 1.0,
-        Method::Dopri5 { .. } => 2.0,
-        Method::Rosw { .. } => 3.0,
+        Integrator::Rk4 { .. } => 1.0,
+        Integrator::Dopri5 { .. } => 2.0,
+        Integrator::Rosw { .. } => 3.0,
     }
 }
 
@@ -197,7 +197,7 @@ pub fn variables(
             name,
             causality: Causality::Parameter,
             param: Some(p),
-            integer: matches!(p, Param::Method | Param::Equations),
+            integer: matches!(p, Param::Integrator | Param::Equations),
             unit,
             description: d.to_string(),
             start,
@@ -256,14 +256,14 @@ pub fn variables(
         }
     }
     let (step, rtol, atol, max_step) = match defaults.method {
-        Method::Rk4 { step } => (step, 1e-8, 1e-10, 0.0),
-        Method::Dopri5 {
+        Integrator::Rk4 { step } => (step, 1e-8, 1e-10, 0.0),
+        Integrator::Dopri5 {
             rtol,
             atol,
             max_step,
             ..
         }
-        | Method::Rosw {
+        | Integrator::Rosw {
             rtol,
             atol,
             max_step,
@@ -272,7 +272,7 @@ pub fn variables(
     };
     param(
         "integrator.method".into(),
-        Param::Method,
+        Param::Integrator,
         None,
         "1 = rk4 (fixed step integrator.step), 2 = dopri5, 3 = rosw (adaptive, integrator.rtol / atol)",
         method_code(&defaults.method),
@@ -344,7 +344,7 @@ pub fn scenario_of(sc: &Spacecraft, vars: &[Variable], values: &[f64]) -> Result
             Param::HingeRate(i) => {
                 rates.insert(sc.appendages[i].name.clone(), x);
             }
-            Param::Method => {
+            Param::Integrator => {
                 if ![1.0, 2.0, 3.0].contains(&x) {
                     return Err(bad("expected 1 (rk4), 2 (dopri5) or 3 (rosw)"));
                 }
@@ -382,14 +382,14 @@ pub fn scenario_of(sc: &Spacecraft, vars: &[Variable], values: &[f64]) -> Result
     s.initial.hinge_angles = angles;
     s.initial.hinge_rates = rates;
     s.method = match method as i64 {
-        1 => Method::Rk4 { step },
-        2 => Method::Dopri5 {
+        1 => Integrator::Rk4 { step },
+        2 => Integrator::Dopri5 {
             rtol,
             atol,
             initial_step: 0.0,
             max_step,
         },
-        _ => Method::Rosw {
+        _ => Integrator::Rosw {
             rtol,
             atol,
             initial_step: 0.0,

@@ -22,7 +22,7 @@ use dasfa_core::io::mcap_log::{
 use std::sync::Mutex;
 
 use dasfa_core::sim::{
-    load_scenario, scenario_from_table, work_metadata, Controller, McapSink, Method, Sample,
+    load_scenario, scenario_from_table, work_metadata, Controller, Integrator, McapSink, Sample,
     Scenario, Sink, Stats, PD_ACTUATORS, PD_SENSORS,
 };
 use pyo3::exceptions::{PyTypeError, PyValueError};
@@ -263,7 +263,7 @@ fn closed_loop(
         ))
         .into());
     }
-    if let Method::Rk4 { step } = method {
+    if let Integrator::Rk4 { step } = method {
         let k = (h / step).round();
         if k < 1.0 || (k * step - h).abs() > 1e-9 * h {
             return Err(PyValueError::new_err(format!(

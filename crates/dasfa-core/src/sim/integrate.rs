@@ -15,7 +15,7 @@ use crate::error::{Error, Result};
 
 /// Which integrator, with its settings.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub enum Method {
+pub enum Integrator {
     /// Classical RK4 with a fixed step, s.
     Rk4 {
         /// Step, s.
@@ -48,14 +48,14 @@ pub enum Method {
     },
 }
 
-impl Method {
+impl Integrator {
     /// The method and its settings in one line, as the log metadata names it
     /// (`rk4 step=0.01`, `dopri5 rtol=1e-8 atol=1e-10`, `rosw (ROS34PW2) rtol=... atol=...`).
     pub fn describe(&self) -> String {
         match *self {
-            Method::Rk4 { step } => format!("rk4 step={step}"),
-            Method::Dopri5 { rtol, atol, .. } => format!("dopri5 rtol={rtol} atol={atol}"),
-            Method::Rosw { rtol, atol, .. } => {
+            Integrator::Rk4 { step } => format!("rk4 step={step}"),
+            Integrator::Dopri5 { rtol, atol, .. } => format!("dopri5 rtol={rtol} atol={atol}"),
+            Integrator::Rosw { rtol, atol, .. } => {
                 format!("rosw (ROS34PW2 Rosenbrock-W) rtol={rtol} atol={atol}")
             }
         }
@@ -181,7 +181,7 @@ fn check_finite(y: &[f64], t: f64) -> Result<()> {
 /// `dt_out` (and at `t_end`); `output` returns `false` to stop early.
 pub fn integrate(
     sys: &mut dyn OdeSystem,
-    method: Method,
+    method: Integrator,
     y0: &[f64],
     t0: f64,
     t_end: f64,
@@ -203,7 +203,7 @@ pub fn integrate(
 /// derivative at the output time is evaluated anew after an input change.
 pub fn integrate_with(
     sys: &mut dyn OdeSystem,
-    method: Method,
+    method: Integrator,
     y0: &[f64],
     t0: f64,
     t_end: f64,
@@ -232,14 +232,14 @@ pub fn integrate_with(
     let mut h_adapt = 0.0;
     let h_min = MIN_STEP_FACTOR * t_end.abs().max(t0.abs()).max(1.0);
     let mut ros = match method {
-        Method::Rosw { .. } => Some(RosState::new(n)),
+        Integrator::Rosw { .. } => Some(RosState::new(n)),
         _ => None,
     };
     let mut yout = vec![0.0; n];
     for i in 1..=n_out {
         let t_next = (t0 + i as f64 * dt_out).min(t_end);
         match method {
-            Method::Rk4 { step } => {
+            Integrator::Rk4 { step } => {
                 let m = ((t_next - t) / step - 1e-9).ceil().max(1.0) as u64;
                 let h = (t_next - t) / m as f64;
                 for s in 0..m {
@@ -252,7 +252,7 @@ pub fn integrate_with(
                 }
                 t = t_next;
             }
-            Method::Dopri5 {
+            Integrator::Dopri5 {
                 rtol,
                 atol,
                 initial_step,
@@ -309,7 +309,7 @@ pub fn integrate_with(
                     check_limits(h_adapt, h_min, t, t0, t_end, &y, &stats, "dopri5")?;
                 }
             }
-            Method::Rosw {
+            Integrator::Rosw {
                 rtol,
                 atol,
                 initial_step,
@@ -835,7 +835,7 @@ mod tests {
         }
     }
 
-    fn run(m: Method) -> (f64, Stats) {
+    fn run(m: Integrator) -> (f64, Stats) {
         let mut last = 0.0;
         let st = integrate(
             &mut Osc(2.0),
@@ -943,7 +943,7 @@ mod tests {
                 self.0.solve_implicit(r)
             }
         }
-        let run = |m: Method| {
+        let run = |m: Integrator| {
             let mut sys = Forced(Damped {
                 k,
                 c: 10.0,
@@ -958,14 +958,14 @@ mod tests {
             .unwrap();
             (last, st)
         };
-        let tol = Method::Rosw {
+        let tol = Integrator::Rosw {
             rtol: 1e-6,
             atol: 1e-8,
             initial_step: 0.0,
             max_step: 0.0,
         };
         let (x, st) = run(tol);
-        let (xd, sd) = run(Method::Dopri5 {
+        let (xd, sd) = run(Integrator::Dopri5 {
             rtol: 1e-6,
             atol: 1e-8,
             initial_step: 0.0,
@@ -996,7 +996,7 @@ mod tests {
                 Ok(())
             }
         }
-        let m = Method::Dopri5 {
+        let m = Integrator::Dopri5 {
             rtol: 1e-8,
             atol: 1e-10,
             initial_step: 0.0,
@@ -1014,7 +1014,7 @@ mod tests {
     #[test]
     fn oscillator_matches_cosine() {
         let exact = (20.0f64).cos();
-        let (y, _) = run(Method::Dopri5 {
+        let (y, _) = run(Integrator::Dopri5 {
             rtol: 1e-10,
             atol: 1e-12,
             initial_step: 0.0,
@@ -1022,8 +1022,8 @@ mod tests {
         });
         assert!((y - exact).abs() < 1e-8, "{y} vs {exact}");
         // RK4 converges at order 4: halving the step divides the error by ~16
-        let (a, _) = run(Method::Rk4 { step: 0.02 });
-        let (b, _) = run(Method::Rk4 { step: 0.01 });
+        let (a, _) = run(Integrator::Rk4 { step: 0.02 });
+        let (b, _) = run(Integrator::Rk4 { step: 0.01 });
         let ratio = (a - exact).abs() / (b - exact).abs();
         assert!((ratio - 16.0).abs() < 1.5, "ratio {ratio}");
     }
@@ -1038,7 +1038,7 @@ mod tests {
         let wd = (k - c * c / 4.0).sqrt();
         let exact =
             |t: f64| (-c * t / 2.0).exp() * ((wd * t).cos() + c / (2.0 * wd) * (wd * t).sin());
-        let m = Method::Rosw {
+        let m = Integrator::Rosw {
             rtol: 1e-6,
             atol: 1e-8,
             initial_step: 0.0,

@@ -26,7 +26,7 @@ pub use control::{PdController, Slew};
 pub use controller::{Controller, FnController, Pd, PD_ACTUATORS, PD_SENSORS};
 pub use dynamics::{Dynamics, Equations, Evaluation, Workspace};
 pub use integrate::{
-    integrate, integrate_with, Flow, Method, OdeSystem, Stats, MAX_STEPS, MIN_STEP_FACTOR,
+    integrate, integrate_with, Flow, Integrator, OdeSystem, Stats, MAX_STEPS, MIN_STEP_FACTOR,
 };
 pub use plant::Plant;
 pub use profile::{HingeProfile, Profile};
@@ -446,7 +446,7 @@ impl Simulation {
         let kinds: Vec<HingeKind> = sc.appendages.iter().map(|a| a.hinge.kind).collect();
         let modes = crate::assembly::system_modes(&model, &kinds)?;
         let max_frequency_hz = modes.frequencies_hz.iter().cloned().fold(0.0, f64::max);
-        if let Method::Rk4 { step } = scenario.method {
+        if let Integrator::Rk4 { step } = scenario.method {
             let w = 2.0 * std::f64::consts::PI * max_frequency_hz;
             if w * step > 2.8 {
                 return Err(Error::invalid(

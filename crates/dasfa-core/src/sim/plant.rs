@@ -238,7 +238,7 @@ impl Plant {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::sim::{FnController, Method, Sample};
+    use crate::sim::{FnController, Integrator, Sample};
     use crate::workflow::Study;
     use std::path::Path;
 
@@ -265,7 +265,7 @@ mod tests {
             let st = study(model);
             let asm = st.assembler();
             let mut sc = Scenario::new(0.2);
-            sc.method = Method::Rk4 { step: 0.001 };
+            sc.method = Integrator::Rk4 { step: 0.001 };
             sc.log_interval = h;
             sc.initial.rate = nalgebra::Vector3::new(0.001, -0.002, 0.003);
             let inputs: Vec<String> = ["torque_x", "torque_z", "force_y"]
@@ -312,7 +312,7 @@ mod tests {
     fn plant_reset_and_bad_values() {
         let st = study("dasfa2");
         let mut sc = Scenario::new(1.0);
-        sc.method = Method::Rk4 { step: 0.002 };
+        sc.method = Integrator::Rk4 { step: 0.002 };
         let names = |v: &[&str]| v.iter().map(|s| s.to_string()).collect::<Vec<_>>();
         let mut p = Plant::new(
             st.assembler(),

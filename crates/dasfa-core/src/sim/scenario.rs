@@ -9,7 +9,7 @@ use serde::Deserialize;
 
 use super::control::{PdController, Slew};
 use super::dynamics::Equations;
-use super::integrate::Method;
+use super::integrate::Integrator;
 use super::profile::{HingeProfile, Profile};
 use crate::error::{Error, Result};
 use crate::frame::euler_intrinsic;
@@ -207,7 +207,7 @@ pub struct Scenario {
     /// Equations.
     pub equations: Equations,
     /// Integrator.
-    pub method: Method,
+    pub method: Integrator,
     /// Log interval, s.
     pub log_interval: f64,
     /// Initial state.
@@ -235,7 +235,7 @@ impl Scenario {
             name: "scenario".into(),
             duration,
             equations: Equations::Full,
-            method: Method::Dopri5 {
+            method: Integrator::Dopri5 {
                 rtol: 1e-8,
                 atol: 1e-10,
                 initial_step: 0.0,
@@ -331,7 +331,7 @@ pub fn scenario_from_table(table: toml::Table, path: Option<&Path>) -> Result<Sc
     }
     if let Some(i) = doc.integrator {
         sc.method = match i.method.as_deref() {
-            Some("rosw") => Method::Rosw {
+            Some("rosw") => Integrator::Rosw {
                 rtol: pos(i.rtol.unwrap_or(1e-8), "integrator.rtol")?,
                 atol: pos(i.atol.unwrap_or(1e-10), "integrator.atol")?,
                 initial_step: match i.step {
@@ -343,7 +343,7 @@ pub fn scenario_from_table(table: toml::Table, path: Option<&Path>) -> Result<Sc
                     None => 0.0,
                 },
             },
-            None | Some("dopri5") => Method::Dopri5 {
+            None | Some("dopri5") => Integrator::Dopri5 {
                 rtol: pos(i.rtol.unwrap_or(1e-8), "integrator.rtol")?,
                 atol: pos(i.atol.unwrap_or(1e-10), "integrator.atol")?,
                 initial_step: match i.step {
@@ -365,7 +365,7 @@ pub fn scenario_from_table(table: toml::Table, path: Option<&Path>) -> Result<Sc
                         "rtol / atol apply to dopri5 and rosw only".into(),
                     ));
                 }
-                Method::Rk4 {
+                Integrator::Rk4 {
                     step: pos(s, "integrator.step")?,
                 }
             }
