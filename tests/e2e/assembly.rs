@@ -8,7 +8,27 @@ use dasfa_core::model::HingeKind;
 use dasfa_tests::spacecraft::composite_spacecraft;
 use nalgebra::{DMatrix, Matrix3, Vector3};
 
-fn rel(a: &DMatrix<f64>, b: &DMatrix<f64>) -> f64 {
+/// A matrix of any shape and storage as a `DMatrix` (the named coefficients
+/// are fixed-size where their size is fixed).
+fn dm<R: nalgebra::Dim, C: nalgebra::Dim, S: nalgebra::RawStorage<f64, R, C>>(
+    m: &nalgebra::Matrix<f64, R, C, S>,
+) -> DMatrix<f64> {
+    DMatrix::from_fn(m.nrows(), m.ncols(), |i, j| m[(i, j)])
+}
+
+fn rel<R, C, S, R2, C2, S2>(
+    a: &nalgebra::Matrix<f64, R, C, S>,
+    b: &nalgebra::Matrix<f64, R2, C2, S2>,
+) -> f64
+where
+    R: nalgebra::Dim,
+    C: nalgebra::Dim,
+    S: nalgebra::RawStorage<f64, R, C>,
+    R2: nalgebra::Dim,
+    C2: nalgebra::Dim,
+    S2: nalgebra::RawStorage<f64, R2, C2>,
+{
+    let (a, b) = (dm(a), dm(b));
     let scale = a.amax().max(b.amax()).max(1e-300);
     (a - b).amax() / scale
 }
@@ -155,6 +175,7 @@ fn block(m: &SystemModel, r: std::ops::Range<usize>, c: std::ops::Range<usize>) 
 }
 
 #[test]
+#[allow(clippy::op_ref)] // the S_vw check, written for DMatrix, reads the same on Matrix3
 fn named_coefficients_equal_the_paper_formulas_without_hinge_rotation() {
     let fs = composite_spacecraft(false);
     let asm = Assembler::new(&fs.spacecraft).unwrap();
@@ -170,25 +191,27 @@ fn named_coefficients_equal_the_paper_formulas_without_hinge_rotation() {
     let paper = paper_coefficients(&b, &asm.appendages, &model.placements);
     let c = &model.coefficients;
     let pairs = [
-        ("m_s", &c.system.m_s, &paper.system.m_s),
-        ("I_s", &c.system.I_s, &paper.system.I_s),
-        ("F_tb", &c.system.F_tb, &paper.system.F_tb),
-        ("F_sb", &c.system.F_sb, &paper.system.F_sb),
-        ("F_b", &c.system.F_b, &paper.system.F_b),
+        ("m_s", dm(&c.system.m_s), dm(&paper.system.m_s)),
+        ("I_s", dm(&c.system.I_s), dm(&paper.system.I_s)),
+        ("F_tb", dm(&c.system.F_tb), dm(&paper.system.F_tb)),
+        ("F_sb", dm(&c.system.F_sb), dm(&paper.system.F_sb)),
+        ("F_b", dm(&c.system.F_b), dm(&paper.system.F_b)),
     ];
     for (name, a, p) in pairs {
+        let (a, p) = (&a, &p);
         assert!(rel(a, p) < 1e-12, "{name}: rel diff {:.2e}", rel(a, p));
     }
     for (i, (a, p)) in c.appendages.iter().zip(&paper.appendages).enumerate() {
         for (name, x, y) in [
-            ("F_tai", &a.F_tai, &p.F_tai),
-            ("F_sai", &a.F_sai, &p.F_sai),
-            ("R_sai", &a.R_sai, &p.R_sai),
-            ("I_ai", &a.I_ai, &p.I_ai),
-            ("F_ai", &a.F_ai, &p.F_ai),
-            ("F_aib", &a.F_aib, &p.F_aib),
-            ("F_fai", &a.F_fai, &p.F_fai),
+            ("F_tai", dm(&a.F_tai), dm(&p.F_tai)),
+            ("F_sai", dm(&a.F_sai), dm(&p.F_sai)),
+            ("R_sai", dm(&a.R_sai), dm(&p.R_sai)),
+            ("I_ai", dm(&a.I_ai), dm(&p.I_ai)),
+            ("F_ai", dm(&a.F_ai), dm(&p.F_ai)),
+            ("F_aib", dm(&a.F_aib), dm(&p.F_aib)),
+            ("F_fai", dm(&a.F_fai), dm(&p.F_fai)),
         ] {
+            let (x, y) = (&x, &y);
             assert!(
                 rel(x, y) < 1e-12,
                 "appendage {i} {name}: rel diff {:.2e}",

@@ -70,6 +70,11 @@ fn rel(a: &DMatrix<f64>, b: &DMatrix<f64>) -> f64 {
     (a - b).amax() / a.amax().max(b.amax())
 }
 
+/// A 3 x n block as a `DMatrix`.
+fn dm3x(m: &nalgebra::Matrix3xX<f64>) -> DMatrix<f64> {
+    DMatrix::from_fn(3, m.ncols(), |i, j| m[(i, j)])
+}
+
 #[test]
 fn model_toml_and_open_files_reproduce_the_in_code_model() {
     let sc = composite_spacecraft(true).spacecraft;
@@ -229,8 +234,8 @@ fn frame_invariance_rotating_the_whole_model() {
     for (a, b) in f1.iter().zip(&f2).skip(6) {
         assert!((a - b).abs() < 1e-8 * a, "{a} vs {b}");
     }
-    let F1 = &m1.coefficients.appendages[0].F_tai;
-    let F2 = &m2.coefficients.appendages[0].F_tai;
+    let F1 = &dm3x(&m1.coefficients.appendages[0].F_tai);
+    let F2 = &dm3x(&m2.coefficients.appendages[0].F_tai);
     let RF1 = DMatrix::from_fn(3, 3, |i, j| R[(i, j)]) * F1;
     assert!(rel(&RF1, F2) < 1e-12);
 }

@@ -16,7 +16,7 @@ use pyo3::exceptions::{PyKeyError, PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyInt};
 
-use crate::convert::{array, json_to_py, matrix, py_to_toml, set_matrices, vec3, vector, PyArr};
+use crate::convert::{array, json_to_py, matrix, py_to_toml, vec3, vector, PyArr};
 use crate::errors::{core_to_py, with_location, BindError, BindResult, ModelError};
 use crate::linear::{linear_options, PyStateSpace};
 use crate::modal::{PyCompleteness, PyInvariants, PyModalData};
@@ -573,32 +573,20 @@ impl PyModel {
     ) -> PyResult<Bound<'py, PyDict>> {
         let d = PyDict::new(py);
         let s = &self.sys.coefficients.system;
-        set_matrices(
-            &d,
-            &[
-                ("m_s", &s.m_s),
-                ("S_vw", &s.S_vw),
-                ("I_s", &s.I_s),
-                ("F_tb", &s.F_tb),
-                ("F_sb", &s.F_sb),
-                ("F_b", &s.F_b),
-            ],
-        )?;
+        // one call per coefficient: the blocks have their own fixed or dynamic shapes
+        macro_rules! put {
+            ($($k:literal => $m:expr),+ $(,)?) => {
+                $(d.set_item($k, matrix(py, $m)?)?;)+
+            };
+        }
+        put!("m_s" => &s.m_s, "S_vw" => &s.S_vw, "I_s" => &s.I_s,
+             "F_tb" => &s.F_tb, "F_sb" => &s.F_sb, "F_b" => &s.F_b);
         if let Some(a) = appendage {
             let i = self.appendage_index(a)?;
             let c = &self.sys.coefficients.appendages[i];
-            set_matrices(
-                &d,
-                &[
-                    ("F_tai", &c.F_tai),
-                    ("F_sai", &c.F_sai),
-                    ("R_sai", &c.R_sai),
-                    ("I_ai", &c.I_ai),
-                    ("F_ai", &c.F_ai),
-                    ("F_aib", &c.F_aib),
-                    ("F_fai", &c.F_fai),
-                ],
-            )?;
+            put!("F_tai" => &c.F_tai, "F_sai" => &c.F_sai, "R_sai" => &c.R_sai,
+                 "I_ai" => &c.I_ai, "F_ai" => &c.F_ai, "F_aib" => &c.F_aib,
+                 "F_fai" => &c.F_fai);
         }
         Ok(d)
     }

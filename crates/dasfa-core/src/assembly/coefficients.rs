@@ -7,7 +7,7 @@
 
 use std::ops::Range;
 
-use nalgebra::{DMatrix, Matrix3, Matrix3xX, Vector3};
+use nalgebra::{DMatrix, Matrix1, Matrix3, Matrix3xX, RowDVector, Vector3};
 
 use super::Placement;
 use crate::frame::skew;
@@ -18,15 +18,15 @@ use crate::model::Spacecraft;
 #[derive(Debug, Clone)]
 pub struct SystemCoefficients {
     /// `m_s`: v-v block (3x3), kg.
-    pub m_s: DMatrix<f64>,
+    pub m_s: Matrix3<f64>,
     /// v-omega block (3x3), kg m: `-(first moment about O)~`; zero when `O` is the centre of mass.
-    pub S_vw: DMatrix<f64>,
+    pub S_vw: Matrix3<f64>,
     /// `I_s`: omega-omega block (3x3), kg m^2: inertia of everything about `O`.
-    pub I_s: DMatrix<f64>,
-    /// `F_tb`: v-etadot_b block (3 x n_b).
-    pub F_tb: DMatrix<f64>,
-    /// `F_sb`: omega-etadot_b block (3 x n_b).
-    pub F_sb: DMatrix<f64>,
+    pub I_s: Matrix3<f64>,
+    /// `F_tb`: v-etadot_b block (3 x n_b), kg^0.5.
+    pub F_tb: Matrix3xX<f64>,
+    /// `F_sb`: omega-etadot_b block (3 x n_b), kg^0.5 m.
+    pub F_sb: Matrix3xX<f64>,
     /// `F_b`: etadot_b-etadot_b block (n_b x n_b).
     pub F_b: DMatrix<f64>,
 }
@@ -35,18 +35,18 @@ pub struct SystemCoefficients {
 /// (for a fixed hinge they are what the blocks would be were it free).
 #[derive(Debug, Clone)]
 pub struct AppendageCoefficients {
-    /// `F_tai`: v-etadot_ai (3 x n_i).
-    pub F_tai: DMatrix<f64>,
-    /// `F_sai`: omega-etadot_ai (3 x n_i).
-    pub F_sai: DMatrix<f64>,
+    /// `F_tai`: v-etadot_ai (3 x n_i), kg^0.5.
+    pub F_tai: Matrix3xX<f64>,
+    /// `F_sai`: omega-etadot_ai (3 x n_i), kg^0.5 m.
+    pub F_sai: Matrix3xX<f64>,
     /// `R_sai`: omega-thetadot_i (3 x 1), kg m^2.
-    pub R_sai: DMatrix<f64>,
+    pub R_sai: Vector3<f64>,
     /// `I_ai`: thetadot_i-thetadot_i (1 x 1), kg m^2.
-    pub I_ai: DMatrix<f64>,
-    /// `F_ai`: thetadot_i-etadot_ai (1 x n_i).
-    pub F_ai: DMatrix<f64>,
-    /// `F_aib`: thetadot_i-etadot_b (1 x n_b).
-    pub F_aib: DMatrix<f64>,
+    pub I_ai: Matrix1<f64>,
+    /// `F_ai`: thetadot_i-etadot_ai (1 x n_i), kg^0.5 m.
+    pub F_ai: RowDVector<f64>,
+    /// `F_aib`: thetadot_i-etadot_b (1 x n_b), kg m^2 per unit modal coordinate.
+    pub F_aib: RowDVector<f64>,
     /// `F_fai`: etadot_b-etadot_ai (n_b x n_i).
     pub F_fai: DMatrix<f64>,
 }
@@ -64,6 +64,16 @@ fn block(M: &DMatrix<f64>, r: Range<usize>, c: Range<usize>) -> DMatrix<f64> {
     M.view((r.start, c.start), (r.len(), c.len())).into_owned()
 }
 
+/// Three rows of `M` from `r0`, the columns `c`.
+fn rows3(M: &DMatrix<f64>, r0: usize, c: Range<usize>) -> Matrix3xX<f64> {
+    Matrix3xX::from_fn(c.len(), |i, j| M[(r0 + i, c.start + j)])
+}
+
+/// Row `r` of `M`, the columns `c`.
+fn row(M: &DMatrix<f64>, r: usize, c: Range<usize>) -> RowDVector<f64> {
+    RowDVector::from_fn(c.len(), |_, j| M[(r, c.start + j)])
+}
+
 /// Read the named blocks from the extended mass matrix (a hinge column for
 /// every appendage at `6 + i`).
 pub(super) fn from_blocks(
@@ -73,35 +83,30 @@ pub(super) fn from_blocks(
     apps: &[Range<usize>],
     _sc: &Spacecraft,
 ) -> Coefficients {
-    let v = 0..3;
-    let w = 3..6;
+    let m3 = |r: usize, c: usize| M.fixed_view::<3, 3>(r, c).into_owned();
     let system = SystemCoefficients {
-        m_s: block(M, v.clone(), v.clone()),
-        S_vw: block(M, v.clone(), w.clone()),
-        I_s: block(M, w.clone(), w.clone()),
-        F_tb: block(M, v.clone(), body.clone()),
-        F_sb: block(M, w.clone(), body.clone()),
+        m_s: m3(0, 0),
+        S_vw: m3(0, 3),
+        I_s: m3(3, 3),
+        F_tb: rows3(M, 0, body.clone()),
+        F_sb: rows3(M, 3, body.clone()),
         F_b: block(M, body.clone(), body.clone()),
     };
     let appendages = (0..na)
         .map(|i| {
-            let th = 6 + i..7 + i;
+            let th = 6 + i;
             AppendageCoefficients {
-                F_tai: block(M, v.clone(), apps[i].clone()),
-                F_sai: block(M, w.clone(), apps[i].clone()),
-                R_sai: block(M, w.clone(), th.clone()),
-                I_ai: block(M, th.clone(), th.clone()),
-                F_ai: block(M, th.clone(), apps[i].clone()),
-                F_aib: block(M, th.clone(), body.clone()),
+                F_tai: rows3(M, 0, apps[i].clone()),
+                F_sai: rows3(M, 3, apps[i].clone()),
+                R_sai: M.fixed_view::<3, 1>(3, th).into_owned(),
+                I_ai: Matrix1::new(M[(th, th)]),
+                F_ai: row(M, th, apps[i].clone()),
+                F_aib: row(M, th, body.clone()),
                 F_fai: block(M, body.clone(), apps[i].clone()),
             }
         })
         .collect();
     Coefficients { system, appendages }
-}
-
-fn dm3(m: &Matrix3<f64>) -> DMatrix<f64> {
-    DMatrix::from_fn(3, 3, |i, j| m[(i, j)])
 }
 
 fn dmx(m: &Matrix3xX<f64>) -> DMatrix<f64> {
@@ -144,25 +149,22 @@ pub fn paper_coefficients(
         let h = p.h;
         let st = skew(&inv.s);
         apps.push(AppendageCoefficients {
-            F_tai: dmx(&CL),
-            F_sai: dmx(&(rt * &CL + C * &inv.H)),
-            R_sai: DMatrix::from_column_slice(3, 1, (C * inv.J * h - rt * C * st * h).as_slice()),
-            I_ai: DMatrix::from_element(1, 1, h.dot(&(inv.J * h))),
-            F_ai: DMatrix::from_row_slice(1, inv.n_modes(), (h.transpose() * &inv.H).as_slice()),
-            F_aib: {
-                let row = h.transpose() * st * C.transpose() * &p.U;
-                DMatrix::from_row_slice(1, nb, row.as_slice())
-            },
+            F_sai: rt * &CL + C * &inv.H,
+            R_sai: C * inv.J * h - rt * C * st * h,
+            I_ai: Matrix1::new(h.dot(&(inv.J * h))),
+            F_ai: h.transpose() * &inv.H,
+            F_aib: h.transpose() * st * C.transpose() * &p.U,
             F_fai: U.transpose() * dmx(&CL),
+            F_tai: CL,
         });
     }
     Coefficients {
         system: SystemCoefficients {
-            m_s: dm3(&(m * Matrix3::identity())),
-            S_vw: dm3(&(-skew(&s))),
-            I_s: dm3(&I_s),
-            F_tb: dmx(&F_tb),
-            F_sb: dmx(&F_sb),
+            m_s: m * Matrix3::identity(),
+            S_vw: -skew(&s),
+            I_s,
+            F_tb,
+            F_sb,
             F_b,
         },
         appendages: apps,
