@@ -99,6 +99,36 @@ enum Channel {
     Node(NodeRef, usize),
 }
 
+impl Channel {
+    /// Add `u` times this channel's generalised-force direction to `f`. A
+    /// node channel's Jacobian row is taken at the hinge angles `theta`,
+    /// with the appendage rotations `cs` computed on first need and shared
+    /// by every channel of one evaluation.
+    fn add_to(
+        &self,
+        u: f64,
+        dy: &Dynamics,
+        theta: &[f64],
+        cs: &mut Option<Vec<Matrix3<f64>>>,
+        f: &mut [f64],
+    ) {
+        match self {
+            Channel::Fixed(c) => {
+                for &(j, v) in c {
+                    f[j] += u * v;
+                }
+            }
+            Channel::Node(nd, row) => {
+                let cs = cs.get_or_insert_with(|| dy.rotations(theta));
+                let J = nd.jacobian_with(&dy.model, cs);
+                for j in 0..dy.n() {
+                    f[j] += u * J[(*row, j)];
+                }
+            }
+        }
+    }
+}
+
 #[derive(Debug, Clone)]
 struct SimInput {
     name: String,
@@ -341,32 +371,9 @@ impl Simulation {
         // inputs
         let mut inputs = Vec::new();
         for ip in &scenario.inputs {
-            let spec = InputSpec::parse(&ip.channel)?;
-            if spec.axes.len() > 1 {
-                return Err(Error::invalid(
-                    format!("input `{}`", ip.channel),
-                    "name one channel with its axis, e.g. torque_z",
-                ));
-            }
-            let ch = crate::linear::input_channels(sc, &model, std::slice::from_ref(&spec))?;
-            let c = ch
-                .into_iter()
-                .next()
-                .ok_or_else(|| Error::invalid(format!("input `{}`", ip.channel), "no channel"))?;
-            let channel = match (&c.kind, &c.node, c.axis) {
-                (InputKind::NodeForce(_), Some(nd), Some(a)) => Channel::Node(nd.clone(), a),
-                (InputKind::NodeTorque(_), Some(nd), Some(a)) => Channel::Node(nd.clone(), 3 + a),
-                _ => Channel::Fixed(
-                    c.column
-                        .iter()
-                        .enumerate()
-                        .filter(|(_, v)| **v != 0.0)
-                        .map(|(j, v)| (j, *v))
-                        .collect(),
-                ),
-            };
+            let (channel, _, name) = resolve_input(sc, &model, &ip.channel)?;
             inputs.push(SimInput {
-                name: c.name,
+                name,
                 profile: ip.profile.clone(),
                 channel,
             });
@@ -571,7 +578,7 @@ impl Simulation {
         }
         let mut acts = Vec::new();
         for name in actuators {
-            let (channel, kind) = resolve_input(sc, model, name)?;
+            let (channel, kind, _) = resolve_input(sc, model, name)?;
             let torque_axis = match (&kind, name.as_str()) {
                 (InputKind::Torque, n) => axis_of(n.chars().last()),
                 _ => None,
@@ -707,20 +714,7 @@ impl Simulation {
             if u == 0.0 {
                 continue;
             }
-            match &inp.channel {
-                Channel::Fixed(c) => {
-                    for &(j, v) in c {
-                        w.f[j] += u * v;
-                    }
-                }
-                Channel::Node(nd, row) => {
-                    let cs = Cs.get_or_insert_with(|| dy.rotations(&w.theta));
-                    let J = nd.jacobian_with(&dy.model, cs);
-                    for j in 0..n {
-                        w.f[j] += u * J[(*row, j)];
-                    }
-                }
-            }
+            inp.channel.add_to(u, dy, &w.theta, &mut Cs, &mut w.f);
         }
         let mut control = Vector3::zeros();
         if let Some(lp) = lp {
@@ -740,20 +734,7 @@ impl Simulation {
                 if u == 0.0 {
                     continue;
                 }
-                match &a.channel {
-                    Channel::Fixed(c) => {
-                        for &(j, v) in c {
-                            w.f[j] += u * v;
-                        }
-                    }
-                    Channel::Node(nd, row) => {
-                        let cs = dy.rotations(&w.theta);
-                        let J = nd.jacobian_with(&dy.model, &cs);
-                        for j in 0..n {
-                            w.f[j] += u * J[(*row, j)];
-                        }
-                    }
-                }
+                a.channel.add_to(u, dy, &w.theta, &mut Cs, &mut w.f);
             }
         }
         Ok(control)
@@ -1055,12 +1036,13 @@ pub enum RunEnd {
     },
 }
 
-/// An input channel by name: its generalised-force direction and kind.
+/// An input channel by name: its generalised-force direction, kind and
+/// the channel's full name (with its axis).
 fn resolve_input(
     sc: &Spacecraft,
     model: &crate::assembly::SystemModel,
     name: &str,
-) -> Result<(Channel, InputKind)> {
+) -> Result<(Channel, InputKind, String)> {
     let spec = InputSpec::parse(name)?;
     if spec.axes.len() > 1 {
         return Err(Error::invalid(
@@ -1085,7 +1067,7 @@ fn resolve_input(
                 .collect(),
         ),
     };
-    Ok((channel, c.kind.clone()))
+    Ok((channel, c.kind.clone(), c.name))
 }
 
 /// The right-hand side as an ODE system (for benches and custom drivers),
