@@ -52,6 +52,42 @@ fn app_coeffs(c: &AppendageCoefficients) -> Map<String, Value> {
     o
 }
 
+/// One entry of model.json's `components`: a flexible component's data,
+/// invariants about its reference point and completeness about `about`
+/// (`interface_grid` for the body, `clamp_grid` for an appendage).
+#[allow(clippy::too_many_arguments)]
+fn component_json(
+    name: &str,
+    kind: &str,
+    data: &crate::modal::ModalData,
+    damping: &[f64],
+    inv: &crate::modal::Invariants,
+    c: &crate::modal::Completeness,
+    about: &str,
+    selection: &crate::model::ModeSelection,
+) -> Value {
+    json!({
+        "name": name,
+        "kind": kind,
+        "source": data.origin,
+        "reference_point": v3(&inv.reference_point),
+        "n_modes": inv.n_modes(),
+        "mode_ids": data.mode_ids,
+        "frequencies_hz": data.frequencies_hz,
+        "damping": damping,
+        "mass": inv.m,
+        "first_moment": v3(&inv.s),
+        "inertia": m3(&inv.J),
+        "L": matrix(&inv.L),
+        "H": matrix(&inv.H),
+        "invariants_from": inv.source,
+        "completeness": {"translation": c.translation, "rotation": c.rotation, "about": about},
+        "effective_mass_fraction": c.mode_fractions,
+        "selection": selection,
+        "notes": data.notes,
+    })
+}
+
 /// Build the model.json document.
 pub fn model_json(
     asm: &Assembler,
@@ -75,51 +111,31 @@ pub fn model_json(
     if let (Some(b), Some(inv)) = (&sc.body, &asm.body) {
         let (_, c) = &comp[ci];
         ci += 1;
-        components.push(json!({
-            "name": b.name,
-            "kind": "body",
-            "source": b.data.origin,
-            "reference_point": v3(&inv.reference_point),
-            "n_modes": inv.n_modes(),
-            "mode_ids": b.data.mode_ids,
-            "frequencies_hz": b.data.frequencies_hz,
-            "damping": b.damping,
-            "mass": inv.m,
-            "first_moment": v3(&inv.s),
-            "inertia": m3(&inv.J),
-            "L": matrix(&inv.L),
-            "H": matrix(&inv.H),
-            "invariants_from": inv.source,
-            "completeness": {"translation": c.translation, "rotation": c.rotation, "about": "interface_grid"},
-            "effective_mass_fraction": c.mode_fractions,
-            "selection": b.selection,
-            "notes": b.data.notes,
-        }));
+        components.push(component_json(
+            &b.name,
+            "body",
+            &b.data,
+            &b.damping,
+            inv,
+            c,
+            "interface_grid",
+            &b.selection,
+        ));
     }
     let mut appendages = Vec::new();
     for (i, a) in sc.appendages.iter().enumerate() {
         let inv = &asm.appendages[i];
         let (_, c) = &comp[ci + i];
-        components.push(json!({
-            "name": a.name,
-            "kind": "appendage",
-            "source": a.data.origin,
-            "reference_point": v3(&inv.reference_point),
-            "n_modes": inv.n_modes(),
-            "mode_ids": a.data.mode_ids,
-            "frequencies_hz": a.data.frequencies_hz,
-            "damping": a.damping,
-            "mass": inv.m,
-            "first_moment": v3(&inv.s),
-            "inertia": m3(&inv.J),
-            "L": matrix(&inv.L),
-            "H": matrix(&inv.H),
-            "invariants_from": inv.source,
-            "completeness": {"translation": c.translation, "rotation": c.rotation, "about": "clamp_grid"},
-            "effective_mass_fraction": c.mode_fractions,
-            "selection": a.selection,
-            "notes": a.data.notes,
-        }));
+        components.push(component_json(
+            &a.name,
+            "appendage",
+            &a.data,
+            &a.damping,
+            inv,
+            c,
+            "clamp_grid",
+            &a.selection,
+        ));
         let p = &model.placements[i];
         let mut coeffs = app_coeffs(&model.coefficients.appendages[i]);
         for (k, v) in &system_coeffs {
