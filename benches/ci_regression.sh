@@ -23,6 +23,10 @@ if [ "$want" != "$have" ]; then
     exit 2
 fi
 
+# The benches run the simulation kernel's scalar path (DASFA_SIMD=scalar, set
+# in benches/benches/ci_regression.rs): valgrind 3.19 stops with SIGILL on an
+# AVX encoding (a register-to-register VMOVQ) that the compiler may or may not
+# emit in the SIMD kernel, depending on the code layout of the build.
 out="$target/gungraun/dasfa-benches/ci_regression"
 rm -rf "$out"
 cargo bench -p dasfa-benches --bench ci_regression -- --save-summary=json

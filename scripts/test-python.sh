@@ -32,8 +32,13 @@ trap 'rm -rf "$venv"' EXIT
 # conversions, the reduction references and examples/python_design.py; mcap
 # for the log-reading snippet of docs/simulation.md (tests/test_docs.py);
 # selenium drives headless Chromium in tests/test_report_browser.py; fmpy is
-# the FMI client the FMU of `dasfa fmu` is checked with (tests/test_fmu.py).
-"$venv/bin/python" -m pip install --quiet --disable-pip-version-check "$wheel" pytest mypy scipy control matplotlib mcap selenium fmpy
+# the FMI client the FMU of `dasfa fmu` is checked with (tests/test_fmu.py);
+# mcap-protobuf-support decodes the log's Foxglove topics from the schema
+# stored in the file and foxglove-schemas-protobuf holds the official compiled
+# types they are compared with (tests/test_foxglove.py); pyarrow and pandas
+# read the Parquet tables of `dasfa sweep` (tests/test_sweep_cli.py) and
+# dask[distributed] runs `dasfa.sweep` on a LocalCluster (tests/test_sweep.py).
+"$venv/bin/python" -m pip install --quiet --disable-pip-version-check "$wheel" pytest mypy scipy control matplotlib mcap mcap-protobuf-support foxglove-schemas-protobuf selenium fmpy pyarrow pandas "dask[distributed]"
 
 (
     cd crates/dasfa-py

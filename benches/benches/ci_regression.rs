@@ -10,7 +10,7 @@ use dasfa_core::assembly::Assembler;
 use dasfa_core::modal::ModalData;
 use dasfa_core::model::Spacecraft;
 use dasfa_core::sim::{load_scenario, OdeSystem, Rhs, Simulation};
-use gungraun::{library_benchmark, library_benchmark_group, main};
+use gungraun::{library_benchmark, library_benchmark_group, main, LibraryBenchmarkConfig};
 use nalgebra::Vector3;
 
 /// One rayon thread, and it is this one: the parallel loops then run inline
@@ -95,4 +95,11 @@ fn dasfa2_rhs(sim: Simulation) -> f64 {
 
 library_benchmark_group!(name = ci; benchmarks = assembly, invariants, dasfa2_rhs);
 
-main!(library_benchmark_groups = ci);
+// The simulation kernel's portable scalar path (`DASFA_SIMD=scalar`,
+// sim/dynamics/mod.rs): valgrind 3.19 (Debian 12) stops with SIGILL on a
+// register-to-register VMOVQ encoding that the compiler may or may not pick
+// in the AVX2 kernel, depending on the build's code layout.
+main!(
+    config = LibraryBenchmarkConfig::default().env("DASFA_SIMD", "scalar"),
+    library_benchmark_groups = ci
+);

@@ -3,7 +3,9 @@
 mod assembly;
 mod hub_beam;
 mod linear;
+mod lpv;
 mod messages;
+mod metrics;
 mod model_toml;
 mod nastran;
 mod open_format;
@@ -11,3 +13,4 @@ mod output;
 mod reduction;
 mod sim;
 mod specs;
+mod sweep;

@@ -358,7 +358,11 @@ fn mcap_log_reads_back_in_python() {
         let mut md = BTreeMap::new();
         md.insert("model".to_string(), sc.name.clone());
         md.insert("dasfa_version".to_string(), dasfa_core::VERSION.to_string());
-        let mut sink = McapSink::create(path, md).unwrap();
+        // with the Foxglove scene at every sample, as `dasfa simulate` writes it
+        let geometry = dasfa_core::report::scene::log_scene(&sc, &sim.dynamics.model).unwrap();
+        let mut sink = McapSink::create(path, md)
+            .unwrap()
+            .with_scene(geometry, 0.0);
         let r = match fail {
             None => sim.run(&mut sink, &mut |_, _| {}).map(|_| ()),
             Some(n) => sim
@@ -393,6 +397,10 @@ def read(path):
             counts[t] = counts.get(t, 0) + 1
             assert message.log_time >= last.get(t, -1), (t, "time not monotone")
             last[t] = message.log_time
+            if t in foxglove:  # protobuf: tests/e2e/sim.rs foxglove_*, tests/test_foxglove.py
+                assert channel.message_encoding == "protobuf" and schema.name == foxglove[t], t
+                assert schema.encoding == "protobuf", t
+                continue
             d = json.loads(message.data)
             assert abs(d["t"] * 1e9 - message.log_time) < 2, (t, d["t"])
             sch = json.loads(schemas[channel.schema_id].data)
@@ -403,10 +411,12 @@ def read(path):
             msgs.setdefault(t, []).append(d)
         md = {m.name: m.metadata for m in r.iter_metadata()}
         return topics, counts, msgs, md
+foxglove = {"/tf": "foxglove.FrameTransforms", "/scene": "foxglove.SceneUpdate"}
 expected = ["/attitude", "/rates", "/hinges", "/modes", "/inputs", "/nodes", "/energy", "/status"]
 topics, counts, msgs, md = read(sys.argv[1])
-assert sorted(topics) == sorted(expected), sorted(topics)
-for t in expected[:-1]:
+# the JSON topics and the Foxglove scene (no controller: no /target)
+assert sorted(topics) == sorted(expected + list(foxglove)), sorted(topics)
+for t in expected[:-1] + list(foxglove):
     assert counts[t] == 21, (t, counts[t])
 assert counts["/status"] == 1 and msgs["/status"][0]["level"] == "ok"
 assert md["dasfa"]["model"] == "composite", md
@@ -415,7 +425,7 @@ h = msgs["/hinges"][-1]["array_py"]
 assert h["kind"] == "driven" and abs(h["rate_deg_s"] - 0.5729577951308232) < 1e-9, h
 assert len(msgs["/nodes"][0]["vel@array_py:108"]) == 3
 topics, counts, msgs, md = read(sys.argv[2])
-assert counts["/attitude"] == 7, counts
+assert counts["/attitude"] == 7 and counts["/tf"] == 7 and counts["/scene"] == 7, counts
 st = msgs["/status"][0]
 assert st["level"] == "error" and "stopped on purpose" in st["message"], st
 assert md["result"]["status"] == "error"
@@ -948,4 +958,210 @@ fn fast_right_hand_side_equals_reference_dasfa2() {
             }
         }
     }
+}
+
+/// Run the README slew of examples/dasfa2 cut to `duration` s (log every
+/// 0.1 s) through `Study::log`, as both fronts do, with `extra` scenario
+/// keys; returns the log's path (in `dir`).
+fn dasfa2_log(dir: &std::path::Path, duration: f64, extra: &str, name: &str) -> std::path::PathBuf {
+    use dasfa_core::workflow::Study;
+    let root = root_dasfa2();
+    let text = std::fs::read_to_string(root.join("slew.toml")).unwrap();
+    assert!(text.contains("duration = 120.0"));
+    let scen_path = dir.join(format!("{name}.toml"));
+    std::fs::write(
+        &scen_path,
+        format!(
+            "{extra}\n{}",
+            text.replace("duration = 120.0", &format!("duration = {duration}"))
+        ),
+    )
+    .unwrap();
+    let study = Study::load(&root.join("model.toml")).unwrap();
+    let scen = dasfa_core::sim::load_scenario(&scen_path).unwrap();
+    let mut setup = study.simulation(scen, None).unwrap();
+    let path = dir.join(format!("{name}.mcap"));
+    let mut sink = study.log(&setup, &path, setup.metadata.clone()).unwrap();
+    let never = std::sync::atomic::AtomicBool::new(false);
+    study
+        .simulate(&mut setup, None, &mut sink, &mut |_, _| {}, &never)
+        .unwrap();
+    sink.finish(None, BTreeMap::new()).unwrap();
+    path
+}
+
+/// Per topic of a log: (schema name, schema encoding, message encoding, message count).
+fn log_outline(path: &std::path::Path) -> BTreeMap<String, (String, String, String, u64)> {
+    let bytes = std::fs::read(path).unwrap();
+    let summary = mcap::Summary::read(&bytes).unwrap().unwrap();
+    let stats = summary.stats.as_ref().unwrap();
+    summary
+        .channels
+        .iter()
+        .map(|(id, ch)| {
+            let s = ch.schema.as_ref().unwrap();
+            (
+                ch.topic.clone(),
+                (
+                    s.name.clone(),
+                    s.encoding.clone(),
+                    ch.message_encoding.clone(),
+                    stats.channel_message_counts.get(id).copied().unwrap_or(0),
+                ),
+            )
+        })
+        .collect()
+}
+
+/// The log of `Study::log` (both fronts) holds the JSON topics, the PD
+/// controller's `/target` and the Foxglove scene: `/tf` as
+/// `foxglove.FrameTransforms` and `/scene` as `foxglove.SceneUpdate`,
+/// protobuf with a protobuf schema, one message per log sample by default,
+/// one per `scene_interval`, none with `scene_interval = 0`. The target is
+/// the slew's cycloid about z (docs/simulation.md, from its formula here)
+/// and the error angle is the angle from it to the logged attitude.
+/// `read_log` skips the protobuf topics.
+#[test]
+fn foxglove_scene_topics_schemas_and_rates() {
+    use dasfa_core::io::mcap_log::read_log;
+    use dasfa_core::workflow::Study;
+    let dir = tempfile::tempdir().unwrap();
+    let every = log_outline(&dasfa2_log(dir.path(), 8.0, "", "every"));
+    let json = [
+        "/attitude",
+        "/rates",
+        "/hinges",
+        "/modes",
+        "/inputs",
+        "/nodes",
+        "/energy",
+        "/status",
+    ];
+    for t in json {
+        let (name, se, me, _) = &every[t];
+        assert_eq!(
+            (name.as_str(), se.as_str(), me.as_str()),
+            (
+                format!("dasfa{}", t.replace('/', ".")).as_str(),
+                "jsonschema",
+                "json"
+            )
+        );
+    }
+    let n = every["/attitude"].3;
+    assert_eq!(n, 81);
+    let row = |t: &str| {
+        let (a, b, c, d) = &every[t];
+        (a.as_str(), b.as_str(), c.as_str(), *d)
+    };
+    assert_eq!(row("/target"), ("dasfa.target", "jsonschema", "json", n));
+    assert_eq!(
+        row("/tf"),
+        ("foxglove.FrameTransforms", "protobuf", "protobuf", n)
+    );
+    assert_eq!(
+        row("/scene"),
+        ("foxglove.SceneUpdate", "protobuf", "protobuf", n)
+    );
+    assert_eq!(every.len(), json.len() + 3, "{:?}", every.keys());
+
+    // every 0.5 s: t = 0, 0.5, ..., 8
+    let half = log_outline(&dasfa2_log(dir.path(), 8.0, "scene_interval = 0.5", "half"));
+    assert_eq!(
+        (half["/tf"].3, half["/scene"].3, half["/attitude"].3),
+        (17, 17, n)
+    );
+    // off
+    let off_path = dasfa2_log(dir.path(), 2.0, "scene_interval = 0", "off");
+    let off = log_outline(&off_path);
+    assert!(
+        !off.contains_key("/tf") && !off.contains_key("/scene"),
+        "{:?}",
+        off.keys()
+    );
+    assert!(off.contains_key("/target"));
+    let log = read_log(&off_path).unwrap();
+    assert!(log.meta("dasfa", "scene").unwrap().starts_with("off"));
+
+    // read_log reads the JSON topics of a log with a scene and skips the rest
+    let log = read_log(&dir.path().join("every.mcap")).unwrap();
+    let topics: Vec<&str> = log.topics.keys().map(|s| s.as_str()).collect();
+    let mut want = json.to_vec();
+    want.push("/target");
+    want.sort();
+    assert_eq!(topics, want);
+    assert!(log.meta("dasfa", "scene").unwrap().contains(
+        "frames N (inertial), B (body axes, origin O), truss_module, array_py, array_my, antenna"
+    ));
+    // the target: slew.toml's 30 deg about z from 5 s over 60 s, a cycloid
+    let tg = &log.topics["/target"];
+    let att = &log.topics["/attitude"];
+    let t = tg["t"].numbers().unwrap();
+    let q = tg["quaternion"].numbers().unwrap();
+    let err = tg["error_angle_deg"].numbers().unwrap();
+    let qa = att["quaternion"].numbers().unwrap();
+    assert_eq!(t, att["t"].numbers().unwrap());
+    let mut slewed = 0.0f64;
+    for (k, &tk) in t.iter().enumerate() {
+        let s = ((tk - 5.0) / 60.0).clamp(0.0, 1.0);
+        let a = 30f64.to_radians()
+            * (s - (2.0 * std::f64::consts::PI * s).sin() / (2.0 * std::f64::consts::PI));
+        let want = [(a / 2.0).cos(), 0.0, 0.0, (a / 2.0).sin()];
+        for d in 0..4 {
+            assert!(
+                (q[4 * k + d] - want[d]).abs() < 1e-12,
+                "t = {tk}: {:?}",
+                &q[4 * k..4 * k + 4]
+            );
+        }
+        let uq = |v: &[f64]| {
+            UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(v[0], v[1], v[2], v[3]))
+        };
+        let angle = uq(&qa[4 * k..4 * k + 4]).angle_to(&uq(&want)).to_degrees();
+        assert!(
+            (err[k] - angle).abs() < 1e-9,
+            "t = {tk}: {} vs {angle}",
+            err[k]
+        );
+        slewed = slewed.max(a);
+    }
+    // the target has begun to turn: a(8 s) = 30 deg (s - sin(2 pi s) / 2 pi) at s = 3/60, 4.28e-4 rad
+    assert!(slewed > 4e-4, "{slewed}");
+
+    // the report's time histories plot the attitude with its target (dashed,
+    // in the legend) and the error angle, read from /target
+    let study = Study::load(&root_dasfa2().join("model.toml")).unwrap();
+    let doc = dasfa_core::report::html::study_report(
+        &study,
+        &[],
+        Some(&dir.path().join("every.mcap")),
+        "model.toml",
+    )
+    .unwrap();
+    let fig = |name: &str| {
+        doc.figures
+            .iter()
+            .find(|f| f.0 == name)
+            .unwrap_or_else(|| panic!("no {name}"))
+            .1
+            .clone()
+    };
+    let att = fig("log-attitude.svg");
+    for leg in [
+        "phi_z",
+        "target phi_x",
+        "target phi_y",
+        "target phi_z",
+        "angle [deg]",
+        "time [s]",
+    ] {
+        assert!(att.contains(leg), "log-attitude.svg has no {leg}");
+    }
+    assert!(att.contains("and its target q_NT (dashed)"));
+    let err = fig("log-attitude-error.svg");
+    assert!(err.contains("angle from q_NT to q_NB") && err.contains("angle [deg]"));
+}
+
+fn root_dasfa2() -> std::path::PathBuf {
+    std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../examples/dasfa2")
 }

@@ -12,7 +12,7 @@ use dasfa_core::model::{
     load_model, parse_model, parse_model_spec, ModalInput, ModelDocument, SpecOrigin,
 };
 use dasfa_core::sim::parse_scenario;
-use dasfa_core::workflow::{AngleOverride, ReductionArgs, Stage, Study};
+use dasfa_core::workflow::{AngleGrid, AngleOverride, ReductionArgs, Stage, Study};
 
 fn examples() -> std::path::PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../examples")
@@ -43,7 +43,7 @@ fn unknown_keys_name_their_table_and_key() {
     );
     assert_eq!(
         err_of(&format!("colour = 1\n{CORE}")),
-        "model.toml: line 1: key `colour`: in the top level: unknown field `colour`, expected one of `model`, `core`, `body`, `appendage`, `reduction`, `linear`"
+        "model.toml: line 1: key `colour`: in the top level: unknown field `colour`, expected one of `model`, `core`, `body`, `appendage`, `reduction`, `linear`, `sweep`"
     );
     // a missing key: the line of its table
     assert_eq!(
@@ -180,6 +180,78 @@ fn one_angle_rule() {
     let lin = built.linear.unwrap();
     assert!((deg(&lin.angles) - 45.0).abs() < 1e-12);
     assert!((deg(&built.model.angles) - 30.0).abs() < 1e-12);
+}
+
+#[test]
+fn angle_grids_are_the_tensor_product_first_slowest() {
+    let path = examples().join("dasfa2/model.toml");
+    let study = Study::load(&path).unwrap();
+    let sc = study.spacecraft();
+    let names: Vec<&str> = sc.appendages.iter().map(|a| a.name.as_str()).collect();
+    assert!(names.len() >= 2, "{names:?}");
+    let defaults = sc.default_angles();
+    let g0: AngleGrid = format!("{}=0:90:45", names[0]).parse().unwrap();
+    let g1: AngleGrid = format!("{}=10,20", names[1]).parse().unwrap();
+    let sets = study.angle_grid(&[g0.clone(), g1.clone()]).unwrap();
+    assert_eq!(sets.len(), 6);
+    let deg = |x: f64| x.to_degrees();
+    let want = [
+        (0.0, 10.0),
+        (0.0, 20.0),
+        (45.0, 10.0),
+        (45.0, 20.0),
+        (90.0, 10.0),
+        (90.0, 20.0),
+    ];
+    for (s, (a, b)) in sets.iter().zip(want) {
+        assert!(
+            (deg(s[0]) - a).abs() < 1e-12 && (deg(s[1]) - b).abs() < 1e-12,
+            "{s:?}"
+        );
+        assert_eq!(s[2..], defaults[2..]);
+    }
+    assert_eq!(study.angle_grid(&[]).unwrap(), vec![defaults]);
+    let e = study.angle_grid(&[g0.clone(), g0]).unwrap_err().to_string();
+    assert!(e.contains("has two grids"), "{e}");
+    let bad: AngleGrid = "nosuch=1".parse().unwrap();
+    let e = study.angle_grid(&[bad]).unwrap_err().to_string();
+    assert!(e.contains("no appendage named `nosuch`"), "{e}");
+}
+
+#[test]
+fn a_study_through_bytes_is_the_same_study() {
+    for ex in ["dasfa1", "dasfa2"] {
+        let study = Study::load(&examples().join(ex).join("model.toml")).unwrap();
+        let bytes = study.to_bytes();
+        let back = Study::from_bytes(&bytes).unwrap();
+        // model.json (with the [reduction] / [linear] results) equal to the last bit
+        assert_eq!(
+            back.build(&[]).unwrap().json,
+            study.build(&[]).unwrap().json,
+            "{ex}"
+        );
+        assert_eq!(back.origin().path(), study.origin().path());
+        assert!(
+            back.to_bytes() == bytes,
+            "{ex}: a second round trip changes nothing"
+        );
+    }
+    let e = Study::from_bytes(b"{}").unwrap_err().to_string();
+    assert!(e.contains("not a serialised dasfa study"), "{e}");
+    let study = Study::load(&examples().join("dasfa1/model.toml")).unwrap();
+    let text = String::from_utf8(study.to_bytes()).unwrap();
+    let e = Study::from_bytes(
+        text.replacen("dasfa-study-1", "dasfa-study-0", 1)
+            .as_bytes(),
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(e.contains("this dasfa reads `dasfa-study-1`"), "{e}");
+    // sizes that do not match the values are refused, not trusted
+    let bad = text.replacen("\"n_modes\":", "\"n_modes\":1", 1);
+    assert_ne!(bad, text);
+    let e = Study::from_bytes(bad.as_bytes()).unwrap_err().to_string();
+    assert!(e.contains("mode shapes:"), "{e}");
 }
 
 #[test]

@@ -8,8 +8,10 @@ use dasfa_core::frame::{euler_intrinsic, rotation_about};
 use dasfa_core::linear::{InputSpec, LinearOptions, OutputSpec, Translation};
 use dasfa_core::modal::{GridId, ModalData, ModeShapes};
 use dasfa_core::model::{
-    Appendage, FlexBody, Hinge, HingeKind, ModeSelection, Mount, Reference, RigidCore, Spacecraft,
+    Appendage, FlexBody, Hinge, HingeKind, ModeSelection, ModelDocument, Mount, Reference,
+    RigidCore, Spacecraft, SpecOrigin,
 };
+use dasfa_core::workflow::Study;
 use nalgebra::{Matrix3, Vector3};
 
 use crate::{BeamProps, FeModel, Merge};
@@ -292,4 +294,19 @@ pub fn two_body_paddle() -> Spacecraft {
             selection: ModeSelection::default(),
         }],
     }
+}
+
+/// The study of a spacecraft built in code: no file, no `[reduction]`,
+/// `[linear]` or `[sweep]` table.
+pub fn memory_study(sc: Spacecraft) -> Study {
+    Study::new(ModelDocument {
+        path: std::path::PathBuf::new(),
+        spacecraft: sc,
+        description: None,
+        reduction: None,
+        linear: None,
+        sweep: None,
+        origin: SpecOrigin::Memory,
+    })
+    .expect("a valid spacecraft")
 }

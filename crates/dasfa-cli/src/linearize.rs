@@ -4,11 +4,13 @@ use std::path::PathBuf;
 use std::str::FromStr;
 
 use clap::Args;
+use dasfa_core::campbell::CampbellDiagram;
 use dasfa_core::io::csv::bode_csv;
 use dasfa_core::io::mat::state_space_mat_bytes;
 use dasfa_core::io::{check_output_dir, json, OutputSet};
 use dasfa_core::linear::{frequency_response, log_grid};
-use dasfa_core::workflow::{AngleOverride, Stage, Study};
+use dasfa_core::lpv::{grid_at, LpvOptions, LpvSet};
+use dasfa_core::workflow::{AngleGrid, AngleOverride, Stage, Study};
 
 use crate::channels::ChannelArgs;
 use crate::CliError;
@@ -29,11 +31,24 @@ Inputs:  force, torque (at O), hinge_torque:NAME, force@COMPONENT:GRID,
 Outputs: attitude, rate, position, velocity, hinge_angle[:NAME], hinge_rate[:NAME],
          modes[:COMPONENT], mode_rates[:COMPONENT], disp|vel|acc|rate|rot@COMPONENT:GRID.
 
+A model set over hinge angles (LPV, docs/lpv.md): when an --angle has more
+than one value (a list 0,90,180 or a range START:STOP:STEP, degrees, STOP
+included when on the grid), linearize writes OUT/lpv.json and OUT/lpv.mat
+(A(:,:,k), B, C, D over the grid points k in one state basis, angles_deg,
+the error of linear interpolation at the midpoints on the --bode-range grid)
+instead of linear.json / linear.mat; --reduce-order N adds the reduced set
+(one balanced projection from the Gramians summed over the grid) with the
+error of each point. --campbell adds OUT/campbell.csv (angle_deg, branch,
+frequency_hz, mac_to_previous, mode): the free-free system modes over the
+grid of one appendage, each branch following its mode shape (MAC).
+
 Example:
     dasfa linearize examples/dasfa2/model.toml --angle array_py=30 --input torque \\
         --input force_z@array_py:106 --output attitude --output rate@truss_module:120 -o out/lin
     dasfa linearize examples/dasfa2/model.toml --bode torque_z:attitude_z \\
-        --bode-range 0.01,100,400 -o out/bode";
+        --bode-range 0.01,100,400 -o out/bode
+    dasfa linearize examples/dasfa2/model.toml --angle array_py=0:180:30 \\
+        --reduce-order 20 --campbell -o out/lpv";
 
 #[derive(Args)]
 pub struct LinearizeArgs {
@@ -42,9 +57,17 @@ pub struct LinearizeArgs {
     /// Output directory (created if needed).
     #[arg(short, long, default_value = "out")]
     pub out: PathBuf,
-    /// Hinge angle: NAME=DEGREES (repeatable; overrides [linear].angles).
-    #[arg(long = "angle", value_name = "NAME=DEG", value_parser = AngleOverride::from_str)]
-    pub angles: Vec<AngleOverride>,
+    /// Hinge angle: NAME=DEGREES (repeatable; overrides [linear].angles); a
+    /// list NAME=0,90,180 or a range NAME=0:360:30 gives a model set (OUT/lpv.json, OUT/lpv.mat).
+    #[arg(long = "angle", value_name = "NAME=DEG", value_parser = AngleGrid::from_str)]
+    pub angles: Vec<AngleGrid>,
+    /// With a grid of angles: also the reduced set of N states (rigid ones included), one projection for all points.
+    #[arg(long = "reduce-order", value_name = "N")]
+    pub reduce_order: Option<usize>,
+    /// With a grid over one appendage: also OUT/campbell.csv, the free-free system frequencies
+    /// over the grid with the modes tracked by shape (MAC).
+    #[arg(long)]
+    pub campbell: bool,
     #[command(flatten)]
     pub channels: ChannelArgs,
     /// Frequency response of INPUT:OUTPUT channel names (repeatable): printed and written to OUT/bode.csv.
@@ -106,10 +129,44 @@ pub fn run(args: &LinearizeArgs) -> Result<(), CliError> {
             )));
         }
     }
+    let is_set = args.angles.iter().any(|g| g.angles.len() > 1);
+    if is_set && !args.bode.is_empty() {
+        return Err(usage(
+            "--bode needs one value per --angle (a model set reports its interpolation errors on the --bode-range grid instead)".into(),
+        ));
+    }
+    if !is_set && args.campbell {
+        return Err(usage(
+            "--campbell needs an --angle with several values (NAME=0:180:10)".into(),
+        ));
+    }
+    let varying: Vec<&AngleGrid> = args.angles.iter().filter(|g| g.angles.len() > 1).collect();
+    if args.campbell && varying.len() != 1 {
+        return Err(usage(format!(
+            "--campbell is along one appendage's angles; {} --angle options have several values",
+            varying.len()
+        )));
+    }
+    if !is_set && args.reduce_order.is_some() {
+        return Err(usage(
+            "--reduce-order is for a model set (an --angle with several values); for one model use `dasfa reduce`".into(),
+        ));
+    }
     let study = Study::load(&args.model)?;
     let mut cfg = study.linear_config()?;
     args.channels.apply(&mut cfg.options)?;
-    let angles = study.angles(Stage::Linearize, &args.angles)?;
+    if is_set {
+        return run_set(args, &study, &cfg.options);
+    }
+    let overrides: Vec<AngleOverride> = args
+        .angles
+        .iter()
+        .map(|g| AngleOverride {
+            name: g.name.clone(),
+            angle: g.angles[0],
+        })
+        .collect();
+    let angles = study.angles(Stage::Linearize, &overrides)?;
     let lin = study.linearize(&angles, &cfg.options, None)?;
     let (model, so, ss) = (&lin.model, &lin.second_order, &lin.state_space);
     // the channel names are known now: check every --bode pair before writing
@@ -174,6 +231,139 @@ pub fn run(args: &LinearizeArgs) -> Result<(), CliError> {
             }
             println!("wrote {}", bpath.display());
         }
+    }
+    Ok(())
+}
+
+/// A model set over the grid of `--angle` (the angles of `[linear].angles`
+/// under every appendage the grid does not name).
+fn run_set(
+    args: &LinearizeArgs,
+    study: &Study,
+    options: &dasfa_core::linear::LinearOptions,
+) -> Result<(), CliError> {
+    let r = args.bode_range;
+    let lpv = LpvOptions {
+        reduce_order: args.reduce_order,
+        residualize: false,
+        frequencies_hz: log_grid(r.fmin_hz, r.fmax_hz, r.n),
+        midpoints: true,
+    };
+    // the appendages without a grid at the [linear] angles: as one-point grids
+    let base = study.angles(Stage::Linearize, &[])?;
+    let grid = grid_at(study, &base, &args.angles);
+    let set = LpvSet::new(study, &grid, options, &lpv)?;
+    let campbell = match grid.iter().find(|g| args.campbell && g.angles.len() > 1) {
+        Some(g) => {
+            let mut at = base.clone();
+            for o in grid.iter().filter(|o| o.angles.len() == 1) {
+                if let Some(i) = study.spacecraft().appendage_index(&o.name) {
+                    at[i] = o.angles[0];
+                }
+            }
+            Some(CampbellDiagram::new(study, &at, g)?)
+        }
+        None => None,
+    };
+    let jpath = args.out.join("lpv.json");
+    let mpath = args.out.join("lpv.mat");
+    let cpath = args.out.join("campbell.csv");
+    let mut outputs = OutputSet::new();
+    outputs.write_bytes(&jpath, json::to_text(&jpath, &set.to_json())?.as_bytes())?;
+    outputs.write_bytes(&mpath, &set.mat_bytes()?)?;
+    if let Some(c) = &campbell {
+        outputs.write_bytes(&cpath, c.csv().as_bytes())?;
+    }
+    outputs.commit()?;
+    if !args.quiet {
+        let m = &set.models[0];
+        println!(
+            "{}: {} models over {} ({} states, {} inputs, {} outputs, one state basis)",
+            set.model,
+            set.len(),
+            set.grid
+                .iter()
+                .map(|g| format!("{} ({} angles)", g.name, g.angles.len()))
+                .collect::<Vec<_>>()
+                .join(" x "),
+            m.n_states(),
+            m.n_inputs(),
+            m.n_outputs()
+        );
+        if let Some(w) = set
+            .midpoints
+            .iter()
+            .max_by(|a, b| a.response_error.total_cmp(&b.response_error))
+        {
+            println!(
+                "linear interpolation at {} midpoints: largest response error {:.3e} of the peak (at {:.4} Hz, midpoint {} = {:.3} deg; pointwise {:.3e}); A error up to {:.3e}",
+                set.midpoints.len(),
+                w.response_error,
+                w.at_hz,
+                w.axis,
+                set.hinge_names
+                    .iter()
+                    .position(|h| *h == w.axis)
+                    .map(|h| w.angles[h].to_degrees())
+                    .unwrap_or(f64::NAN),
+                w.pointwise_error,
+                set.midpoints
+                    .iter()
+                    .map(|p| p.matrix_errors[0])
+                    .fold(0.0, f64::max)
+            );
+            println!(
+                "interpolating the second-order matrices (M, D, K, B_u, C_q, C_v, C_a) instead: largest response error {:.3e} of the peak",
+                set.midpoints
+                    .iter()
+                    .map(|p| p.second_order_error)
+                    .fold(0.0, f64::max)
+            );
+        }
+        if let Some(red) = &set.reduced {
+            println!(
+                "reduced set: {} states (one projection from the Gramians summed over the grid)",
+                red.order
+            );
+            println!(
+                "   {:>4}  {:>12}  {:>12}  {:>12}  {:>14}  {:>14}",
+                "k", "rel. error", "H-inf error", "own BT error", "own BT bound", "max Re(pole)"
+            );
+            for (k, e) in red.errors.iter().enumerate() {
+                println!(
+                    "   {:>4}  {:>12.3e}  {:>12.3e}  {:>12.3e}  {:>14.3e}  {:>14.3e}{}",
+                    k + 1,
+                    e.relative,
+                    e.hinf_error,
+                    e.pointwise_error,
+                    e.pointwise_bound,
+                    e.max_real_pole,
+                    if e.max_real_pole >= 0.0 {
+                        "  UNSTABLE"
+                    } else {
+                        ""
+                    }
+                );
+            }
+            for n in &red.notes {
+                println!("   note: {n}");
+            }
+        }
+        if let Some(c) = &campbell {
+            println!(
+                "Campbell diagram: {} branches over {} angles of {}; smallest MAC to the previous angle {:.4}",
+                c.n_branches(),
+                c.angles.len(),
+                c.appendage,
+                c.mac_to_previous
+                    .iter()
+                    .skip(1)
+                    .flatten()
+                    .fold(1.0f64, |a, &b| a.min(b))
+            );
+            println!("wrote {}", cpath.display());
+        }
+        println!("wrote {} and {}", jpath.display(), mpath.display());
     }
     Ok(())
 }

@@ -3,7 +3,8 @@
 //!
 //! Exit codes: 0 success; 1 the input was rejected or a computation failed
 //! (the message says which file, line and key); 2 bad command-line usage;
-//! 130 `dasfa simulate` interrupted (SIGINT / SIGTERM; the log is complete).
+//! 130 `dasfa simulate` interrupted (SIGINT / SIGTERM; the log is complete) or
+//! `dasfa sweep` interrupted (the complete chunks are kept; a re-run resumes).
 
 mod build;
 mod channels;
@@ -15,6 +16,7 @@ mod reduce;
 mod report;
 mod simulate;
 mod summary;
+mod sweep;
 
 use std::process::ExitCode;
 
@@ -60,6 +62,9 @@ enum Command {
     /// Offline HTML report: spacecraft in 3D, modes, completeness, Bode plots, time histories.
     #[command(long_about = report::LONG_ABOUT)]
     Report(report::ReportArgs),
+    /// Sweep hinge angles and Monte Carlo perturbations; results as Parquet tables, resumable.
+    #[command(long_about = sweep::LONG_ABOUT)]
+    Sweep(sweep::SweepArgs),
     /// Export the plant as an FMI 2.0 Co-Simulation FMU (Simulink, OpenModelica, FMPy).
     #[command(long_about = fmu::LONG_ABOUT)]
     Fmu(fmu::FmuArgs),
@@ -75,6 +80,7 @@ fn main() -> ExitCode {
         Command::Simulate(args) => simulate::run(&args),
         Command::Report(args) => report::run(&args),
         Command::Fmu(args) => fmu::run(&args),
+        Command::Sweep(args) => sweep::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -7,7 +7,7 @@ use std::sync::Arc;
 
 use clap::Args;
 use dasfa_core::io::check_output_file;
-use dasfa_core::sim::{load_scenario, work_metadata, Equations, McapSink, RunEnd, RunStatus};
+use dasfa_core::sim::{load_scenario, work_metadata, Equations, RunEnd, RunStatus};
 use dasfa_core::workflow::Study;
 
 use crate::CliError;
@@ -16,8 +16,11 @@ pub const LONG_ABOUT: &str = "\
 Simulate the nonlinear equations of motion of MODEL under the scenario SIM
 (duration, integrator, initial state, input profiles, driven-hinge profiles, a
 quaternion PD attitude controller) and log the run as MCAP: one JSON channel per
-signal group with its JSON schema (open it in Foxglove), metadata with the model
-name, a hash of the inputs, units and the dasfa version. The log is complete
+signal group with its JSON schema (open it in Foxglove), the controller's target
+attitude on /target, a 3D scene in Foxglove's schemas (/tf frame transforms N ->
+B -> each appendage, /scene the deformed structure; its rate: the scenario's
+scene_interval), metadata with the model name, a hash of the inputs, units and
+the dasfa version. The log is complete
 also when the run stops on an error; the error is its last /status message.
 Ctrl-C (SIGINT) or SIGTERM stops the run at the next log sample and closes the
 log the same way, with /status \"interrupted\" (exit code 130); a second Ctrl-C
@@ -57,7 +60,7 @@ pub fn run(args: &SimulateArgs) -> Result<(), CliError> {
     md.insert("written_by".to_string(), "dasfa simulate".to_string());
     // the handler before the log: a signal from here on closes the log
     let stop = Stop::install()?;
-    let mut sink = McapSink::create(&args.out, md)?;
+    let mut sink = study.log(&setup, &args.out, md)?;
     let bar = crate::progress::bar(
         args.quiet,
         1000,

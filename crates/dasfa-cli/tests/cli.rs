@@ -426,7 +426,9 @@ fn build_embeds_the_linear_model() {
 const MCAP_MAGIC: &[u8] = b"\x89MCAP0\r\n";
 
 /// Check a log with the `mcap` Python package (when importable): the
-/// channels, `n` attitude samples, monotone time, and the final status.
+/// channels (the JSON topics, `/target` with a PD controller, the Foxglove
+/// `/tf` and `/scene` with their schemas and one message per sample), `n`
+/// attitude samples, monotone time, and the final status.
 fn check_mcap(path: &Path, n: usize, status: &str, message: &str) {
     let bytes = std::fs::read(path).unwrap();
     assert!(
@@ -441,9 +443,11 @@ import json, sys
 from mcap.reader import make_reader
 with open(sys.argv[1], "rb") as f:
     r = make_reader(f)
-    topics = sorted(c.topic for c in r.get_summary().channels.values())
-    att, status, last = 0, [], -1
+    summary = r.get_summary()
+    channels = {c.topic: c for c in summary.channels.values()}
+    att, status, last, counts = 0, [], -1, {}
     for schema, channel, message in r.iter_messages():
+        counts[channel.topic] = counts.get(channel.topic, 0) + 1
         if channel.topic == "/attitude":
             att += 1
             assert message.log_time >= last
@@ -451,8 +455,18 @@ with open(sys.argv[1], "rb") as f:
         if channel.topic == "/status":
             status.append(json.loads(message.data))
     md = {m.name: m.metadata for m in r.iter_metadata()}
-assert topics == sorted(["/attitude", "/rates", "/hinges", "/modes", "/inputs", "/nodes", "/energy", "/status"]), topics
+# the JSON topics, and the PD target and the Foxglove scene when written
+json_topics = {"/attitude", "/rates", "/hinges", "/modes", "/inputs", "/nodes", "/energy", "/status"}
+foxglove = {"/tf": "foxglove.FrameTransforms", "/scene": "foxglove.SceneUpdate"}
+assert json_topics <= set(channels) <= json_topics | {"/target"} | set(foxglove), sorted(channels)
+for t in json_topics | {"/target"}:
+    if t in channels:
+        assert channels[t].message_encoding == "json", t
 assert att == int(sys.argv[2]), att
+for t, name in foxglove.items():
+    c = channels[t]  # at every log sample by default (scene_interval)
+    assert c.message_encoding == "protobuf" and summary.schemas[c.schema_id].name == name, t
+    assert counts.get(t, 0) == att, (t, counts)
 assert len(status) == 1 and status[0]["level"] == sys.argv[3], status
 assert sys.argv[4] in status[0]["message"], status
 assert md["dasfa"]["model"] == "dasfa2_example", md
@@ -881,4 +895,136 @@ fn reduce_rigid_core_only_says_so() {
             && stdout.contains("core-fixed modes: none (the model has no flexible coordinates)\n"),
         "{stdout}"
     );
+}
+
+/// `dasfa linearize --angle array_py=0:60:30`: point k of lpv.json is the
+/// linear.json of `--angle array_py=angle_k` (the other hinges from
+/// `[linear].angles` in both), in the same state basis; `--campbell` writes
+/// one row per angle and branch. Misused options are refused before any work.
+#[test]
+fn linearize_over_a_grid_writes_the_single_models_in_one_basis() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    for f in ["antenna.json", "solar_array.json"] {
+        std::fs::copy(examples().join("dasfa1").join(f), d.join(f)).unwrap();
+    }
+    let text = std::fs::read_to_string(examples().join("dasfa1/model.toml")).unwrap()
+        + "\n[linear]\nangles = { array_my = 10.0 }\n";
+    let model = d.join("model.toml");
+    std::fs::write(&model, text).unwrap();
+    let run = |args: &[&str], out: &Path| {
+        let o = dasfa()
+            .arg("linearize")
+            .arg(&model)
+            .args(args)
+            .args(["--quiet", "-o"])
+            .arg(out)
+            .output()
+            .unwrap();
+        assert!(
+            o.status.success(),
+            "{args:?}: {}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+    };
+    let set_dir = d.join("set");
+    run(
+        &[
+            "--angle",
+            "array_py=0:60:30",
+            "--campbell",
+            "--bode-range",
+            "0.01,100,40",
+        ],
+        &set_dir,
+    );
+    let set = json_file(&set_dir.join("lpv.json"));
+    assert_eq!(set["schema"], "dasfa-lpv");
+    assert!(!set_dir.join("linear.json").exists());
+    let hinges: Vec<&str> = set["hinge_names"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_str().unwrap())
+        .collect();
+    let (ip, im) = (
+        hinges.iter().position(|h| *h == "array_py").unwrap(),
+        hinges.iter().position(|h| *h == "array_my").unwrap(),
+    );
+    for (k, deg) in [0.0, 30.0, 60.0].iter().enumerate() {
+        let a = &set["angles_deg"][k];
+        assert!((a[ip].as_f64().unwrap() - deg).abs() < 1e-12);
+        assert!(
+            (a[im].as_f64().unwrap() - 10.0).abs() < 1e-12,
+            "[linear].angles"
+        );
+        let one = d.join(format!("single{k}"));
+        run(&["--angle", &format!("array_py={deg}")], &one);
+        let s = json_file(&one.join("linear.json"));
+        assert_eq!(s["state_names"], set["state_names"], "one basis");
+        assert_eq!(s["output_names"], set["output_names"]);
+        for x in ["A", "B", "C", "D"] {
+            let (p, q) = (matrix(&set[x][k]), matrix(&s[x]));
+            assert_eq!(p.len(), q.len(), "{x}");
+            let scale = q.iter().flatten().fold(1.0f64, |m, v| m.max(v.abs()));
+            for (rp, rq) in p.iter().zip(&q) {
+                for (u, v) in rp.iter().zip(rq) {
+                    assert!((u - v).abs() <= 1e-12 * scale, "point {k} {x}: {u} vs {v}");
+                }
+            }
+        }
+    }
+    let csv = std::fs::read_to_string(set_dir.join("campbell.csv")).unwrap();
+    let mut lines = csv.lines();
+    assert_eq!(
+        lines.next(),
+        Some("angle_deg,branch,frequency_hz,mac_to_previous,mode")
+    );
+    let rows: Vec<Vec<f64>> = lines
+        .map(|l| l.split(',').map(|x| x.parse().unwrap()).collect())
+        .collect();
+    let branches = rows.iter().filter(|r| r[0] == 0.0).count();
+    assert!(branches > 3);
+    assert_eq!(rows.len(), 3 * branches);
+    for (args, msg) in [
+        (
+            vec!["--campbell"],
+            "--campbell needs an --angle with several values",
+        ),
+        (
+            vec!["--reduce-order", "10"],
+            "--reduce-order is for a model set",
+        ),
+        (
+            vec![
+                "--angle",
+                "array_py=0:60:30",
+                "--bode",
+                "torque_z:attitude_z",
+            ],
+            "--bode needs one value per --angle",
+        ),
+        (
+            vec![
+                "--angle",
+                "array_py=0:60:30",
+                "--angle",
+                "antenna=0,10",
+                "--campbell",
+            ],
+            "--campbell is along one appendage's angles",
+        ),
+    ] {
+        let o = dasfa()
+            .arg("linearize")
+            .arg(&model)
+            .args(&args)
+            .arg("-o")
+            .arg(d.join("bad"))
+            .output()
+            .unwrap();
+        let stderr = String::from_utf8_lossy(&o.stderr);
+        assert!(!o.status.success(), "{args:?}");
+        assert!(stderr.contains(msg), "{args:?}: {stderr}");
+    }
 }

@@ -30,22 +30,29 @@
 //!   and 8);
 //! - [`sim`], nonlinear equations of motion, integrators, MCAP logs (section 4);
 //! - [`report`], model.json;
+//! - [`lpv`], linear model sets over hinge-angle grids, and [`campbell`],
+//!   frequency-vs-angle diagrams with mode tracking (docs/lpv.md);
 //! - [`workflow`], [`workflow::Study`]: the one workflow the CLI and Python
 //!   drive (build, angles, linearize, reduce);
+//! - [`sweep`], sweeps over hinge angles and Monte Carlo perturbations:
+//!   one [`sweep::Plan`], cases run in chunks, results as Parquet;
 //! - shared by all: [`units`] (SI conversion), [`frame`] (rotation
 //!   conventions), [`linalg`] (eigenproblems), [`error`] (the one error type).
 
 pub mod assembly;
+pub mod campbell;
 pub mod error;
 pub mod frame;
 pub mod io;
 pub mod linalg;
 pub mod linear;
+pub mod lpv;
 pub mod modal;
 pub mod model;
 pub mod reduction;
 pub mod report;
 pub mod sim;
+pub mod sweep;
 pub mod units;
 pub mod workflow;
 

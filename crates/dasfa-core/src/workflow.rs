@@ -22,7 +22,8 @@
 //! - **Simulation** ([`Study::simulate`]): one run loop for the scenario's PD
 //!   controller, open loop, or any [`Controller`] (a Rust type or closure,
 //!   a Python callable); the log metadata and its input hash
-//!   ([`run_hash`]) are made here.
+//!   ([`run_hash`]) are made here, and the log itself ([`Study::log`]: the
+//!   JSON topics, the PD controller's `/target` and the Foxglove 3D scene).
 #![allow(non_snake_case)]
 
 use std::collections::BTreeMap;
@@ -36,14 +37,14 @@ use crate::assembly::{
 };
 use crate::error::{Error, Result};
 use crate::linear::{linear_json, LinearConfig, LinearOptions, SecondOrderModel, StateSpace};
-use crate::model::{load_model, ModelDocument, Spacecraft, SpecOrigin};
+use crate::model::{load_model, ModelDocument, Spacecraft, SpecOrigin, TomlSpans};
 use crate::reduction::{
     parse_options, parse_spec, reduce_assembled, reduction_json, Method, ModalSystem, Reduction,
     ReductionSpec,
 };
 use crate::report::{insert_reduction, model_json};
 use crate::sim::{
-    run_metadata, ControlLoop, Controller, RunEnd, Scenario, Simulation, Sink, Stats,
+    run_metadata, ControlLoop, Controller, McapSink, RunEnd, Scenario, Simulation, Sink, Stats,
 };
 
 /// One hinge-angle override, `NAME=DEG` on the command line.
@@ -75,6 +76,73 @@ impl FromStr for AngleOverride {
         Ok(AngleOverride {
             name: name.to_string(),
             angle: d.to_radians(),
+        })
+    }
+}
+
+/// Degrees from one `--angle` value: a number (`30`), a list (`0,90,180`) or
+/// a range `START:STOP:STEP` (`0:360:5`, step > 0 or < 0 towards STOP).
+/// A range includes STOP when STOP lands on the grid to within 1e-9 of a
+/// step (`0:360:90` is 0, 90, 180, 270, 360: for a rotating array the user
+/// who writes 360 wants the closing point, unlike `numpy.arange`); at most
+/// 100 000 values. The one parser of angle grids (CLI `--angle`, the sweep
+/// description's strings). Returns the values in degrees.
+pub fn parse_degrees(s: &str) -> std::result::Result<Vec<f64>, String> {
+    let num = |t: &str| -> std::result::Result<f64, String> {
+        t.trim()
+            .parse::<f64>()
+            .ok()
+            .filter(|d| d.is_finite())
+            .ok_or_else(|| format!("`{}` is not a number of degrees", t.trim()))
+    };
+    let s = s.trim();
+    if s.is_empty() {
+        return Err("expected degrees: a number, a list `0,90,180` or a range `0:360:5`".into());
+    }
+    if s.contains(':') {
+        let parts: Vec<&str> = s.split(':').collect();
+        if parts.len() != 3 {
+            return Err(format!("`{s}`: expected a range START:STOP:STEP (degrees)"));
+        }
+        let (a, b, h) = (num(parts[0])?, num(parts[1])?, num(parts[2])?);
+        if h == 0.0 || (b - a) * h < 0.0 {
+            return Err(format!("`{s}`: the step {h} does not lead from {a} to {b}"));
+        }
+        let n = ((b - a) / h + 1e-9).floor();
+        if n > 1e5 {
+            return Err(format!("`{s}`: {} values, more than 100000", n + 1.0));
+        }
+        return Ok((0..=n as usize).map(|i| a + i as f64 * h).collect());
+    }
+    s.split(',').map(num).collect()
+}
+
+/// The angles of one appendage over a grid: `NAME=0:360:5`, `NAME=0,90` or
+/// `NAME=30` on the command line (see [`parse_degrees`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct AngleGrid {
+    /// The appendage.
+    pub name: String,
+    /// Its angles `theta`, rad, in the order given.
+    pub angles: Vec<f64>,
+}
+
+impl FromStr for AngleGrid {
+    type Err = String;
+    fn from_str(s: &str) -> std::result::Result<Self, String> {
+        let (name, deg) = s.split_once('=').ok_or_else(|| {
+            format!("`{s}`: expected NAME=DEGREES (a number, a list or START:STOP:STEP)")
+        })?;
+        let name = name.trim();
+        if name.is_empty() {
+            return Err(format!(
+                "`{s}`: expected NAME=DEGREES (a number, a list or START:STOP:STEP)"
+            ));
+        }
+        let angles = parse_degrees(deg).map_err(|e| format!("`{s}`: {e}"))?;
+        Ok(AngleGrid {
+            name: name.to_string(),
+            angles: angles.into_iter().map(f64::to_radians).collect(),
         })
     }
 }
@@ -199,6 +267,22 @@ pub struct SimulationSetup {
     pub metadata: BTreeMap<String, String>,
 }
 
+/// The format tag of [`Study::to_bytes`].
+const STUDY_FORMAT: &str = "dasfa-study-1";
+
+/// What [`Study::to_bytes`] writes.
+#[derive(serde::Serialize, serde::Deserialize)]
+struct StudyRecord {
+    format: String,
+    spacecraft: Spacecraft,
+    description: Option<String>,
+    reduction: Option<toml::Table>,
+    linear: Option<toml::Table>,
+    #[serde(default)]
+    sweep: Option<toml::Table>,
+    file: Option<TomlSpans>,
+}
+
 /// One spacecraft model and the workflow on it (module doc).
 #[derive(Debug, Clone)]
 pub struct Study {
@@ -206,6 +290,7 @@ pub struct Study {
     description: Option<String>,
     reduction: Option<toml::Table>,
     linear: Option<toml::Table>,
+    sweep: Option<toml::Table>,
     origin: SpecOrigin,
 }
 
@@ -219,13 +304,87 @@ impl Study {
             description: doc.description,
             reduction: doc.reduction,
             linear: doc.linear,
+            sweep: doc.sweep,
             origin: doc.origin,
         })
+    }
+
+    /// The same study on another assembler: a perturbed copy of this
+    /// study's (`sweep`: frequencies, damping, core mass properties, hinge
+    /// springs changed in memory, the component invariants shared), with
+    /// this study's tables and origin.
+    pub fn with_assembler(&self, assembler: Arc<Assembler>) -> Study {
+        Study {
+            assembler,
+            description: self.description.clone(),
+            reduction: self.reduction.clone(),
+            linear: self.linear.clone(),
+            sweep: self.sweep.clone(),
+            origin: self.origin.clone(),
+        }
+    }
+
+    /// The raw `[sweep]` table.
+    pub fn sweep_table(&self) -> Option<&toml::Table> {
+        self.sweep.as_ref()
     }
 
     /// Read, validate and prepare the model.toml `path`.
     pub fn load(path: &Path) -> Result<Study> {
         Study::new(load_model(path)?)
+    }
+
+    /// The study as bytes (JSON, every number exact) that [`Study::from_bytes`]
+    /// turns back into the same study, in another process or on another
+    /// machine: the validated spacecraft (SI, kept modes) and the model's
+    /// `[reduction]` / `[linear]` / `[sweep]` tables. No file is read back; the model
+    /// file's key positions come along so later errors still name its lines.
+    /// Python's pickling of `Model` and the Dask sweep send these bytes.
+    pub fn to_bytes(&self) -> Vec<u8> {
+        let record = StudyRecord {
+            format: STUDY_FORMAT.to_string(),
+            spacecraft: self.spacecraft().clone(),
+            description: self.description.clone(),
+            reduction: self.reduction.clone(),
+            linear: self.linear.clone(),
+            sweep: self.sweep.clone(),
+            file: match &self.origin {
+                SpecOrigin::Toml(s) => Some((**s).clone()),
+                SpecOrigin::Memory => None,
+            },
+        };
+        serde_json::to_vec(&record).expect("a study serialises to JSON")
+    }
+
+    /// The study of [`Study::to_bytes`]'s bytes; the component invariants
+    /// are computed again (as [`Study::new`] does), so the result is the
+    /// same model to the last bit.
+    pub fn from_bytes(bytes: &[u8]) -> Result<Study> {
+        let record: StudyRecord = serde_json::from_slice(bytes).map_err(|e| {
+            Error::invalid("study bytes", format!("not a serialised dasfa study: {e}"))
+        })?;
+        if record.format != STUDY_FORMAT {
+            return Err(Error::invalid(
+                "study bytes",
+                format!(
+                    "format `{}`, this dasfa reads `{STUDY_FORMAT}`",
+                    record.format
+                ),
+            ));
+        }
+        let origin = match record.file {
+            Some(s) => SpecOrigin::Toml(Arc::new(s)),
+            None => SpecOrigin::Memory,
+        };
+        Study::new(ModelDocument {
+            path: origin.path().map(Path::to_path_buf).unwrap_or_default(),
+            spacecraft: record.spacecraft,
+            description: record.description,
+            reduction: record.reduction,
+            linear: record.linear,
+            sweep: record.sweep,
+            origin,
+        })
     }
 
     /// The spacecraft (SI).
@@ -308,6 +467,55 @@ impl Study {
             a[i] = o.angle;
         }
         Ok(a)
+    }
+
+    /// The hinge-angle sets of a grid, rad, one `Vec` per appendage each:
+    /// the tensor product of `grids` in the order given, the first grid
+    /// varying slowest (C order, as `numpy.meshgrid(..., indexing="ij")`
+    /// flattened); appendages no grid names stay at `angle_deg`. An unknown
+    /// or repeated name, or an empty grid, is an error.
+    pub fn angle_grid(&self, grids: &[AngleGrid]) -> Result<Vec<Vec<f64>>> {
+        let sc = self.spacecraft();
+        let mut idx = Vec::with_capacity(grids.len());
+        for g in grids {
+            let i = sc.appendage_index(&g.name).ok_or_else(|| {
+                Error::invalid(
+                    "angle grid",
+                    format!(
+                        "no appendage named `{}`; the model has {:?}",
+                        g.name,
+                        self.names()
+                    ),
+                )
+            })?;
+            if idx.contains(&i) {
+                return Err(Error::invalid(
+                    "angle grid",
+                    format!("`{}` has two grids; give one", g.name),
+                ));
+            }
+            if g.angles.is_empty() || g.angles.iter().any(|t| !t.is_finite()) {
+                return Err(Error::invalid(
+                    "angle grid",
+                    format!("`{}`: expected at least one finite angle", g.name),
+                ));
+            }
+            idx.push(i);
+        }
+        let mut sets = vec![sc.default_angles()];
+        for (g, &i) in grids.iter().zip(&idx) {
+            sets = sets
+                .into_iter()
+                .flat_map(|s| {
+                    g.angles.iter().map(move |&t| {
+                        let mut s = s.clone();
+                        s[i] = t;
+                        s
+                    })
+                })
+                .collect();
+        }
+        Ok(sets)
     }
 
     fn names(&self) -> Vec<&str> {
@@ -477,6 +685,54 @@ impl Study {
         })
     }
 
+    /// The MCAP log of `setup` at `path` with the `dasfa` metadata record
+    /// `metadata` (the setup's, plus what the front adds): the JSON topics,
+    /// `/target` when the scenario has a PD controller, and the Foxglove
+    /// 3D scene (`/tf`, `/scene`, [`crate::io::foxglove`]) unless the
+    /// scenario's `scene_interval` is 0. Both fronts write their logs
+    /// through this, so they write the same topics.
+    pub fn log(
+        &self,
+        setup: &SimulationSetup,
+        path: &Path,
+        metadata: BTreeMap<String, String>,
+    ) -> Result<McapSink> {
+        let scen = &setup.scenario;
+        let mut metadata = metadata;
+        let geometry = match scen.scene_interval {
+            Some(h) if h <= 0.0 => None, // validated >= 0: 0 is off
+            _ => {
+                let model = &setup.simulation.dynamics.model;
+                Some(crate::report::scene::log_scene(self.spacecraft(), model)?)
+            }
+        };
+        let scene = match &geometry {
+            None => "off (scene_interval = 0)".to_string(),
+            Some(g) => {
+                let mut frames = vec!["N (inertial)".to_string(), "B (body axes, origin O)".into()];
+                frames.extend(g.body_frame.iter().map(|(n, _)| n.clone()));
+                frames.extend(g.hinges.iter().map(|h| h.name.clone()));
+                format!(
+                    "foxglove.FrameTransforms on /tf and foxglove.SceneUpdate on /scene (protobuf), {}; frames {}",
+                    match scen.scene_interval {
+                        Some(h) => format!("every {h} s"),
+                        None => "at every log sample".to_string(),
+                    },
+                    frames.join(", ")
+                )
+            }
+        };
+        metadata.insert("scene".to_string(), scene);
+        let mut sink = McapSink::create(path, metadata)?;
+        if let Some(pd) = &scen.controller {
+            sink = sink.with_target(pd.clone());
+        }
+        if let Some(g) = geometry {
+            sink = sink.with_scene(g, scen.scene_interval.unwrap_or(0.0));
+        }
+        Ok(sink)
+    }
+
     /// Run `setup`: every log sample goes to `sink`, `progress(t, duration)`
     /// is called after each, and `cancel` is polled there (the run then ends
     /// with [`RunEnd::Cancelled`]). `controller` `None` runs the scenario's
@@ -572,6 +828,7 @@ pub fn run_hash(sc: &Spacecraft, scenario: &Scenario) -> String {
     }
     let mut scen = scenario.clone();
     scen.path = Default::default();
+    scen.scene_interval = None; // drawing only: no effect on the run
     for a in &sc.appendages {
         scen.initial
             .hinge_angles
@@ -607,6 +864,50 @@ mod tests {
             "`a=x`: `x` is not a number of degrees"
         );
         assert!("a=inf".parse::<AngleOverride>().is_err());
+    }
+
+    #[test]
+    fn degree_grids_parse_numbers_lists_and_ranges() {
+        assert_eq!(parse_degrees("30").unwrap(), vec![30.0]);
+        assert_eq!(
+            parse_degrees(" 0, 90 ,180").unwrap(),
+            vec![0.0, 90.0, 180.0]
+        );
+        assert_eq!(
+            parse_degrees("0:360:90").unwrap(),
+            vec![0.0, 90.0, 180.0, 270.0, 360.0]
+        );
+        assert_eq!(
+            parse_degrees("0:350:100").unwrap(),
+            vec![0.0, 100.0, 200.0, 300.0]
+        );
+        assert_eq!(parse_degrees("10:-10:-10").unwrap(), vec![10.0, 0.0, -10.0]);
+        // 0.1 steps: STOP is reached despite rounding (0.3 / 0.1 = 2.9999999999999996).
+        assert_eq!(parse_degrees("0:0.3:0.1").unwrap().len(), 4);
+        assert_eq!(parse_degrees("0:360:5").unwrap().len(), 73);
+        assert!(parse_degrees("0:360:0")
+            .unwrap_err()
+            .contains("does not lead"));
+        assert!(parse_degrees("0:360:-5")
+            .unwrap_err()
+            .contains("does not lead"));
+        assert!(parse_degrees("0:360")
+            .unwrap_err()
+            .contains("START:STOP:STEP"));
+        assert!(parse_degrees("0,x")
+            .unwrap_err()
+            .contains("`x` is not a number"));
+        assert!(parse_degrees("0:1e9:1e-3")
+            .unwrap_err()
+            .contains("more than 100000"));
+        let g: AngleGrid = "array_py=0:180:90".parse().unwrap();
+        assert_eq!(g.name, "array_py");
+        assert_eq!(g.angles, vec![0.0, 90f64.to_radians(), 180f64.to_radians()]);
+        assert!("array_py".parse::<AngleGrid>().is_err());
+        assert!("a=1:2"
+            .parse::<AngleGrid>()
+            .unwrap_err()
+            .starts_with("`a=1:2`:"));
     }
 
     #[test]

@@ -3,8 +3,9 @@
 //! Thin by design: argument conversion ([`convert`]), exception mapping
 //! ([`errors`]) and one file per core area: [`modal`] (component data and
 //! invariants, file readers), [`model`] (model building and assembly),
-//! [`linear`] (state spaces), [`reduce`] (model reduction) and [`sim`]
-//! (simulation and logs).
+//! [`linear`] (state spaces), [`lpv`] (model sets over angle grids),
+//! [`reduce`] (model reduction), [`sim`] (simulation and logs) and
+//! [`sweep`] (sweeps, locally or on Dask).
 //! Long computations run with the GIL released. Each new core capability
 //! gets its own file here, is registered in [`_dasfa`], and is re-exported
 //! by `python/dasfa/__init__.py` with its stub in `_dasfa.pyi` (docs/python.md).
@@ -12,10 +13,12 @@
 mod convert;
 mod errors;
 mod linear;
+mod lpv;
 mod modal;
 mod model;
 mod reduce;
 mod sim;
+mod sweep;
 
 use pyo3::prelude::*;
 
@@ -39,6 +42,7 @@ fn _dasfa(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<model::PyModel>()?;
     m.add_class::<model::PySystemModes>()?;
     m.add_class::<linear::PyStateSpace>()?;
+    m.add_class::<sweep::PySweepPlan>()?;
     m.add("CONTROLLER_Y_NAMES", sim::Y_NAMES.to_vec())?;
     m.add_function(wrap_pyfunction!(modal::read_modal, m)?)?;
     m.add_function(wrap_pyfunction!(modal::read_nastran, m)?)?;

@@ -5,16 +5,19 @@ use std::path::{Path, PathBuf};
 use std::sync::{Arc, OnceLock};
 
 use dasfa_core::assembly::{Assembler, HingeRotationEffect, SystemModel, SystemModes};
+use dasfa_core::campbell::CampbellDiagram;
 use dasfa_core::io::write_atomic;
+use dasfa_core::linear::log_grid;
+use dasfa_core::lpv::{grid_at, LpvOptions, LpvSet};
 use dasfa_core::modal::ModalData;
 use dasfa_core::model::{load_model, spec_from, ModalInput, ModelDocument, ModelSpec, SpecOrigin};
 use dasfa_core::report::html::{study_report, write_report};
 use dasfa_core::report::model_json;
 use dasfa_core::report::scene::{mode_vector, Scene};
-use dasfa_core::workflow::{AngleOverride, ReductionArgs, Stage, Study};
+use dasfa_core::workflow::{AngleGrid, AngleOverride, ReductionArgs, Stage, Study};
 use pyo3::exceptions::{PyKeyError, PyTypeError, PyValueError};
 use pyo3::prelude::*;
-use pyo3::types::{PyDict, PyInt};
+use pyo3::types::{PyBytes, PyDict, PyInt, PyTuple};
 
 use crate::convert::{array, json_to_py, matrix, py_to_toml, vec3, vector, PyArr};
 use crate::errors::{core_to_py, with_location, BindError, BindResult, ModelError};
@@ -52,6 +55,22 @@ impl PyModel {
             sys: Arc::new(sys),
             modes: OnceLock::new(),
         })
+    }
+
+    /// The model's study (shared with the models `at_angles` makes).
+    pub(crate) fn study(&self) -> &Arc<Study> {
+        &self.study
+    }
+
+    /// The hinge angles given to `at_angles`, in order (later ones win).
+    pub(crate) fn overrides(&self) -> &[AngleOverride] {
+        &self.overrides
+    }
+
+    /// The model of the model.toml `path`.
+    pub(crate) fn load(py: Python<'_>, path: PathBuf) -> BindResult<PyModel> {
+        let doc = py.detach(|| load_model(&path))?;
+        PyModel::from_document(py, doc)
     }
 
     fn asm(&self) -> &Arc<Assembler> {
@@ -205,6 +224,58 @@ impl PyModel {
     fn from_toml(py: Python<'_>, path: PathBuf) -> BindResult<PyModel> {
         let doc = py.detach(|| load_model(&path))?;
         PyModel::from_document(py, doc)
+    }
+
+    /// Pickling (`pickle`, `copy.deepcopy`, Dask and multiprocessing
+    /// workers): the model travels as the bytes of
+    /// `dasfa_core::workflow::Study::to_bytes` (the validated spacecraft in
+    /// SI, kept modes and all, and the `[reduction]` / `[linear]` tables) and
+    /// this model's hinge-angle overrides (rad). No file is read back when
+    /// it is unpickled, and the unpickled model is the same to the last bit.
+    fn __reduce__<'py>(slf: &Bound<'py, Self>) -> PyResult<Bound<'py, PyTuple>> {
+        let py = slf.py();
+        let me = slf.get();
+        let bytes = {
+            let study = me.study.clone();
+            py.detach(move || study.to_bytes())
+        };
+        let overrides: Vec<(String, f64)> = me
+            .overrides
+            .iter()
+            .map(|o| (o.name.clone(), o.angle))
+            .collect();
+        let ctor = slf.get_type().getattr("_from_bytes")?;
+        let args = (PyBytes::new(py, &bytes), overrides).into_pyobject(py)?;
+        (ctor, args).into_pyobject(py)
+    }
+
+    /// The model of `Model.__reduce__`'s state: the study bytes and the
+    /// hinge-angle overrides `[(appendage, angle rad)]`. Raises `ModelError`
+    /// for bytes that are not a serialised dasfa study.
+    #[staticmethod]
+    fn _from_bytes(
+        py: Python<'_>,
+        data: &[u8],
+        overrides: Vec<(String, f64)>,
+    ) -> BindResult<PyModel> {
+        let study = py.detach(|| Study::from_bytes(data))?;
+        let overrides: Vec<AngleOverride> = overrides
+            .into_iter()
+            .map(|(name, angle)| AngleOverride { name, angle })
+            .collect();
+        let study = Arc::new(study);
+        let sys = {
+            let (study, ov) = (study.clone(), overrides.clone());
+            py.detach(move || -> dasfa_core::Result<_> {
+                study.at_angles(&study.angles(Stage::Build, &ov)?)
+            })?
+        };
+        Ok(PyModel {
+            study,
+            overrides,
+            sys: Arc::new(sys),
+            modes: OnceLock::new(),
+        })
     }
 
     /// Build a model from a dict with the keys of model.toml
@@ -363,6 +434,115 @@ impl PyModel {
             cluster_tolerance,
         };
         reduce_model(py, &self.study, &sys, &opts, &args, grid_hz)
+    }
+
+    /// A linear model set over a hinge-angle grid (LPV, docs/lpv.md): the
+    /// models at every point of the tensor-product grid `angles`
+    /// (`{appendage name or index: grid}`, the first varying slowest; a grid
+    /// is a string in degrees as `dasfa linearize --angle`, `"0:180:30"` or
+    /// `"0,90,180"`, or a number or a list of numbers in rad, degrees with
+    /// `degrees=True`), in one state basis (the full models' states
+    /// `x = [q; qdot]` are the same coordinates at every point). The other
+    /// hinges at the angles `linearize` would use. `inputs`, `outputs`,
+    /// `translation` as for `linearize`. `reduce_order`: also the reduced set
+    /// of that many states (rigid ones included) from one balanced
+    /// projection of the Gramians summed over the grid, with each point's
+    /// error. `grid_hz = (f_min, f_max, n)`: the log-spaced frequency grid of
+    /// the errors (default 0.01 to 100 Hz, 200 points, the `--bode-range`
+    /// default). `out`: also write `out/lpv.json` and `out/lpv.mat`.
+    ///
+    /// Returns lpv.json's content as a dict with numpy arrays: `A`
+    /// `(n, n, K)`, `B` `(n, m, K)`, `C` `(p, n, K)`, `D` `(p, m, K)`
+    /// (`A[:, :, k]` the model at `angles_deg[k]`, `(K, hinges)` in the
+    /// order of `hinge_names`), `state_names`, `input_names`,
+    /// `output_names`, `frequencies_hz` `(K, n_dof)`, `midpoints` (the
+    /// linear-interpolation errors, a list of dicts) and `reduced` (None, or
+    /// the reduced set with `projection_left`, `projection_right`,
+    /// `errors`). GIL released.
+    #[pyo3(signature = (angles, inputs=None, outputs=None, *, translation=None, reduce_order=None, degrees=false, grid_hz=None, out=None))]
+    #[allow(clippy::too_many_arguments)]
+    fn lpv<'py>(
+        &self,
+        py: Python<'py>,
+        angles: &Bound<'py, PyAny>,
+        inputs: Option<&Bound<'py, PyAny>>,
+        outputs: Option<&Bound<'py, PyAny>>,
+        translation: Option<&str>,
+        reduce_order: Option<usize>,
+        degrees: bool,
+        grid_hz: Option<(f64, f64, usize)>,
+        out: Option<PathBuf>,
+    ) -> BindResult<Bound<'py, PyDict>> {
+        let (f0, f1, nf) = grid_hz.unwrap_or((0.01, 100.0, 200));
+        if !(f0 > 0.0 && f1 > f0 && f1.is_finite() && nf >= 2) {
+            return Err(PyValueError::new_err(format!(
+                "lpv: grid_hz = ({f0}, {f1}, {nf}), expected 0 < f_min < f_max and n >= 2"
+            ))
+            .into());
+        }
+        let base = self.study.linear_config()?.options;
+        let opts = linear_options(base, inputs, outputs, translation)?;
+        let items = angles.call_method0("items").map_err(|_| {
+            PyTypeError::new_err("lpv: angles: expected a mapping {appendage name: grid}")
+        })?;
+        let mut grids = Vec::new();
+        for item in items.try_iter()? {
+            let (k, v): (Bound<'_, PyAny>, Bound<'_, PyAny>) = item?.extract()?;
+            let i = self.appendage_index(&k)?;
+            let name = self.asm().spacecraft.appendages[i].name.clone();
+            let values = crate::lpv::grid_values(&v, degrees, &format!("lpv: angles[{name:?}]"))?;
+            grids.push(AngleGrid {
+                name,
+                angles: values,
+            });
+        }
+        let th = self.study.angles(Stage::Linearize, &self.overrides)?;
+        let grid = grid_at(&self.study, &th, &grids);
+        let lpv = LpvOptions {
+            reduce_order,
+            residualize: false,
+            frequencies_hz: log_grid(f0, f1, nf),
+            midpoints: true,
+        };
+        let study = self.study.clone();
+        let set = py.detach(|| -> dasfa_core::Result<LpvSet> {
+            let set = LpvSet::new(&study, &grid, &opts, &lpv)?;
+            if let Some(dir) = &out {
+                crate::lpv::write_set(&set, dir)?;
+            }
+            Ok(set)
+        })?;
+        crate::lpv::set_dict(py, &set)
+    }
+
+    /// A Campbell diagram (docs/lpv.md): the free-free system frequencies
+    /// over `angles` of `appendage` (a name or an index; the grid as for
+    /// `lpv`: a string in degrees `"0:360:5"`, or a number / list in rad,
+    /// degrees with `degrees=True`), the other hinges at this model's
+    /// angles, every elastic mode tracked by shape (greedy maximum MAC
+    /// between neighbouring angles), as `dasfa linearize --campbell` and the
+    /// report's panel. Returns `appendage`, `angles_deg` `(K,)`,
+    /// `frequencies_hz` and `mac_to_previous` `(K, n_branches)` (`nan` at
+    /// the first angle) and `mode` (`K` lists: the 1-based system mode each
+    /// branch is at each angle). GIL released.
+    #[pyo3(signature = (appendage, angles, *, degrees=false))]
+    fn campbell<'py>(
+        &self,
+        py: Python<'py>,
+        appendage: &Bound<'py, PyAny>,
+        angles: &Bound<'py, PyAny>,
+        degrees: bool,
+    ) -> BindResult<Bound<'py, PyDict>> {
+        let i = self.appendage_index(appendage)?;
+        let name = self.asm().spacecraft.appendages[i].name.clone();
+        let values = crate::lpv::grid_values(angles, degrees, "campbell: angles")?;
+        let grid = AngleGrid {
+            name,
+            angles: values,
+        };
+        let (study, base) = (self.study.clone(), self.sys.angles.clone());
+        let c = py.detach(|| CampbellDiagram::new(&study, &base, &grid))?;
+        crate::lpv::campbell_dict(py, &c)
     }
 
     /// Simulate the nonlinear equations of motion (docs/theory.md section 4,

@@ -160,7 +160,7 @@ pub fn simulate<'py>(
         log: None,
     };
     if let Some(p) = &log {
-        tee.log = Some(McapSink::create(p, metadata(&setup, controller.as_ref()))?);
+        tee.log = Some(study.log(&setup, p, metadata(&setup, controller.as_ref()))?);
     }
     let start = std::time::Instant::now();
     let never = AtomicBool::new(false);

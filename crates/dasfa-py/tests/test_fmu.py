@@ -337,3 +337,41 @@ def test_model_export_fmu_from_python(tmp_path: pathlib.Path, monkeypatch: pytes
     with pytest.raises(dasfa.DasfaError, match="torque_q"):
         model.export_fmu(tmp_path / "bad.fmu", inputs=["torque_q"])
     assert not (tmp_path / "bad.fmu").exists()
+
+
+def test_valgrind_memcheck_finds_no_error_and_no_leak(unzipped: str, tmp_path: pathlib.Path) -> None:
+    """A C host (tests/data/fmu_host.c, dlopen) drives two instances through
+    init, steps, bad calls, reset, terminate and free under valgrind
+    memcheck: no invalid access, no definitely or indirectly lost block."""
+    valgrind, gcc = shutil.which("valgrind"), shutil.which("gcc")
+    if valgrind is None or gcc is None:
+        if os.environ.get("DASFA_REQUIRE_PY"):
+            pytest.fail("valgrind and gcc are needed (.ci/run installs valgrind)")
+        pytest.skip("valgrind or gcc is not installed")
+    host = tmp_path / "fmu_host"
+    src = pathlib.Path(__file__).parent / "data" / "fmu_host.c"
+    subprocess.run([gcc, "-O1", "-g", "-Wall", "-Werror", "-o", str(host), str(src), "-ldl", "-lm"], check=True)
+    md = fmpy.read_model_description(unzipped)
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    lib = pathlib.Path(unzipped) / "binaries" / "linux64" / f"{md.coSimulation.modelIdentifier}.so"
+    resources = pathlib.Path(unzipped, "resources").as_uri()
+    args = [str(lib), md.guid, resources, str(vr["torque_x"]), str(vr["omega_x"]), "10"]
+    # without valgrind first: the host's own checks
+    subprocess.run([str(host), *args], check=True, timeout=120)
+    run = subprocess.run(
+        [
+            valgrind,
+            "--tool=memcheck",
+            "--leak-check=full",
+            "--errors-for-leak-kinds=definite,indirect",
+            "--show-leak-kinds=definite,indirect",
+            "--error-exitcode=99",
+            str(host),
+            *args,
+        ],
+        capture_output=True,
+        text=True,
+        timeout=1200,
+    )
+    assert run.returncode == 0, f"valgrind exit {run.returncode}:\n{run.stderr[-6000:]}"
+    assert "ERROR SUMMARY: 0 errors" in run.stderr, run.stderr[-3000:]

@@ -342,6 +342,35 @@ def test_examples_build(example, cli, tmp_path):
         assert np.all(c.translation <= 1 + 1e-12) and np.all(c.rotation <= 1 + 1e-12)
 
 
+def test_a_model_pickles_to_the_same_model_in_another_process(two_panels, tmp_path):
+    import pickle
+    import sys
+
+    model = dasfa.build(REPO / "examples" / "dasfa2" / "model.toml").at_angles({"array_py": 30.0}, degrees=True)
+    data = pickle.dumps(model)
+    back = pickle.loads(data)
+    assert back.path == model.path and back.angles == model.angles
+    for k in ["mass_matrix", "stiffness_matrix", "damping_matrix"]:
+        np.testing.assert_array_equal(getattr(back, k), getattr(model, k), err_msg=k)
+    assert back.to_json() == model.to_json()
+    lin, lin_back = model.linearize(), back.linearize()
+    np.testing.assert_array_equal(lin.A, lin_back.A)
+    # another interpreter, which never read the model's files
+    code = "import pickle, sys; m = pickle.load(sys.stdin.buffer); sys.stdout.write(m.to_json())"
+    out = subprocess.run([sys.executable, "-c", code], input=data, capture_output=True, check=True, cwd=tmp_path)
+    assert out.stdout.decode() == model.to_json()
+    # a model made in memory pickles too
+    import copy
+
+    _, _, spec = two_panels
+    made = dasfa.Model.from_dict(spec).at_angles({0: 0.3})
+    copied = copy.deepcopy(made)
+    assert copied.path is None and copied.angles == made.angles
+    np.testing.assert_array_equal(copied.mass_matrix, made.mass_matrix)
+    with pytest.raises(dasfa.ModelError, match="not a serialised dasfa study"):
+        dasfa.Model._from_bytes(b"not json", [])
+
+
 # --- bad models --------------------------------------------------------------
 
 

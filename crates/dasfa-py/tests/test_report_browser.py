@@ -25,7 +25,9 @@ import pytest
 
 from conftest import REPO, cli_binary
 
-SECTIONS = ["spacecraft", "components", "system-modes", "frequency-response", "time-histories"]
+SECTIONS = ["spacecraft", "components", "system-modes", "frequency-response", "campbell", "time-histories"]
+# dasfa1 has no rotating appendage (no Campbell diagram) and its report no log
+DASFA2_ONLY = ("campbell", "time-histories")
 
 
 def _missing(why: str) -> NoReturn:
@@ -117,7 +119,7 @@ def test_report_in_a_browser_offline(browser: Any, reports: dict[str, pathlib.Pa
     resources = d.execute_script("return performance.getEntriesByType('resource').length;")
     assert resources == 0
     # every section, with its heading; the plots are inline SVG
-    want = SECTIONS if name == "dasfa2" else SECTIONS[:-1]
+    want = SECTIONS if name == "dasfa2" else [s for s in SECTIONS if s not in DASFA2_ONLY]
     for s in want:
         el = d.find_element(By.ID, s)
         assert el.find_element(By.TAG_NAME, "h2").text
@@ -170,8 +172,15 @@ def test_report_in_a_browser_offline(browser: Any, reports: dict[str, pathlib.Pa
     for s in want:
         d.find_element(By.ID, s).screenshot(str(shots / f"{name}-{s}.png"))
     if name == "dasfa2":
+        # the attitude with the PD controller's target (/target), dashed, in the legend
+        att = d.find_element(By.CSS_SELECTOR, '#time-histories figure[data-figure="log-attitude"] svg')
+        svg = att.get_attribute("outerHTML")
+        for legend in ["phi_x", "phi_z", "target phi_x", "target phi_z", "angle [deg]", "time [s]"]:
+            assert legend in svg, legend
+        assert d.find_elements(By.CSS_SELECTOR, '#time-histories figure[data-figure="log-attitude-error"] svg')
         figs = sorted(p.name for p in (work / "figures").iterdir())
         assert "reduction-values.svg" in figs and "log-attitude.svg" in figs
+        assert "campbell-array_py.svg" in figs
         assert page.stat().st_size < 5_000_000
 
 

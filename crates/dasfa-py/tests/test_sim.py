@@ -90,6 +90,8 @@ def test_read_log_round_trip(two_panels, tmp_path):  # noqa: F811
     scen = dict(SCEN, duration=5.0, input=[{"channel": "torque_x", "profile": "pulse", "value": 0.5, "start": 1.0, "duration": 1.0}])
     res = model.simulate(controller=pd, control_interval=0.05, log=log, **scen)
     chans = dasfa.read_log(log)
+    # the JSON topics; read_log leaves out the Foxglove scene (/tf, /scene:
+    # protobuf, tests/test_foxglove.py) and a Python controller has no /target
     assert set(chans) == {"/attitude", "/rates", "/hinges", "/modes", "/inputs", "/nodes", "/energy", "/status"}
     n = len(res["t"])
     for topic in ["/attitude", "/rates", "/hinges", "/modes", "/inputs", "/energy"]:

@@ -1,5 +1,5 @@
 //! A small writer of level-5 MATLAB MAT-files (uncompressed), readable by
-//! MATLAB's `load` and `scipy.io.loadmat`: real double matrices and cell
+//! MATLAB's `load` and `scipy.io.loadmat`: real double matrices, 3-D arrays and cell
 //! arrays of character row vectors (the channel names).
 //!
 //! Layout (MathWorks, "MAT-File Format", level 5): a 128-byte header (116
@@ -32,6 +32,15 @@ pub enum MatValue {
     Matrix(DMatrix<f64>),
     /// A column cell array of strings (`names{k}` in MATLAB).
     Strings(Vec<String>),
+    /// A real double 3-D array `X(i, j, k)` of `dims`, `data` in MATLAB's
+    /// column-major order (`i` fastest, `k` slowest: the matrices `X(:, :, k)`
+    /// one after the other, each column-major).
+    Array3 {
+        /// `[rows, columns, pages]`.
+        dims: [usize; 3],
+        /// `rows * columns * pages` values.
+        data: Vec<f64>,
+    },
 }
 
 fn element(out: &mut Vec<u8>, ty: u32, data: &[u8]) {
@@ -74,6 +83,21 @@ fn encode(name: &str, v: &MatValue) -> Result<Vec<u8>> {
             let mut body = Vec::new();
             element(&mut body, MI_DOUBLE, &data);
             matrix(name, MX_DOUBLE, &[a.nrows(), a.ncols()], &body)
+        }
+        MatValue::Array3 { dims, data } => {
+            if dims.iter().product::<usize>() != data.len() {
+                return Err(Error::invalid(
+                    "MAT-file",
+                    format!("`{name}`: {} values for dimensions {dims:?}", data.len()),
+                ));
+            }
+            let mut bytes = Vec::with_capacity(8 * data.len());
+            for x in data {
+                bytes.extend_from_slice(&x.to_le_bytes());
+            }
+            let mut body = Vec::new();
+            element(&mut body, MI_DOUBLE, &bytes);
+            matrix(name, MX_DOUBLE, dims, &body)
         }
         MatValue::Strings(s) => {
             let mut body = Vec::new();

@@ -10,12 +10,17 @@
 //! `etadot`), `/inputs` (per channel value, `control_torque` N m),
 //! `/nodes` (per node output, 3 values), `/energy` (`kinetic`,
 //! `potential`, `total` J, `momentum_n` kg m/s, `angular_momentum_n`
-//! kg m^2/s), `/status` (`level`, `message`). Every message has `t` (s);
-//! the log time is `t` in nanoseconds.
+//! kg m^2/s), `/status` (`level`, `message`); with
+//! [`McapSink::with_target`] `/target` (the PD controller's commanded
+//! attitude `q_NT` and the error from it). Every JSON message has `t` (s);
+//! the log time is `t` in nanoseconds. With [`McapSink::with_scene`] also
+//! the Foxglove 3D scene, protobuf: `/tf` and `/scene`
+//! ([`crate::io::foxglove`]).
 //!
 //! [`McapSink`] writes a log (through a temporary file renamed into place
 //! when it is closed, with the mode of any new file); [`read_log`] reads one
-//! back (messages as columns, metadata records).
+//! back (the JSON messages as columns, the protobuf scene skipped; metadata
+//! records).
 
 use std::collections::BTreeMap;
 use std::io::{BufWriter, Seek, Write};
@@ -23,10 +28,14 @@ use std::path::{Path, PathBuf};
 
 use serde_json::{json, Map, Value};
 
-use crate::error::{Error, Result};
-use crate::sim::{Sample, Sink};
+use foxglove::Encode;
 
-/// The topics written, in order.
+use super::foxglove::{SceneGeometry, SCENE_TOPIC, TF_TOPIC};
+use crate::error::{Error, Result};
+use crate::sim::{PdController, Sample, Sink};
+
+/// The JSON topics always written, in order (besides `/target`
+/// and the Foxglove scene, which are optional).
 pub const SCHEMAS: [&str; 8] = [
     "/attitude",
     "/rates",
@@ -37,6 +46,9 @@ pub const SCHEMAS: [&str; 8] = [
     "/energy",
     "/status",
 ];
+
+/// The topic of the PD controller's target ([`McapSink::with_target`]).
+pub const TARGET_TOPIC: &str = "/target";
 
 fn num() -> Value {
     json!({"type": "number"})
@@ -118,6 +130,35 @@ fn schemas(first: &Sample) -> Vec<(&'static str, Value)> {
             ]),
         ),
     ]
+}
+
+fn target_schema() -> Value {
+    let s = |k: &str, v: Value| (k.to_string(), v);
+    object(vec![
+        s("t", num()),
+        s("quaternion", arr(Some(4))),
+        s("rotation_vector_deg", arr(Some(3))),
+        s("error_angle_deg", num()),
+        s("error_vector_deg", arr(Some(3))),
+    ])
+}
+
+/// The `/target` message of sample `s` under controller `pd`.
+fn target_message(pd: &PdController, s: &Sample) -> Value {
+    use nalgebra::{Quaternion, UnitQuaternion};
+    let (qt, _) = pd.target_at(s.t);
+    let [w, x, y, z] = s.quaternion;
+    let q = UnitQuaternion::from_quaternion(Quaternion::new(w, x, y, z));
+    let qe = qt.inverse() * q;
+    let k = if qe.w < 0.0 { -2.0 } else { 2.0 };
+    let e = [qe.i, qe.j, qe.k].map(|c| (k * c).to_degrees());
+    let angle = 2.0
+        * (qe.i * qe.i + qe.j * qe.j + qe.k * qe.k)
+            .sqrt()
+            .atan2(qe.w.abs());
+    let qt_arr = [qt.w, qt.i, qt.j, qt.k];
+    json!({"t": s.t, "quaternion": qt_arr, "rotation_vector_deg": rotation_vector_deg(qt_arr),
+           "error_angle_deg": angle.to_degrees(), "error_vector_deg": e})
 }
 
 fn rotation_vector_deg(q: [f64; 4]) -> [f64; 3] {
@@ -219,6 +260,19 @@ pub struct McapSink {
     metadata: BTreeMap<String, String>,
     seq: u32,
     last_t: f64,
+    target: Option<PdController>,
+    scene: Option<SceneLog>,
+    /// The `/target` channel, once set up.
+    target_channel: Option<u16>,
+}
+
+/// The Foxglove topics of a log: their geometry, the interval between
+/// scenes and, once set up, the `/tf` and `/scene` channels.
+struct SceneLog {
+    geometry: SceneGeometry,
+    interval: f64,
+    last: f64,
+    channels: Option<(u16, u16)>,
 }
 
 impl McapSink {
@@ -248,7 +302,32 @@ impl McapSink {
             metadata,
             seq: 0,
             last_t: f64::NEG_INFINITY,
+            target: None,
+            scene: None,
+            target_channel: None,
         })
+    }
+
+    /// Also log the PD controller's target on `/target` (`quaternion`
+    /// q_NT [w, x, y, z], `rotation_vector_deg` of q_NT, `error_angle_deg`
+    /// the angle of `q_e = q_T^-1 (x) q_NB`, `error_vector_deg` the
+    /// controller's error vector `2 sign(q_e,w) q_e,xyz` in degrees, B).
+    pub fn with_target(mut self, controller: PdController) -> McapSink {
+        self.target = Some(controller);
+        self
+    }
+
+    /// Also write the Foxglove 3D scene of `geometry` ([`crate::io::foxglove`]:
+    /// `/tf`, `/scene`) at the first sample and then every `interval` s (at
+    /// most one per log sample; `0` or less: at every log sample).
+    pub fn with_scene(mut self, geometry: SceneGeometry, interval: f64) -> McapSink {
+        self.scene = Some(SceneLog {
+            geometry,
+            interval,
+            last: f64::NEG_INFINITY,
+            channels: None,
+        });
+        self
     }
 
     fn writer(&mut self) -> Result<&mut mcap::Writer<BufWriter<std::fs::File>>> {
@@ -264,6 +343,8 @@ impl McapSink {
             name: "dasfa".into(),
             metadata: self.metadata.clone(),
         };
+        let (has_target, has_scene) = (self.target.is_some(), self.scene.is_some());
+        let (mut target_channel, mut scene_channels) = (None, None);
         let w = self.writer()?;
         w.write_metadata(&md).map_err(|e| mcap_err(&path, e))?;
         let mut ids = Vec::new();
@@ -279,15 +360,48 @@ impl McapSink {
                 .map_err(|e| mcap_err(&path, e))?;
             ids.push(cid);
         }
+        if has_target {
+            let data = serde_json::to_vec(&target_schema())
+                .map_err(|e| Error::io(&path, std::io::Error::other(e)))?;
+            let sid = w
+                .add_schema("dasfa.target", "jsonschema", &data)
+                .map_err(|e| mcap_err(&path, e))?;
+            let cid = w
+                .add_channel(sid, TARGET_TOPIC, "json", &BTreeMap::new())
+                .map_err(|e| mcap_err(&path, e))?;
+            target_channel = Some(cid);
+        }
+        if has_scene {
+            let mut add = |topic: &str, schema: Option<foxglove::Schema>| -> Result<u16> {
+                let schema = schema
+                    .ok_or_else(|| Error::io(&path, std::io::Error::other("no Foxglove schema")))?;
+                let sid = w
+                    .add_schema(&schema.name, &schema.encoding, &schema.data)
+                    .map_err(|e| mcap_err(&path, e))?;
+                w.add_channel(sid, topic, "protobuf", &BTreeMap::new())
+                    .map_err(|e| mcap_err(&path, e))
+            };
+            let tf = add(
+                TF_TOPIC,
+                <foxglove::messages::FrameTransforms as Encode>::get_schema(),
+            )?;
+            let sc = add(
+                SCENE_TOPIC,
+                <foxglove::messages::SceneUpdate as Encode>::get_schema(),
+            )?;
+            scene_channels = Some((tf, sc));
+        }
         self.channels = ids;
+        self.target_channel = target_channel;
+        if let Some(s) = self.scene.as_mut() {
+            s.channels = scene_channels;
+        }
         Ok(())
     }
 
-    fn write(&mut self, k: usize, t: f64, msg: &Value) -> Result<()> {
+    /// Write the raw message `data` on channel `ch` at time `t`.
+    fn write_raw(&mut self, ch: u16, t: f64, data: &[u8]) -> Result<()> {
         let path = self.path.clone();
-        let data =
-            serde_json::to_vec(msg).map_err(|e| Error::io(&path, std::io::Error::other(e)))?;
-        let ch = self.channels[k];
         self.seq += 1;
         let ns = (t.max(0.0) * 1e9).round() as u64;
         let header = mcap::records::MessageHeader {
@@ -297,8 +411,46 @@ impl McapSink {
             publish_time: ns,
         };
         self.writer()?
-            .write_to_known_channel(&header, &data)
+            .write_to_known_channel(&header, data)
             .map_err(|e| mcap_err(&path, e))
+    }
+
+    /// The `/target` message and the Foxglove messages of sample `s`.
+    fn extras(&mut self, s: &Sample) -> Result<()> {
+        if let (Some(pd), Some(ch)) = (&self.target, self.target_channel) {
+            let msg = target_message(pd, s);
+            let data = serde_json::to_vec(&msg)
+                .map_err(|e| Error::io(&self.path, std::io::Error::other(e)))?;
+            self.write_raw(ch, s.t, &data)?;
+        }
+        let Some(sc) = self.scene.as_mut() else {
+            return Ok(());
+        };
+        let Some((tf_ch, scene_ch)) = sc.channels else {
+            return Ok(());
+        };
+        // due at the first sample, then every interval (round-off allowed)
+        if sc.last.is_finite() && s.t < sc.last + sc.interval * (1.0 - 1e-6) {
+            return Ok(());
+        }
+        sc.last = s.t;
+        let tf = sc.geometry.transforms(s)?;
+        let scene = sc.geometry.scene(s)?;
+        let mut buf = Vec::new();
+        tf.encode(&mut buf)
+            .map_err(|e| Error::io(&self.path, std::io::Error::other(e)))?;
+        self.write_raw(tf_ch, s.t, &buf)?;
+        buf.clear();
+        scene
+            .encode(&mut buf)
+            .map_err(|e| Error::io(&self.path, std::io::Error::other(e)))?;
+        self.write_raw(scene_ch, s.t, &buf)
+    }
+
+    fn write(&mut self, k: usize, t: f64, msg: &Value) -> Result<()> {
+        let data =
+            serde_json::to_vec(msg).map_err(|e| Error::io(&self.path, std::io::Error::other(e)))?;
+        self.write_raw(self.channels[k], t, &data)
     }
 
     /// Complete the log: a `/status` message and the `result` metadata
@@ -366,7 +518,7 @@ impl Sink for McapSink {
         for (k, m) in messages(s).iter().enumerate() {
             self.write(k, s.t, m)?;
         }
-        Ok(())
+        self.extras(s)
     }
 }
 
@@ -578,6 +730,9 @@ fn topics_of(path: &Path, bytes: &[u8]) -> Result<BTreeMap<String, LogTopic>> {
     let stream = mcap::MessageStream::new(bytes).map_err(|e| bad(path, e.to_string()))?;
     for m in stream {
         let m = m.map_err(|e| bad(path, e.to_string()))?;
+        if m.channel.message_encoding != "json" {
+            continue; // the Foxglove scene (/tf, /scene: protobuf)
+        }
         let topic = m.channel.topic.clone();
         let v: Value = serde_json::from_slice(&m.data)
             .map_err(|e| bad(path, format!("{topic}: message is not JSON: {e}")))?;

@@ -4,9 +4,11 @@
 //! Inputs: [`open`] (the open modal format), [`npy`], [`nastran`].
 //! Outputs, all through the one atomic writer of [`output`]: [`json`]
 //! (matrices as JSON rows), [`linear_json`] (linear.json, written and read), [`mat`] (MATLAB .mat), [`csv`] (bode.csv),
-//! [`mcap_log`] (simulation logs, written and read back).
+//! [`mcap_log`] (simulation logs, written and read back), [`parquet`] (the
+//! sweep's tables, written and read back).
 
 pub mod csv;
+pub mod foxglove;
 pub mod json;
 pub mod linear_json;
 pub mod mat;
@@ -15,6 +17,7 @@ pub mod nastran;
 pub mod npy;
 pub mod open;
 pub mod output;
+pub mod parquet;
 
 pub use output::{check_output_dir, check_output_file, write_atomic, OutputSet};
 

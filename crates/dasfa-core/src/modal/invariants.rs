@@ -319,6 +319,11 @@ struct NodeWeights {
 /// node, 13 KiB) stay in L1 while the block's slice of every mode streams past.
 const NODE_BLOCK: usize = 128;
 
+/// Below this many shape values (`6 n_nodes n_modes`) the participation
+/// sums run on the calling thread: about 0.1 ms of work, the cost of
+/// handing ranges to the rayon pool and waiting for them on two cores.
+const PARALLEL_MIN_SHAPE_VALUES: usize = 1 << 18;
+
 /// Modes summed side by side (SIMD lanes: each lane is one mode, so the
 /// weights of a node are loaded once for all of them).
 const LANES: usize = 4;
@@ -343,11 +348,17 @@ fn participation(
     if n == 0 || nn == 0 {
         return cols;
     }
-    // A few ranges per thread for load balance, a multiple of LANES modes each.
-    let per = n
-        .div_ceil(4 * rayon::current_num_threads())
-        .next_multiple_of(LANES);
-    cols.par_chunks_mut(per).enumerate().for_each(|(c, out)| {
+    // A few ranges per thread for load balance, a multiple of LANES modes
+    // each; a small component in one range on this thread (waking the pool
+    // costs more than its sums: DASFA 2.0's components take microseconds).
+    let parallel = n * nn >= PARALLEL_MIN_SHAPE_VALUES / 6;
+    let per = if parallel {
+        n.div_ceil(4 * rayon::current_num_threads())
+            .next_multiple_of(LANES)
+    } else {
+        n.next_multiple_of(LANES)
+    };
+    let range = |(c, out): (usize, &mut [[f64; 7]])| {
         let k0 = c * per;
         let mut acc = vec![[0.0; 10]; out.len()];
         for (b, w) in weights.chunks(NODE_BLOCK).enumerate() {
@@ -385,7 +396,12 @@ fn participation(
                 a[6],
             ];
         }
-    });
+    };
+    if parallel {
+        cols.par_chunks_mut(per).enumerate().for_each(range);
+    } else {
+        cols.chunks_mut(per).enumerate().for_each(range);
+    }
     cols
 }
 

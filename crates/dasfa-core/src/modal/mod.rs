@@ -52,11 +52,54 @@ impl std::fmt::Display for GridId {
 ///
 /// The values are shared between clones (copy on write): cloning a
 /// [`ModalData`] or a spacecraft does not copy its mode shapes.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(try_from = "ShapesRecord", into = "ShapesRecord")]
 pub struct ModeShapes {
     n_modes: usize,
     n_nodes: usize,
     data: Arc<Vec<f64>>,
+}
+
+/// [`ModeShapes`] as serialised: its size and its values in storage order
+/// (the sizes are checked against the values when read back).
+#[derive(serde::Serialize, serde::Deserialize)]
+struct ShapesRecord {
+    n_modes: usize,
+    n_nodes: usize,
+    values: Vec<f64>,
+}
+
+impl From<ModeShapes> for ShapesRecord {
+    fn from(s: ModeShapes) -> ShapesRecord {
+        ShapesRecord {
+            n_modes: s.n_modes,
+            n_nodes: s.n_nodes,
+            values: Arc::unwrap_or_clone(s.data),
+        }
+    }
+}
+
+impl TryFrom<ShapesRecord> for ModeShapes {
+    type Error = String;
+    fn try_from(r: ShapesRecord) -> std::result::Result<ModeShapes, String> {
+        if r.n_modes
+            .checked_mul(r.n_nodes)
+            .and_then(|x| x.checked_mul(6))
+            != Some(r.values.len())
+        {
+            return Err(format!(
+                "mode shapes: {} values for {} modes x {} nodes x 6",
+                r.values.len(),
+                r.n_modes,
+                r.n_nodes
+            ));
+        }
+        Ok(ModeShapes {
+            n_modes: r.n_modes,
+            n_nodes: r.n_nodes,
+            data: Arc::new(r.values),
+        })
+    }
 }
 
 impl ModeShapes {
@@ -158,7 +201,7 @@ impl ModeShapes {
 /// The rigid-body mass matrix `D^T M D` of a component about `reference_point`,
 /// in its basic axes (NASTRAN's grid point weight generator output):
 /// `[[m I, -s~], [s~, J]]`, kg, kg m, kg m^2.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct RigidMass {
     /// The point the matrix is about, m, basic frame.
     pub reference_point: Vector3<f64>,
@@ -168,7 +211,7 @@ pub struct RigidMass {
 
 /// Modal participation factors `D^T M Phi` about `reference_point`: rows
 /// `[L; H]` (kg^0.5 and kg^0.5 m for mass-normalised modes), one column per mode.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Participation {
     /// The point the rotational rows are about, m, basic frame.
     pub reference_point: Vector3<f64>,
@@ -177,7 +220,7 @@ pub struct Participation {
 }
 
 /// The modal data of one component, SI, in the component's own basic frame.
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone, Default, serde::Serialize, serde::Deserialize)]
 pub struct ModalData {
     /// A name for messages (usually the file name).
     pub name: String,

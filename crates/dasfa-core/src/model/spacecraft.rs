@@ -7,7 +7,7 @@ use nalgebra::{Matrix3, Vector3};
 use crate::modal::{GridId, ModalData, RigidBody};
 
 /// The point `O` the body frame B's equations are written about.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub enum Reference {
     /// The undeformed centre of mass of the whole spacecraft at the model's hinge angles.
     CenterOfMass,
@@ -16,7 +16,7 @@ pub enum Reference {
 }
 
 /// The rigid core, in B.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct RigidCore {
     /// Mass, kg.
     pub mass: f64,
@@ -34,7 +34,7 @@ impl RigidCore {
 }
 
 /// The flexible modules clamped to the core (the central body's FE model), in B.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct FlexBody {
     /// Name for reports.
     pub name: String,
@@ -49,7 +49,7 @@ pub struct FlexBody {
 }
 
 /// How an appendage is attached.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub enum Mount {
     /// Hinged on the rigid core at this point, m, in B (DASFA 1.0).
     Core(Vector3<f64>),
@@ -58,7 +58,7 @@ pub enum Mount {
 }
 
 /// The kind of hinge.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum HingeKind {
     /// Locked at its angle: no degree of freedom.
@@ -81,7 +81,7 @@ impl HingeKind {
 }
 
 /// A revolute hinge between an appendage and its mount.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct Hinge {
     /// Unit axis `h`, in the appendage frame A, through the clamp node.
     pub axis: Vector3<f64>,
@@ -117,7 +117,7 @@ impl Hinge {
 }
 
 /// One flexible appendage.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct Appendage {
     /// Unique name.
     pub name: String,
@@ -138,7 +138,7 @@ pub struct Appendage {
 }
 
 /// What a component-level criterion kept and dropped.
-#[derive(Debug, Clone, Default, serde::Serialize)]
+#[derive(Debug, Clone, Default, serde::Serialize, serde::Deserialize)]
 pub struct ModeSelection {
     /// The criterion, as text (e.g. `max_frequency_hz = 50`), or `all`.
     pub criterion: String,
@@ -164,7 +164,7 @@ pub struct ModeSelection {
 }
 
 /// A whole spacecraft: core, optional flexible body, appendages.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct Spacecraft {
     /// Model name.
     pub name: String,

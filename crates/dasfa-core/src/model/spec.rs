@@ -14,8 +14,8 @@ use crate::error::{Error, Result};
 use crate::modal::ModalData;
 
 /// The whole model description: `[model]`, `[core]`, `[body]`,
-/// `[[appendage]]`, and the raw `[reduction]` / `[linear]` tables read by
-/// later stages.
+/// `[[appendage]]`, and the raw `[reduction]` / `[linear]` / `[sweep]` tables
+/// read by later stages.
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ModelSpec {
@@ -35,6 +35,9 @@ pub struct ModelSpec {
     /// `[linear]`, read by the linear-model module.
     #[serde(default)]
     pub linear: Option<toml::Table>,
+    /// `[sweep]`, read by the sweep module (`dasfa sweep`, docs/sweep.md).
+    #[serde(default)]
+    pub sweep: Option<toml::Table>,
 }
 
 /// `[model]`.

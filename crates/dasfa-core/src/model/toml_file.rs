@@ -23,6 +23,8 @@ pub struct ModelDocument {
     pub reduction: Option<toml::Table>,
     /// The `[linear]` table, if present (read by the linear-model module).
     pub linear: Option<toml::Table>,
+    /// The `[sweep]` table, if present (read by the sweep module).
+    pub sweep: Option<toml::Table>,
     /// Where the spec came from: places the key errors of the later stages.
     pub origin: SpecOrigin,
 }
@@ -42,6 +44,7 @@ impl ModelDocument {
             description: spec.model.description.clone(),
             reduction: spec.reduction.clone(),
             linear: spec.linear.clone(),
+            sweep: spec.sweep.clone(),
             origin,
         })
     }

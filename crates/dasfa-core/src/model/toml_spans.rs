@@ -14,13 +14,24 @@ use toml::Spanned;
 use crate::error::Error;
 
 /// The key spans of one parsed TOML file.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct TomlSpans {
     path: PathBuf,
     /// Byte offset of the start of each line.
     line_starts: Vec<usize>,
-    /// Key path -> byte span of its key (of the element, for array items).
+    /// Key path -> byte span of its key (of the element, for array items);
+    /// serialised in key order, so equal spans give equal bytes.
+    #[serde(serialize_with = "sorted_keys")]
     keys: HashMap<String, Range<usize>>,
+}
+
+/// `keys` as a map in key order (a `HashMap` iterates in a random order).
+fn sorted_keys<S: serde::Serializer>(
+    keys: &HashMap<String, Range<usize>>,
+    s: S,
+) -> std::result::Result<S::Ok, S::Error> {
+    let sorted: std::collections::BTreeMap<&String, &Range<usize>> = keys.iter().collect();
+    serde::Serialize::serialize(&sorted, s)
 }
 
 impl TomlSpans {

@@ -299,6 +299,13 @@ impl Balancing {
         (TL, TR)
     }
 
+    /// The projections `(T_L, T_R)` onto the first `r` balanced states
+    /// (`r` at most the rank): `T_L T_R = I_r`, the reduced model is
+    /// `(T_L A T_R, T_L B, C T_R, D)`.
+    pub fn projection(&self, r: usize) -> (Mat<f64>, Mat<f64>) {
+        self.projections(0..r.min(self.rank))
+    }
+
     /// Which of `n_modes` modes (pairs of states) dominates each balanced state
     /// `0..k` (largest share of `T_R`'s column).
     pub fn dominant_modes(&self, k: usize) -> Vec<usize> {

@@ -32,6 +32,7 @@ mod response;
 mod spec;
 
 pub use completeness::{completeness_shortfalls, CompletenessShortfall, COMPLETENESS_TARGET};
+pub(crate) use gramian::{balance, gramians_dense};
 pub use methods::{CLUSTER_CAP, KAPPA_TOL};
 pub use modal::{modal_system, ModalSystem};
 pub use response::{frequency_grid, MeasuredError, PairError};

@@ -35,6 +35,9 @@ pub struct Series {
     pub points: Vec<(f64, f64)>,
     /// How it is drawn.
     pub style: Style,
+    /// Its colour, an index into the palette; `None`: its position in the
+    /// chart (a target drawn dashed in the colour of the axis it belongs to).
+    pub color: Option<usize>,
 }
 
 impl Series {
@@ -44,6 +47,7 @@ impl Series {
             name: name.into(),
             points,
             style: Style::Line,
+            color: None,
         }
     }
 }
@@ -173,9 +177,13 @@ impl Chart {
             .max(1);
         let mut bar = 0;
         for (k, s) in self.series.iter().enumerate() {
-            let c = color(k);
+            let c = color(s.color.unwrap_or(k));
+            // the legend's sample line: dashed for a dashed series
+            let gap = if s.style == Style::Dashed { 5 } else { 0 };
             let legend = move |(x, y): (i32, i32)| {
-                PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(3))
+                EmptyElement::at((x, y))
+                    + PathElement::new(vec![(0, 0), (6, 0)], c.stroke_width(3))
+                    + PathElement::new(vec![(6 + gap, 0), (18, 0)], c.stroke_width(3))
             };
             match s.style {
                 Style::Line | Style::Dashed => {
@@ -269,6 +277,7 @@ mod tests {
                     name: "bars".into(),
                     points: vec![(1.0, 2.0)],
                     style: Style::Bars,
+                    color: None,
                 },
             ],
         };

@@ -9,7 +9,9 @@
 //! shift, kinetic-energy share per DOF group; the 3D view animates the mode
 //! picked), `frequency-response` (Bode magnitude and phase of the linear
 //! model, full and reduced overlaid, the Hankel values with the cut and the
-//! error bound) and, with a log, `time-histories`. The plots are SVG from
+//! error bound), `campbell` when an appendage rotates (a driven or free
+//! hinge: the system frequencies over its whole turn, modes tracked by MAC,
+//! [`crate::campbell`]) and, with a log, `time-histories`. The plots are SVG from
 //! [`super::figures`]; the 3D view is a small canvas-2D wireframe viewer
 //! (`viewer.js`, no WebGL: it draws in headless and software browsers too).
 //! The numbers behind the plots and the view are in the JSON block
@@ -33,6 +35,12 @@ const VIEWER_JS: &str = include_str!("viewer.js");
 /// The frequency grid of the report's Bode plots: that of `dasfa linearize
 /// --bode` by default (0.01 to 100 Hz, 200 log-spaced points).
 pub const BODE_GRID: (f64, f64, usize) = (0.01, 100.0, 200);
+
+/// The Campbell panel's grid: the rotating hinge's angle from 0 to 360 deg in steps of this, deg.
+pub const CAMPBELL_STEP_DEG: f64 = 15.0;
+
+/// The Campbell panel plots this many branches (the lowest at 0 deg).
+const CAMPBELL_BRANCHES: usize = 8;
 
 /// At most this many channel pairs get a Bode plot.
 const MAX_PAIRS: usize = 6;
@@ -169,7 +177,7 @@ pub fn report_html(
     let mut data = serde_json::Map::new();
     let b = &mut doc.body;
     b.push_str(&format!(
-        "<header><h1>{}</h1><p>dasfa {} report of <code>{}</code>{}. Units: m, kg, s, rad (angles shown in degrees where marked).</p>\n<nav><a href=\"#spacecraft\">Spacecraft</a> <a href=\"#components\">Component modes</a> <a href=\"#system-modes\">System modes</a> <a href=\"#frequency-response\">Frequency responses</a>{}</nav></header>\n",
+        "<header><h1>{}</h1><p>dasfa {} report of <code>{}</code>{}. Units: m, kg, s, rad (angles shown in degrees where marked).</p>\n<nav><a href=\"#spacecraft\">Spacecraft</a> <a href=\"#components\">Component modes</a> <a href=\"#system-modes\">System modes</a> <a href=\"#frequency-response\">Frequency responses</a>{}{}</nav></header>\n",
         esc(&model.name),
         crate::VERSION,
         esc(model_label),
@@ -177,6 +185,11 @@ pub fn report_html(
             .description()
             .map(|d| format!(": {}", esc(d)))
             .unwrap_or_default(),
+        if rotating(sc).is_some() {
+            " <a href=\"#campbell\">Campbell diagram</a>"
+        } else {
+            ""
+        },
         if log.is_some() {
             " <a href=\"#time-histories\">Time histories</a>"
         } else {
@@ -394,6 +407,7 @@ pub fn report_html(
                         .map(|(m, r)| ((m + 1) as f64, r.get(a).copied().unwrap_or(f64::NAN)))
                         .collect(),
                     style: Style::Bars,
+                    color: None,
                 })
                 .collect();
             doc.figure(
@@ -426,6 +440,7 @@ pub fn report_html(
                 name: "90 % target".into(),
                 points: vec![(1.0, 0.9), (fr.len().max(2) as f64, 0.9)],
                 style: Style::Dashed,
+                color: None,
             });
             doc.figure(
                 &format!("modes-{name}-completeness"),
@@ -553,6 +568,11 @@ pub fn report_html(
     reduction_section(study, built, &grid, &mut doc, &mut data)?;
     doc.body.push_str("</section>\n");
 
+    // 4b. the Campbell diagram of a rotating appendage
+    if let Some(i) = rotating(sc) {
+        campbell_section(study, &model.angles, i, &mut doc, &mut data)?;
+    }
+
     // 5. time histories
     if let Some(log) = log {
         time_histories(log, &mut doc)?;
@@ -570,6 +590,85 @@ pub fn report_html(
         html,
         figures: doc.figures,
     })
+}
+
+/// The first appendage whose hinge turns (driven or free), if any.
+fn rotating(sc: &crate::model::Spacecraft) -> Option<usize> {
+    use crate::model::HingeKind;
+    sc.appendages
+        .iter()
+        .position(|a| matches!(a.hinge.kind, HingeKind::Driven | HingeKind::Free))
+}
+
+/// The `campbell` section: the free-free frequencies over a whole turn of
+/// appendage `i` (the others at `angles`), the branches tracked by MAC.
+fn campbell_section(
+    study: &Study,
+    angles: &[f64],
+    i: usize,
+    doc: &mut Doc,
+    data: &mut serde_json::Map<String, Value>,
+) -> Result<()> {
+    let name = study.spacecraft().appendages[i].name.clone();
+    let n = (360.0 / CAMPBELL_STEP_DEG).round() as usize;
+    let grid = crate::workflow::AngleGrid {
+        name: name.clone(),
+        angles: (0..=n)
+            .map(|k| (k as f64 * CAMPBELL_STEP_DEG).to_radians())
+            .collect(),
+    };
+    let c = crate::campbell::CampbellDiagram::new(study, angles, &grid)?;
+    let nb = c.n_branches().min(CAMPBELL_BRANCHES);
+    let min_mac = c
+        .mac_to_previous
+        .iter()
+        .skip(1)
+        .flat_map(|m| m.iter().take(nb))
+        .fold(1.0f64, |a, &b| a.min(b));
+    doc.body.push_str(&format!(
+        "<section id=\"campbell\"><h2>Campbell diagram</h2>\n<p>Free-free system frequencies over a whole turn of <code>{}</code> (0 to 360 deg in steps of {} deg, the other hinges at the model's angles; driven hinges held). Each branch follows one mode shape from angle to angle: the mode at the next angle with the largest MAC (modal assurance criterion, <code>(a.b)^2 / (|a|^2 |b|^2)</code> of the shapes in the hybrid coordinates), so branches that cross keep their identity. The {nb} lowest branches at 0 deg are drawn; their smallest MAC between neighbouring angles is {}. The same table for any grid: <code>dasfa linearize MODEL --angle NAME=0:360:5 --campbell</code> (campbell.csv, docs/lpv.md).</p>\n",
+        esc(&name),
+        CAMPBELL_STEP_DEG,
+        num(min_mac, 4)
+    ));
+    let series = (0..nb)
+        .map(|b| {
+            Series::line(
+                format!(
+                    "branch {} ({} Hz at 0 deg)",
+                    b + 1,
+                    num(c.frequencies_hz[0][b], 3)
+                ),
+                c.angles
+                    .iter()
+                    .zip(&c.frequencies_hz)
+                    .map(|(t, f)| (t.to_degrees(), f[b]))
+                    .collect(),
+            )
+        })
+        .collect();
+    doc.figure(
+        &format!("campbell-{}", slugify(&name)),
+        &Chart {
+            title: format!("Campbell diagram: system frequencies vs the angle of {name}"),
+            x_label: format!("{name} hinge angle [deg]"),
+            y_label: "frequency [Hz]".into(),
+            log_x: false,
+            log_y: false,
+            series,
+        },
+    )?;
+    doc.body.push_str("</section>\n");
+    data.insert(
+        "campbell".into(),
+        json!({
+            "appendage": name,
+            "angles_deg": c.angles.iter().map(|t| t.to_degrees()).collect::<Vec<_>>(),
+            "frequencies_hz": c.frequencies_hz,
+            "mac_to_previous": c.mac_to_previous.iter().map(|m| m.iter().map(|x| if x.is_finite() { json!(x) } else { Value::Null }).collect::<Vec<_>>()).collect::<Vec<_>>(),
+        }),
+    );
+    Ok(())
 }
 
 fn slugify(s: &str) -> String {
@@ -657,6 +756,7 @@ fn reduction_section(
             name: name.into(),
             points: pts(v),
             style: Style::Dashed,
+            color: None,
         };
         doc.figure(
             &format!("{slug}-magnitude"),
@@ -709,11 +809,13 @@ fn reduction_section(
             name: "kept".into(),
             points: kept,
             style: Style::Points,
+            color: None,
         },
         Series {
             name: "truncated".into(),
             points: cut,
             style: Style::Points,
+            color: None,
         },
     ];
     let vmax = rep.states.iter().map(|s| s.value).fold(0.0, f64::max);
@@ -729,6 +831,7 @@ fn reduction_section(
             name: format!("cut after state {}", rep.cut_after),
             points: vec![(x, vmin), (x, vmax)],
             style: Style::Dashed,
+            color: None,
         });
     }
     if let Some(e) = rep.error_bound.filter(|e| *e > 0.0) {
@@ -736,6 +839,7 @@ fn reduction_section(
             name: format!("error bound {e:.2e}"),
             points: vec![(1.0, e), (rep.states.len().max(2) as f64, e)],
             style: Style::Line,
+            color: None,
         });
     }
     doc.figure(
@@ -822,12 +926,36 @@ fn time_histories(log: &Log, doc: &mut Doc) -> Result<()> {
             })
             .unwrap_or_default()
     };
+    // the attitude and, with the scenario's PD controller, its target
+    // (`/target`: q_NT of the slew profile), dashed in the colour of its axis
+    let mut attitude = vec3("/attitude", "rotation_vector_deg", "phi");
+    let target = vec3("/target", "rotation_vector_deg", "target phi");
+    let title = if target.is_empty() {
+        "attitude (rotation vector of q_NB)"
+    } else {
+        "attitude (rotation vector of q_NB) and its target q_NT (dashed)"
+    };
+    for (k, mut s) in target.into_iter().enumerate() {
+        s.style = Style::Dashed;
+        s.color = Some(k);
+        attitude.push(s);
+    }
+    panel(doc, "log-attitude", title, "angle [deg]", attitude)?;
+    let error: Vec<Series> = columns(log, "/target", "error_angle_deg")
+        .and_then(|(t, c)| {
+            let c = c.into_iter().next()?;
+            Some(vec![Series::line(
+                "angle from q_NT to q_NB",
+                t.into_iter().zip(c).collect(),
+            )])
+        })
+        .unwrap_or_default();
     panel(
         doc,
-        "log-attitude",
-        "attitude (rotation vector of q_NB)",
+        "log-attitude-error",
+        "attitude error (the controller's q_e = q_T^-1 q_NB)",
         "angle [deg]",
-        vec3("/attitude", "rotation_vector_deg", "phi"),
+        error,
     )?;
     panel(
         doc,

@@ -12,10 +12,11 @@
 //! body and appendage modes together.
 #![allow(non_snake_case)]
 
-use nalgebra::{DMatrix, DVector, Vector3};
+use nalgebra::{DMatrix, DVector, Rotation3, UnitQuaternion, Vector3};
 
 use crate::assembly::{DofLayout, SystemModel, SystemModes};
 use crate::error::Result;
+use crate::io::foxglove::{DrawnComponent, HingeFrame, SceneGeometry};
 use crate::linear::NodeRef;
 use crate::model::Spacecraft;
 
@@ -61,27 +62,54 @@ fn core_box(sc: &Spacecraft) -> [f64; 3] {
     }
 }
 
+/// The core drawn as a box (its corners from B's origin, m, B; its 12 edges).
+fn core_geometry(sc: &Spacecraft) -> (Vec<Vector3<f64>>, Vec<(usize, usize)>) {
+    let d = core_box(sc);
+    let c = sc.core.center_of_mass;
+    let mut positions = Vec::new();
+    for k in 0..8 {
+        let s = |bit: usize| if k & bit == 0 { -0.5 } else { 0.5 };
+        positions.push(c + Vector3::new(s(1) * d[0], s(2) * d[1], s(4) * d[2]));
+    }
+    let mut edges = Vec::new();
+    for a in 0..8usize {
+        for bit in [1, 2, 4] {
+            if a & bit == 0 {
+                edges.push((a, a | bit));
+            }
+        }
+    }
+    (positions, edges)
+}
+
+/// The flexible components: (name, kind, modal data), the body first.
+fn parts(sc: &Spacecraft) -> Vec<(&str, &'static str, &crate::modal::ModalData)> {
+    let mut parts: Vec<(&str, &'static str, &crate::modal::ModalData)> = Vec::new();
+    if let Some(b) = &sc.body {
+        parts.push((&b.name, "body", &b.data));
+    }
+    for a in &sc.appendages {
+        parts.push((&a.name, "appendage", &a.data));
+    }
+    parts
+}
+
+/// The element edges of `data` as node-index pairs (edges to unknown nodes dropped).
+fn edge_indices(data: &crate::modal::ModalData) -> Vec<(usize, usize)> {
+    let idx = data.index_map();
+    data.edges
+        .iter()
+        .filter_map(|(a, b)| Some((*idx.get(a)?, *idx.get(b)?)))
+        .collect()
+}
+
 impl Scene {
     /// The scene of `model` (its hinge angles) for the spacecraft `sc`.
     pub fn new(sc: &Spacecraft, model: &SystemModel) -> Result<Scene> {
         let O = model.reference_point;
         let mut components = Vec::new();
         // the core: a box of its mass and inertia, at its centre of mass
-        let d = core_box(sc);
-        let c = sc.core.center_of_mass;
-        let mut positions = Vec::new();
-        for k in 0..8 {
-            let s = |bit: usize| if k & bit == 0 { -0.5 } else { 0.5 };
-            positions.push(c + Vector3::new(s(1) * d[0], s(2) * d[1], s(4) * d[2]));
-        }
-        let mut edges = Vec::new();
-        for a in 0..8usize {
-            for bit in [1, 2, 4] {
-                if a & bit == 0 {
-                    edges.push((a, a | bit));
-                }
-            }
-        }
+        let (positions, edges) = core_geometry(sc);
         components.push(SceneComponent {
             name: "core".into(),
             kind: "core",
@@ -90,15 +118,7 @@ impl Scene {
             edges,
             jacobians: Vec::new(),
         });
-        let mut parts: Vec<(&str, &'static str, &crate::modal::ModalData)> = Vec::new();
-        if let Some(b) = &sc.body {
-            parts.push((&b.name, "body", &b.data));
-        }
-        for a in &sc.appendages {
-            parts.push((&a.name, "appendage", &a.data));
-        }
-        for (name, kind, data) in parts {
-            let idx = data.index_map();
+        for (name, kind, data) in parts(sc) {
             let mut positions = Vec::with_capacity(data.n_nodes());
             let mut jacobians = Vec::with_capacity(data.n_nodes());
             for g in &data.node_ids {
@@ -113,17 +133,12 @@ impl Scene {
                 positions.push(p);
                 jacobians.push(node.jacobian(model).rows(0, 3).into_owned());
             }
-            let edges = data
-                .edges
-                .iter()
-                .filter_map(|(a, b)| Some((*idx.get(a)?, *idx.get(b)?)))
-                .collect();
             components.push(SceneComponent {
                 name: name.to_string(),
                 kind,
                 node_ids: data.node_ids.iter().map(|g| g.0).collect(),
                 positions,
-                edges,
+                edges: edge_indices(data),
                 jacobians,
             });
         }
@@ -201,4 +216,104 @@ pub fn energy_shares(sc: &Spacecraft, model: &SystemModel, q: &DVector<f64>) -> 
         out.push((a.name.clone(), share(&mut ds)));
     }
     out
+}
+
+/// The geometry of the simulation log's Foxglove scene
+/// ([`crate::io::foxglove`]) of `sc` simulated on `model` (the assembled
+/// model at the initial angles: its `O`, `r_i`, `U_i`, `Psi_i`): every
+/// component's nodes in its own frame (the body's at their modal-data
+/// positions, an appendage's from its clamp node in A, the core's box
+/// corners from `O` in B), its edges and the translation rows of its kept
+/// modes. Components without nodes are left out.
+pub fn log_scene(sc: &Spacecraft, model: &SystemModel) -> Result<SceneGeometry> {
+    use crate::io::foxglove::{component_color, FRAME_B};
+    let O = model.reference_point;
+    let arr = |v: Vector3<f64>| [v.x, v.y, v.z];
+    let pairs = |e: Vec<(usize, usize)>| -> Vec<[u32; 2]> {
+        e.into_iter().map(|(a, b)| [a as u32, b as u32]).collect()
+    };
+    // the frame ids: N, B and one per component (its name)
+    for (name, _, _) in parts(sc) {
+        if [crate::io::foxglove::FRAME_N, FRAME_B, "core"].contains(&name) {
+            return Err(crate::error::Error::invalid(
+                format!("component `{name}`"),
+                "is named like a frame of the log's 3D scene (N, B, core): rename it, or set \
+                 the scenario's scene_interval = 0 (no scene)"
+                    .to_string(),
+            ));
+        }
+    }
+    let (corners, edges) = core_geometry(sc);
+    let centre = sc.core.center_of_mass - O;
+    let mut components = vec![DrawnComponent {
+        name: "core".into(),
+        kind: "core",
+        frame: FRAME_B.into(),
+        positions: corners.into_iter().map(|p| arr(p - O)).collect(),
+        edges: pairs(edges),
+        phi: Vec::new(),
+        n_modes: 0,
+        color: component_color(0),
+        cube: Some((arr(centre), core_box(sc))),
+    }];
+    for (k, (name, kind, data)) in parts(sc).into_iter().enumerate() {
+        if data.n_nodes() == 0 {
+            continue;
+        }
+        let origin = match sc.appendages.iter().find(|a| a.name == name) {
+            Some(a) => {
+                let jc = data.node_index(a.clamp).ok_or_else(|| {
+                    crate::error::Error::invalid(
+                        format!("appendage `{name}`"),
+                        format!("clamp grid {} is not one of its nodes", a.clamp),
+                    )
+                })?;
+                data.positions[jc]
+            }
+            None => Vector3::zeros(),
+        };
+        let n = data.n_nodes();
+        let (phi, n_modes) = match &data.shapes {
+            Some(sh) => {
+                let mut phi = Vec::with_capacity(sh.n_modes() * n * 3);
+                for m in 0..sh.n_modes() {
+                    for j in 0..n {
+                        phi.extend_from_slice(&sh.at(m, j)[..3]);
+                    }
+                }
+                (phi, sh.n_modes())
+            }
+            None => (Vec::new(), 0),
+        };
+        components.push(DrawnComponent {
+            name: name.to_string(),
+            kind,
+            frame: name.to_string(),
+            positions: data.positions.iter().map(|p| arr(p - origin)).collect(),
+            edges: pairs(edge_indices(data)),
+            phi,
+            n_modes,
+            color: component_color(k + 1),
+            cube: None,
+        });
+    }
+    let hinges = sc
+        .appendages
+        .iter()
+        .zip(&model.placements)
+        .map(|(a, pl)| HingeFrame {
+            name: a.name.clone(),
+            r: pl.r,
+            U: pl.U.clone(),
+            Psi: pl.Psi.clone(),
+            q_BA0: UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(a.R_BA0)),
+            axis: pl.h,
+        })
+        .collect();
+    Ok(SceneGeometry {
+        body_frame: sc.body.as_ref().map(|b| (b.name.clone(), -O)),
+        body_modes: sc.body.as_ref().map(|b| b.name.clone()),
+        hinges,
+        components,
+    })
 }

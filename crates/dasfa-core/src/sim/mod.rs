@@ -14,6 +14,7 @@ mod control;
 mod controller;
 mod dynamics;
 mod integrate;
+pub mod metrics;
 mod plant;
 mod profile;
 mod scenario;
@@ -28,6 +29,7 @@ pub use dynamics::{Dynamics, Equations, Evaluation, Workspace};
 pub use integrate::{
     integrate, integrate_with, Flow, Integrator, OdeSystem, Stats, MAX_STEPS, MIN_STEP_FACTOR,
 };
+pub use metrics::{Metrics, MetricsSink, MetricsSpec};
 pub use plant::Plant;
 pub use profile::{HingeProfile, Profile};
 pub use scenario::{

@@ -26,6 +26,8 @@ struct Doc {
     #[serde(default)]
     log_interval: Option<f64>,
     #[serde(default)]
+    scene_interval: Option<f64>,
+    #[serde(default)]
     integrator: Option<IntegratorSec>,
     #[serde(default)]
     initial: Option<InitialSec>,
@@ -210,6 +212,11 @@ pub struct Scenario {
     pub method: Integrator,
     /// Log interval, s.
     pub log_interval: f64,
+    /// Interval of the log's Foxglove 3D scene (`/tf`, `/scene`), s: `None`
+    /// at every log sample (the default), `Some(0.0)` no scene topics,
+    /// `Some(h)` the first sample and then every `h` s (at most one per log
+    /// sample). Drawing only: no effect on the run or its input hash.
+    pub scene_interval: Option<f64>,
     /// Initial state.
     pub initial: Initial,
     /// Input profiles.
@@ -242,6 +249,7 @@ impl Scenario {
                 max_step: 0.0,
             },
             log_interval: duration / 100.0,
+            scene_interval: None,
             initial: Initial::default(),
             inputs: vec![],
             hinges: BTreeMap::new(),
@@ -328,6 +336,15 @@ pub fn scenario_from_table(table: toml::Table, path: Option<&Path>) -> Result<Sc
                 format!("is {l} s, longer than the duration ({duration} s): expected at most the duration"),
             ));
         }
+    }
+    if let Some(h) = doc.scene_interval {
+        if !(h.is_finite() && h >= 0.0) {
+            return Err(e(
+                "scene_interval",
+                format!("is {h}, expected a finite number >= 0 (s; 0 writes no 3D scene)"),
+            ));
+        }
+        sc.scene_interval = Some(h);
     }
     if let Some(i) = doc.integrator {
         sc.method = match i.method.as_deref() {

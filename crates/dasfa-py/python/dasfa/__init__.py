@@ -31,7 +31,8 @@ Errors: :class:`DasfaError` is the base of :class:`ModelError`,
 ``FileNotFoundError`` and an array of the wrong shape ``ValueError``.
 """
 
-# The names are those of the native module's ``__all__``; stubtest checks
+# The names are those of the native module's ``__all__`` (and the sweep
+# front of _sweep.py); stubtest checks
 # that this list, the stub's and the module's agree (mypy does not follow an
 # ``__all__`` computed from the native module's).
 from . import schema
@@ -46,6 +47,7 @@ from ._dasfa import (
     NumericalError,
     ParseError,
     StateSpace,
+    SweepPlan,
     SystemModes,
     __version__,
     build,
@@ -54,6 +56,7 @@ from ._dasfa import (
     read_modal,
     read_nastran,
 )
+from ._sweep import read_sweep, sweep
 
 __all__ = [
     "CONTROLLER_Y_NAMES",
@@ -66,6 +69,7 @@ __all__ = [
     "NumericalError",
     "ParseError",
     "StateSpace",
+    "SweepPlan",
     "SystemModes",
     "__version__",
     "build",
@@ -73,4 +77,6 @@ __all__ = [
     "read_log_metadata",
     "read_modal",
     "read_nastran",
+    "read_sweep",
+    "sweep",
 ]

@@ -188,7 +188,7 @@ impl Dynamics {
             k_diag: model.stiffness_matrix.diagonal(),
             c_diag: model.damping_matrix.diagonal(),
             fast: FastPath::default(),
-            arch: pulp::Arch::new(),
+            arch: simd_arch(),
         };
         // G = W^T W, column by column (once).
         let mut G = DMatrix::zeros(r, r);
@@ -390,5 +390,18 @@ fn app_blocks(a: &AppDyn, C: &Matrix3<f64>, deriv: bool) -> AppBlocks {
         R,
         GX,
         X,
+    }
+}
+
+/// The instruction set of the fast kernel: the best the CPU has (pulp's
+/// runtime detection), or portable scalar code when the environment
+/// variable `DASFA_SIMD` is `scalar`. The CI regression bench sets it:
+/// valgrind 3.19 (Debian 12) does not decode every AVX encoding the
+/// compiler may pick for the SIMD kernel, and its instruction counts must
+/// not depend on the build directory's code layout.
+fn simd_arch() -> pulp::Arch {
+    match std::env::var("DASFA_SIMD") {
+        Ok(v) if v == "scalar" => pulp::Arch::Scalar,
+        _ => pulp::Arch::new(),
     }
 }
