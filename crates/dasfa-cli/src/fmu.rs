@@ -34,7 +34,7 @@ pub struct FmuArgs {
     /// The FMU to write.
     #[arg(short, long, default_value = "spacecraft.fmu")]
     pub out: PathBuf,
-    /// Input channels, comma separated or repeated (torque_x, force_y, hinge_torque:NAME, force_z@NODE, ...).
+    /// Input channels, comma separated or repeated (torque_x, force_y, hinge_torque:NAME, force_z@NODE, hinge_rate_command:NAME for a driven hinge, ...).
     #[arg(long = "input", value_delimiter = ',', value_name = "CHANNEL")]
     pub inputs: Vec<String>,
     /// Output sensors, comma separated or repeated (q_w, omega_x, hinge_angle:NAME, modes:COMPONENT:K, rate_z@NODE, ...).

@@ -82,7 +82,12 @@ pub const UNITS: [(&str, [i32; 4]); 9] = [
 
 /// Unit and description of input channel `name`.
 fn input_unit(name: &str) -> (&'static str, String) {
-    if name.starts_with("force") {
+    if let Some(a) = name.strip_prefix("hinge_rate_command:") {
+        (
+            "rad/s",
+            format!("commanded rate of the driven hinge {a}, held over each step (a change after the first step is a momentum-conserving jump)"),
+        )
+    } else if name.starts_with("force") {
         (
             "N",
             format!("force {name}, held over each step (B components)"),
@@ -168,6 +173,11 @@ pub fn variables(
     let mut v = Vec::new();
     for name in inputs {
         let (u, d) = input_unit(name);
+        // a commanded hinge starts at its model rate (the plant's initial state)
+        let start = name
+            .strip_prefix("hinge_rate_command:")
+            .and_then(|a| sc.appendage_index(a))
+            .map_or(0.0, |i| sc.appendages[i].hinge.rate);
         v.push(Variable {
             name: name.clone(),
             causality: Causality::Input,
@@ -175,7 +185,7 @@ pub fn variables(
             integer: false,
             unit: Some(u),
             description: d,
-            start: 0.0,
+            start,
             feedthrough: false,
         });
     }

@@ -14,6 +14,7 @@ use dasfa_core::model::{load_model, spec_from, ModalInput, ModelDocument, ModelS
 use dasfa_core::report::html::{study_report, write_report};
 use dasfa_core::report::model_json;
 use dasfa_core::report::scene::{mode_vector, Scene};
+use dasfa_core::sim::{PD_ACTUATORS, PD_SENSORS};
 use dasfa_core::workflow::{AngleGrid, AngleOverride, ReductionArgs, Stage, Study};
 use pyo3::exceptions::{PyKeyError, PyTypeError, PyValueError};
 use pyo3::prelude::*;
@@ -559,8 +560,13 @@ impl PyModel {
     /// `control_interval` s (default the log interval; zero-order hold) with
     /// `y = [q_w, q_x, q_y, q_z, omega_x, omega_y, omega_z]` (attitude q_NB,
     /// body rate rad/s in B), returning `u`, the torque about O in B, N m,
-    /// `(3,)`. An exception raised by the callable propagates as it is; the
-    /// log is completed first. `log`: an MCAP file to write (as `dasfa simulate`).
+    /// `(3,)`. `sensors` / `actuators` name other channels for the callable
+    /// (docs/simulation.md, "Controllers": e.g. `sensors=["q_w", ...,
+    /// "rate_z@truss_module:120"]`, `actuators=["torque_z",
+    /// "hinge_rate_command:array_py"]`); `y` then holds the named sensors in
+    /// order and `u` one value per actuator. An exception raised by the
+    /// callable propagates as it is; the log is completed first. `log`: an
+    /// MCAP file to write (as `dasfa simulate`).
     ///
     /// Returns the time histories at the log interval as a dict of arrays:
     /// `t` `(n,)`, `quaternion` `(n, 4)`, `omega`, `velocity`, `position`,
@@ -568,7 +574,8 @@ impl PyModel {
     /// `kinetic`, `potential` `(n,)`, `hinge_angle:NAME`, `hinge_rate:NAME`,
     /// `drive_torque:NAME` `(n,)`, `eta:COMPONENT`, `etadot:COMPONENT`
     /// `(n, n_modes)`, `input:CHANNEL` `(n,)`, `node:OUTPUT` `(n, 3)`.
-    #[pyo3(signature = (scenario=None, *, controller=None, control_interval=None, log=None, **keys))]
+    #[pyo3(signature = (scenario=None, *, controller=None, control_interval=None, log=None, sensors=None, actuators=None, **keys))]
+    #[allow(clippy::too_many_arguments)]
     fn simulate<'py>(
         &self,
         py: Python<'py>,
@@ -576,6 +583,8 @@ impl PyModel {
         controller: Option<Bound<'py, PyAny>>,
         control_interval: Option<f64>,
         log: Option<PathBuf>,
+        sensors: Option<Vec<String>>,
+        actuators: Option<Vec<String>>,
         keys: Option<&Bound<'py, PyDict>>,
     ) -> BindResult<Bound<'py, PyDict>> {
         let mut kv: Vec<(String, Bound<'py, PyAny>)> = Vec::new();
@@ -592,12 +601,23 @@ impl PyModel {
                 callable = Some(c);
             }
         }
+        if callable.is_none() && (sensors.is_some() || actuators.is_some()) {
+            return Err(PyValueError::new_err(
+                "Model.simulate: sensors / actuators name the channels of a controller callable; pass controller=",
+            )
+            .into());
+        }
         let scen = scenario_from(scenario.as_deref(), &kv)?;
         let m = SimModel {
             study: &self.study,
             angles: &self.sys.angles,
         };
-        simulate(py, m, scen, callable, control_interval, log)
+        let ports = crate::sim::Ports {
+            sensors: sensors.unwrap_or_else(|| PD_SENSORS.iter().map(|s| s.to_string()).collect()),
+            actuators: actuators
+                .unwrap_or_else(|| PD_ACTUATORS.iter().map(|s| s.to_string()).collect()),
+        };
+        simulate(py, m, scen, callable, control_interval, ports, log)
     }
 
     /// Model name.

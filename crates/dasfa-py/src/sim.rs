@@ -130,6 +130,14 @@ pub struct SimModel<'a> {
     pub angles: &'a [f64],
 }
 
+/// The sensor and actuator names of a controller callable.
+pub struct Ports {
+    /// Sensor names, the order of the callable's `y`.
+    pub sensors: Vec<String>,
+    /// Actuator names, the order of the callable's `u`.
+    pub actuators: Vec<String>,
+}
+
 /// Run `scen` (see the module docs); returns the time histories.
 pub fn simulate<'py>(
     py: Python<'py>,
@@ -137,6 +145,7 @@ pub fn simulate<'py>(
     scen: Scenario,
     controller: Option<Bound<'py, PyAny>>,
     control_interval: Option<f64>,
+    ports: Ports,
     log: Option<PathBuf>,
 ) -> BindResult<Bound<'py, PyDict>> {
     if controller.is_some() && scen.controller.is_some() {
@@ -169,7 +178,7 @@ pub fn simulate<'py>(
             .detach(|| study.simulate(&mut setup, None, &mut tee, &mut |_, _| {}, &never))
             .map(|(stats, _)| stats)
             .map_err(BindError::from),
-        Some(c) => closed_loop(py, study, &mut setup, &mut tee, c, control_interval),
+        Some(c) => closed_loop(py, study, &mut setup, &mut tee, c, control_interval, ports),
     };
     let wall = start.elapsed().as_secs_f64();
     match result {
@@ -202,15 +211,16 @@ pub fn simulate<'py>(
 struct PyController {
     callable: Py<PyAny>,
     interval: f64,
+    ports: Ports,
     error: Arc<Mutex<Option<PyErr>>>,
 }
 
 impl Controller for PyController {
     fn sensors(&self) -> Vec<String> {
-        PD_SENSORS.iter().map(|s| s.to_string()).collect()
+        self.ports.sensors.clone()
     }
     fn actuators(&self) -> Vec<String> {
-        PD_ACTUATORS.iter().map(|s| s.to_string()).collect()
+        self.ports.actuators.clone()
     }
     fn sample_interval(&self) -> Option<f64> {
         Some(self.interval)
@@ -219,12 +229,16 @@ impl Controller for PyController {
         Python::attach(|py| -> PyResult<()> {
             py.check_signals()?;
             let r = self.callable.bind(py).call1((t, vector(py, y)?))?;
-            let (_, v) = read_array(
-                &r,
-                "controller(t, y) return value (torque about O, N m, B)",
-                &[Ext::Is(3, "")],
-            )?;
-            u[..3].copy_from_slice(&v[..3]);
+            let what = if self.ports.actuators.iter().eq(PD_ACTUATORS.iter()) {
+                "controller(t, y) return value (torque about O, N m, B)".to_string()
+            } else {
+                format!(
+                    "controller(t, y) return value (one per actuator: {})",
+                    self.ports.actuators.join(", ")
+                )
+            };
+            let (_, v) = read_array(&r, &what, &[Ext::Is(u.len(), "")])?;
+            u.copy_from_slice(&v[..u.len()]);
             Ok(())
         })
         .map_err(|e| {
@@ -247,6 +261,7 @@ fn closed_loop(
     tee: &mut Tee,
     controller: &Bound<'_, PyAny>,
     control_interval: Option<f64>,
+    ports: Ports,
 ) -> BindResult<Stats> {
     let (dt_log, method) = (setup.scenario.log_interval, setup.scenario.method);
     let h = control_interval.unwrap_or(dt_log);
@@ -276,6 +291,7 @@ fn closed_loop(
     let c = PyController {
         callable: controller.clone().unbind(),
         interval: h,
+        ports,
         error: error.clone(),
     };
     let never = AtomicBool::new(false);

@@ -127,6 +127,69 @@ def test_fmpy_reproduces_the_dasfa_run_with_the_same_inputs(fmu2: pathlib.Path, 
     assert np.abs(got_w[-1] - np.array(INITIAL_RATE)).max() > 1e-6
 
 
+RATE_INPUTS = ["torque_z", "hinge_rate_command:array_py"]
+RATE_LEVELS = np.array([[0.3, 0.02], [-0.2, -0.03], [0.0, 0.0], [0.4, 0.05]])
+
+
+@pytest.fixture(scope="module")
+def fmu_rate(tmp_path_factory: pytest.TempPathFactory) -> pathlib.Path:
+    from conftest import cli_binary
+
+    cli = cli_binary()
+    assert cli is not None and cli.exists()
+    out = tmp_path_factory.mktemp("fmu_rate") / "dasfa2_rate.fmu"
+    subprocess.run(
+        [str(cli), "fmu", str(EXAMPLES / "dasfa2" / "model.toml"), "-o", str(out), "--input", ",".join(RATE_INPUTS),
+         "--output", ",".join(OUTPUTS + ["hinge_angle:array_py", "hinge_rate:array_py"]), "--quiet"],
+        check=True,
+    )
+    return out
+
+
+@pytest.mark.parametrize("comm", [0.001, 0.01, 0.1])
+def test_fmpy_reproduces_dasfa_with_a_driven_hinge_rate_command(fmu_rate: pathlib.Path, comm: float) -> None:
+    """array_py driven by a piecewise-constant rate command (an FMU input):
+    FMPy and dasfa's own sampled run of the same commands agree to 1e-9; the
+    hinge angle is the integral of the commanded rates."""
+    md = fmpy.read_model_description(str(fmu_rate))
+    v = {x.name: x for x in md.modelVariables}
+    r = v["hinge_rate_command:array_py"]
+    assert (r.causality, r.unit) == ("input", "rad/s")
+    assert float(r.start) == pytest.approx(np.radians(0.06))  # the model's drive rate
+    duration = 0.4 if comm < 0.01 else 1.0
+    hold = max(comm, 0.05)
+    n = int(round(duration / hold))
+    rows = []
+    for k in range(n):
+        lv = RATE_LEVELS[k % len(RATE_LEVELS)]
+        rows += [(k * hold, *lv), ((k + 1) * hold, *lv)]
+    table = np.array(rows, dtype=[("time", np.float64)] + [(c, np.float64) for c in RATE_INPUTS])
+    start = dict(RK4, **{f"initial.rate_{a}": w for a, w in zip("xyz", INITIAL_RATE)})
+    res = fmpy.simulate_fmu(str(fmu_rate), stop_time=duration, output_interval=comm, input=table, start_values=start)
+    model = dasfa.Model.from_toml(EXAMPLES / "dasfa2" / "model.toml")
+    ref = model.simulate(
+        controller=lambda t, y: RATE_LEVELS[int(np.floor(t / hold + 1e-9)) % len(RATE_LEVELS)],
+        actuators=RATE_INPUTS,
+        sensors=[],
+        control_interval=comm,
+        duration=duration,
+        log_interval=comm,
+        integrator={"method": "rk4", "step": 1e-3},
+        initial={"rate_deg_s": list(np.degrees(INITIAL_RATE))},
+    )
+    assert len(res) == len(ref["t"])
+    for c, want in [("q", ref["quaternion"]), ("omega", ref["omega"])]:
+        names = OUTPUTS[:4] if c == "q" else OUTPUTS[4:]
+        np.testing.assert_allclose(np.column_stack([res[x] for x in names]), want, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(res["hinge_angle:array_py"], ref["hinge_angle:array_py"], rtol=0, atol=1e-9)
+    np.testing.assert_allclose(res["hinge_rate:array_py"], ref["hinge_rate:array_py"], rtol=0, atol=1e-12)
+    # the angle integrates the held rates: theta(t_k) = theta0 + sum of rate * step
+    t = ref["t"]
+    held = np.array([RATE_LEVELS[int(np.floor(x / hold + 1e-9)) % len(RATE_LEVELS)][1] for x in t[:-1]])
+    angle = np.radians(30.0) + np.concatenate([[0.0], np.cumsum(held * np.diff(t))])
+    np.testing.assert_allclose(res["hinge_angle:array_py"], angle, rtol=0, atol=1e-12)
+
+
 def test_fmpy_reproduces_dasfa_simulate_on_a_fixed_hinge_model(tmp_path: pathlib.Path) -> None:
     """dasfa1 (all hinges fixed) with a constant torque: the CLI's MCAP log
     and FMPy agree to 1e-9 at every communication point."""

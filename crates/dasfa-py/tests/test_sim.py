@@ -197,3 +197,43 @@ def test_integration_releases_the_gil(two_panels):  # noqa: F811
     th.join()
     assert result["run"]["t"][-1] == pytest.approx(20000.0)
     assert turns > 1000  # with the GIL held for the whole run: a handful at most
+
+
+def test_named_sensors_and_a_hinge_rate_command():
+    """A callable with named sensors and actuators: it commands the rate of
+    the driven array of the DASFA 2.0 example; with no external torque the
+    angular momentum in N stays where it was across the rate jumps, the
+    hinge rate is the command, and the callable sees the sensors it named."""
+    import pathlib
+
+    model = dasfa.Model.from_toml(pathlib.Path(__file__).resolve().parents[3] / "examples" / "dasfa2" / "model.toml")
+    seen = []
+
+    def ctl(t, y):
+        seen.append(y.copy())
+        return [0.0 if t < 0.1 else (0.04 if t < 0.3 else -0.02)]
+
+    run = model.simulate(
+        controller=ctl,
+        sensors=["hinge_rate:array_py", "omega_z"],
+        actuators=["hinge_rate_command:array_py"],
+        control_interval=0.05,
+        duration=0.5,
+        log_interval=0.05,
+        integrator={"method": "rk4", "step": 1e-3},
+    )
+    assert all(len(y) == 2 for y in seen)
+    h = run["angular_momentum_n"]
+    scale = np.abs(h).max() + 1.0
+    assert np.abs(h - h[0]).max() <= 1e-9 * scale
+    rate = run["hinge_rate:array_py"]
+    np.testing.assert_array_equal(rate[run["t"] < 0.1 - 1e-9], 0.0)
+    np.testing.assert_allclose(rate[(run["t"] > 0.1 + 1e-9) & (run["t"] < 0.3 - 1e-9)], 0.04, rtol=0, atol=1e-15)
+    # the body turned the other way when the array started (momentum exchange)
+    assert abs(run["omega"][3, 0]) > 1e-5
+    with pytest.raises(dasfa.DasfaError, match="not a driven hinge"):
+        model.simulate(controller=ctl, actuators=["hinge_rate_command:array_my"], duration=0.1, log_interval=0.05)
+    with pytest.raises(ValueError, match="one per actuator"):
+        model.simulate(controller=lambda t, y: [1.0, 2.0], actuators=["torque_z"], duration=0.1, log_interval=0.05)
+    with pytest.raises(ValueError, match="controller="):
+        model.simulate(actuators=["torque_z"], duration=0.1, log_interval=0.05)

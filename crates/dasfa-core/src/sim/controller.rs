@@ -19,7 +19,9 @@
 //!
 //! Actuator names: the input channels of the linear model with one axis
 //! (`torque_x` about `O`, `force_y`, `hinge_torque:NAME`, `force_z@NODE`,
-//! `torque_x@NODE`), N or N m, B components.
+//! `torque_x@NODE`), N or N m, B components; and, for sampled controllers,
+//! `hinge_rate_command:NAME`, the rate of a driven hinge, rad/s, held between
+//! samples (a change is a momentum-conserving jump; docs/simulation.md).
 
 use nalgebra::Vector3;
 

@@ -189,7 +189,7 @@ pub fn integrate(
     output: &mut dyn FnMut(f64, &[f64]) -> Result<bool>,
 ) -> Result<Stats> {
     integrate_with(sys, method, y0, t0, t_end, dt_out, &mut |t, y| {
-        Ok(if output(t, y)? {
+        Ok(if output(t, &*y)? {
             Flow::Continue
         } else {
             Flow::Stop
@@ -201,6 +201,10 @@ pub fn integrate(
 /// inputs changed at the output time ([`Flow::InputChanged`]: a sampled
 /// controller). The adaptive step size carries over output times; only the
 /// derivative at the output time is evaluated anew after an input change.
+/// With [`Flow::InputChanged`] the callback may also change the state it is
+/// given (a jump at the output time, e.g. a driven hinge's new commanded
+/// rate); the integration goes on from the changed state. Changes with
+/// another flow are not kept.
 pub fn integrate_with(
     sys: &mut dyn OdeSystem,
     method: Integrator,
@@ -208,7 +212,7 @@ pub fn integrate_with(
     t0: f64,
     t_end: f64,
     dt_out: f64,
-    output: &mut dyn FnMut(f64, &[f64]) -> Result<Flow>,
+    output: &mut dyn FnMut(f64, &mut [f64]) -> Result<Flow>,
 ) -> Result<Stats> {
     if !(dt_out > 0.0 && t_end >= t0 && dt_out.is_finite() && t_end.is_finite()) {
         return Err(Error::invalid(
@@ -220,7 +224,7 @@ pub fn integrate_with(
     let mut y = y0.to_vec();
     let mut stats = Stats::default();
     let mut fsal = false;
-    let mut stop_rosw = match output(t0, &y)? {
+    let mut stop_rosw = match output(t0, &mut y)? {
         Flow::Stop => return Ok(stats),
         Flow::InputChanged => true,
         Flow::Continue => false,
@@ -258,17 +262,16 @@ pub fn integrate_with(
                 initial_step,
                 max_step,
             } => {
-                let hmax = if max_step > 0.0 {
-                    max_step
-                } else {
-                    f64::INFINITY
+                let start = AdaptiveStart {
+                    rtol,
+                    atol,
+                    initial_step,
+                    max_step,
+                    order: 5,
                 };
-                if h_adapt == 0.0 {
-                    h_adapt = if initial_step > 0.0 {
-                        initial_step
-                    } else {
-                        first_step(sys, t, &y, rtol, atol, 5, &mut k, &mut ytmp, &mut stats)?
-                    };
+                let (hmax, started) =
+                    start.step(sys, t, &y, &mut h_adapt, &mut k, &mut ytmp, &mut stats)?;
+                if started {
                     fsal = false;
                 }
                 while t < t_next {
@@ -316,18 +319,15 @@ pub fn integrate_with(
                 max_step,
             } => {
                 let rs = ros.as_mut().expect("rosw state");
-                let hmax = if max_step > 0.0 {
-                    max_step
-                } else {
-                    f64::INFINITY
+                let start = AdaptiveStart {
+                    rtol,
+                    atol,
+                    initial_step,
+                    max_step,
+                    order: 3,
                 };
-                if h_adapt == 0.0 {
-                    h_adapt = if initial_step > 0.0 {
-                        initial_step
-                    } else {
-                        first_step(sys, t, &y, rtol, atol, 3, &mut k, &mut ytmp, &mut stats)?
-                    };
-                }
+                let (hmax, _) =
+                    start.step(sys, t, &y, &mut h_adapt, &mut k, &mut ytmp, &mut stats)?;
                 // steps cross output times (dense output) unless the inputs
                 // changed at the last output (a sampled controller: its
                 // samples are discontinuities) or the run ends
@@ -383,9 +383,9 @@ pub fn integrate_with(
             sys.project(&mut yout);
         }
         let flow = if beyond {
-            output(t_next, &yout)?
+            output(t_next, &mut yout)?
         } else {
-            output(t, &y)?
+            output(t, &mut y)?
         };
         match flow {
             Flow::Stop => break,
@@ -405,6 +405,47 @@ pub fn integrate_with(
         }
     }
     Ok(stats)
+}
+
+/// The step-size settings of an adaptive method (dopri5: order 5, rosw: 3).
+struct AdaptiveStart {
+    rtol: f64,
+    atol: f64,
+    initial_step: f64,
+    max_step: f64,
+    order: i32,
+}
+
+impl AdaptiveStart {
+    /// The largest step, s (`max_step <= 0`: none) and, when `h` is still 0
+    /// (the run's start), `h` set to the first step: `initial_step` when
+    /// given, else estimated ([`first_step`]); `true` when it was set.
+    #[allow(clippy::too_many_arguments)]
+    fn step(
+        &self,
+        sys: &mut dyn OdeSystem,
+        t: f64,
+        y: &[f64],
+        h: &mut f64,
+        k: &mut [Vec<f64>],
+        ytmp: &mut [f64],
+        stats: &mut Stats,
+    ) -> Result<(f64, bool)> {
+        let hmax = if self.max_step > 0.0 {
+            self.max_step
+        } else {
+            f64::INFINITY
+        };
+        if *h != 0.0 {
+            return Ok((hmax, false));
+        }
+        *h = if self.initial_step > 0.0 {
+            self.initial_step
+        } else {
+            first_step(sys, t, y, self.rtol, self.atol, self.order, k, ytmp, stats)?
+        };
+        Ok((hmax, true))
+    }
 }
 
 /// The minimum step and the step budget of the adaptive methods.

@@ -182,12 +182,18 @@ enum Sensor {
     Node(NodeRef, OutputKind, usize),
 }
 
-/// One actuator of a [`Controller`]: its generalised-force channel and, for
-/// a torque about `O`, its axis (logged as `control_torque`).
+/// One actuator of a [`Controller`].
 #[derive(Debug, Clone)]
-struct Actuator {
-    channel: Channel,
-    torque_axis: Option<usize>,
+enum Actuator {
+    /// A generalised-force channel and, for a torque about `O`, its axis
+    /// (logged as `control_torque`).
+    Force {
+        channel: Channel,
+        torque_axis: Option<usize>,
+    },
+    /// `hinge_rate_command:NAME`: the rate of a driven hinge (entry of
+    /// `Simulation::driven`), rad/s, held between samples.
+    HingeRate(usize),
 }
 
 /// A controller's sensors and actuators resolved on the model.
@@ -196,6 +202,9 @@ struct Wiring {
     sensors: Vec<Sensor>,
     actuators: Vec<Actuator>,
     needs_acceleration: bool,
+    /// Per entry of `Simulation::driven`: its rate is commanded (an
+    /// [`Actuator::HingeRate`]), so its angle and rate are states.
+    commanded: Vec<bool>,
 }
 
 /// A [`Controller`] wired to a [`Simulation`] (made by [`ControlLoop::new`],
@@ -246,6 +255,12 @@ impl ControlLoop {
             return Err(Error::invalid(
                 "controller",
                 "acc@NODE sensors need a sampled controller (a sample interval): a continuous one would make an algebraic loop",
+            ));
+        }
+        if wiring.commanded.contains(&true) && interval.is_none() {
+            return Err(Error::invalid(
+                "controller",
+                "hinge_rate_command:NAME actuators need a sampled controller (a sample interval): the commanded rate is held between samples",
             ));
         }
         let na = wiring.actuators.len();
@@ -579,13 +594,41 @@ impl Simulation {
             out.push(s);
         }
         let mut acts = Vec::new();
+        let mut commanded = vec![false; self.driven.len()];
         for name in actuators {
+            if let Some(a) = name.strip_prefix("hinge_rate_command:") {
+                let bad =
+                    |why: String| Error::invalid(format!("controller actuator `{name}`"), why);
+                let i = sc
+                    .appendage_index(a)
+                    .ok_or_else(|| bad(format!("no appendage named `{a}`")))?;
+                let k = self
+                    .driven
+                    .iter()
+                    .position(|(d, _, _)| *d == i)
+                    .ok_or_else(|| {
+                        bad(format!(
+                            "`{a}` is not a driven hinge (model.toml: hinge.kind = \"driven\")"
+                        ))
+                    })?;
+                if commanded[k] {
+                    return Err(bad("named twice".to_string()));
+                }
+                if self.scenario.hinges.contains_key(a) {
+                    return Err(bad(format!(
+                        "the scenario also gives `{a}` a profile ([hinges.{a}]): a hinge follows either its profile or the command"
+                    )));
+                }
+                commanded[k] = true;
+                acts.push(Actuator::HingeRate(k));
+                continue;
+            }
             let (channel, kind, _) = resolve_input(sc, model, name)?;
             let torque_axis = match (&kind, name.as_str()) {
                 (InputKind::Torque, n) => axis_of(n.chars().last()),
                 _ => None,
             };
-            acts.push(Actuator {
+            acts.push(Actuator::Force {
                 channel,
                 torque_axis,
             });
@@ -594,6 +637,7 @@ impl Simulation {
             sensors: out,
             actuators: acts,
             needs_acceleration,
+            commanded,
         })
     }
 
@@ -700,8 +744,14 @@ impl Simulation {
             *f = -k * (q - q0) - c * v;
         }
         w.driven.clear();
-        for (i, j, p) in &self.driven {
-            let (th, rate, acc) = p.at(t);
+        let commanded = lp.map(|l| l.wiring.commanded.as_slice());
+        for (k, (i, j, p)) in self.driven.iter().enumerate() {
+            // a commanded hinge turns at the rate held in its state slot
+            // (set by `apply_rate_commands`); the others follow their profile
+            let (th, rate, acc) = match commanded {
+                Some(c) if c[k] => (y[j + 1], y[nu0 + j], 0.0),
+                _ => p.at(t),
+            };
             w.nu[*j] = rate;
             w.theta[*i] = th;
             w.driven.push((*j, acc));
@@ -730,16 +780,105 @@ impl Simulation {
                 w.act.copy_from_slice(&lp.held.borrow());
             }
             for (a, &u) in lp.wiring.actuators.iter().zip(&w.act) {
-                if let Some(ax) = a.torque_axis {
-                    control[ax] += u;
+                let Actuator::Force {
+                    channel,
+                    torque_axis,
+                } = a
+                else {
+                    continue;
+                };
+                if let Some(ax) = torque_axis {
+                    control[*ax] += u;
                 }
                 if u == 0.0 {
                     continue;
                 }
-                a.channel.add_to(u, dy, &w.theta, &mut Cs, &mut w.f);
+                channel.add_to(u, dy, &w.theta, &mut Cs, &mut w.f);
             }
         }
         Ok(control)
+    }
+
+    /// Put the held `hinge_rate_command:NAME` values of `lp` into the state
+    /// `y` at `t`: each commanded driven hinge turns at its new rate from
+    /// `t` on, and the velocities of the other coordinates jump so that their
+    /// generalised momentum `(M nu)_F` is continuous: the rate change is the
+    /// work of an impulsive drive torque on the hinge alone (the limit of a
+    /// stiff rate loop), so the spacecraft's linear and angular momentum are
+    /// conserved across it. `M` is the mass matrix at the hinge angles of
+    /// `(t, y)`; `F` every coordinate but the driven hinges. With `initial`
+    /// (the first command, at the start of the run) the rates are set
+    /// without a jump: the initial state is the one the scenario gives, with
+    /// the hinge turning at its first commanded rate.
+    pub(crate) fn apply_rate_commands(
+        &self,
+        lp: &ControlLoop,
+        t: f64,
+        y: &mut [f64],
+        initial: bool,
+    ) -> Result<()> {
+        let dy = &self.dynamics;
+        let n = dy.n();
+        let nu0 = n + 1;
+        let held = lp.held.borrow();
+        let mut delta = vec![0.0; n];
+        let mut new_rates = Vec::new();
+        for (a, act) in lp.wiring.actuators.iter().enumerate() {
+            if let Actuator::HingeRate(k) = act {
+                let j = self.driven[*k].1;
+                let d = held[a] - y[nu0 + j];
+                if d != 0.0 {
+                    delta[j] = d;
+                    new_rates.push((j, held[a]));
+                }
+            }
+        }
+        let set_rates = |y: &mut [f64]| {
+            for &(j, r) in &new_rates {
+                y[nu0 + j] = r;
+            }
+        };
+        if new_rates.is_empty() {
+            return Ok(());
+        }
+        if initial {
+            set_rates(y);
+            return Ok(());
+        }
+        let mut angles = vec![0.0; self.names.len()];
+        for (i, th) in angles.iter_mut().enumerate() {
+            *th = match dy.model.layout.hinge[i] {
+                Some(j) => y[j + 1],
+                None => dy.neutral_angle(i),
+            };
+        }
+        let mut is_driven = vec![false; n];
+        for (k, (i, j, p)) in self.driven.iter().enumerate() {
+            is_driven[*j] = true;
+            if !lp.wiring.commanded[k] {
+                angles[*i] = p.at(t).0;
+            }
+        }
+        let free: Vec<usize> = (0..n).filter(|j| !is_driven[*j]).collect();
+        let M = dy.mass_matrix(&angles);
+        let nf = free.len();
+        let Mff = nalgebra::DMatrix::from_fn(nf, nf, |r, c| M[(free[r], free[c])]);
+        let b = DVector::from_fn(nf, |r, _| {
+            (0..n).map(|c| M[(free[r], c)] * delta[c]).sum::<f64>()
+        });
+        let x = nalgebra::linalg::Cholesky::new(Mff)
+            .ok_or_else(|| {
+                Error::numerical(
+                    "hinge rate command",
+                    format!("the mass matrix is not positive definite at t = {t:.6} s"),
+                )
+            })?
+            .solve(&b);
+        for (r, &j) in free.iter().enumerate() {
+            y[nu0 + j] -= x[r];
+        }
+        set_rates(y);
+        Ok(())
     }
 
     /// Call a sampled controller at `(t, y)` and hold its command.
@@ -837,10 +976,10 @@ impl Simulation {
         let h = R * Vector3::new(pi[3], pi[4], pi[5]) + X.cross(&p);
         let mut potential = 0.0;
         for j in 6..n {
-            let qj = if let Some((_, _, pr)) = self.driven.iter().find(|(_, k, _)| *k == j) {
-                pr.at(t).0
-            } else {
-                y[j + 1]
+            let qj = match self.driven.iter().find(|(_, k, _)| *k == j) {
+                // the driven angle of the evaluation (profile or command)
+                Some((i, _, _)) => ex.theta[*i],
+                None => y[j + 1],
             };
             potential += 0.5 * dy.k_diag[j] * (qj - self.pos0[j]).powi(2);
         }
@@ -1000,10 +1139,11 @@ impl Simulation {
         sys.control = lp;
         let mut k = 0u64;
         let mut stopped = None;
-        let mut out = |t: f64, y: &[f64]| -> Result<Flow> {
+        let mut out = |t: f64, y: &mut [f64]| -> Result<Flow> {
             let mut flow = Flow::Continue;
             if let Some(l) = lp.filter(|l| l.interval.is_some()) {
                 me.sample_controller(l, t, y)?;
+                me.apply_rate_commands(l, t, y, k == 0)?;
                 flow = Flow::InputChanged;
             }
             if k.is_multiple_of(ratio) || t >= dur {
@@ -1151,8 +1291,11 @@ impl Rhs<'_> {
                 None => dy.neutral_angle(i),
             };
         }
-        for (i, _, p) in &sim.driven {
-            im.angles[*i] = p.at(t).0;
+        let commanded = self.control.map(|l| l.wiring.commanded.as_slice());
+        for (k, (i, _, p)) in sim.driven.iter().enumerate() {
+            if !commanded.is_some_and(|c| c[k]) {
+                im.angles[*i] = p.at(t).0;
+            }
         }
         let stale = im.theta.len() != im.angles.len()
             || im

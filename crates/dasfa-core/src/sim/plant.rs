@@ -6,7 +6,10 @@
 //!
 //! Inputs are actuator names of [`super::Controller`] (the linear module's
 //! input channels with one axis: `torque_x`, `force_y`, `hinge_torque:NAME`,
-//! `force_z@NODE`, `torque_x@NODE`; N or N m, B components); outputs are its
+//! `force_z@NODE`, `torque_x@NODE`; N or N m, B components; and
+//! `hinge_rate_command:NAME`, the rate of a driven hinge, rad/s: a new rate
+//! set after the first step is a momentum-conserving jump, see
+//! [`Plant::set_input`]); outputs are its
 //! sensor names (`q_w`, `omega_x`, `hinge_angle:NAME`, `modes:COMPONENT:K`,
 //! `rate_z@NODE`, `disp_x@NODE`, `acc_y@NODE`, ...). A held input is the
 //! zero-order hold of a sampled controller: [`Simulation::run_with`] with a
@@ -55,6 +58,11 @@ pub struct Plant {
     outputs: Vec<String>,
     t: f64,
     y: Vec<f64>,
+    /// A step was taken since `new` / `reset` (a rate command is then a jump).
+    stepped: bool,
+    /// The inputs at `new` / `reset`: zero, and the initial rate of each
+    /// commanded hinge.
+    held0: Vec<f64>,
 }
 
 impl std::fmt::Debug for Plant {
@@ -93,6 +101,17 @@ impl Plant {
             }),
         )?;
         let y = sim.initial_state().to_vec();
+        let nu0 = sim.dynamics.n() + 1;
+        let held0: Vec<f64> = ports
+            .wiring
+            .actuators
+            .iter()
+            .map(|a| match a {
+                super::Actuator::HingeRate(k) => y[nu0 + sim.driven[*k].1],
+                super::Actuator::Force { .. } => 0.0,
+            })
+            .collect();
+        ports.held.borrow_mut().clone_from(&held0);
         Ok(Plant {
             sim,
             ports,
@@ -100,6 +119,8 @@ impl Plant {
             outputs: outputs.to_vec(),
             t: 0.0,
             y,
+            stepped: false,
+            held0,
         })
     }
 
@@ -133,8 +154,13 @@ impl Plant {
         self.ports.held.borrow().get(i).copied()
     }
 
-    /// Hold input `i` at `value` (N or N m) from now on. Errors: an index
-    /// past the inputs, a value that is not finite.
+    /// Hold input `i` at `value` (N, N m, or rad/s for a
+    /// `hinge_rate_command:NAME`) from now on. A new hinge rate before the
+    /// first step sets the initial rate; after it, the hinge's rate jumps
+    /// now and the other velocities with it, the spacecraft's momentum
+    /// conserved (an impulsive drive torque; [`Simulation::run_with`] does
+    /// the same at a sampled controller's samples). Errors: an index past
+    /// the inputs, a value that is not finite.
     pub fn set_input(&mut self, i: usize, value: f64) -> Result<()> {
         let name = self.inputs.get(i).ok_or_else(|| {
             Error::invalid(
@@ -149,6 +175,13 @@ impl Plant {
             ));
         }
         self.ports.held.borrow_mut()[i] = value;
+        if matches!(
+            self.ports.wiring.actuators[i],
+            super::Actuator::HingeRate(_)
+        ) {
+            self.sim
+                .apply_rate_commands(&self.ports, self.t, &mut self.y, !self.stepped)?;
+        }
         Ok(())
     }
 
@@ -191,6 +224,7 @@ impl Plant {
             end.ok_or_else(|| Error::numerical("plant step", format!("no state at t = {t1} s")))?;
         self.y = y;
         self.t = t1;
+        self.stepped = true;
         Ok(stats)
     }
 
@@ -227,11 +261,13 @@ impl Plant {
         Ok(())
     }
 
-    /// Back to the initial state at `t = 0` with all inputs zero.
+    /// Back to the initial state at `t = 0` with the inputs of
+    /// [`Plant::new`] (zero; a commanded hinge at its initial rate).
     pub fn reset(&mut self) {
         self.y = self.sim.initial_state().to_vec();
         self.t = 0.0;
-        self.ports.held.borrow_mut().fill(0.0);
+        self.stepped = false;
+        self.ports.held.borrow_mut().clone_from(&self.held0);
     }
 }
 
@@ -306,6 +342,130 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// A driven hinge under `hinge_rate_command:NAME`: its angle is the
+    /// integral of the held rates (exact), the spacecraft's linear and
+    /// angular momentum stay what they were at every rate change (no
+    /// external force: the drive torque is internal), and the plant stepped
+    /// with the same rates gives the sampled run bit for bit with rk4.
+    #[test]
+    fn hinge_rate_commands_integrate_the_angle_and_conserve_momentum() {
+        let st = study("dasfa2");
+        let asm = st.assembler();
+        let h = 0.05;
+        let rates = [0.02, -0.03, 0.0, 0.05];
+        let rate_at = move |t: f64| rates[((t / h).round() as usize / 2) % rates.len()];
+        let mut sc = Scenario::new(0.8);
+        sc.method = Integrator::Rk4 { step: 0.001 };
+        sc.log_interval = h;
+        sc.initial.rate = nalgebra::Vector3::new(0.001, -0.002, 0.003);
+        let mut sim = Simulation::new(asm, &sc).unwrap();
+        let theta0 = sim.initial_state()[sim.driven[0].1 + 1];
+        let names = ["hinge_rate_command:array_py"];
+        let ctl = FnController::new(&[], &names, Some(h), move |t, _s, a| {
+            a[0] = rate_at(t);
+            Ok(())
+        });
+        let lp = ControlLoop::new(asm, &sim, Box::new(ctl)).unwrap();
+        let mut samples: Vec<Sample> = Vec::new();
+        sim.run_with(&mut samples, &mut |_, _| {}, Some(lp))
+            .unwrap();
+        let (h0, p0) = (samples[0].angular_momentum_n, samples[0].momentum_n);
+        let hn = h0.iter().map(|x| x * x).sum::<f64>().sqrt();
+        let mut theta = theta0;
+        for (k, s) in samples.iter().enumerate() {
+            let (_, angle, rate, _, _) = &s.hinges[0];
+            assert!(
+                (angle - theta).abs() < 1e-12,
+                "t = {}: {angle} vs {theta}",
+                s.t
+            );
+            assert_eq!(*rate, rate_at(s.t), "t = {}", s.t);
+            for a in 0..3 {
+                let dh = (s.angular_momentum_n[a] - h0[a]).abs();
+                assert!(
+                    dh <= 1e-9 * hn,
+                    "t = {}: angular momentum {a} moved by {dh:e}",
+                    s.t
+                );
+                let dp = (s.momentum_n[a] - p0[a]).abs();
+                assert!(dp <= 1e-9, "t = {}: momentum {a} moved by {dp:e}", s.t);
+            }
+            if k + 1 < samples.len() {
+                theta += rate_at(s.t) * h;
+            }
+        }
+        // the body reacted to the rate change at t = 0.1 s (momentum
+        // exchange): against a run at the first rate throughout, its rate
+        // differs at once by far more than the integration's rounding
+        let mut steady = Simulation::new(asm, &sc).unwrap();
+        let ctl = FnController::new(&[], &names, Some(h), move |_, _s, a| {
+            a[0] = rates[0];
+            Ok(())
+        });
+        let lp = ControlLoop::new(asm, &steady, Box::new(ctl)).unwrap();
+        let mut same: Vec<Sample> = Vec::new();
+        steady
+            .run_with(&mut same, &mut |_, _| {}, Some(lp))
+            .unwrap();
+        assert_eq!(same[1].omega, samples[1].omega);
+        let jump = (0..3)
+            .map(|a| (samples[2].omega[a] - same[2].omega[a]).abs())
+            .fold(0.0, f64::max);
+        assert!(
+            jump > 1e-7,
+            "the body rate did not react to the rate change: {jump:e}"
+        );
+
+        // the plant stepped with the same held rates: the same states
+        let mut plant = Plant::new(
+            asm,
+            &sc,
+            &[names[0].to_string()],
+            &["omega_x", "omega_y", "omega_z", "hinge_angle:array_py"].map(String::from),
+        )
+        .unwrap();
+        for (k, s) in samples.iter().enumerate() {
+            // a new rate set at t is in the outputs at t (the jump is now;
+            // the run samples its controller at the last output too)
+            let last = k + 1 == samples.len();
+            plant.set_input(0, rate_at(s.t)).unwrap();
+            let got = plant.outputs().unwrap();
+            let want = [s.omega[0], s.omega[1], s.omega[2], s.hinges[0].1];
+            for (a, b) in want.iter().zip(&got) {
+                assert!((a - b).abs() <= 1e-12, "t = {}: {a} vs {b}", s.t);
+            }
+            if !last {
+                plant.do_step(s.t, h).unwrap();
+            }
+        }
+
+        // errors: not a driven hinge, a continuous controller, a profile too
+        let e = Plant::new(asm, &sc, &["hinge_rate_command:array_my".into()], &[])
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("not a driven hinge"), "{e}");
+        let cont = FnController::new(&[], &names, None, |_, _, a| {
+            a[0] = 0.0;
+            Ok(())
+        });
+        let e = ControlLoop::new(asm, &sim, Box::new(cont))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("sampled controller"), "{e}");
+        let mut sp = sc.clone();
+        sp.hinges.insert(
+            "array_py".into(),
+            crate::sim::HingeProfile::Rate {
+                theta0: 0.0,
+                rate: 0.01,
+            },
+        );
+        let e = Plant::new(asm, &sp, &[names[0].to_string()], &[])
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("profile"), "{e}");
     }
 
     #[test]

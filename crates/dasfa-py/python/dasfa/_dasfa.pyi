@@ -261,6 +261,8 @@ class Model:
         controller: Union[_Controller, Mapping[str, Any], None] = None,
         control_interval: Optional[float] = None,
         log: Optional[_Path] = None,
+        sensors: Optional[Sequence[str]] = None,
+        actuators: Optional[Sequence[str]] = None,
         **keys: Any,
     ) -> dict[str, _Array]: ...
     def coefficients(self, appendage: Union[str, int, None] = None) -> dict[str, _Array]: ...
