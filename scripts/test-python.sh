@@ -17,8 +17,9 @@ if ! "$py" -m maturin --version >/dev/null 2>&1; then
 fi
 
 # The CLI, for the tests that compare with its model.json, and the FMU
-# library beside it (`dasfa fmu` reads target/debug/libdasfa_fmu.so).
-cargo build --quiet -p dasfa-cli -p dasfa-fmu
+# library beside it (`dasfa fmu` reads target/debug/libdasfa_fmu.so): the
+# build of scripts/test.sh (the same selection, so nothing is rebuilt after it).
+cargo build --quiet --workspace --all-targets
 
 wheels="$target/wheels-test"
 rm -rf "$wheels"

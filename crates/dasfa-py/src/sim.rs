@@ -23,7 +23,7 @@ use std::sync::Mutex;
 
 use dasfa_core::sim::{
     load_scenario, scenario_from_table, work_metadata, Controller, Integrator, McapSink, Sample,
-    Scenario, Sink, Stats, PD_ACTUATORS, PD_SENSORS,
+    Scenario, Sink, Stats, PD_ACTUATORS,
 };
 use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;

@@ -149,8 +149,9 @@ def fmu_rate(tmp_path_factory: pytest.TempPathFactory) -> pathlib.Path:
 @pytest.mark.parametrize("comm", [0.001, 0.01, 0.1])
 def test_fmpy_reproduces_dasfa_with_a_driven_hinge_rate_command(fmu_rate: pathlib.Path, comm: float) -> None:
     """array_py driven by a piecewise-constant rate command (an FMU input):
-    FMPy and dasfa's own sampled run of the same commands agree to 1e-9; the
-    hinge angle is the integral of the commanded rates."""
+    FMPy and dasfa's own sampled run of the same commands agree to 1e-9 (at
+    the instants of a rate change, see below); the hinge angle is the
+    integral of the commanded rates."""
     md = fmpy.read_model_description(str(fmu_rate))
     v = {x.name: x for x in md.modelVariables}
     r = v["hinge_rate_command:array_py"]
@@ -178,14 +179,25 @@ def test_fmpy_reproduces_dasfa_with_a_driven_hinge_rate_command(fmu_rate: pathli
         initial={"rate_deg_s": list(np.degrees(INITIAL_RATE))},
     )
     assert len(res) == len(ref["t"])
-    for c, want in [("q", ref["quaternion"]), ("omega", ref["omega"])]:
-        names = OUTPUTS[:4] if c == "q" else OUTPUTS[4:]
-        np.testing.assert_allclose(np.column_stack([res[x] for x in names]), want, rtol=0, atol=1e-9)
-    np.testing.assert_allclose(res["hinge_angle:array_py"], ref["hinge_angle:array_py"], rtol=0, atol=1e-9)
-    np.testing.assert_allclose(res["hinge_rate:array_py"], ref["hinge_rate:array_py"], rtol=0, atol=1e-12)
-    # the angle integrates the held rates: theta(t_k) = theta0 + sum of rate * step
     t = ref["t"]
-    held = np.array([RATE_LEVELS[int(np.floor(x / hold + 1e-9)) % len(RATE_LEVELS)][1] for x in t[:-1]])
+    level = np.array([int(np.floor(x / hold + 1e-9)) % len(RATE_LEVELS) for x in t])
+    # At the instant of a rate change the body rate jumps (momentum
+    # exchange): FMPy records the outputs at t before it sets the input of
+    # the next step (the left limit), dasfa's log after its controller acted
+    # (the right limit). Everywhere else the two agree; there FMPy shows the
+    # old rate and dasfa the new one.
+    jump = np.concatenate([[False], level[1:] != level[:-1]])
+    assert jump.sum() >= 3
+    keep = ~jump
+    for names, want in [(OUTPUTS[:4], ref["quaternion"]), (OUTPUTS[4:], ref["omega"])]:
+        got = np.column_stack([res[x] for x in names])
+        np.testing.assert_allclose(got[keep], want[keep], rtol=0, atol=1e-9)
+    np.testing.assert_allclose(res["hinge_angle:array_py"], ref["hinge_angle:array_py"], rtol=0, atol=1e-9)
+    rate = res["hinge_rate:array_py"]
+    np.testing.assert_allclose(rate[keep], ref["hinge_rate:array_py"][keep], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(rate[jump], RATE_LEVELS[(level[jump] - 1) % len(RATE_LEVELS), 1], rtol=0, atol=1e-12)
+    # the angle integrates the held rates: theta(t_k) = theta0 + sum of rate * step
+    held = RATE_LEVELS[level[:-1], 1]
     angle = np.radians(30.0) + np.concatenate([[0.0], np.cumsum(held * np.diff(t))])
     np.testing.assert_allclose(res["hinge_angle:array_py"], angle, rtol=0, atol=1e-12)
 

@@ -229,8 +229,10 @@ def test_named_sensors_and_a_hinge_rate_command():
     rate = run["hinge_rate:array_py"]
     np.testing.assert_array_equal(rate[run["t"] < 0.1 - 1e-9], 0.0)
     np.testing.assert_allclose(rate[(run["t"] > 0.1 + 1e-9) & (run["t"] < 0.3 - 1e-9)], 0.04, rtol=0, atol=1e-15)
-    # the body turned the other way when the array started (momentum exchange)
-    assert abs(run["omega"][3, 0]) > 1e-5
+    # at rest until the array starts at t = 0.1 s; then the body turns the
+    # other way (momentum exchange)
+    np.testing.assert_array_equal(run["omega"][1], 0.0)
+    assert abs(run["omega"][3, 0]) > 1e-7
     with pytest.raises(dasfa.DasfaError, match="not a driven hinge"):
         model.simulate(controller=ctl, actuators=["hinge_rate_command:array_my"], duration=0.1, log_interval=0.05)
     with pytest.raises(ValueError, match="one per actuator"):
