@@ -128,6 +128,14 @@ fn mc(n: u64) {
         std::hint::black_box(p1.run_case(k).expect("case"));
     }
     let (mem_w, mem_c) = (w0.elapsed().as_secs_f64(), cpu_s() - c0);
+    // the same, storing the scalars and the modal arrays only (`arrays =
+    // ["frequencies_hz", "participation"]`: no linear.A .. D, 4 900 + 140
+    // values per case less)
+    let mut small = spec.clone();
+    small.cases = Some(n_loop);
+    small.arrays = Some(vec!["frequencies_hz".into(), "participation".into()]);
+    let ps = Plan::new(&study, small, &source).expect("plan");
+    let (ws, cs, _) = run_plan(&ps, 1);
     let (w2, c2, f2) = run_plan(&plan, 2);
     let per = |w: f64, k: u64| 1e3 * w / k as f64;
     println!(
@@ -166,6 +174,12 @@ fn mc(n: u64) {
         per(c1 - mem_c, n_loop)
     );
     println!(
+        "sweep --jobs 1, {n_loop} cases, arrays = [frequencies_hz, participation]: {:.3} ms/case wall, {:.3} ms/case CPU; overhead over the plain loop {:+.1} % (CPU)",
+        per(ws, n_loop),
+        per(cs, n_loop),
+        100.0 * (cs / direct_c - 1.0)
+    );
+    println!(
         "sweep --jobs 2, {n} cases: {:.2} s wall, {:.2} s CPU, {:.0} cases/s, {:.3} ms CPU/case, {f2} failed",
         w2,
         c2,
@@ -195,14 +209,39 @@ fn slews(n: u64) {
     );
 }
 
+/// `Plan::run` alone on `n` Monte Carlo cases, one job, and the same cases
+/// in memory: for a profiler (`perf record ./target/release/sweep_bench plan 4000`).
+fn plan_only(n: u64) {
+    let study = Study::load(&examples().join("model.toml")).expect("model");
+    let (mut spec, source) = SweepSpec::load(&examples().join("sweep.toml")).expect("sweep.toml");
+    spec.angles.clear();
+    spec.cases = Some(n);
+    spec.chunk = None;
+    let plan = Plan::new(&study, spec, &source).expect("plan");
+    let (w, c, failed) = run_plan(&plan, 1);
+    let (w0, c0) = (Instant::now(), cpu_s());
+    for k in 0..n {
+        std::hint::black_box(plan.run_case(k).expect("case"));
+    }
+    let (mw, mc) = (w0.elapsed().as_secs_f64(), cpu_s() - c0);
+    println!(
+        "Plan::run, 1 job, {n} cases: {:.3} ms/case wall, {:.3} ms/case CPU, {failed} failed; in memory {:.3} ms/case wall, {:.3} CPU",
+        1e3 * w / n as f64,
+        1e3 * c / n as f64,
+        1e3 * mw / n as f64,
+        1e3 * mc / n as f64
+    );
+}
+
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let n = |d: u64| args.get(1).and_then(|x| x.parse().ok()).unwrap_or(d);
     match args.first().map(String::as_str) {
         Some("mc") => mc(n(10_000)),
         Some("slews") => slews(n(1_000)),
+        Some("plan") => plan_only(n(4_000)),
         _ => {
-            eprintln!("usage: sweep_bench mc [N] | slews [N]");
+            eprintln!("usage: sweep_bench mc [N] | slews [N] | plan [N]");
             std::process::exit(2);
         }
     }

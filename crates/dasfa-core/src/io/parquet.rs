@@ -155,22 +155,23 @@ pub fn table_bytes(columns: &[Column]) -> std::result::Result<Vec<u8>, String> {
             }
             Column::DoubleList(_, rows) => {
                 // definition level 1 = an element present, 0 = an empty list;
-                // repetition level 0 = a new row, 1 = the same row's list
-                let (mut vals, mut def, mut rep) = (Vec::new(), Vec::new(), Vec::new());
+                // repetition level 0 = a new row, 1 = the same row's list.
+                // One batch per row, its levels sliced from one template: no
+                // copy of the values, no level vector as long as the column.
+                let longest = rows.iter().map(Vec::len).max().unwrap_or(0).max(1);
+                let def = vec![1i16; longest];
+                let mut rep = vec![1i16; longest];
+                rep[0] = 0;
+                let w = cw.typed::<DoubleType>();
                 for r in rows {
                     if r.is_empty() {
-                        def.push(0);
-                        rep.push(0);
-                    }
-                    for (j, x) in r.iter().enumerate() {
-                        vals.push(*x);
-                        def.push(1);
-                        rep.push(if j == 0 { 0 } else { 1 });
+                        w.write_batch(&[], Some(&[0]), Some(&[0])).map_err(e)?;
+                    } else {
+                        let n = r.len();
+                        w.write_batch(r, Some(&def[..n]), Some(&rep[..n]))
+                            .map_err(e)?;
                     }
                 }
-                cw.typed::<DoubleType>()
-                    .write_batch(&vals, Some(&def), Some(&rep))
-                    .map_err(e)?;
             }
         }
         cw.close().map_err(e)?;

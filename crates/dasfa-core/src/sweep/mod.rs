@@ -493,9 +493,6 @@ impl Plan {
         let mut scalars = Vec::new();
         let log_dir = log_dir.filter(|_| self.spec.logs);
         let status = self.compute(&case, log_dir, &mut scalars, &mut arrays);
-        if let Some(keep) = &self.spec.arrays {
-            arrays.retain(|a| keep.contains(&a.name));
-        }
         if status.is_err() {
             arrays.clear();
             scalars = vec![f64::NAN; self.scalar_names().len()];
@@ -516,6 +513,13 @@ impl Plan {
         arrays: &mut Vec<Array>,
     ) -> std::result::Result<(), String> {
         let e = |e: Error| e.to_string();
+        // only the arrays the spec keeps are formed (`arrays`, docs/sweep.md)
+        let keep = |name: &str| {
+            self.spec
+                .arrays
+                .as_ref()
+                .is_none_or(|k| k.iter().any(|a| a == name))
+        };
         let study = self.case_study(case)?;
         let model = study.at_angles(&case.angles).map_err(e)?;
         if self.spec.outputs.contains(&OutputKind::Modes) {
@@ -524,35 +528,41 @@ impl Plan {
             scalars.extend(
                 (0..self.spec.n_frequencies).map(|k| elastic.get(k).copied().unwrap_or(f64::NAN)),
             );
-            let f = &modes.frequencies_hz;
-            arrays.push(Array {
-                name: "frequencies_hz".into(),
-                rows: 1,
-                cols: f.len(),
-                values: f.clone(),
-            });
-            arrays.push(Array::from_matrix(
-                "participation",
-                &energy_shares(&model, &modes, study.spacecraft().body.is_some()),
-            ));
+            if keep("frequencies_hz") {
+                let f = &modes.frequencies_hz;
+                arrays.push(Array {
+                    name: "frequencies_hz".into(),
+                    rows: 1,
+                    cols: f.len(),
+                    values: f.clone(),
+                });
+            }
+            if keep("participation") {
+                arrays.push(Array::from_matrix(
+                    "participation",
+                    &energy_shares(&model, &modes, study.spacecraft().body.is_some()),
+                ));
+            }
         }
+        let mut state_space = |prefix: &str, ss: &crate::linear::StateSpace| {
+            for (n, m) in [("A", &ss.A), ("B", &ss.B), ("C", &ss.C), ("D", &ss.D)] {
+                let name = format!("{prefix}.{n}");
+                if keep(&name) {
+                    arrays.push(Array::from_matrix(&name, m));
+                }
+            }
+        };
         if let Some(opts) = &self.linear {
             let lin = study
                 .linearize(&case.angles, opts, Some(&model))
                 .map_err(e)?;
-            let ss = &lin.state_space;
-            for (n, m) in [("A", &ss.A), ("B", &ss.B), ("C", &ss.C), ("D", &ss.D)] {
-                arrays.push(Array::from_matrix(&format!("linear.{n}"), m));
-            }
+            state_space("linear", &lin.state_space);
         }
         if let Some((rs, opts)) = &self.reduction {
             let (_, red) = study.reduce(&model, opts, rs).map_err(e)?;
             scalars.push(red.report.order as f64);
             scalars.push(red.report.error_bound.unwrap_or(f64::NAN));
-            let ss = &red.model;
-            for (n, m) in [("A", &ss.A), ("B", &ss.B), ("C", &ss.C), ("D", &ss.D)] {
-                arrays.push(Array::from_matrix(&format!("reduced.{n}"), m));
-            }
+            state_space("reduced", &red.model);
         }
         if let Some(cl) = &self.closed_loop {
             let mut setup = study
@@ -651,7 +661,11 @@ impl Plan {
             let d = dir.join(sub);
             std::fs::create_dir_all(&d).map_err(|e| Error::io(&d, e))?;
         }
-        write_table(&Self::arrays_path(dir, c), &self.array_columns(&results))?;
+        let mut results = results;
+        write_table(
+            &Self::arrays_path(dir, c),
+            &self.array_columns(&mut results),
+        )?;
         write_table(&Self::cases_path(dir, c), &self.case_table(&results))?;
         Ok(failed)
     }
@@ -714,16 +728,17 @@ impl Plan {
         cols
     }
 
-    fn array_columns(&self, results: &[CaseResult]) -> Vec<Column> {
+    /// The arrays table of `results`; their arrays' values move into it.
+    fn array_columns(&self, results: &mut [CaseResult]) -> Vec<Column> {
         let (mut case, mut name, mut rows, mut cols, mut values) =
             (Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new());
         for r in results {
-            for a in &r.arrays {
+            for a in &mut r.arrays {
                 case.push(r.case.case as i64);
                 name.push(a.name.clone());
                 rows.push(a.rows as i32);
                 cols.push(a.cols as i32);
-                values.push(a.values.clone());
+                values.push(std::mem::take(&mut a.values));
             }
         }
         vec![
