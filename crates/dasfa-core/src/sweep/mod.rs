@@ -89,9 +89,13 @@ pub struct Array {
 
 impl Array {
     fn from_matrix(name: &str, m: &DMatrix<f64>) -> Array {
-        let mut values = Vec::with_capacity(m.len());
-        for i in 0..m.nrows() {
-            values.extend(m.row(i).iter());
+        // row-major from nalgebra's column-major storage, reading it in order
+        let (r, c) = m.shape();
+        let mut values = vec![0.0; r * c];
+        for (j, col) in m.as_slice().chunks_exact(r.max(1)).enumerate() {
+            for (i, x) in col.iter().enumerate() {
+                values[i * c + j] = *x;
+            }
         }
         Array {
             name: name.to_string(),
