@@ -6,7 +6,8 @@
 //!
 //!     cargo run --release -p dasfa-benches --bin model_bench
 //!
-//! Prints the median wall time of each and their ratio. The spec path is
+//! Prints the median wall time of each and their ratio, then the medians of
+//! the spec path's four stages. The spec path is
 //! model.toml's table with every `modal` key given as in-memory data
 //! (`ModalInput::Memory`), deserialised into `ModelSpec`, validated into a
 //! `Spacecraft`, then `Study::new` (invariants) and the assembly at the
@@ -62,9 +63,12 @@ fn main() {
     let mut t_spec = Vec::new();
     let mut t_asm = Vec::new();
     let mut n = 0;
+    let mut stages: Vec<[f64; 4]> = Vec::new();
     for _ in 0..repeats {
         let t0 = Instant::now();
+        let tt = Instant::now();
         let mut spec: ModelSpec = spec_from(toml::Value::Table(table.clone())).expect("spec");
+        let d_spec = tt.elapsed().as_secs_f64();
         for (at, d) in &memory {
             let slot = match at {
                 None => &mut spec.body.as_mut().expect("body").modal,
@@ -72,11 +76,18 @@ fn main() {
             };
             *slot = Some(ModalInput::Memory(d.clone()));
         }
+        let tt = Instant::now();
         let doc = ModelDocument::from_spec(&spec, dir, SpecOrigin::Memory).expect("valid");
+        let d_doc = tt.elapsed().as_secs_f64();
+        let tt = Instant::now();
         let study = Study::new(doc).expect("study");
+        let d_study = tt.elapsed().as_secs_f64();
+        let tt = Instant::now();
         let m = study
             .at_angles(&study.angles(Stage::Build, &[]).expect("angles"))
             .expect("assembly");
+        let d_asm = tt.elapsed().as_secs_f64();
+        stages.push([d_spec, d_doc, d_study, d_asm]);
         t_spec.push(t0.elapsed().as_secs_f64());
         n = m.layout.n;
 
@@ -91,4 +102,15 @@ fn main() {
     println!("  in-memory spec -> Study + assemble : {:9.3} ms", 1e3 * a);
     println!("  Assembler::new + assemble          : {:9.3} ms", 1e3 * b);
     println!("  ratio                              : {:9.3}", a / b);
+    // where the spec path's time goes (medians of each stage)
+    let names = [
+        "spec_from (table -> ModelSpec)",
+        "ModelDocument::from_spec",
+        "Study::new (Assembler::new)",
+        "at_angles (assemble)",
+    ];
+    for (k, name) in names.iter().enumerate() {
+        let v: Vec<f64> = stages.iter().map(|x| x[k]).collect();
+        println!("    {name:<34}: {:9.4} ms", 1e3 * median(v));
+    }
 }

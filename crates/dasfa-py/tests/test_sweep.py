@@ -103,3 +103,27 @@ def test_dask_gives_the_local_tables_bit_for_bit(model: dasfa.Model, tmp_path: p
     for x, y in zip(by_case(a, ["case", "name"]).itertuples(), by_case(b, ["case", "name"]).itertuples()):
         assert (x.case, x.name, x.rows, x.cols) == (y.case, y.name, y.rows, y.cols)
         np.testing.assert_array_equal(np.asarray(x.values), np.asarray(y.values))
+
+
+def test_an_angle_sweep_of_the_dasfa1_example(tmp_path: pathlib.Path) -> None:
+    """The DASFA 1.0 example (arrays on the rigid core): an angle grid over
+    array_py from a dict; each case's frequencies equal the model's at that
+    angle (system_modes), and its linear.A, read back row by row, is the
+    model's linear model there."""
+    m1 = dasfa.build(EXAMPLES / "dasfa1" / "model.toml")
+    spec = {"angles": {"array_py": "0:90:45"}, "outputs": ["modes", "linear"], "n_frequencies": 3}
+    summary = dasfa.sweep(m1, spec, out=tmp_path / "d1")
+    assert summary["cases"] == 3 and summary["failed"] == 0
+    df = by_case(dasfa.read_sweep(tmp_path / "d1"), ["case"])
+    assert list(df["angle_deg.array_py"]) == [0.0, 45.0, 90.0]
+    arrays = dasfa.read_sweep(tmp_path / "d1", arrays=True)
+    for case, angle in enumerate(df["angle_deg.array_py"]):
+        turned = m1.at_angles({"array_py": float(angle)}, degrees=True)
+        modes = turned.system_modes()
+        elastic = modes.frequencies_hz[modes.n_rigid :]
+        got = df.loc[case, ["f1_hz", "f2_hz", "f3_hz"]].to_numpy(dtype=float)
+        np.testing.assert_allclose(got, elastic[:3], rtol=1e-10)
+        row = arrays[(arrays["case"] == case) & (arrays["name"] == "linear.A")].iloc[0]
+        A = np.reshape(np.asarray(row["values"]), (row["rows"], row["cols"]))
+        want = turned.linearize().A
+        np.testing.assert_allclose(A, want, rtol=0, atol=1e-9 * np.abs(want).max())

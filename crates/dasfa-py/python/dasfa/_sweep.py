@@ -73,7 +73,11 @@ def sweep(
         return plan.run(out, jobs=jobs, force=force)
     plan.prepare(out, force=force)
     todo = list(range(plan.n_chunks))
-    [remote] = client.scatter([plan], broadcast=True)
+    # hash=False: a key of its own for each call. With the default
+    # content-hash key, a second sweep of the same plan on the same client
+    # (a resume) scatters under the key the first call's future is still
+    # releasing, and its tasks can be cancelled for "lost dependencies".
+    [remote] = client.scatter([plan], broadcast=True, hash=False)
     futures = client.map(_run_chunk, [remote] * len(todo), todo, [out] * len(todo), pure=False)
     done = client.gather(futures)
     summary = {"cases": plan.n_cases, "failed": 0, "chunks_run": 0, "chunks_skipped": 0, "cases_run": 0}
@@ -91,8 +95,8 @@ def sweep(
 def read_sweep(path: _PathLike, *, arrays: bool = False) -> Any:
     """The cases table of the sweep in ``path`` as a pandas DataFrame, one
     row per case in case order (``arrays=True``: the arrays table, one row
-    per case and array, ``values`` a flat column-major list of ``rows x
-    cols``). Needs pandas and pyarrow (``pip install pandas pyarrow``)."""
+    per case and array, ``values`` the ``rows x cols`` matrix row by row:
+    ``numpy.reshape(values, (rows, cols))``). Needs pandas and pyarrow (``pip install pandas pyarrow``)."""
     try:
         import pyarrow.parquet as pq  # type: ignore[import-untyped]
     except ImportError as e:  # pragma: no cover - depends on the environment
