@@ -307,6 +307,7 @@ pub fn memory_study(sc: Spacecraft) -> Study {
         linear: None,
         sweep: None,
         origin: SpecOrigin::Memory,
+        invariants: None,
     })
     .expect("a valid spacecraft")
 }

@@ -298,7 +298,10 @@ impl Study {
     /// The study of a validated model description (component invariants
     /// computed here, once).
     pub fn new(doc: ModelDocument) -> Result<Study> {
-        let assembler = Arc::new(Assembler::new(&doc.spacecraft)?);
+        let assembler = Arc::new(Assembler::with_invariants(
+            doc.spacecraft,
+            doc.invariants.as_ref(),
+        )?);
         Ok(Study {
             assembler,
             description: doc.description,
@@ -384,6 +387,7 @@ impl Study {
             linear: record.linear,
             sweep: record.sweep,
             origin,
+            invariants: None,
         })
     }
 

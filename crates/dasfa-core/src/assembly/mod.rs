@@ -121,32 +121,84 @@ impl Assembler {
     /// Compute every component's invariants (one pass over each component's
     /// mode shapes) and the body's mode rows at the hinge nodes.
     pub fn new(sc: &Spacecraft) -> Result<Assembler> {
+        Assembler::with_invariants(sc.clone(), None)
+    }
+
+    /// [`Assembler::new`] on `sc` (moved in), with the invariants its
+    /// validation formed (`known`, [`crate::model::ModelDocument::invariants`]):
+    /// a component's are used, and its modal data not validated again, where
+    /// they fit it (same number of modes and frequencies, about its
+    /// B origin / clamp node); the others are computed here.
+    pub fn with_invariants(
+        sc: Spacecraft,
+        known: Option<&crate::model::ComponentInvariants>,
+    ) -> Result<Assembler> {
+        // the known invariants of a component, if they are of its modal data
+        let fits = |inv: &Option<Invariants>, data: &crate::modal::ModalData, p: &Vector3<f64>| {
+            inv.as_ref()
+                .filter(|i| {
+                    i.reference_point == *p
+                        && i.omega.len() == data.n_modes()
+                        && i.omega
+                            .iter()
+                            .zip(&data.frequencies_hz)
+                            .all(|(w, f)| *w == 2.0 * std::f64::consts::PI * f)
+                })
+                .cloned()
+        };
         let (body, body_at_interface) = match &sc.body {
             None => (None, None),
             Some(b) => {
-                b.data.validate()?;
-                let inv = b.data.invariants(&Vector3::zeros())?;
+                if known.is_none() {
+                    b.data.validate()?;
+                }
                 let ji = b.data.node_index(b.interface).ok_or_else(|| {
                     Error::invalid(
                         &b.name,
                         format!("interface grid {} not in the body model", b.interface),
                     )
                 })?;
-                let at_if = inv.about(&b.data.positions[ji]);
-                (Some(inv), Some(at_if))
+                let pi = b.data.positions[ji];
+                match known.and_then(|k| fits(&k.body, &b.data, &Vector3::zeros())) {
+                    Some(inv) => {
+                        let at_if = inv.about(&pi);
+                        (Some(inv), Some(at_if))
+                    }
+                    None => {
+                        if known.is_some() {
+                            b.data.validate()?;
+                        }
+                        let inv = b.data.invariants(&Vector3::zeros())?;
+                        let at_if = inv.about(&pi);
+                        (Some(inv), Some(at_if))
+                    }
+                }
             }
         };
         let nb = body.as_ref().map_or(0, |b| b.n_modes());
         let mut appendages = Vec::new();
         let mut hinge_rows = Vec::new();
         let mut hinge_points = Vec::new();
-        for a in &sc.appendages {
-            a.data.validate()?;
+        for (i, a) in sc.appendages.iter().enumerate() {
+            if known.is_none() {
+                a.data.validate()?;
+            }
             let jc = a.data.node_index(a.clamp).ok_or_else(|| {
                 Error::invalid(&a.name, format!("clamp grid {} not in its model", a.clamp))
             })?;
             let p = a.data.positions[jc];
-            let inv = a.data.invariants(&p)?;
+            let given = known
+                .and_then(|k| k.appendages.get(i))
+                .and_then(|inv| fits(inv, &a.data, &p));
+            let inv = match given {
+                Some(inv) => inv,
+                None => {
+                    if known.is_some() {
+                        a.data.validate()?;
+                    }
+                    a.data.invariants(&p)?
+                }
+            };
             appendages.push(inv);
             match a.mount {
                 Mount::Core(pt) => {
@@ -174,7 +226,7 @@ impl Assembler {
             }
         }
         Ok(Assembler {
-            spacecraft: sc.clone(),
+            spacecraft: sc,
             body,
             body_at_interface,
             appendages,

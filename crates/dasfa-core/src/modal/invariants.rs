@@ -69,6 +69,23 @@ impl Invariants {
         self.omega.len()
     }
 
+    /// The invariants of the modes `kept` (indices into this set, in
+    /// order): their columns of `L`, `H`, frequencies and generalised
+    /// masses; the rigid-body and free-mass terms do not depend on the
+    /// modes and stay as they are. Equal to recomputing them from the
+    /// selected modal data ([`super::ModalData::select_modes`]).
+    pub fn select(&self, kept: &[usize]) -> Invariants {
+        let pick = |m: &Matrix3xX<f64>| Matrix3xX::from_fn(kept.len(), |r, c| m[(r, kept[c])]);
+        let mut out = self.clone();
+        out.L = pick(&self.L);
+        out.H = pick(&self.H);
+        out.omega = kept.iter().map(|&k| self.omega[k]).collect();
+        if !self.generalized_mass.is_empty() {
+            out.generalized_mass = kept.iter().map(|&k| self.generalized_mass[k]).collect();
+        }
+        out
+    }
+
     /// The same invariants about another point `p` (same axes):
     /// `s_P = s_G + m (p_G - p_P)`, `H_P = H_G + (p_G - p_P)~ L`, `J` by the
     /// parallel-axis rule through the centre of mass; `s_free`, `J_free` the

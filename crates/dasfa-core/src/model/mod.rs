@@ -18,6 +18,7 @@ mod spec;
 mod toml_file;
 mod toml_spans;
 mod validate;
+pub use validate::ComponentInvariants;
 
 pub use selection::{select_modes, selection_report, ModeCriterion};
 pub use spacecraft::{

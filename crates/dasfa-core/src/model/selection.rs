@@ -18,7 +18,7 @@
 use nalgebra::Vector3;
 
 use super::spacecraft::ModeSelection;
-use crate::modal::ModalData;
+use crate::modal::{Invariants, ModalData};
 
 /// A component-level truncation criterion (model.toml `modes = {...}`).
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -84,13 +84,9 @@ impl ModeCriterion {
     }
 }
 
-/// Per-mode effective-mass fractions about `reference`, and whether each axis
-/// has mass / inertia to represent.
-fn fractions(
-    data: &ModalData,
-    reference: &Vector3<f64>,
-) -> Result<(Vec<[f64; 6]>, [bool; 6]), String> {
-    let inv = data.invariants(reference).map_err(|e| e.to_string())?;
+/// Per-mode effective-mass fractions (about the invariants' reference
+/// point) and whether each axis has mass / inertia to represent.
+fn fractions_of(inv: &Invariants) -> (Vec<[f64; 6]>, [bool; 6]) {
     let comp = inv.completeness();
     let mut has = [false; 6];
     let scale = inv.J_free.trace().abs().max(f64::MIN_POSITIVE);
@@ -101,7 +97,17 @@ fn fractions(
             inv.J_free[(a - 3, a - 3)] > 1e-12 * scale
         };
     }
-    Ok((comp.mode_fractions, has))
+    (comp.mode_fractions, has)
+}
+
+/// The invariants of all the modes of `data` about `reference`, as
+/// [`select_modes_with`] and [`selection_report_with`] take them (an error
+/// message when they cannot be formed).
+pub(crate) fn all_mode_invariants(
+    data: &ModalData,
+    reference: &Vector3<f64>,
+) -> Result<Invariants, String> {
+    data.invariants(reference).map_err(|e| e.to_string())
 }
 
 /// Choose modes of `data` by `crit`; `reference` is the clamp point that
@@ -111,6 +117,19 @@ pub fn select_modes(
     data: &ModalData,
     crit: &ModeCriterion,
     reference: &Vector3<f64>,
+) -> Result<Vec<usize>, String> {
+    if crit.completeness.is_none() {
+        return select_modes_with(data, crit, &Err(String::new()));
+    }
+    select_modes_with(data, crit, &all_mode_invariants(data, reference))
+}
+
+/// [`select_modes`] with the component's invariants over all its modes
+/// already formed (only a completeness criterion reads them).
+pub(crate) fn select_modes_with(
+    data: &ModalData,
+    crit: &ModeCriterion,
+    all: &Result<Invariants, String>,
 ) -> Result<Vec<usize>, String> {
     let n = data.n_modes();
     if crit.is_all() {
@@ -156,7 +175,7 @@ pub fn select_modes(
         keep.iter_mut().take(c).for_each(|x| *x = true);
     }
     if let Some((tt, tr)) = crit.completeness {
-        let (frac, has) = fractions(data, reference)?;
+        let (frac, has) = fractions_of(all.as_ref().map_err(|e| e.clone())?);
         let target = |a: usize| if a < 3 { tt } else { tr };
         let sum = |keep: &[bool], a: usize| -> f64 {
             (0..n).filter(|&k| keep[k]).map(|k| frac[k][a]).sum()
@@ -228,10 +247,21 @@ pub fn selection_report(
     crit: &ModeCriterion,
     reference: &Vector3<f64>,
 ) -> ModeSelection {
+    selection_report_with(data, kept, crit, &all_mode_invariants(data, reference))
+}
+
+/// [`selection_report`] with the component's invariants over all its
+/// modes already formed.
+pub(crate) fn selection_report_with(
+    data: &ModalData,
+    kept: &[usize],
+    crit: &ModeCriterion,
+    all: &Result<Invariants, String>,
+) -> ModeSelection {
     let n = data.n_modes();
     let id = |k: usize| data.mode_ids.get(k).copied().unwrap_or(k as u32 + 1);
     let dropped: Vec<usize> = (0..n).filter(|k| !kept.contains(k)).collect();
-    let frac = fractions(data, reference).ok().map(|f| f.0);
+    let frac = all.as_ref().ok().map(|inv| fractions_of(inv).0);
     let sum = |f: &[[f64; 6]], ks: &[usize]| {
         let mut s = [0.0; 6];
         for &k in ks {

@@ -27,6 +27,10 @@ pub struct ModelDocument {
     pub sweep: Option<toml::Table>,
     /// Where the spec came from: places the key errors of the later stages.
     pub origin: SpecOrigin,
+    /// The components' invariants the validation formed (kept modes), for
+    /// the assembler ([`crate::workflow::Study::new`] uses them where they
+    /// still fit the spacecraft's modal data; `None`: computed there).
+    pub invariants: Option<super::ComponentInvariants>,
 }
 
 impl ModelDocument {
@@ -37,7 +41,7 @@ impl ModelDocument {
         base_dir: &Path,
         origin: SpecOrigin,
     ) -> Result<ModelDocument> {
-        let spacecraft = spec.to_spacecraft(base_dir).map_err(|e| origin.locate(e))?;
+        let (spacecraft, invariants) = spec.validate(base_dir).map_err(|e| origin.locate(e))?;
         Ok(ModelDocument {
             path: origin.path().map(Path::to_path_buf).unwrap_or_default(),
             spacecraft,
@@ -46,6 +50,7 @@ impl ModelDocument {
             linear: spec.linear.clone(),
             sweep: spec.sweep.clone(),
             origin,
+            invariants: Some(invariants),
         })
     }
 

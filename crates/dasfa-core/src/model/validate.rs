@@ -12,12 +12,14 @@ use std::sync::Arc;
 use nalgebra::{Matrix3, Vector3};
 
 use super::resolve::resolve_modal;
-use super::selection::{select_modes, selection_report, ModeCriterion};
+use super::selection::{
+    all_mode_invariants, select_modes_with, selection_report_with, ModeCriterion,
+};
 use super::spacecraft::*;
 use super::spec::*;
 use crate::error::{Error, Result};
 use crate::frame;
-use crate::modal::{check_inertia, GridId, ModalData};
+use crate::modal::{check_inertia, GridId, Invariants, ModalData};
 use crate::units::{LengthUnit, MassUnit, UnitSystem};
 
 /// The error for key path `key`.
@@ -39,6 +41,13 @@ impl ModelSpec {
     /// Errors name the key path ([`Error::Spec`]); errors of the modal files
     /// themselves name those files.
     pub fn to_spacecraft(&self, base_dir: &Path) -> Result<Spacecraft> {
+        Ok(self.validate(base_dir)?.0)
+    }
+
+    /// [`ModelSpec::to_spacecraft`], with the invariants the mode selection
+    /// formed on the way (the kept modes of each component about its
+    /// interface / clamp node: what `Assembler::new` would compute again).
+    pub(crate) fn validate(&self, base_dir: &Path) -> Result<(Spacecraft, ComponentInvariants)> {
         let mut st = Settled {
             units: UnitSystem::SI,
             units_given: false,
@@ -49,13 +58,19 @@ impl ModelSpec {
         }
         let core = core_of(&self.core, &st.units)?;
         let reference = reference_of(self.model.reference.as_ref(), &st.units)?;
+        let mut inv = ComponentInvariants::default();
         let body = match &self.body {
             None => None,
-            Some(b) => Some(body_of(b, &st, base_dir)?),
+            Some(b) => {
+                let (body, i) = body_of(b, &st, base_dir)?;
+                inv.body = i;
+                Some(body)
+            }
         };
         let mut appendages: Vec<Appendage> = Vec::new();
         for (i, a) in self.appendage.iter().enumerate() {
-            let app = appendage_of(i, a, &st, body.as_ref(), base_dir)?;
+            let (app, ai) = appendage_of(i, a, &st, body.as_ref(), base_dir)?;
+            inv.appendages.push(ai);
             if appendages.iter().any(|x| x.name == app.name) {
                 return Err(err(
                     format!("appendage[{i}].name"),
@@ -64,15 +79,29 @@ impl ModelSpec {
             }
             appendages.push(app);
         }
-        Ok(Spacecraft {
+        let sc = Spacecraft {
             name: self.model.name.clone(),
             hinge_rotation: self.model.hinge_rotation,
             reference,
             core,
             body,
             appendages,
-        })
+        };
+        Ok((sc, inv))
     }
+}
+
+/// The invariants of a validated spacecraft's components, as the mode
+/// selection formed them: the kept modes of the body about the B origin and
+/// of each appendage about its clamp node (`None` where they could not be
+/// formed). Handed from validation to the assembler
+/// ([`crate::workflow::Study::new`]) so that they are computed once.
+#[derive(Debug, Clone, Default)]
+pub struct ComponentInvariants {
+    /// The body's, about the B origin.
+    pub body: Option<Invariants>,
+    /// Each appendage's, about its clamp node.
+    pub appendages: Vec<Option<Invariants>>,
 }
 
 fn core_of(c: &CoreSpec, u: &UnitSystem) -> Result<RigidCore> {
@@ -147,7 +176,7 @@ fn data_of(
     )
 }
 
-fn body_of(b: &BodySpec, st: &Settled, base_dir: &Path) -> Result<FlexBody> {
+fn body_of(b: &BodySpec, st: &Settled, base_dir: &Path) -> Result<(FlexBody, Option<Invariants>)> {
     let crit = criterion("body.modes", b.modes.as_ref())?;
     let data = data_of(
         "body.modal",
@@ -166,15 +195,19 @@ fn body_of(b: &BodySpec, st: &Settled, base_dir: &Path) -> Result<FlexBody> {
     check_clamped(&data, ji, "body.interface_grid")?;
     let reference_pt = data.positions[ji];
     let file_ids = data.mode_ids.clone();
-    let (data, selection) = apply_selection("body.modes", data, &crit, &reference_pt)?;
+    // the assembler takes the body's invariants about the B origin
+    let origin = Vector3::zeros();
+    let (data, selection, inv) =
+        apply_selection("body.modes", data, &crit, &reference_pt, &origin)?;
     let damping = damping_of("body.damping", b.damping.as_ref(), &data, &file_ids)?;
-    Ok(FlexBody {
+    let body = FlexBody {
         name: b.name.clone().unwrap_or_else(|| "body".into()),
         data,
         interface,
         damping,
         selection,
-    })
+    };
+    Ok((body, inv))
 }
 
 fn appendage_of(
@@ -183,7 +216,7 @@ fn appendage_of(
     st: &Settled,
     body: Option<&FlexBody>,
     base_dir: &Path,
-) -> Result<Appendage> {
+) -> Result<(Appendage, Option<Invariants>)> {
     let key = |k: &str| format!("appendage[{i}].{k}");
     let name = a.name.clone();
     if name.is_empty()
@@ -223,9 +256,9 @@ fn appendage_of(
     let mount = mount_of(&key("attach"), &a.attach, body, &st.units)?;
     let ref_pt = data.positions[jc];
     let file_ids = data.mode_ids.clone();
-    let (data, selection) = apply_selection(&key("modes"), data, &crit, &ref_pt)?;
+    let (data, selection, inv) = apply_selection(&key("modes"), data, &crit, &ref_pt, &ref_pt)?;
     let damping = damping_of(&key("damping"), a.damping.as_ref(), &data, &file_ids)?;
-    Ok(Appendage {
+    let app = Appendage {
         name,
         data,
         clamp,
@@ -234,7 +267,8 @@ fn appendage_of(
         hinge,
         damping,
         selection,
-    })
+    };
+    Ok((app, inv))
 }
 
 fn mount_of(key: &str, at: &AttachSpec, body: Option<&FlexBody>, u: &UnitSystem) -> Result<Mount> {
@@ -425,18 +459,35 @@ fn criterion(key: &str, ms: Option<&ModesSpec>) -> Result<ModeCriterion> {
     })
 }
 
+/// The kept modes of `data` (by `crit`), the selection's report (its
+/// completeness about `reference`) and the kept modes' invariants about
+/// `at` (one pass over all the modes serves the completeness criterion, the
+/// report and the assembler, which wants them about `at`).
 fn apply_selection(
     key: &str,
     data: Arc<ModalData>,
     crit: &ModeCriterion,
     reference: &Vector3<f64>,
-) -> Result<(ModalData, ModeSelection)> {
-    let kept = select_modes(&data, crit, reference).map_err(|m| err(key, m))?;
-    let report = selection_report(&data, &kept, crit, reference);
+    at: &Vector3<f64>,
+) -> Result<(ModalData, ModeSelection, Option<Invariants>)> {
+    let all = all_mode_invariants(&data, at);
+    let about_ref = match &all {
+        Ok(a) if a.reference_point != *reference => Ok(a.about(reference)),
+        _ => all.clone(),
+    };
+    let kept = select_modes_with(&data, crit, &about_ref).map_err(|m| err(key, m))?;
+    let report = selection_report_with(&data, &kept, crit, &about_ref);
+    let inv = all.ok().map(|a| {
+        if kept.len() == a.n_modes() {
+            a
+        } else {
+            a.select(&kept)
+        }
+    });
     if kept.len() == data.n_modes() {
-        return Ok((Arc::unwrap_or_clone(data), report));
+        return Ok((Arc::unwrap_or_clone(data), report, inv));
     }
-    Ok((data.select_modes(&kept), report))
+    Ok((data.select_modes(&kept), report, inv))
 }
 
 fn damping_of(
