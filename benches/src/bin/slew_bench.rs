@@ -5,7 +5,8 @@
 //! node acceleration `acc@array_py:106` and hinge drive torque, of their
 //! peak); the right-hand side's cost alone; one orbit (5400 s) with rosw.
 //!
-//! Usage: `cargo run --release -p dasfa-benches --bin slew_bench [-- --no-orbit]`
+//! Usage: `cargo run --release -p dasfa-benches --bin slew_bench [-- --no-orbit | --rhs-only]`
+//! (`--rhs-only`: the right-hand side's cost alone, e.g. under `perf record`)
 //!
 //! CPU time is this thread's (`/proc/thread-self/schedstat`), so figures on
 //! a shared machine are not diluted by other processes.
@@ -65,6 +66,7 @@ fn errors(a: &[Sample], r: &[Sample]) -> (f64, f64, f64) {
 
 fn main() {
     let orbit = !std::env::args().any(|a| a == "--no-orbit");
+    let rhs_only = std::env::args().any(|a| a == "--rhs-only");
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../examples/dasfa2");
     let doc = dasfa_core::model::load_model(&root.join("model.toml")).expect("model");
     let scen = load_scenario(&root.join("slew.toml")).expect("scenario");
@@ -96,7 +98,7 @@ fn main() {
         }
         let mut rhs = Rhs::new(&sim);
         let mut dy = vec![0.0; y0.len()];
-        let n = 20_000;
+        let n = if rhs_only { 1_000_000 } else { 20_000 };
         let c0 = cpu_time();
         for i in 0..n {
             rhs.rhs(
@@ -112,6 +114,31 @@ fn main() {
             sim.dynamics.n(),
             sim.dynamics.small_size()
         );
+    }
+    if rhs_only {
+        // the kernel alone (Dynamics::accelerations), the driven hinge
+        // turning between calls as in the integration
+        let sim = Simulation::new(&asm, &scen).expect("simulation");
+        let dy = &sim.dynamics;
+        let n = dy.n();
+        let mut work = dy.workspace();
+        let mut theta = dy.angles(|_| 0.5);
+        let nu: Vec<f64> = (0..n).map(|k| 1e-3 * (1.0 + (k % 7) as f64)).collect();
+        let f0: Vec<f64> = (0..n).map(|k| 1e-2 * (1.0 + (k % 3) as f64)).collect();
+        let mut f = f0.clone();
+        let driven: Vec<(usize, f64)> = Vec::new();
+        let mut nudot = vec![0.0; n];
+        let m = 1_000_000;
+        let c0 = cpu_time();
+        for i in 0..m {
+            theta[0] = 0.5 + 1e-9 * i as f64;
+            f.copy_from_slice(&f0);
+            dy.accelerations(&theta, &nu, &mut f, &driven, &mut work, &mut nudot)
+                .expect("accelerations");
+        }
+        let us = (cpu_time() - c0) / m as f64 * 1e6;
+        println!("of which Dynamics::accelerations: {us:.2} us per evaluation");
+        return;
     }
     let (r, rs, rc) = run(&asm, &with(dop(1e-10)));
     println!("| method | steps (rejected) | RHS | factorisations | CPU s | final attitude error, deg | peak node acc error | drive torque error |");

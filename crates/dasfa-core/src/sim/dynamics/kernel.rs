@@ -20,22 +20,36 @@
 //!    mass `R~_i = R_i - X_i G_i X_i^T` at its hinge frame, the coupling
 //!    `A~_i = A_{U_i} - X_i G_i A_i`, `Q_rr - A_i^T G_i A_i` on `rho`, and
 //!    `X_i w_i` (`w_i = P_i b_i`) on the body's right side.
-//! 2. The body modes: `M~_bb = I + U^T R~ U` is inverted by Woodbury through
-//!    the `6 n_c` square `K = (I + R~ G_UU)^{-1} R~` (`n_c` appendages on the
-//!    body: the 12 x 12 blocks `[[R_i, X_i], [X_i^T, 0]]` of `Sigma` that tie
-//!    an appendage's hinge to the node it hangs on become one 6 x 6 `R~_i`
-//!    each), leaving `S = Q~_rr - A~^T G_b A~ + Y_U^T K Y_U` (`Y = G_b A~`).
-//! 3. `S x_r = rhs` (m x m, LDL^T), then the modes back in reverse order:
-//!    `x_b = f_b - W_b y_b`, `x_i = f_i - P_i^T y_i`.
+//! 2. The body modes: `M~_bb = I + U^T R~ U` (`U` the `6 n_c` rows of the
+//!    `n_c` appendages on the body: the 12 x 12 blocks `[[R_i, X_i], [X_i^T,
+//!    0]]` of `Sigma` that tie an appendage's hinge to the node it hangs on
+//!    become one 6 x 6 `R~_i` each) is inverted by two nested Woodbury
+//!    steps. The *static* slots (appendages without a hinge DOF: their `R~_s`
+//!    and `A~_s` never change) go first, once per workspace: `K_s = (I + R~_s
+//!    G_ss)^{-1} R~_s` and the body's Gram with them eliminated, `H_0 = G_b -
+//!    G_{.s} K_s G_{s.}`, with `A_c^T H_0 A_c` of the constant rows `A_c` of
+//!    `A~`. Per evaluation only the *moving* slots (a hinge DOF) remain:
+//!    `K_p = (I + R~_p H_0,pp)^{-1} R~_p` (`6 n_p` square; 6 x 6 for the one
+//!    turning array of DASFA 2.0), `V = (H_0 A~)_p`, and
+//!    `S = Q~_rr - A~^T H_0 A~ + V^T K_p V`.
+//! 3. `S x_r = rhs` (m x m, LDL^T on the lower triangle), then the modes back
+//!    in reverse order: `x_b = f_b - W_b^T y_b`, `x_i = f_i - P_i^T y_i`.
+//!
+//! The blocks of an appendage with a hinge DOF are trigonometric polynomials
+//! of degree 2 in its angle (`C(theta)` is of degree 1 and `C h` constant):
+//! they are kept as the coefficients of `1, cos, sin, cos 2, sin 2` (exact
+//! from five equispaced angles) and evaluated by five multiply-adds per
+//! entry when the hinge turned.
 //!
 //! Cost per evaluation: two passes over `6 (1 + n_c)` body rows and 6 rows
 //! per appendage (linear in the number of modes), 6 x 6 block algebra per
-//! appendage whose hinge turned, and an LU of the `6 n_c` square.
+//! slot and per appendage whose hinge turned, and the solve of the
+//! `6 n_p` square.
 #![allow(non_snake_case)]
 
 use nalgebra::{DMatrix, Matrix3, Matrix6, Matrix6xX, Vector3, Vector6};
 
-use super::la::{back2, back_acc, ldlt_solve, lu_solve, project2};
+use super::la::{back2, back_acc, ldlt_solve, lu_solve, project2, solve6};
 use super::{app_blocks, AppBlocks, AppDyn, Dynamics, Equations};
 use crate::error::{Error, Result};
 
@@ -73,11 +87,22 @@ pub(super) struct FastPath {
     body: Option<Group>,
     /// Appendage of each body slot `1..`.
     body_apps: Vec<usize>,
+    /// Body slots of the appendages whose angle never changes (no hinge
+    /// DOF): their part of the body's Woodbury is made once.
+    stat: Vec<usize>,
+    /// Body slots of the appendages with a hinge DOF.
+    mov: Vec<usize>,
     /// Per appendage: its body slot, if it hangs on the body.
     slot: Vec<Option<usize>>,
     /// Per appendage: its own modes (one slot, `[L_i; H_i]`).
     own: Vec<Option<Group>>,
+    /// Per appendage with a hinge DOF: its cached blocks' coefficients of
+    /// `1, cos theta, sin theta, cos 2 theta, sin 2 theta`.
+    trig: Vec<Option<Box<[AppCache; 5]>>>,
 }
+
+/// The sampling step of the trigonometric coefficients, rad (`2 pi / 5`).
+const TRIG_ANGLE: f64 = 2.0 * std::f64::consts::PI / 5.0;
 
 /// An appendage's angle-dependent blocks, kept until its hinge angle changes.
 #[derive(Debug, Clone)]
@@ -96,16 +121,86 @@ struct AppCache {
     Rt: Matrix6<f64>,
 }
 
+impl AppCache {
+    fn zeros() -> AppCache {
+        let z6 = Matrix6::zeros();
+        AppCache {
+            theta: f64::NAN,
+            q: AppBlocks::zeros(),
+            dq: AppBlocks::zeros(),
+            SGS: z6,
+            SGe: Vector6::zeros(),
+            eGe: 0.0,
+            Atr: z6,
+            Ate: Vector6::zeros(),
+            Rt: z6,
+        }
+    }
+
+    /// `self += a o` (every block).
+    fn axpy(&mut self, a: f64, o: &AppCache) {
+        self.q.axpy(a, &o.q);
+        self.dq.axpy(a, &o.dq);
+        self.SGS += o.SGS * a;
+        self.SGe += o.SGe * a;
+        self.eGe += o.eGe * a;
+        self.Atr += o.Atr * a;
+        self.Ate += o.Ate * a;
+        self.Rt += o.Rt * a;
+    }
+
+    /// `self = t_0 + sum_k w_k t_{k+1}` (every block).
+    #[inline(always)]
+    fn set_trig(&mut self, t: &[AppCache; 5], w: &[f64; 4]) {
+        let f6 = |m: fn(&AppCache) -> &Matrix6<f64>| {
+            let mut x = *m(&t[0]);
+            for (k, wk) in w.iter().enumerate() {
+                x += *m(&t[k + 1]) * *wk;
+            }
+            x
+        };
+        let v6 = |m: fn(&AppCache) -> &Vector6<f64>| {
+            let mut x = *m(&t[0]);
+            for (k, wk) in w.iter().enumerate() {
+                x += *m(&t[k + 1]) * *wk;
+            }
+            x
+        };
+        self.q = AppBlocks {
+            GRG: f6(|c| &c.q.GRG),
+            GR: f6(|c| &c.q.GR),
+            GR_e: v6(|c| &c.q.GR_e),
+            R: f6(|c| &c.q.R),
+            RT_e: v6(|c| &c.q.RT_e),
+            GX: f6(|c| &c.q.GX),
+            X: f6(|c| &c.q.X),
+        };
+        self.dq = AppBlocks {
+            GRG: f6(|c| &c.dq.GRG),
+            GR: f6(|c| &c.dq.GR),
+            GR_e: v6(|c| &c.dq.GR_e),
+            R: f6(|c| &c.dq.R),
+            RT_e: v6(|c| &c.dq.RT_e),
+            GX: f6(|c| &c.dq.GX),
+            X: f6(|c| &c.dq.X),
+        };
+        self.SGS = f6(|c| &c.SGS);
+        self.SGe = v6(|c| &c.SGe);
+        self.eGe = t[0].eGe + w.iter().zip(&t[1..]).map(|(wk, c)| wk * c.eGe).sum::<f64>();
+        self.Atr = f6(|c| &c.Atr);
+        self.Ate = v6(|c| &c.Ate);
+        self.Rt = f6(|c| &c.Rt);
+    }
+}
+
 /// Work buffers for [`Dynamics::accelerations`], made once by
 /// [`Dynamics::workspace`] so that an evaluation allocates nothing.
 #[derive(Debug, Clone)]
 pub struct Workspace {
     apps: Vec<AppCache>,
-    /// Per body slot: `xi`, `P f`, `w~ = P f - G (u + c)`, `u` (modal
-    /// force corrections), `c`, `y`.
+    /// Per body slot: `xi`, `P f`, `u` (modal force corrections), `c`, `y`.
     bx: Vec<Vector6<f64>>,
     bf: Vec<Vector6<f64>>,
-    bw: Vec<Vector6<f64>>,
     bu: Vec<Vector6<f64>>,
     bc: Vec<Vector6<f64>>,
     by: Vec<Vector6<f64>>,
@@ -113,11 +208,36 @@ pub struct Workspace {
     ax: Vec<Vector6<f64>>,
     af: Vec<Vector6<f64>>,
     au: Vec<Vector6<f64>>,
-    /// `A~` of the body (`6 slots x m`), `Y = G_b A~`, `K [Y_U | w_U]`, `I + R~ G_UU`.
-    A: Vec<f64>,
-    Y: Vec<f64>,
-    Z: Vec<f64>,
+    /// The static slots' part (made at the first evaluation, `st_ready`):
+    /// `K_s = (I + R~_s G_ss)^-1 R~_s` (`6 n_s` square), `G_{.s} K_s`
+    /// (`6 slots x 6 n_s`), `H_0 = G_b - G_{.s} K_s G_{s.}` (the body's Gram
+    /// with the static slots eliminated), `H_0 A_c` (`6 slots x 6`, `A_c`
+    /// the constant rows of `A~`: `P_0` and the static slots) and
+    /// `A_c^T H_0 A_c`; flat (column-major) while they are made, then by
+    /// 6 x 6 blocks (`Ksb` `(a, b)` at `a + n_s b`, `GKb` `(s, a)` at
+    /// `s + slots a`, `H0b` `(s, t)` at `s + slots t`, `HAb` per slot).
+    st_ready: bool,
+    Ks: Vec<f64>,
+    GK: Vec<f64>,
+    H0: Vec<f64>,
+    HA: Vec<f64>,
+    Ksb: Vec<Matrix6<f64>>,
+    GKb: Vec<Matrix6<f64>>,
+    H0b: Vec<Matrix6<f64>>,
+    HAb: Vec<Matrix6<f64>>,
+    C0: Matrix6<f64>,
+    /// Per evaluation, per slot: `phi = T_s(P f) - H_0 (u + c)`; per moving
+    /// slot `c` and column `j` of `rho` (at `c + n_p j`): the rows `A_p` of
+    /// `A~` and `V = (H_0 A~)_p`, and `Z = K_p [V | phi_p]` (column `m`:
+    /// `phi_p`) with `K_p = (I + R~_p H_0,pp)^-1 R~_p` (`L` its matrix,
+    /// `Kp` flat, `Kpb` by blocks).
+    phi: Vec<Vector6<f64>>,
+    Ap: Vec<Vector6<f64>>,
+    V: Vec<Vector6<f64>>,
+    Z: Vec<Vector6<f64>>,
     L: Vec<f64>,
+    Kp: Vec<f64>,
+    Kpb: Vec<Matrix6<f64>>,
     Qrr: Vec<f64>,
     S: Vec<f64>,
     b: Vec<f64>,
@@ -217,6 +337,11 @@ impl Dynamics {
             let mut offs = vec![*o];
             for (i, a) in self.apps.iter().enumerate() {
                 if let Some((ob, UP)) = &a.beta {
+                    if a.hinge.is_some() {
+                        fp.mov.push(Ps.len());
+                    } else {
+                        fp.stat.push(Ps.len());
+                    }
                     fp.slot[i] = Some(Ps.len());
                     fp.body_apps.push(i);
                     Ps.push(UP);
@@ -234,6 +359,37 @@ impl Dynamics {
                     .map(|(o, P, s)| group(*s, &[P], &[*o], &self.G))
             })
             .collect();
+        // the blocks of a hinge DOF's appendage as trigonometric polynomials
+        // of degree 2 (`C` is of degree 1, `C h` constant, every block at
+        // most quadratic in `C`): exact from five equispaced angles
+        fp.trig = (0..self.apps.len())
+            .map(|i| {
+                self.apps[i].hinge?;
+                let own = fp.own[i].as_ref();
+                let samples: Vec<AppCache> = (0..5)
+                    .map(|k| {
+                        let mut c = AppCache::zeros();
+                        self.blocks_at(i, TRIG_ANGLE * k as f64, own, &mut c);
+                        c
+                    })
+                    .collect();
+                let mut t: [AppCache; 5] = std::array::from_fn(|_| AppCache::zeros());
+                for (k, c) in samples.iter().enumerate() {
+                    let th = TRIG_ANGLE * k as f64;
+                    let w = [
+                        0.2,
+                        0.4 * th.cos(),
+                        0.4 * th.sin(),
+                        0.4 * (2.0 * th).cos(),
+                        0.4 * (2.0 * th).sin(),
+                    ];
+                    for (tj, wj) in t.iter_mut().zip(w) {
+                        tj.axpy(wj, c);
+                    }
+                }
+                Some(Box::new(t))
+            })
+            .collect();
         fp
     }
 
@@ -241,7 +397,8 @@ impl Dynamics {
     pub fn workspace(&self) -> Workspace {
         let fp = &self.fast;
         let ns = fp.body.as_ref().map_or(0, |g| g.slots);
-        let nu = 6 * ns.saturating_sub(1);
+        let rb = 6 * ns;
+        let (ds, dp) = (6 * fp.stat.len(), 6 * fp.mov.len());
         let m = self.m;
         let na = self.apps.len();
         let z6 = Matrix6::zeros();
@@ -263,17 +420,29 @@ impl Dynamics {
             ],
             bx: vec![Vector6::zeros(); ns],
             bf: vec![Vector6::zeros(); ns],
-            bw: vec![Vector6::zeros(); ns],
             bu: vec![Vector6::zeros(); ns],
             bc: vec![Vector6::zeros(); ns],
             by: vec![Vector6::zeros(); ns],
             ax: vec![Vector6::zeros(); na],
             af: vec![Vector6::zeros(); na],
             au: vec![Vector6::zeros(); na],
-            A: vec![0.0; 6 * ns * m],
-            Y: vec![0.0; 6 * ns * m],
-            Z: vec![0.0; nu * (m + 1)],
-            L: vec![0.0; nu * nu],
+            st_ready: false,
+            Ks: vec![0.0; ds * ds],
+            GK: vec![0.0; rb * ds],
+            H0: vec![0.0; rb * rb],
+            HA: vec![0.0; rb * 6],
+            Ksb: vec![z6; (ds / 6) * (ds / 6)],
+            GKb: vec![z6; ns * (ds / 6)],
+            H0b: vec![z6; ns * ns],
+            HAb: vec![z6; ns],
+            C0: z6,
+            phi: vec![Vector6::zeros(); ns],
+            Ap: vec![Vector6::zeros(); (dp / 6) * m],
+            V: vec![Vector6::zeros(); (dp / 6) * m],
+            Z: vec![Vector6::zeros(); (dp / 6) * (m + 1)],
+            L: vec![0.0; dp.max(ds) * dp.max(ds)],
+            Kp: vec![0.0; dp * dp],
+            Kpb: vec![z6; (dp / 6) * (dp / 6)],
             Qrr: vec![0.0; m * m],
             S: vec![0.0; m * m],
             b: vec![0.0; m],
@@ -281,9 +450,10 @@ impl Dynamics {
         }
     }
 
-    /// Refresh the cached blocks of appendage `i` at angle `th`.
+    /// The cached blocks of appendage `i` at angle `th` from their
+    /// definitions (`own`: its modes' group).
     #[inline(always)]
-    fn refresh(&self, i: usize, th: f64, c: &mut AppCache) {
+    fn blocks_at(&self, i: usize, th: f64, own: Option<&Group>, c: &mut AppCache) {
         let a = &self.apps[i];
         // C = C0 Rot(h, th) = C0 + sin(th) C0 h~ + (1 - cos(th)) C0 h~ h~
         let (sn, cs) = th.sin_cos();
@@ -294,7 +464,7 @@ impl Dynamics {
         }
         let q = &c.q;
         let eh = e_h(a);
-        match &self.fast.own[i] {
+        match own {
             Some(g) => {
                 let G = g.g(0, 0);
                 let GXG = q.GX * G;
@@ -313,6 +483,129 @@ impl Dynamics {
             }
         }
         c.theta = th;
+    }
+
+    /// Refresh the cached blocks of appendage `i` at angle `th`: from its
+    /// trigonometric coefficients when its hinge is a DOF, else from the
+    /// definitions.
+    #[inline(always)]
+    fn refresh(&self, i: usize, th: f64, c: &mut AppCache) {
+        match &self.fast.trig[i] {
+            Some(t) => {
+                let (sn, cs) = th.sin_cos();
+                let w = [cs, sn, cs * cs - sn * sn, 2.0 * sn * cs];
+                c.set_trig(t, &w);
+                c.theta = th;
+            }
+            None => self.blocks_at(i, th, self.fast.own[i].as_ref(), c),
+        }
+    }
+
+    /// The static slots' part of the body's elimination ([`Workspace`]'s
+    /// `Ks`, `GK`, `H0`, `HA`, `C0`), from their appendages' cached blocks
+    /// (made once: their angles never change).
+    #[inline(always)]
+    fn static_body(&self, g: &Group, work: &mut Workspace) -> Result<()> {
+        let fp = &self.fast;
+        let rb = 6 * g.slots;
+        let ds = 6 * fp.stat.len();
+        let srow = |k: usize| 6 * fp.stat[k / 6] + k % 6;
+        let G = &g.G;
+        let (Lm, Ks) = (&mut work.L, &mut work.Ks);
+        Ks.fill(0.0);
+        for (a, &s) in fp.stat.iter().enumerate() {
+            let Rt = &work.apps[fp.body_apps[s - 1]].Rt;
+            for (d, &t) in fp.stat.iter().enumerate() {
+                let RG = Rt * g.g(s, t);
+                for col in 0..6 {
+                    for r in 0..6 {
+                        let id = if a == d && r == col { 1.0 } else { 0.0 };
+                        Lm[6 * a + r + (6 * d + col) * ds] = id + RG[(r, col)];
+                    }
+                }
+            }
+            for col in 0..6 {
+                for r in 0..6 {
+                    Ks[6 * a + r + (6 * a + col) * ds] = Rt[(r, col)];
+                }
+            }
+        }
+        if ds > 0 && !lu_solve(Lm, ds, Ks, ds) {
+            return Err(Error::numerical(
+                "equations of motion",
+                "the body's modal mass matrix is singular",
+            ));
+        }
+        // G_{.s} K_s
+        let GK = &mut work.GK;
+        for c in 0..ds {
+            for r in 0..rb {
+                let mut acc = 0.0;
+                for k in 0..ds {
+                    acc += G[r + srow(k) * rb] * Ks[k + c * ds];
+                }
+                GK[r + c * rb] = acc;
+            }
+        }
+        // H_0 = G - G_{.s} K_s G_{s.} (symmetric: K_s = (R~_s^-1 + G_ss)^-1)
+        let H0 = &mut work.H0;
+        for c in 0..rb {
+            for r in 0..rb {
+                let mut acc = G[r + c * rb];
+                for k in 0..ds {
+                    acc -= GK[r + k * rb] * G[srow(k) + c * rb];
+                }
+                H0[r + c * rb] = acc;
+            }
+        }
+        for c in 0..rb {
+            for r in 0..c {
+                let x = 0.5 * (H0[r + c * rb] + H0[c + r * rb]);
+                H0[r + c * rb] = x;
+                H0[c + r * rb] = x;
+            }
+        }
+        // H_0 A_c, A_c^T H_0 A_c (A_c: I on slot 0, A~_s on the static slots)
+        let HA = &mut work.HA;
+        for j in 0..6 {
+            for r in 0..rb {
+                let mut acc = H0[r + j * rb];
+                for &s in &fp.stat {
+                    let Atr = &work.apps[fp.body_apps[s - 1]].Atr;
+                    for k in 0..6 {
+                        acc += H0[r + (6 * s + k) * rb] * Atr[(k, j)];
+                    }
+                }
+                HA[r + j * rb] = acc;
+            }
+        }
+        let mut C0 = Matrix6::from_fn(|i, j| HA[i + j * rb]);
+        for &s in &fp.stat {
+            let Atr = &work.apps[fp.body_apps[s - 1]].Atr;
+            let Hs = Matrix6::from_fn(|k, j| HA[6 * s + k + j * rb]);
+            C0 += Atr.transpose() * Hs;
+        }
+        work.C0 = (C0 + C0.transpose()) * 0.5;
+        let (ns, na) = (g.slots, fp.stat.len());
+        let blk = |M: &[f64], ld: usize, r0: usize, c0: usize| {
+            Matrix6::from_fn(|i, j| M[r0 + i + (c0 + j) * ld])
+        };
+        for a in 0..na {
+            for d in 0..na {
+                work.Ksb[a + na * d] = blk(&work.Ks, ds, 6 * a, 6 * d);
+            }
+            for s in 0..ns {
+                work.GKb[s + ns * a] = blk(&work.GK, rb, 6 * s, 6 * a);
+            }
+        }
+        for s in 0..ns {
+            for t in 0..ns {
+                work.H0b[s + ns * t] = blk(&work.H0, rb, 6 * s, 6 * t);
+            }
+            work.HAb[s] = blk(&work.HA, rb, 6 * s, 0);
+        }
+        work.st_ready = true;
+        Ok(())
     }
 
     /// `nudot` from the same inputs as [`Dynamics::evaluate`] into `nudot`
@@ -364,6 +657,9 @@ impl Dynamics {
             if work.apps[i].theta.to_bits() != th.to_bits() {
                 self.refresh(i, th, &mut work.apps[i]);
             }
+        }
+        if let (Some(g), false) = (&fp.body, work.st_ready) {
+            self.static_body(g, work)?;
         }
         // Q_rr, and S = Q_rr - sum_i A_i^T G_i A_i
         let (Qrr, S) = (&mut work.Qrr, &mut work.S);
@@ -513,119 +809,149 @@ impl Dynamics {
                 work.bc[s] = c.q.X * wi;
             }
         }
-        // 2. the body's modes
+        // 2. the body's modes: the static slots' elimination is kept (H_0,
+        //    made once), the moving slots' goes by Woodbury through the
+        //    `6 n_p` square K_p
         let S = &mut work.S;
         if let Some(g) = &fp.body {
             let ns = g.slots;
-            let rb = 6 * ns;
-            let nc = ns - 1;
-            let nuu = 6 * nc;
-            // A~ (rb x m)
-            let A = &mut work.A;
-            A.fill(0.0);
-            for k in 0..6 {
-                A[k + k * rb] = 1.0;
-            }
-            for (c, &i) in fp.body_apps.iter().enumerate() {
-                let s = 1 + c;
-                let ac = &work.apps[i];
-                for col in 0..6 {
-                    for r in 0..6 {
-                        A[6 * s + r + col * rb] = ac.Atr[(r, col)];
-                    }
-                }
-                if let Some(j) = self.apps[i].hinge {
-                    for r in 0..6 {
-                        A[6 * s + r + j * rb] = ac.Ate[r];
-                    }
-                }
-            }
-            // Y = G_b A~; w~ = P f - G_b (u + c) (kept in bf)
-            let Y = &mut work.Y;
-            Y.fill(0.0);
-            for col in 0..m {
-                for t in 0..rb {
-                    let a = A[t + col * rb];
-                    if a != 0.0 {
-                        let gc = &g.G[t * rb..(t + 1) * rb];
-                        let yc = &mut Y[col * rb..(col + 1) * rb];
-                        for (y, x) in yc.iter_mut().zip(gc) {
-                            *y += x * a;
-                        }
-                    }
-                }
+            let np = fp.mov.len();
+            let H0b = &work.H0b;
+            // u + c (kept in bc); phi = T_s(P f) - H_0 (u + c), T_s(v) = v - G_{.s} K_s v_s
+            for s in 0..ns {
+                work.bc[s] += work.bu[s];
             }
             for s in 0..ns {
                 let mut acc = work.bf[s];
+                for (a, &t) in fp.stat.iter().enumerate() {
+                    acc -= work.GKb[s + ns * a] * work.bf[t];
+                }
                 for t in 0..ns {
-                    acc -= g.g(s, t) * (work.bu[t] + work.bc[t]);
+                    acc -= H0b[s + ns * t] * work.bc[t];
                 }
-                work.bw[s] = acc;
+                work.phi[s] = acc;
             }
-            // S -= A~^T Y, b -= A~^T w~
-            for c in 0..m {
-                for r in 0..m {
-                    let mut acc = 0.0;
-                    for t in 0..rb {
-                        acc += A[t + r * rb] * Y[t + c * rb];
-                    }
-                    S[r + c * m] -= acc;
+            // b -= A~^T phi; S -= A_c^T H_0 A_c
+            let phi = &work.phi;
+            let mut b6 = phi[0];
+            for &s in fp.stat.iter().chain(&fp.mov) {
+                let i = fp.body_apps[s - 1];
+                let ac = &work.apps[i];
+                b6 += ac.Atr.tr_mul(&phi[s]);
+                if let Some(j) = self.apps[i].hinge {
+                    b[j] -= ac.Ate.dot(&phi[s]);
                 }
-                let mut acc = 0.0;
-                for s in 0..ns {
-                    for k in 0..6 {
-                        acc += A[6 * s + k + c * rb] * work.bw[s][k];
-                    }
-                }
-                b[c] -= acc;
             }
-            if nc > 0 {
-                // Z = K [Y_U | w~_U], K = (I + R~ G_UU)^{-1} R~
-                let (Z, Lm) = (&mut work.Z, &mut work.L);
-                for (c, &i) in fp.body_apps.iter().enumerate() {
-                    let Rt = &work.apps[i].Rt;
-                    for col in 0..=m {
-                        let src = Vector6::from_fn(|k, _| {
-                            if col < m {
-                                Y[6 * (1 + c) + k + col * rb]
-                            } else {
-                                work.bw[1 + c][k]
-                            }
-                        });
-                        let z = Rt * src;
-                        for k in 0..6 {
-                            Z[6 * c + k + col * nuu] = z[k];
+            for k in 0..6 {
+                b[k] -= b6[k];
+            }
+            add_top6(S, m, &work.C0, -1.0);
+            if np > 0 {
+                let (Ap, V, Z) = (&mut work.Ap, &mut work.V, &mut work.Z);
+                let HAb = &work.HAb;
+                // A_p: the moving slots' rows of A~, by columns of rho
+                Ap.fill(Vector6::zeros());
+                for (c, &s) in fp.mov.iter().enumerate() {
+                    let i = fp.body_apps[s - 1];
+                    let ac = &work.apps[i];
+                    for col in 0..6 {
+                        Ap[c + np * col] = ac.Atr.column(col).into_owned();
+                    }
+                    if let Some(j) = self.apps[i].hinge {
+                        Ap[c + np * j] = ac.Ate;
+                    }
+                }
+                // V_c = (H_0 A_c)_c + sum_d H_0,cd A_p,d
+                for col in 0..m {
+                    for (c, &s) in fp.mov.iter().enumerate() {
+                        let mut v = if col < 6 {
+                            HAb[s].column(col).into_owned()
+                        } else {
+                            Vector6::zeros()
+                        };
+                        for (d, &t) in fp.mov.iter().enumerate() {
+                            v += H0b[s + ns * t] * Ap[d + np * col];
                         }
+                        V[c + np * col] = v;
                     }
-                    // rows of R~_c G_{c, U}
-                    for d in 0..nc {
-                        let RG = Rt * g.g(1 + c, 1 + d);
+                }
+                // K_p = (I + R~_p H_0,pp)^-1 R~_p
+                if np == 1 {
+                    let s = fp.mov[0];
+                    let Rt = &work.apps[fp.body_apps[s - 1]].Rt;
+                    let Lp = Matrix6::identity() + Rt * H0b[s + ns * s];
+                    work.Kpb[0] = solve6(&Lp, Rt).ok_or_else(|| {
+                        Error::numerical(
+                            "equations of motion",
+                            "the body's modal mass matrix became singular",
+                        )
+                    })?;
+                } else {
+                    let dp = 6 * np;
+                    let (Lm, Kp) = (&mut work.L, &mut work.Kp);
+                    Kp.fill(0.0);
+                    for (c, &s) in fp.mov.iter().enumerate() {
+                        let Rt = &work.apps[fp.body_apps[s - 1]].Rt;
+                        for (d, &t) in fp.mov.iter().enumerate() {
+                            let RH = Rt * H0b[s + ns * t];
+                            for col in 0..6 {
+                                for r in 0..6 {
+                                    let id = if c == d && r == col { 1.0 } else { 0.0 };
+                                    Lm[6 * c + r + (6 * d + col) * dp] = id + RH[(r, col)];
+                                }
+                            }
+                        }
                         for col in 0..6 {
                             for r in 0..6 {
-                                let id = if c == d && r == col { 1.0 } else { 0.0 };
-                                Lm[6 * c + r + (6 * d + col) * nuu] = id + RG[(r, col)];
+                                Kp[6 * c + r + (6 * c + col) * dp] = Rt[(r, col)];
                             }
                         }
                     }
+                    if !lu_solve(Lm, dp, Kp, dp) {
+                        return Err(Error::numerical(
+                            "equations of motion",
+                            "the body's modal mass matrix became singular",
+                        ));
+                    }
+                    for c in 0..np {
+                        for d in 0..np {
+                            work.Kpb[c + np * d] =
+                                Matrix6::from_fn(|i, j| Kp[6 * c + i + (6 * d + j) * dp]);
+                        }
+                    }
                 }
-                if !lu_solve(Lm, nuu, Z, m + 1) {
-                    return Err(Error::numerical(
-                        "equations of motion",
-                        "the body's modal mass matrix became singular",
-                    ));
+                // Z = K_p [V | phi_p]
+                let Kpb = &work.Kpb;
+                for col in 0..=m {
+                    for c in 0..np {
+                        let mut z = Vector6::zeros();
+                        for (d, &t) in fp.mov.iter().enumerate() {
+                            let src = if col < m { &V[d + np * col] } else { &phi[t] };
+                            z += Kpb[c + np * d] * src;
+                        }
+                        Z[c + np * col] = z;
+                    }
                 }
-                // S += Y_U^T K Y_U, b += Y_U^T K w~_U
-                for c in 0..=m {
-                    for r in 0..m {
+                // S -= A_p^T V + (H_0 A_c)_p^T A_p - V^T K_p V (the rest of
+                // A~^T H_0 A~, and the moving slots' Woodbury term; the lower
+                // triangle, which is all the LDL^T reads), b += V^T K_p phi_p
+                for col in 0..=m {
+                    for r in (if col == m { 0 } else { col })..m {
                         let mut acc = 0.0;
-                        for k in 0..nuu {
-                            acc += Y[6 + k + r * rb] * Z[k + c * nuu];
+                        for c in 0..np {
+                            acc += V[c + np * r].dot(&Z[c + np * col]);
                         }
-                        if c < m {
-                            S[r + c * m] += acc;
-                        } else {
+                        if col == m {
                             b[r] += acc;
+                            continue;
                         }
+                        for (c, &s) in fp.mov.iter().enumerate() {
+                            acc -= Ap[c + np * r].dot(&V[c + np * col]);
+                            if r < 6 {
+                                acc -= HAb[s].column(r).dot(&Ap[c + np * col]);
+                            }
+                        }
+                        S[r + col * m] += acc;
                     }
                 }
             }
@@ -646,30 +972,48 @@ impl Dynamics {
             ));
         }
         let x6 = Vector6::from_column_slice(&b[0..6]);
-        // the body's modes back: y_s = u_s + A~_s x_r (+ c_s + K(w~_U - Y_U x_r))
+        // the body's modes back: x_b = f_b - W_b^T y, y = q + E_s K_s (P f -
+        // G_b q)_s, q = u + c + A~ x_r + E_p K_p (phi_p - V x_r)
         if let Some(g) = &fp.body {
             let ns = g.slots;
-            let rb = 6 * ns;
-            let nuu = 6 * (ns - 1);
-            let A = &work.A;
+            let np = fp.mov.len();
+            let nst = fp.stat.len();
             let Z = &work.Z;
             for s in 0..ns {
-                let mut y = work.bu[s] + work.bc[s];
-                for k in 0..6 {
-                    let mut acc = 0.0;
-                    for c in 0..m {
-                        acc += A[6 * s + k + c * rb] * b[c];
-                    }
-                    if s > 0 {
-                        let kk = 6 * (s - 1) + k;
-                        acc += Z[kk + m * nuu];
-                        for c in 0..m {
-                            acc -= Z[kk + c * nuu] * b[c];
-                        }
-                    }
-                    y[k] += acc;
+                work.by[s] = work.bc[s];
+            }
+            work.by[0] += x6;
+            for &s in &fp.stat {
+                work.by[s] += work.apps[fp.body_apps[s - 1]].Atr * x6;
+            }
+            for (c, &s) in fp.mov.iter().enumerate() {
+                let i = fp.body_apps[s - 1];
+                let ac = &work.apps[i];
+                let mut y = ac.Atr * x6 + Z[c + np * m];
+                if let Some(j) = self.apps[i].hinge {
+                    y += ac.Ate * b[j];
                 }
-                work.by[s] = y;
+                for (col, x) in b.iter().enumerate() {
+                    y -= Z[c + np * col] * *x;
+                }
+                work.by[s] += y;
+            }
+            if nst > 0 {
+                // e = (P f - G_b q)_s (in phi), y_s += K_s e
+                for (a, &t) in fp.stat.iter().enumerate() {
+                    let mut e = work.bf[t];
+                    for u in 0..ns {
+                        e -= g.g(t, u) * work.by[u];
+                    }
+                    work.phi[a] = e;
+                }
+                for (a, &t) in fp.stat.iter().enumerate() {
+                    let mut d = Vector6::zeros();
+                    for l in 0..nst {
+                        d += work.Ksb[a + nst * l] * work.phi[l];
+                    }
+                    work.by[t] += d;
+                }
             }
             let r = g.start..g.start + g.len;
             back2(g.rows(0), &work.by[0], &f[r.clone()], &mut nudot[r.clone()]);

@@ -2,7 +2,7 @@
 //! slices (no allocation) or on nalgebra's small matrices.
 #![allow(non_snake_case)]
 
-use nalgebra::{DMatrix, DVector, Vector6};
+use nalgebra::{DMatrix, DVector, Matrix6, Vector6};
 
 /// The six rows of `P` stored row by row, each of length `len`.
 #[inline(always)]
@@ -144,6 +144,64 @@ pub(super) fn lu_solve(A: &mut [f64], n: usize, B: &mut [f64], nrhs: usize) -> b
     true
 }
 
+/// `A^-1 B` for a 6 x 6 `A` by Gaussian elimination with partial pivoting
+/// (fixed size, unrolled); `None` when a pivot is zero or not finite.
+#[inline(always)]
+pub(super) fn solve6(A: &Matrix6<f64>, B: &Matrix6<f64>) -> Option<Matrix6<f64>> {
+    // rows of A and B
+    let mut a = [[0.0f64; 6]; 6];
+    let mut b = [[0.0f64; 6]; 6];
+    for i in 0..6 {
+        for j in 0..6 {
+            a[i][j] = A[(i, j)];
+            b[i][j] = B[(i, j)];
+        }
+    }
+    for c in 0..6 {
+        let mut p = c;
+        let mut big = a[c][c].abs();
+        for (i, row) in a.iter().enumerate().skip(c + 1) {
+            if row[c].abs() > big {
+                big = row[c].abs();
+                p = i;
+            }
+        }
+        let d = a[p][c];
+        if d == 0.0 || !d.is_finite() {
+            return None;
+        }
+        a.swap(p, c);
+        b.swap(p, c);
+        let r = 1.0 / d;
+        let (ac, bc) = (a[c], b[c]);
+        for i in c + 1..6 {
+            let l = a[i][c] * r;
+            a[i][c] = l;
+            for j in c + 1..6 {
+                a[i][j] -= l * ac[j];
+            }
+            for j in 0..6 {
+                b[i][j] -= l * bc[j];
+            }
+        }
+    }
+    for c in (0..6).rev() {
+        let mut x = b[c];
+        for k in c + 1..6 {
+            let l = a[c][k];
+            for j in 0..6 {
+                x[j] -= l * b[k][j];
+            }
+        }
+        let r = 1.0 / a[c][c];
+        for v in &mut x {
+            *v *= r;
+        }
+        b[c] = x;
+    }
+    Some(Matrix6::from_fn(|i, j| b[i][j]))
+}
+
 /// Solve `A x = b` in place (`A` SPD, `m x m` column-major, overwritten by
 /// its `L D L^T` factors; `inv` gets `1 / D`); `false` when `A` is not
 /// positive definite.
@@ -281,5 +339,11 @@ mod tests {
             assert!(e < tol, "lu n {n}: {e:e}");
         }
         assert!(!lu_solve(&mut [0.0; 4], 2, &mut [1.0, 1.0], 1));
+        // the fixed 6 x 6 solve: a known X from A X with pivoting needed
+        let A = Matrix6::from_fn(|i, j| rnd(&mut seed) + if (i + 1) % 6 == j { 3.0 } else { 0.0 });
+        let X = Matrix6::from_fn(|_, _| rnd(&mut seed));
+        let e = (solve6(&A, &(A * X)).unwrap() - X).abs().max();
+        assert!(e < 1e-13, "solve6: {e:e}");
+        assert!(solve6(&Matrix6::zeros(), &X).is_none());
     }
 }

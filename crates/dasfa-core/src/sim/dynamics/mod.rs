@@ -324,6 +324,17 @@ struct AppBlocks {
 }
 
 impl AppBlocks {
+    /// `self += a o` (every block).
+    fn axpy(&mut self, a: f64, o: &AppBlocks) {
+        self.GRG += o.GRG * a;
+        self.GR += o.GR * a;
+        self.GR_e += o.GR_e * a;
+        self.R += o.R * a;
+        self.RT_e += o.RT_e * a;
+        self.GX += o.GX * a;
+        self.X += o.X * a;
+    }
+
     fn zeros() -> AppBlocks {
         let z = Matrix6::zeros();
         let e = Vector6::zeros();
