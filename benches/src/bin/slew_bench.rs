@@ -5,8 +5,9 @@
 //! node acceleration `acc@array_py:106` and hinge drive torque, of their
 //! peak); the right-hand side's cost alone; one orbit (5400 s) with rosw.
 //!
-//! Usage: `cargo run --release -p dasfa-benches --bin slew_bench [-- --no-orbit | --rhs-only]`
-//! (`--rhs-only`: the right-hand side's cost alone, e.g. under `perf record`)
+//! Usage: `cargo run --release -p dasfa-benches --bin slew_bench [-- --no-orbit | --rhs-only | --rosw-only]`
+//! (`--rhs-only`: the right-hand side's cost alone; `--rosw-only`: one rosw
+//! rtol 1e-6 run; e.g. under `perf record`)
 //!
 //! CPU time is this thread's (`/proc/thread-self/schedstat`), so figures on
 //! a shared machine are not diluted by other processes.
@@ -114,6 +115,15 @@ fn main() {
             sim.dynamics.n(),
             sim.dynamics.small_size()
         );
+    }
+    if std::env::args().any(|a| a == "--rosw-only") {
+        // one rosw rtol 1e-6 run (e.g. under `perf record`)
+        let (_, st, c) = run(&asm, &with(ros(1e-6)));
+        println!(
+            "rosw rtol 1e-6: {} steps ({} rejected), {} RHS, {} factorisations, {c:.3} s CPU",
+            st.steps, st.rejected, st.rhs_evaluations, st.factorizations
+        );
+        return;
     }
     if rhs_only {
         // the kernel alone (Dynamics::accelerations), the driven hinge
