@@ -208,6 +208,11 @@ pub struct Workspace {
     ax: Vec<Vector6<f64>>,
     af: Vec<Vector6<f64>>,
     au: Vec<Vector6<f64>>,
+    /// `Q_rr` and `S` of the parts whose angles never change (the core, the
+    /// body, the appendages without a hinge DOF), made at the first
+    /// evaluation with the static slots' part below (`st_ready`).
+    Qrr0: Vec<f64>,
+    S0: Vec<f64>,
     /// The static slots' part (made at the first evaluation, `st_ready`):
     /// `K_s = (I + R~_s G_ss)^-1 R~_s` (`6 n_s` square), `G_{.s} K_s`
     /// (`6 slots x 6 n_s`), `H_0 = G_b - G_{.s} K_s G_{s.}` (the body's Gram
@@ -427,6 +432,8 @@ impl Dynamics {
             af: vec![Vector6::zeros(); na],
             au: vec![Vector6::zeros(); na],
             st_ready: false,
+            Qrr0: vec![0.0; m * m],
+            S0: vec![0.0; m * m],
             Ks: vec![0.0; ds * ds],
             GK: vec![0.0; rb * ds],
             H0: vec![0.0; rb * rb],
@@ -604,7 +611,6 @@ impl Dynamics {
             }
             work.HAb[s] = blk(&work.HA, rb, 6 * s, 0);
         }
-        work.st_ready = true;
         Ok(())
     }
 
@@ -658,28 +664,42 @@ impl Dynamics {
                 self.refresh(i, th, &mut work.apps[i]);
             }
         }
-        if let (Some(g), false) = (&fp.body, work.st_ready) {
-            self.static_body(g, work)?;
+        if !work.st_ready {
+            // the part of Q_rr and S = Q_rr - sum_i A_i^T G_i A_i of the
+            // core, the body and the appendages without a hinge DOF (their
+            // angles never change), and the static slots of the body
+            let (Q0, S0) = (&mut work.Qrr0, &mut work.S0);
+            Q0.fill(0.0);
+            add_top6(Q0, m, &self.R0, 1.0);
+            for (i, a) in self.apps.iter().enumerate() {
+                if a.hinge.is_none() {
+                    add_top6(Q0, m, &work.apps[i].q.GRG, 1.0);
+                }
+            }
+            S0.copy_from_slice(Q0);
+            for (i, a) in self.apps.iter().enumerate() {
+                if a.hinge.is_none() && fp.own[i].is_some() {
+                    add_top6(S0, m, &work.apps[i].SGS, -1.0);
+                }
+            }
+            if let Some(g) = &fp.body {
+                self.static_body(g, work)?;
+            }
+            work.st_ready = true;
         }
-        // Q_rr, and S = Q_rr - sum_i A_i^T G_i A_i
+        // Q_rr, and S = Q_rr - sum_i A_i^T G_i A_i: the hinge DOFs' terms
         let (Qrr, S) = (&mut work.Qrr, &mut work.S);
-        Qrr.fill(0.0);
-        add_top6(Qrr, m, &self.R0, 1.0);
+        Qrr.copy_from_slice(&work.Qrr0);
+        S.copy_from_slice(&work.S0);
         for (i, a) in self.apps.iter().enumerate() {
+            let Some(j) = a.hinge else { continue };
             let c = &work.apps[i];
             add_top6(Qrr, m, &c.q.GRG, 1.0);
-            if let Some(j) = a.hinge {
-                add_hinge(Qrr, m, j, &c.q.GR_e, a.hJh, 1.0);
-            }
-        }
-        S.copy_from_slice(Qrr);
-        for (i, a) in self.apps.iter().enumerate() {
-            if fp.own[i].is_none() {
-                continue;
-            }
-            let c = &work.apps[i];
-            add_top6(S, m, &c.SGS, -1.0);
-            if let Some(j) = a.hinge {
+            add_hinge(Qrr, m, j, &c.q.GR_e, a.hJh, 1.0);
+            add_top6(S, m, &c.q.GRG, 1.0);
+            add_hinge(S, m, j, &c.q.GR_e, a.hJh, 1.0);
+            if fp.own[i].is_some() {
+                add_top6(S, m, &c.SGS, -1.0);
                 add_hinge(S, m, j, &c.SGe, c.eGe, -1.0);
             }
         }
