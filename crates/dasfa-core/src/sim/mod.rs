@@ -1214,7 +1214,7 @@ fn resolve_input(
 
 /// The right-hand side as an ODE system (for benches and custom drivers),
 /// with its work buffers: an evaluation allocates nothing (unless an input
-/// acts at a node, or an appendage hangs on the flexible body).
+/// acts at a node).
 pub struct Rhs<'a> {
     /// The simulation.
     pub sim: &'a Simulation,
