@@ -520,23 +520,13 @@ impl Dynamics {
         let G = &g.G;
         let (Lm, Ks) = (&mut work.L, &mut work.Ks);
         Ks.fill(0.0);
-        for (a, &s) in fp.stat.iter().enumerate() {
-            let Rt = &work.apps[fp.body_apps[s - 1]].Rt;
-            for (d, &t) in fp.stat.iter().enumerate() {
-                let RG = Rt * g.g(s, t);
-                for col in 0..6 {
-                    for r in 0..6 {
-                        let id = if a == d && r == col { 1.0 } else { 0.0 };
-                        Lm[6 * a + r + (6 * d + col) * ds] = id + RG[(r, col)];
-                    }
-                }
-            }
-            for col in 0..6 {
-                for r in 0..6 {
-                    Ks[6 * a + r + (6 * a + col) * ds] = Rt[(r, col)];
-                }
-            }
-        }
+        woodbury_system(
+            &fp.stat,
+            |s| &work.apps[fp.body_apps[s - 1]].Rt,
+            |s, t| g.g(s, t),
+            Lm,
+            Ks,
+        );
         if ds > 0 && !lu_solve(Lm, ds, Ks, ds) {
             return Err(Error::numerical(
                 "equations of motion",
@@ -910,23 +900,13 @@ impl Dynamics {
                     let dp = 6 * np;
                     let (Lm, Kp) = (&mut work.L, &mut work.Kp);
                     Kp.fill(0.0);
-                    for (c, &s) in fp.mov.iter().enumerate() {
-                        let Rt = &work.apps[fp.body_apps[s - 1]].Rt;
-                        for (d, &t) in fp.mov.iter().enumerate() {
-                            let RH = Rt * H0b[s + ns * t];
-                            for col in 0..6 {
-                                for r in 0..6 {
-                                    let id = if c == d && r == col { 1.0 } else { 0.0 };
-                                    Lm[6 * c + r + (6 * d + col) * dp] = id + RH[(r, col)];
-                                }
-                            }
-                        }
-                        for col in 0..6 {
-                            for r in 0..6 {
-                                Kp[6 * c + r + (6 * c + col) * dp] = Rt[(r, col)];
-                            }
-                        }
-                    }
+                    woodbury_system(
+                        &fp.mov,
+                        |s| &work.apps[fp.body_apps[s - 1]].Rt,
+                        |s, t| &H0b[s + ns * t],
+                        Lm,
+                        Kp,
+                    );
                     if !lu_solve(Lm, dp, Kp, dp) {
                         return Err(Error::numerical(
                             "equations of motion",
@@ -1065,5 +1045,37 @@ impl Dynamics {
             nudot[j] = acc;
         }
         Ok(())
+    }
+}
+
+/// The system `(I + R~ B) K = R~` of a Woodbury elimination over the body
+/// slots `slots` (`R~ = blockdiag(rt(s))`, `B` of 6 x 6 blocks `blk(s, t)`),
+/// column-major and `6 slots.len()` square, into `l` and `k` (`k` zero on
+/// entry), for `lu_solve`.
+#[inline(always)]
+fn woodbury_system<'a>(
+    slots: &[usize],
+    rt: impl Fn(usize) -> &'a Matrix6<f64>,
+    blk: impl Fn(usize, usize) -> &'a Matrix6<f64>,
+    l: &mut [f64],
+    k: &mut [f64],
+) {
+    let n = 6 * slots.len();
+    for (a, &s) in slots.iter().enumerate() {
+        let Rt = rt(s);
+        for (d, &t) in slots.iter().enumerate() {
+            let RB = Rt * blk(s, t);
+            for col in 0..6 {
+                for r in 0..6 {
+                    let id = if a == d && r == col { 1.0 } else { 0.0 };
+                    l[6 * a + r + (6 * d + col) * n] = id + RB[(r, col)];
+                }
+            }
+        }
+        for col in 0..6 {
+            for r in 0..6 {
+                k[6 * a + r + (6 * a + col) * n] = Rt[(r, col)];
+            }
+        }
     }
 }
