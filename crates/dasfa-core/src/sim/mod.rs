@@ -799,6 +799,25 @@ impl Simulation {
         Ok(control)
     }
 
+    /// The hinge angle of each appendage at `(t, y)`, rad: free and
+    /// commanded hinges from the state, driven ones from their profile,
+    /// fixed ones at their model angle.
+    fn hinge_angles(&self, t: f64, y: &[f64], lp: Option<&ControlLoop>, out: &mut [f64]) {
+        let dy = &self.dynamics;
+        for (i, th) in out.iter_mut().enumerate() {
+            *th = match dy.model.layout.hinge[i] {
+                Some(j) => y[j + 1],
+                None => dy.neutral_angle(i),
+            };
+        }
+        let commanded = lp.map(|l| l.wiring.commanded.as_slice());
+        for (k, (i, _, p)) in self.driven.iter().enumerate() {
+            if !commanded.is_some_and(|c| c[k]) {
+                out[*i] = p.at(t).0;
+            }
+        }
+    }
+
     /// Put the held `hinge_rate_command:NAME` values of `lp` into the state
     /// `y` at `t`: each commanded driven hinge turns at its new rate from
     /// `t` on, and the velocities of the other coordinates jump so that their
@@ -846,18 +865,10 @@ impl Simulation {
             return Ok(());
         }
         let mut angles = vec![0.0; self.names.len()];
-        for (i, th) in angles.iter_mut().enumerate() {
-            *th = match dy.model.layout.hinge[i] {
-                Some(j) => y[j + 1],
-                None => dy.neutral_angle(i),
-            };
-        }
+        self.hinge_angles(t, y, Some(lp), &mut angles);
         let mut is_driven = vec![false; n];
-        for (k, (i, j, p)) in self.driven.iter().enumerate() {
+        for (_, j, _) in &self.driven {
             is_driven[*j] = true;
-            if !lp.wiring.commanded[k] {
-                angles[*i] = p.at(t).0;
-            }
         }
         let free: Vec<usize> = (0..n).filter(|j| !is_driven[*j]).collect();
         let M = dy.mass_matrix(&angles);
@@ -1285,18 +1296,7 @@ impl Rhs<'_> {
                 b: DVector::zeros(n),
             }
         });
-        for (i, th) in im.angles.iter_mut().enumerate() {
-            *th = match dy.model.layout.hinge[i] {
-                Some(j) => y[j + 1],
-                None => dy.neutral_angle(i),
-            };
-        }
-        let commanded = self.control.map(|l| l.wiring.commanded.as_slice());
-        for (k, (i, _, p)) in sim.driven.iter().enumerate() {
-            if !commanded.is_some_and(|c| c[k]) {
-                im.angles[*i] = p.at(t).0;
-            }
-        }
+        sim.hinge_angles(t, y, self.control, &mut im.angles);
         let stale = im.theta.len() != im.angles.len()
             || im
                 .theta
