@@ -871,8 +871,10 @@ fn huge_pulse_stops_dopri5_with_a_message() {
             "{m}"
         );
         assert!(m.contains("likely") || m.contains("too large"), "{m}");
-        // the step onto t = 1 s already sees the pulse: samples at 0 and 0.5 s
-        assert_eq!(out.len(), 2);
+        // the pulse's start is a breakpoint: the step onto t = 1 s sees the
+        // input from the left, so the sample at 1 s is logged, and the first
+        // step into the pulse fails: samples at 0, 0.5 and 1 s
+        assert_eq!(out.len(), 3);
     }
 }
 
@@ -932,28 +934,51 @@ fn fast_right_hand_side_equals_reference_dasfa2() {
                         .filter(|&i| sc.appendages[i].hinge.kind == HingeKind::Driven)
                         .map(|i| (model.layout.hinge[i].unwrap(), 0.7 * rnd()))
                         .collect();
-                    let reference = dy
+                    let full = dy
                         .evaluate(
                             &theta,
                             &DVector::from_column_slice(&nu),
                             &DVector::from_column_slice(&f),
                             &driven,
                         )
-                        .unwrap()
-                        .nudot;
+                        .unwrap();
+                    let reference = full.nudot.clone();
                     let mut ff = f.clone();
                     let mut fast = vec![0.0; n];
                     dy.accelerations(&theta, &nu, &mut ff, &driven, &mut work, &mut fast)
                         .unwrap();
-                    assert_same_solution(
-                        &dy,
+                    let what = format!("{k0:?}/{k1:?}, {eq:?}, trial {trial}");
+                    assert_same_solution(&dy, &theta, &driven, &reference, &fast, None, &what);
+                    // a log sample's momentum, energy and drive torques from
+                    // the kernel's accelerations and total force
+                    let sample = dy.evaluation_of(
                         &theta,
+                        &DVector::from_column_slice(&nu),
+                        DVector::from_column_slice(&fast),
+                        &ff,
                         &driven,
-                        &reference,
-                        &fast,
-                        None,
-                        &format!("{k0:?}/{k1:?}, {eq:?}, trial {trial}"),
                     );
+                    let pm = full.momentum.amax();
+                    assert!(
+                        (&sample.momentum - &full.momentum).amax() <= 1e-13 * pm,
+                        "{what}: momentum"
+                    );
+                    assert!(
+                        (sample.kinetic - full.kinetic).abs() <= 1e-13 * full.kinetic,
+                        "{what}: kinetic energy"
+                    );
+                    let tm = full
+                        .drive_torque
+                        .iter()
+                        .fold(1e-300f64, |a, t| a.max(t.abs()));
+                    // (M nudot)_j - f_j of two accelerations that agree to
+                    // assert_same_solution's tolerance (~1e-13 of cond M)
+                    for (a, b) in sample.drive_torque.iter().zip(&full.drive_torque) {
+                        assert!(
+                            (a - b).abs() <= 1e-11 * tm,
+                            "{what}: drive torque {a} against {b}"
+                        );
+                    }
                 }
             }
         }

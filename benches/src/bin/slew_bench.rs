@@ -148,6 +148,30 @@ fn main() {
         }
         let us = (cpu_time() - c0) / m as f64 * 1e6;
         println!("of which Dynamics::accelerations: {us:.2} us per evaluation");
+        // rosw's linear solve with (M + g D + g^2 K) at a 2 ms step, and
+        // its preparation (factor and inverse) as at a step-size change
+        let mut rhs = Rhs::new(&sim);
+        let y0 = sim.initial_state().to_vec();
+        let g = 0.435_866_521_508_459 * 2e-3;
+        rhs.prepare_implicit(0.0, &y0, g).expect("prepare");
+        let mut r: Vec<f64> = (0..y0.len()).map(|k| 1e-3 * (k % 11) as f64).collect();
+        let r0 = r.clone();
+        let c0 = cpu_time();
+        for _ in 0..m {
+            r.copy_from_slice(&r0);
+            rhs.solve_implicit(&mut r).expect("solve");
+        }
+        let us = (cpu_time() - c0) / m as f64 * 1e6;
+        let p = 20_000;
+        let c0 = cpu_time();
+        for i in 0..p {
+            rhs.prepare_implicit(0.0, &y0, g * (1.0 + 1e-6 * (1 + i % 2) as f64))
+                .expect("prepare");
+        }
+        let up = (cpu_time() - c0) / p as f64 * 1e6;
+        println!(
+            "rosw linear solve: {us:.2} us per stage; preparation at a new step size: {up:.1} us"
+        );
         return;
     }
     let (r, rs, rc) = run(&asm, &with(dop(1e-10)));

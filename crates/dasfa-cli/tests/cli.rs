@@ -570,7 +570,10 @@ duration = 0.2
             && stderr.contains("likely"),
         "{stderr}"
     );
-    check_mcap(&log, 2, "error", "step size fell");
+    // samples at 0 and 0.05 s, and at 0.1 s: the pulse's start is a
+    // breakpoint, so the integration ends a step exactly there (the state
+    // reached from the left) and fails on the first step into the pulse
+    check_mcap(&log, 3, "error", "step size fell");
 }
 
 #[test]

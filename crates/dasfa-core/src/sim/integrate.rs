@@ -110,6 +110,41 @@ pub trait OdeSystem {
     fn solve_implicit(&mut self, _r: &mut [f64]) -> Result<()> {
         Ok(())
     }
+    /// The times where `f` jumps (an input's step or pulse edge, a table's
+    /// knot), s, increasing. The adaptive methods end a step on each and
+    /// start the next there, instead of stepping across it by rejections;
+    /// the step that ends on one sees `f` from the left (its last stages are
+    /// evaluated at the time just below), the next from the right. Default:
+    /// none.
+    fn breakpoints(&self) -> &[f64] {
+        &[]
+    }
+}
+
+/// The next breakpoint after `t` (`INFINITY`: none); `ib` is the index of
+/// the first breakpoint not yet passed, moved on as `t` advances.
+fn next_breakpoint(bp: &[f64], ib: &mut usize, t: f64) -> f64 {
+    let eps = 1e-12 * t.abs().max(1.0);
+    while *ib < bp.len() && bp[*ib] <= t + eps {
+        *ib += 1;
+    }
+    bp.get(*ib).copied().unwrap_or(f64::INFINITY)
+}
+
+/// Where the step from `t` ends when it must not pass `stop` or the next
+/// breakpoint `tb`: `(end, tlim)`, the end time and the latest time the
+/// stages may be evaluated at (`tb` from the left when the step ends on a
+/// breakpoint, else `INFINITY`). A breakpoint within rounding of `stop`
+/// is taken as `stop`.
+fn step_end(stop: f64, tb: f64) -> (f64, f64) {
+    let eps = 1e-12 * stop.abs().max(1.0);
+    if tb > stop + eps {
+        (stop, f64::INFINITY)
+    } else if tb >= stop - eps {
+        (stop, stop.next_down())
+    } else {
+        (tb, tb.next_down())
+    }
 }
 
 /// What the output callback of [`integrate_with`] tells the integrator.
@@ -240,6 +275,7 @@ pub fn integrate_with(
         _ => None,
     };
     let mut yout = vec![0.0; n];
+    let mut ib = 0;
     for i in 1..=n_out {
         let t_next = (t0 + i as f64 * dt_out).min(t_end);
         match method {
@@ -276,23 +312,27 @@ pub fn integrate_with(
                 }
                 while t < t_next {
                     let mut h = h_adapt.min(hmax);
-                    let last = t + h >= t_next - 1e-12 * t_next.abs().max(1.0);
+                    let tb = next_breakpoint(sys.breakpoints(), &mut ib, t);
+                    let (end, tlim) = step_end(t_next, tb);
+                    let last = t + h >= end - 1e-12 * end.abs().max(1.0);
                     if last {
-                        h = t_next - t;
+                        h = end - t;
                     }
+                    let tlim = if last { tlim } else { f64::INFINITY };
                     if !fsal {
                         sys.rhs(t, &y, &mut k[0])?;
                         stats.rhs_evaluations += 1;
                     }
-                    let err = dopri_stages(sys, t, h, &y, &mut k, &mut ytmp, rtol, atol)?;
+                    let err = dopri_stages(sys, t, h, &y, &mut k, &mut ytmp, rtol, atol, tlim)?;
                     stats.rhs_evaluations += 6;
                     if err <= 1.0 {
-                        t = if last { t_next } else { t + h };
+                        t = if last { end } else { t + h };
                         std::mem::swap(&mut y, &mut ytmp);
                         sys.project(&mut y);
                         check_finite(&y, t)?;
                         k.swap(0, 6);
-                        fsal = true;
+                        // the last stage saw f from the left of a breakpoint
+                        fsal = tlim == f64::INFINITY;
                         stats.steps += 1;
                         let fac = if err == 0.0 {
                             5.0
@@ -338,16 +378,19 @@ pub fn integrate_with(
                 };
                 while t < t_next - 1e-12 * t_next.abs().max(1.0) {
                     let mut h = h_adapt.min(hmax);
-                    let last = t + h >= stop_at - 1e-12 * stop_at.abs().max(1.0);
+                    let tb = next_breakpoint(sys.breakpoints(), &mut ib, t);
+                    let (end, tlim) = step_end(stop_at, tb);
+                    let last = t + h >= end - 1e-12 * end.abs().max(1.0);
                     if last {
-                        h = stop_at - t;
+                        h = end - t;
                     }
-                    let err = rs.step(sys, t, h, &y, &mut ytmp, rtol, atol, &mut stats)?;
+                    let tlim = if last { tlim } else { f64::INFINITY };
+                    let err = rs.step(sys, t, h, &y, &mut ytmp, rtol, atol, tlim, &mut stats)?;
                     if err <= 1.0 {
-                        let t1 = if last { stop_at } else { t + h };
+                        let t1 = if last { end } else { t + h };
                         sys.project(&mut ytmp);
                         check_finite(&ytmp, t1)?;
-                        rs.accept(sys, t, &y, t1, &ytmp, &mut stats)?;
+                        rs.accept(sys, t, &y, t1, &ytmp, tlim, &mut stats)?;
                         t = t1;
                         std::mem::swap(&mut y, &mut ytmp);
                         stats.steps += 1;
@@ -622,6 +665,7 @@ impl RosState {
         ynew: &mut [f64],
         rtol: f64,
         atol: f64,
+        tlim: f64,
         stats: &mut Stats,
     ) -> Result<f64> {
         let n = y.len();
@@ -654,7 +698,7 @@ impl RosState {
                 }
                 &self.f0
             } else {
-                sys.rhs(t + self.ci[i] * h, ynew, &mut self.f)?;
+                sys.rhs((t + self.ci[i] * h).min(tlim), ynew, &mut self.f)?;
                 stats.rhs_evaluations += 1;
                 &self.f
             };
@@ -690,7 +734,10 @@ impl RosState {
 impl RosState {
     /// After an accepted step from `(t, y)` to `(t1, y1)` (`y1` projected):
     /// keep `(t, y, f0)` for the dense output and evaluate `f(t1, y1)`, the
-    /// next step's first stage (no extra evaluation over the run).
+    /// next step's first stage (no extra evaluation over the run). A step
+    /// that ended on a breakpoint (`tlim < t1`) takes the end slope from the
+    /// left (at `tlim`), and the next step evaluates its first stage anew.
+    #[allow(clippy::too_many_arguments)]
     fn accept(
         &mut self,
         sys: &mut dyn OdeSystem,
@@ -698,14 +745,16 @@ impl RosState {
         y: &[f64],
         t1: f64,
         y1: &[f64],
+        tlim: f64,
         stats: &mut Stats,
     ) -> Result<()> {
         self.tp = t;
         self.yp.copy_from_slice(y);
         std::mem::swap(&mut self.fp, &mut self.f0);
-        sys.rhs(t1, y1, &mut self.f0)?;
+        let te = t1.min(tlim);
+        sys.rhs(te, y1, &mut self.f0)?;
         stats.rhs_evaluations += 1;
-        self.f0_t = t1;
+        self.f0_t = te;
         Ok(())
     }
 
@@ -754,7 +803,8 @@ fn rk4_step(
     Ok(())
 }
 
-/// Stages 2-7 (k[0] given); the 5th-order solution goes to `ynew`; returns the scaled error norm.
+/// Stages 2-7 (k[0] given), at times no later than `tlim`; the 5th-order
+/// solution goes to `ynew`; returns the scaled error norm.
 #[allow(clippy::too_many_arguments)]
 fn dopri_stages(
     sys: &mut dyn OdeSystem,
@@ -765,6 +815,7 @@ fn dopri_stages(
     ynew: &mut [f64],
     rtol: f64,
     atol: f64,
+    tlim: f64,
 ) -> Result<f64> {
     let n = y.len();
     for s in 1..7 {
@@ -780,7 +831,7 @@ fn dopri_stages(
                 }
             }
         }
-        sys.rhs(t + C[s] * h, ynew, &mut tail[0])?;
+        sys.rhs((t + C[s] * h).min(tlim), ynew, &mut tail[0])?;
     }
     // ynew holds the stage-7 argument = the 5th-order solution (FSAL)
     let mut sum = 0.0;
@@ -948,8 +999,18 @@ mod tests {
                 let mut st = Stats::default();
                 let steps = (2.0 / h).round() as usize;
                 for i in 0..steps {
-                    rs.step(&mut sys, i as f64 * h, h, &y, &mut ynew, 1.0, 1.0, &mut st)
-                        .unwrap();
+                    rs.step(
+                        &mut sys,
+                        i as f64 * h,
+                        h,
+                        &y,
+                        &mut ynew,
+                        1.0,
+                        1.0,
+                        f64::INFINITY,
+                        &mut st,
+                    )
+                    .unwrap();
                     y.copy_from_slice(&ynew);
                 }
                 (y[0] - exact(2.0)).abs()
@@ -1116,6 +1177,58 @@ mod tests {
             } else {
                 assert!(st.steps < 1500, "{} steps for 5000 outputs", st.steps);
             }
+        }
+    }
+
+    /// A step input at a breakpoint between output times: both adaptive
+    /// methods end a step on it and integrate `y' = u(t)` exactly (a
+    /// piecewise-constant right-hand side), with no rejected step; the
+    /// step that ends on it sees the input from the left.
+    #[test]
+    fn adaptive_steps_end_on_breakpoints() {
+        struct StepInput {
+            at: [f64; 1],
+            left_seen: bool,
+        }
+        impl OdeSystem for StepInput {
+            fn rhs(&mut self, t: f64, _y: &[f64], dy: &mut [f64]) -> Result<()> {
+                if t < self.at[0] && t > self.at[0] - 1e-9 {
+                    self.left_seen = true;
+                }
+                dy[0] = if t >= self.at[0] { 1.0 } else { 0.0 };
+                Ok(())
+            }
+            fn breakpoints(&self) -> &[f64] {
+                &self.at
+            }
+        }
+        for m in [
+            Integrator::Dopri5 {
+                rtol: 1e-8,
+                atol: 1e-10,
+                initial_step: 0.0,
+                max_step: 0.0,
+            },
+            Integrator::Rosw {
+                rtol: 1e-8,
+                atol: 1e-10,
+                initial_step: 0.0,
+                max_step: 0.0,
+            },
+        ] {
+            let mut sys = StepInput {
+                at: [0.37],
+                left_seen: false,
+            };
+            let mut last = 0.0;
+            let st = integrate_with(&mut sys, m, &[0.0], 0.0, 1.0, 0.5, &mut |_, y| {
+                last = y[0];
+                Ok(Flow::Continue)
+            })
+            .unwrap();
+            assert!((last - 0.63).abs() <= 1e-14, "{m:?}: y(1) = {last}");
+            assert_eq!(st.rejected, 0, "{m:?}");
+            assert!(sys.left_seen, "{m:?}");
         }
     }
 }

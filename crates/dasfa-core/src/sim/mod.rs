@@ -158,6 +158,9 @@ pub struct Simulation {
     pub max_frequency_hz: f64,
     /// The scenario's PD controller wired to its sensors and actuators.
     pd_wiring: Option<Wiring>,
+    /// Where the right-hand side jumps (inputs' edges, driven hinges' and
+    /// the PD slew's ends), s: increasing, inside the run.
+    breakpoints: Vec<f64>,
 }
 
 /// One sensor of a [`Controller`], resolved (see `controller.rs` for the names).
@@ -497,12 +500,39 @@ impl Simulation {
             y0: y,
             max_frequency_hz,
             pd_wiring: None,
+            breakpoints: Vec::new(),
         };
+        sim.breakpoints = sim.find_breakpoints();
         if scenario.controller.is_some() {
             let names = |v: &[&str]| v.iter().map(|s| s.to_string()).collect::<Vec<_>>();
             sim.pd_wiring = Some(sim.wire(sc, &names(&PD_SENSORS), &names(&PD_ACTUATORS))?);
         }
         Ok(sim)
+    }
+
+    /// The times where the scenario's inputs, driven-hinge profiles or PD
+    /// slew jump, s (increasing, without repeats, inside `(0, duration)`).
+    fn find_breakpoints(&self) -> Vec<f64> {
+        let mut b = Vec::new();
+        for i in &self.inputs {
+            i.profile.breakpoints(&mut b);
+        }
+        for (_, _, p) in &self.driven {
+            p.breakpoints(&mut b);
+        }
+        if let Some(sl) = self
+            .scenario
+            .controller
+            .as_ref()
+            .and_then(|c| c.slew.as_ref())
+        {
+            b.extend([sl.start, sl.start + sl.duration]);
+        }
+        let end = self.scenario.duration;
+        b.retain(|t| t.is_finite() && *t > 0.0 && *t < end);
+        b.sort_by(f64::total_cmp);
+        b.dedup();
+        b
     }
 
     /// Resolve sensor and actuator names (see `controller.rs`).
@@ -893,14 +923,17 @@ impl Simulation {
     }
 
     /// Call a sampled controller at `(t, y)` and hold its command.
-    fn sample_controller(&self, lp: &ControlLoop, t: f64, y: &[f64]) -> Result<()> {
-        let mut w = self.work();
+    fn sample_controller(
+        &self,
+        lp: &ControlLoop,
+        t: f64,
+        y: &[f64],
+        w: &mut RhsWork,
+    ) -> Result<()> {
         // sensors see the command held until now
-        self.forces(t, y, &mut w, Some(lp))?;
+        self.forces(t, y, w, Some(lp))?;
         let nudot = if lp.wiring.needs_acceleration {
-            let nu = DVector::from_column_slice(&w.nu);
-            let f = DVector::from_column_slice(&w.f);
-            Some(self.dynamics.evaluate(&w.theta, &nu, &f, &w.driven)?.nudot)
+            Some(self.nudot(w)?)
         } else {
             None
         };
@@ -909,7 +942,7 @@ impl Simulation {
             y,
             &w.nu,
             &w.theta,
-            nudot.as_ref().map(|v| v.as_slice()),
+            nudot.as_deref(),
             &lp.wiring.sensors,
             &mut sens,
         );
@@ -927,16 +960,33 @@ impl Simulation {
         Ok(())
     }
 
-    fn eval(&self, t: f64, y: &[f64], lp: Option<&ControlLoop>) -> Result<Extras> {
-        let mut w = self.work();
-        let control = self.forces(t, y, &mut w, lp)?;
+    /// `nudot` at the state [`Simulation::forces`] left in `w`, by the
+    /// fast kernel with `w`'s workspace (`w.f` becomes the total
+    /// generalised force).
+    fn nudot(&self, w: &mut RhsWork) -> Result<Vec<f64>> {
+        let mut nudot = vec![0.0; self.dynamics.n()];
+        self.dynamics.accelerations(
+            &w.theta,
+            &w.nu,
+            &mut w.f,
+            &w.driven,
+            &mut w.dynamics,
+            &mut nudot,
+        )?;
+        Ok(nudot)
+    }
+
+    fn eval(&self, t: f64, y: &[f64], lp: Option<&ControlLoop>, w: &mut RhsWork) -> Result<Extras> {
+        let control = self.forces(t, y, w, lp)?;
+        let nudot = DVector::from_vec(self.nudot(w)?);
         let nu = DVector::from_column_slice(&w.nu);
-        let f = DVector::from_column_slice(&w.f);
-        let eval = self.dynamics.evaluate(&w.theta, &nu, &f, &w.driven)?;
+        let eval = self
+            .dynamics
+            .evaluation_of(&w.theta, &nu, nudot, &w.f, &w.driven);
         Ok(Extras {
-            theta: w.theta,
+            theta: w.theta.clone(),
             nu,
-            input_values: w.input_values,
+            input_values: w.input_values.clone(),
             control,
             eval,
         })
@@ -946,7 +996,7 @@ impl Simulation {
     /// evaluated at `(t, y)`.
     pub fn sample(&self, t: f64, y: &[f64]) -> Result<Sample> {
         let lp = self.scenario_loop(false)?;
-        self.sample_with(t, y, lp.as_ref())
+        self.sample_with(t, y, lp.as_ref(), &mut self.work())
     }
 
     /// The scenario's PD controller as a control loop (continuous, or
@@ -973,9 +1023,16 @@ impl Simulation {
         }))
     }
 
-    /// The sample at `(t, y)` under control loop `lp`.
-    fn sample_with(&self, t: f64, y: &[f64], lp: Option<&ControlLoop>) -> Result<Sample> {
-        let ex = self.eval(t, y, lp)?;
+    /// The sample at `(t, y)` under control loop `lp`, with the work
+    /// buffers `w` (kept over a run's samples).
+    fn sample_with(
+        &self,
+        t: f64,
+        y: &[f64],
+        lp: Option<&ControlLoop>,
+        w: &mut RhsWork,
+    ) -> Result<Sample> {
+        let ex = self.eval(t, y, lp, w)?;
         let dy = &self.dynamics;
         let n = dy.n();
         let nu = &ex.nu;
@@ -1150,15 +1207,18 @@ impl Simulation {
         sys.control = lp;
         let mut k = 0u64;
         let mut stopped = None;
+        // the samples' and the sampled controller's buffers (the kernel's
+        // workspace keeps its once-per-run elimination)
+        let mut w = me.work();
         let mut out = |t: f64, y: &mut [f64]| -> Result<Flow> {
             let mut flow = Flow::Continue;
             if let Some(l) = lp.filter(|l| l.interval.is_some()) {
-                me.sample_controller(l, t, y)?;
+                me.sample_controller(l, t, y, &mut w)?;
                 me.apply_rate_commands(l, t, y, k == 0)?;
                 flow = Flow::InputChanged;
             }
             if k.is_multiple_of(ratio) || t >= dur {
-                let s = me.sample_with(t, y, lp)?;
+                let s = me.sample_with(t, y, lp, &mut w)?;
                 sink.sample(&s)?;
                 progress(t, dur);
                 if cancel.load(Ordering::Relaxed) {
@@ -1261,13 +1321,24 @@ struct Implicit {
     theta: Vec<f64>,
     /// `M(theta)` with the rows and columns of driven hinges replaced by the identity.
     M: nalgebra::DMatrix<f64>,
-    /// Cholesky factor of `M + g D + g^2 K`.
-    chol: Option<nalgebra::linalg::Cholesky<f64, nalgebra::Dyn>>,
+    /// `M + g D + g^2 K` (column-major), its Cholesky factor and inverse
+    /// `Sinv` when `factored`.
+    S: Vec<f64>,
+    chol: dynamics::la::Cholesky,
+    /// `M` and `S^-1` with their columns padded to `ld` rows (a multiple
+    /// of 8, zeros below `n`) for [`dynamics::la::matvec8`].
+    Mp: Vec<f64>,
+    Sinv: Vec<f64>,
+    ld: usize,
+    /// `S^-1` unpadded.
+    inv: Vec<f64>,
+    /// `x_v` (`ld` long).
+    xv: Vec<f64>,
+    factored: bool,
     g: f64,
     driven: Vec<bool>,
     angles: Vec<f64>,
-    rv: DVector<f64>,
-    b: DVector<f64>,
+    b: Vec<f64>,
 }
 
 /// `M(theta)` is formed anew when a hinge has turned by more than this, rad
@@ -1288,12 +1359,18 @@ impl Rhs<'_> {
             Implicit {
                 theta: Vec::new(),
                 M: nalgebra::DMatrix::zeros(0, 0),
-                chol: None,
+                S: vec![0.0; n * n],
+                chol: Default::default(),
+                Mp: vec![0.0; n.div_ceil(8) * 8 * n],
+                Sinv: vec![0.0; n.div_ceil(8) * 8 * n],
+                ld: n.div_ceil(8) * 8,
+                inv: vec![0.0; n * n],
+                xv: vec![0.0; n.div_ceil(8) * 8],
+                factored: false,
                 g: 0.0,
                 driven,
                 angles: vec![0.0; sim.names.len()],
-                rv: DVector::zeros(n),
-                b: DVector::zeros(n),
+                b: vec![0.0; n.div_ceil(8) * 8],
             }
         });
         sim.hinge_angles(t, y, self.control, &mut im.angles);
@@ -1312,50 +1389,101 @@ impl Rhs<'_> {
                     M[(j, j)] = 1.0;
                 }
             }
+            for (c, col) in im.Mp.chunks_exact_mut(im.ld).zip(M.column_iter()) {
+                c[..n].copy_from_slice(col.as_slice());
+            }
             im.M = M;
             im.theta.clone_from(&im.angles);
         }
-        let mut S = im.M.clone();
+        im.S.copy_from_slice(im.M.as_slice());
         for j in 6..n {
             if !im.driven[j] {
-                S[(j, j)] += g * dy.c_diag[j] + g * g * dy.k_diag[j];
+                im.S[j * n + j] += g * dy.c_diag[j] + g * g * dy.k_diag[j];
             }
         }
-        im.chol = Some(nalgebra::linalg::Cholesky::new(S).ok_or_else(|| {
-            Error::numerical(
+        im.factored = self.arch.dispatch(ImplicitFactor { im, n });
+        if !im.factored {
+            return Err(Error::numerical(
                 "time integration (rosw)",
                 format!("M + g D + g^2 K is not positive definite at t = {t:.6} s (g = {g:.3e} s)"),
-            )
-        })?);
+            ));
+        }
         im.g = g;
         Ok(())
     }
 
     fn implicit_solve(&mut self, r: &mut [f64]) -> Result<()> {
-        let n = self.sim.dynamics.n();
         let dy = &self.sim.dynamics;
         let Some(im) = self.implicit.as_mut() else {
             return Ok(());
         };
-        let Some(chol) = &im.chol else {
+        if !im.factored {
             return Ok(());
-        };
-        let g = im.g;
-        im.rv.as_mut_slice().copy_from_slice(&r[n + 1..2 * n + 1]);
-        im.b.gemv(1.0, &im.M, &im.rv, 0.0);
-        for j in 6..n {
-            if !im.driven[j] {
-                im.b[j] -= g * dy.k_diag[j] * r[j + 1];
-            }
         }
-        chol.solve_mut(&mut im.b);
-        r[n + 1..2 * n + 1].copy_from_slice(im.b.as_slice());
-        for j in 6..n {
-            if !im.driven[j] {
-                r[j + 1] += g * im.b[j];
-            }
-        }
+        // compiled for the CPU's SIMD level like the right-hand side
+        self.arch.dispatch(ImplicitSolve {
+            im,
+            k: dy.k_diag.as_slice(),
+            r,
+        });
         Ok(())
+    }
+}
+
+/// The Cholesky factor and inverse of [`Implicit`]'s `S`, compiled by pulp
+/// for each SIMD level; `false` when `S` is not positive definite.
+struct ImplicitFactor<'a> {
+    im: &'a mut Implicit,
+    n: usize,
+}
+
+impl pulp::WithSimd for ImplicitFactor<'_> {
+    type Output = bool;
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _simd: S) -> bool {
+        let ImplicitFactor { im, n } = self;
+        if !im.chol.factor(&im.S, n) {
+            return false;
+        }
+        // the solves (four per step) are then products with the inverse;
+        // S is free again and holds L^-1 meanwhile
+        im.chol.inverse(&mut im.inv, &mut im.S);
+        for (c, col) in im.Sinv.chunks_exact_mut(im.ld).zip(im.inv.chunks_exact(n)) {
+            c[..n].copy_from_slice(col);
+        }
+        true
+    }
+}
+
+/// One solve of [`Implicit`], compiled by pulp for each SIMD level.
+struct ImplicitSolve<'a> {
+    im: &'a mut Implicit,
+    k: &'a [f64],
+    r: &'a mut [f64],
+}
+
+impl pulp::WithSimd for ImplicitSolve<'_> {
+    type Output = ();
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _simd: S) {
+        let ImplicitSolve { im, k, r } = self;
+        let n = k.len();
+        let g = im.g;
+        // b = M r_v - g K r_p
+        dynamics::la::matvec8(&im.Mp, &r[n + 1..2 * n + 1], &mut im.b);
+        for j in 6..n {
+            if !im.driven[j] {
+                im.b[j] -= g * k[j] * r[j + 1];
+            }
+        }
+        // x_v = S^-1 b
+        dynamics::la::matvec8(&im.Sinv, &im.b[..n], &mut im.xv);
+        r[n + 1..2 * n + 1].copy_from_slice(&im.xv[..n]);
+        for j in 6..n {
+            if !im.driven[j] {
+                r[j + 1] += g * r[n + 1 + j];
+            }
+        }
     }
 }
 
@@ -1427,6 +1555,10 @@ impl OdeSystem for Rhs<'_> {
 
     fn solve_implicit(&mut self, r: &mut [f64]) -> Result<()> {
         self.implicit_solve(r)
+    }
+
+    fn breakpoints(&self) -> &[f64] {
+        &self.sim.breakpoints
     }
 
     fn project(&mut self, y: &mut [f64]) {

@@ -16,8 +16,6 @@
 //! controller sampled every `h` commanding the same values gives the same
 //! states (bit for bit with `rk4`).
 
-use nalgebra::DVector;
-
 use super::{integrate_with, ControlLoop, Controller, Flow, Rhs, Simulation, Stats};
 use crate::assembly::Assembler;
 use crate::error::{Error, Result};
@@ -244,9 +242,7 @@ impl Plant {
         let mut w = sim.work();
         sim.forces(self.t, &self.y, &mut w, Some(lp))?;
         let nudot = if lp.wiring.needs_acceleration {
-            let nu = DVector::from_column_slice(&w.nu);
-            let f = DVector::from_column_slice(&w.f);
-            Some(sim.dynamics.evaluate(&w.theta, &nu, &f, &w.driven)?.nudot)
+            Some(sim.nudot(&mut w)?)
         } else {
             None
         };
@@ -254,7 +250,7 @@ impl Plant {
             &self.y,
             &w.nu,
             &w.theta,
-            nudot.as_ref().map(|v| v.as_slice()),
+            nudot.as_deref(),
             &lp.wiring.sensors,
             out,
         );

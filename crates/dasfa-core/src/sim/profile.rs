@@ -114,6 +114,21 @@ impl Profile {
     }
 }
 
+impl Profile {
+    /// The times where `u` or its slope jumps, s (a step's start, a
+    /// pulse's edges, a sine's start, a table's knots), appended to `out`.
+    pub fn breakpoints(&self, out: &mut Vec<f64>) {
+        match self {
+            Profile::Constant(_) => {}
+            Profile::Step { start, .. } | Profile::Sine { start, .. } => out.push(*start),
+            Profile::Pulse {
+                start, duration, ..
+            } => out.extend([*start, start + duration]),
+            Profile::Table { times, .. } => out.extend(times),
+        }
+    }
+}
+
 /// Piecewise-linear value and slope at `t`.
 pub fn table_at(times: &[f64], values: &[f64], t: f64) -> (f64, f64) {
     let n = times.len();
@@ -198,6 +213,20 @@ impl HingeProfile {
                 let (a, r, acc) = cycloid(t, *start, *duration);
                 (theta0 + angle * a, angle * r, angle * acc)
             }
+        }
+    }
+}
+
+impl HingeProfile {
+    /// The times where the prescribed motion's acceleration (a slew's ends)
+    /// or rate (a table's knots) jumps, s, appended to `out`.
+    pub fn breakpoints(&self, out: &mut Vec<f64>) {
+        match self {
+            HingeProfile::Rate { .. } => {}
+            HingeProfile::Slew {
+                start, duration, ..
+            } => out.extend([*start, start + duration]),
+            HingeProfile::Table { times, .. } => out.extend(times),
         }
     }
 }

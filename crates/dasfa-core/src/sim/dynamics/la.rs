@@ -284,6 +284,131 @@ pub(super) fn solve_small(mut A: DMatrix<f64>, mut b: DVector<f64>) -> Option<DV
     Some(b)
 }
 
+/// `a . b` over `a.len()` entries with four partial sums (the loop
+/// vectorises).
+#[inline(always)]
+pub(crate) fn dot(a: &[f64], b: &[f64]) -> f64 {
+    let b = &b[..a.len()];
+    let mut s = [0.0; 4];
+    let (ac, ar) = a.split_at(a.len() / 4 * 4);
+    let (bc, br) = b.split_at(ac.len());
+    for (x, y) in ac.chunks_exact(4).zip(bc.chunks_exact(4)) {
+        for k in 0..4 {
+            s[k] += x[k] * y[k];
+        }
+    }
+    let mut t = (s[0] + s[1]) + (s[2] + s[3]);
+    for (x, y) in ar.iter().zip(br) {
+        t += x * y;
+    }
+    t
+}
+
+/// `y = A x` for `A` column-major with `y.len()` rows, a multiple of 8
+/// (pad the rows with zeros), and `x.len()` columns: eight rows at a time
+/// over all columns, the eight sums kept in registers (independent
+/// multiply-adds, no reduction; vectorises at the caller's SIMD level).
+#[inline(always)]
+pub(crate) fn matvec8(a: &[f64], x: &[f64], y: &mut [f64]) {
+    let (m, n) = (y.len(), x.len());
+    debug_assert_eq!(m % 8, 0);
+    let a = &a[..m * n];
+    for (r0, yb) in y.chunks_exact_mut(8).enumerate() {
+        let mut acc = [0.0f64; 8];
+        for (col, xj) in a.chunks_exact(m).zip(x) {
+            let c = &col[8 * r0..8 * r0 + 8];
+            for l in 0..8 {
+                acc[l] += c[l] * xj;
+            }
+        }
+        yb.copy_from_slice(&acc);
+    }
+}
+
+/// The Cholesky factor `L` (`A = L L^T`) of a dense SPD matrix, its rows
+/// stored contiguously (row `i` holds `L_i0 .. L_ii`), and the matrix's
+/// inverse from it; the inner loops are contiguous dot products and row
+/// updates.
+#[derive(Debug, Clone, Default)]
+pub(crate) struct Cholesky {
+    n: usize,
+    /// `L` row-major, `n x n` (the upper triangle unused).
+    l: Vec<f64>,
+    /// `1 / L_ii`.
+    inv_diag: Vec<f64>,
+}
+
+impl Cholesky {
+    /// Factor `A` (`n x n`, symmetric; its lower triangle is read, column
+    /// `j` at `a[j n ..]`); `false` when `A` is not positive definite.
+    #[inline(always)]
+    pub(crate) fn factor(&mut self, a: &[f64], n: usize) -> bool {
+        self.n = n;
+        self.l.resize(n * n, 0.0);
+        self.inv_diag.resize(n, 0.0);
+        for i in 0..n {
+            let (done, rest) = self.l.split_at_mut(i * n);
+            let li = &mut rest[..n];
+            for j in 0..=i {
+                // A is symmetric: A_ij = A_ji, column i at a[i n ..]
+                let lj: &[f64] = if j < i {
+                    &done[j * n..j * n + j]
+                } else {
+                    &li[..j]
+                };
+                let s = a[i * n + j] - dot(&li[..j], lj);
+                if j < i {
+                    li[j] = s * self.inv_diag[j];
+                } else {
+                    if s <= 0.0 || !s.is_finite() {
+                        return false;
+                    }
+                    let d = s.sqrt();
+                    li[i] = d;
+                    self.inv_diag[i] = 1.0 / d;
+                }
+            }
+        }
+        true
+    }
+
+    /// `A^-1` (`n x n`, symmetric) into `inv`, with `work` (`n x n`) for
+    /// `L^-1`: for repeated solves as one matrix-vector product (rows of
+    /// independent dot products) instead of two chains of substitutions.
+    #[inline(always)]
+    pub(crate) fn inverse(&self, inv: &mut [f64], work: &mut [f64]) {
+        let n = self.n;
+        let (inv, li) = (&mut inv[..n * n], &mut work[..n * n]);
+        // L^-1 row by row: row i = (e_i - sum_k<i L_ik row_k) / L_ii
+        li.fill(0.0);
+        for i in 0..n {
+            let (done, rest) = li.split_at_mut(i * n);
+            let row = &mut rest[..i + 1];
+            row[i] = 1.0;
+            for (k, l) in self.l[i * n..i * n + i].iter().enumerate() {
+                for (r, x) in row[..k + 1].iter_mut().zip(&done[k * n..k * n + k + 1]) {
+                    *r -= l * x;
+                }
+            }
+            let d = self.inv_diag[i];
+            for r in row.iter_mut() {
+                *r *= d;
+            }
+        }
+        // A^-1 = L^-T L^-1 = sum_k row_k^T row_k (row k of L^-1 is zero
+        // beyond k)
+        inv.fill(0.0);
+        for k in 0..n {
+            let row = &li[k * n..k * n + k + 1];
+            for (a, ra) in row.iter().enumerate() {
+                for (o, rb) in inv[a * n..a * n + k + 1].iter_mut().zip(row) {
+                    *o += ra * rb;
+                }
+            }
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -345,5 +470,41 @@ mod tests {
         let e = (solve6(&A, &(A * X)).unwrap() - X).abs().max();
         assert!(e < 1e-13, "solve6: {e:e}");
         assert!(solve6(&Matrix6::zeros(), &X).is_none());
+    }
+
+    /// The inverse from the row-major Cholesky factor reproduces a known
+    /// solution of seeded random SPD systems (`A = B B^T + n I`); an
+    /// indefinite matrix is refused.
+    #[test]
+    fn cholesky_inverse_solves_spd_systems() {
+        let mut seed = 7u64;
+        for n in [1usize, 3, 6, 13, 39, 64] {
+            let B = DMatrix::from_fn(n, n, |_, _| rnd(&mut seed));
+            let A = &B * B.transpose() + DMatrix::identity(n, n) * n as f64;
+            let x = DVector::from_fn(n, |_, _| rnd(&mut seed));
+            let b = &A * &x;
+            let mut c = Cholesky::default();
+            assert!(c.factor(A.as_slice(), n));
+            let (mut inv, mut work) = (vec![0.0; n * n], vec![0.0; n * n]);
+            c.inverse(&mut inv, &mut work);
+            let inv = DMatrix::from_column_slice(n, n, &inv);
+            let err = (&inv * &b - &x).amax();
+            assert!(err <= 1e-13, "n = {n}: |A^-1 A x - x| = {err:e}");
+            let err = (&A * &inv - DMatrix::identity(n, n)).amax();
+            assert!(err <= 1e-13, "n = {n}: |A A^-1 - I| = {err:e}");
+            // A with its rows padded to a multiple of 8
+            let ld = n.div_ceil(8) * 8;
+            let mut ap = vec![0.0; ld * n];
+            for j in 0..n {
+                ap[j * ld..j * ld + n].copy_from_slice(A.column(j).as_slice());
+            }
+            let mut y = vec![0.0; ld];
+            matvec8(&ap, x.as_slice(), &mut y);
+            assert!((DVector::from_column_slice(&y[..n]) - &b).amax() <= 1e-13 * b.amax());
+            assert!(y[n..].iter().all(|v| *v == 0.0));
+            assert!((dot(x.as_slice(), x.as_slice()) - x.norm_squared()).abs() <= 1e-13 * n as f64);
+        }
+        let mut c = Cholesky::default();
+        assert!(!c.factor(&[1.0, 2.0, 2.0, 1.0], 2));
     }
 }

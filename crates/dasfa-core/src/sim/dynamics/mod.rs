@@ -21,7 +21,7 @@
 #![allow(non_snake_case)]
 
 mod kernel;
-mod la;
+pub(crate) mod la;
 mod reference;
 
 use kernel::FastPath;

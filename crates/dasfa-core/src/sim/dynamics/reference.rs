@@ -117,10 +117,7 @@ impl Dynamics {
         let r = self.G.nrows();
         let Cs = self.rotations(theta);
         let Q = self.q_matrix(&Cs);
-        let mut Sigma = Q.clone();
-        for i in 0..m {
-            Sigma[(i, i)] -= 1.0;
-        }
+        let Sigma = self.sigma(&Q);
         let mut xi = DVector::zeros(r);
         self.apply_Wt(nu, &mut xi);
         // momentum pi = nu + W Sigma xi
@@ -221,21 +218,71 @@ impl Dynamics {
         for &(j, acc) in driven {
             x[j] = acc;
         }
-        let mut drive_torque = vec![0.0; self.apps.len()];
-        if !driven.is_empty() {
-            let mx = self.mul_M(&Sigma, &x);
-            for (i, a) in self.apps.iter().enumerate() {
-                if let (Some(j), HingeKind::Driven) = (a.hinge, a.kind) {
-                    drive_torque[i] = mx[j] - f[j];
-                }
-            }
-        }
+        let drive_torque = self.drive_torques(&Sigma, &x, f.as_slice(), driven);
         Ok(Evaluation {
             nudot: x,
             momentum: pi,
             drive_torque,
             kinetic,
         })
+    }
+
+    /// The rest of an [`Evaluation`] from accelerations `nudot` solved
+    /// elsewhere (the fast kernel, [`Dynamics::accelerations`]): the momentum
+    /// `pi = M nu`, the kinetic energy `T = 1/2 nu^T pi`, J, and the drive
+    /// torques `(M nudot)_j - f_j`, N m, with `f` the total generalised force
+    /// the kernel leaves in its `f` (gyroscopic and `dT/dtheta` terms added).
+    /// Products with `M` only (O((m + r)^2 + n r)), no factorisation: a log
+    /// sample's cost.
+    pub fn evaluation_of(
+        &self,
+        theta: &[f64],
+        nu: &DVector<f64>,
+        nudot: DVector<f64>,
+        f: &[f64],
+        driven: &[(usize, f64)],
+    ) -> Evaluation {
+        let Sigma = self.sigma(&self.q_matrix(&self.rotations(theta)));
+        let momentum = self.mul_M(&Sigma, nu);
+        let kinetic = 0.5 * nu.dot(&momentum);
+        let drive_torque = self.drive_torques(&Sigma, &nudot, f, driven);
+        Evaluation {
+            nudot,
+            momentum,
+            drive_torque,
+            kinetic,
+        }
+    }
+
+    /// `Sigma = Q - diag(I_m, 0)`: `M = I + W Sigma W^T`.
+    fn sigma(&self, Q: &DMatrix<f64>) -> DMatrix<f64> {
+        let mut Sigma = Q.clone();
+        for i in 0..self.m {
+            Sigma[(i, i)] -= 1.0;
+        }
+        Sigma
+    }
+
+    /// The drive torque of each driven hinge, N m (0 for the others, in
+    /// appendage order): `(M x)_j - f_j` at accelerations `x` under the
+    /// total generalised force `f`.
+    fn drive_torques(
+        &self,
+        Sigma: &DMatrix<f64>,
+        x: &DVector<f64>,
+        f: &[f64],
+        driven: &[(usize, f64)],
+    ) -> Vec<f64> {
+        let mut drive_torque = vec![0.0; self.apps.len()];
+        if !driven.is_empty() {
+            let mx = self.mul_M(Sigma, x);
+            for (i, a) in self.apps.iter().enumerate() {
+                if let (Some(j), HingeKind::Driven) = (a.hinge, a.kind) {
+                    drive_torque[i] = mx[j] - f[j];
+                }
+            }
+        }
+        drive_torque
     }
 
     fn mul_M(&self, Sigma: &DMatrix<f64>, x: &DVector<f64>) -> DVector<f64> {
