@@ -221,8 +221,8 @@ fn mat_export_reads_back_in_scipy() {
         .collect();
     let fr = frequency_response(&so, &pairs, &grid).unwrap();
     let reference = serde_json::json!({
-        "A": dasfa_core::report::mat(&ss.A), "B": dasfa_core::report::mat(&ss.B),
-        "C": dasfa_core::report::mat(&ss.C), "D": dasfa_core::report::mat(&ss.D),
+        "A": dasfa_core::io::json::matrix(&ss.A), "B": dasfa_core::io::json::matrix(&ss.B),
+        "C": dasfa_core::io::json::matrix(&ss.C), "D": dasfa_core::io::json::matrix(&ss.D),
         "inputs": ss.input_names, "outputs": ss.output_names, "freqs": freqs,
         "grid": grid, "pairs": pairs,
         "re": fr.gain.iter().map(|g| g.iter().map(|c| c.re).collect::<Vec<_>>()).collect::<Vec<_>>(),

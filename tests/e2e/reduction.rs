@@ -5,13 +5,13 @@
 #![allow(non_snake_case, clippy::needless_range_loop)]
 
 use dasfa_core::assembly::{system_modes, Assembler};
+use dasfa_core::io::reduction_json::reduction_json;
 use dasfa_core::linear::{
     frequency_response, InputSpec, LinearOptions, OutputSpec, SecondOrderModel, Translation,
 };
 use dasfa_core::model::{select_modes, selection_report, HingeKind, ModeCriterion};
 use dasfa_core::reduction::{
-    modal_system, parse_options, reduce, reduce_assembled, reduction_json, Cut, Method,
-    ModalSystem, ReductionSpec,
+    modal_system, parse_options, reduce, reduce_assembled, Cut, Method, ModalSystem, ReductionSpec,
 };
 use dasfa_tests::spacecraft::{array_fe, composite_spacecraft};
 use nalgebra::{Complex, DMatrix, Vector3};

@@ -17,7 +17,8 @@
 //! Modules, in the order data flows through them (ARCHITECTURE.md has the
 //! layer diagram):
 //! - [`io`], file formats (the open modal format, NASTRAN f06 / pch / op2 and
-//!   bulk data), parsed into plain data;
+//!   bulk data), parsed into plain data; and every output written (model.json,
+//!   the reduction report, linear.json, .mat, bode.csv, MCAP, Parquet);
 //! - [`modal`], component data ([`modal::ModalData`]) and its invariants and
 //!   completeness (docs/theory.md section 2);
 //! - [`model`], model.toml into a [`model::Spacecraft`], component mode
@@ -29,7 +30,7 @@
 //! - [`reduction`], system-level model reduction and its report (sections 6
 //!   and 8);
 //! - [`sim`], nonlinear equations of motion, integrators, MCAP logs (section 4);
-//! - [`report`], model.json;
+//! - [`report`], the HTML report of `dasfa report`;
 //! - [`lpv`], linear model sets over hinge-angle grids, and [`campbell`],
 //!   frequency-vs-angle diagrams with mode tracking (docs/lpv.md);
 //! - [`workflow`], [`workflow::Study`]: the one workflow the CLI and Python

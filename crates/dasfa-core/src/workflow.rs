@@ -36,13 +36,13 @@ use crate::assembly::{
     hinge_rotation_effect, system_modes, Assembler, HingeRotationEffect, SystemModel, SystemModes,
 };
 use crate::error::{Error, Result};
+use crate::io::model_json::{insert_reduction, model_json};
+use crate::io::reduction_json::reduction_json;
 use crate::linear::{linear_json, LinearConfig, LinearOptions, SecondOrderModel, StateSpace};
 use crate::model::{load_model, ModelDocument, Spacecraft, SpecOrigin, TomlSpans};
 use crate::reduction::{
-    parse_options, parse_spec, reduce_assembled, reduction_json, Method, ModalSystem, Reduction,
-    ReductionSpec,
+    parse_options, parse_spec, reduce_assembled, Method, ModalSystem, Reduction, ReductionSpec,
 };
-use crate::report::{insert_reduction, model_json};
 use crate::sim::{
     run_metadata, ControlLoop, Controller, McapSink, RunEnd, Scenario, Simulation, Sink, Stats,
 };

@@ -6,13 +6,13 @@ use std::sync::{Arc, OnceLock};
 
 use dasfa_core::assembly::{Assembler, HingeRotationEffect, SystemModel, SystemModes};
 use dasfa_core::campbell::CampbellDiagram;
+use dasfa_core::io::model_json::model_json;
 use dasfa_core::io::write_atomic;
 use dasfa_core::linear::log_grid;
 use dasfa_core::lpv::{grid_at, LpvOptions, LpvSet};
 use dasfa_core::modal::ModalData;
 use dasfa_core::model::{load_model, spec_from, ModalInput, ModelDocument, ModelSpec, SpecOrigin};
 use dasfa_core::report::html::{study_report, write_report};
-use dasfa_core::report::model_json;
 use dasfa_core::report::scene::{mode_vector, Scene};
 use dasfa_core::sim::{PD_ACTUATORS, PD_SENSORS};
 use dasfa_core::workflow::{AngleGrid, AngleOverride, ReductionArgs, Stage, Study};

@@ -3,7 +3,9 @@
 //!
 //! Inputs: [`open`] (the open modal format), [`npy`], [`nastran`].
 //! Outputs, all through the one atomic writer of [`output`]: [`json`]
-//! (matrices as JSON rows), [`linear_json`] (linear.json, written and read), [`mat`] (MATLAB .mat), [`csv`] (bode.csv),
+//! (matrices as JSON rows), [`model_json`] (model.json), [`reduction_json`]
+//! (the reduction report in model.json), [`linear_json`] (linear.json,
+//! written and read), [`mat`] (MATLAB .mat), [`csv`] (bode.csv),
 //! [`mcap_log`] (simulation logs, written and read back), [`parquet`] (the
 //! sweep's tables, written and read back).
 
@@ -13,11 +15,13 @@ pub mod json;
 pub mod linear_json;
 pub mod mat;
 pub mod mcap_log;
+pub mod model_json;
 pub mod nastran;
 pub mod npy;
 pub mod open;
 pub mod output;
 pub mod parquet;
+pub mod reduction_json;
 
 pub use output::{check_output_dir, check_output_file, write_atomic, OutputSet};
 

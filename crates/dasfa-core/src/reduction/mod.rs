@@ -42,7 +42,6 @@ use std::fmt::Write as _;
 
 use nalgebra::DMatrix;
 use serde::Serialize;
-use serde_json::{json, Value};
 
 use crate::error::Result;
 use crate::linear::StateSpace;
@@ -426,26 +425,6 @@ pub fn reduce_assembled(
     let mut red = reduce(&sys, spec)?;
     red.measure(&sys, None)?;
     Ok((sys, red))
-}
-
-/// The model.json `reduction` value: the report and the reduced matrices.
-pub fn reduction_json(r: &Reduction) -> Value {
-    let mut v = serde_json::to_value(&r.report).unwrap_or(Value::Null);
-    if let Value::Object(o) = &mut v {
-        o.insert(
-            "reduced_model".into(),
-            json!({
-                "A": crate::io::json::matrix(&r.model.A),
-                "B": crate::io::json::matrix(&r.model.B),
-                "C": crate::io::json::matrix(&r.model.C),
-                "D": crate::io::json::matrix(&r.model.D),
-                "state_names": r.model.state_names,
-                "input_names": r.model.input_names,
-                "output_names": r.model.output_names,
-            }),
-        );
-    }
-    v
 }
 
 /// The legend under the per-pair error table of [`format_report`].

@@ -8,6 +8,7 @@ use nalgebra::DMatrix;
 
 use super::gramian::{balance, gramians_dense, gramians_modal, lyapunov_residuals, sylvester2};
 use super::*;
+use crate::io::reduction_json::reduction_json;
 use crate::linear::SecondOrderModel;
 
 /// Seeded xorshift in [-1, 1).
