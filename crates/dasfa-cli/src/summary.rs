@@ -1,7 +1,7 @@
 //! The readable summary `dasfa build` prints.
 
 use dasfa_core::assembly::{
-    Assembler, ConstrainedModes, HingeRotationEffect, SystemModel, SystemModes,
+    Assembler, ComponentView, ConstrainedModes, HingeRotationEffect, SystemModel, SystemModes,
 };
 use dasfa_core::reduction::{completeness_shortfalls, CompletenessShortfall, COMPLETENESS_TARGET};
 
@@ -11,7 +11,6 @@ pub fn print_summary(
     modes: &SystemModes,
     effect: Option<&HingeRotationEffect>,
 ) {
-    let sc = &asm.spacecraft;
     println!(
         "model `{}`: {} DOFs, total mass {:.3} kg, hinge_rotation = {}",
         model.name, model.layout.n, model.total_mass, model.hinge_rotation
@@ -21,34 +20,9 @@ pub fn print_summary(
         "reference point O = [{:.4}, {:.4}, {:.4}] m in B",
         o.x, o.y, o.z
     );
-    let comps = asm.completeness();
     let short = completeness_shortfalls(asm, COMPLETENESS_TARGET);
-    let mut k = 0;
-    if let Some(b) = &sc.body {
-        component(
-            &comps[k].0,
-            "body",
-            &b.data.frequencies_hz,
-            &comps[k].1,
-            &b.selection.criterion,
-            b.selection.dropped.len(),
-            &b.data.notes,
-            &short,
-        );
-        k += 1;
-    }
-    for a in &sc.appendages {
-        component(
-            &comps[k].0,
-            "appendage",
-            &a.data.frequencies_hz,
-            &comps[k].1,
-            &a.selection.criterion,
-            a.selection.dropped.len(),
-            &a.data.notes,
-            &short,
-        );
-        k += 1;
+    for c in asm.components() {
+        component(&c, &short);
     }
     let f = &modes.frequencies_hz;
     let elastic: Vec<String> = f
@@ -158,26 +132,21 @@ fn core_fixed_table(c: &ConstrainedModes) {
     );
 }
 
-#[allow(clippy::too_many_arguments)] // one printed block per component: every argument is a column of it
-fn component(
-    name: &str,
-    kind: &str,
-    f: &[f64],
-    c: &dasfa_core::modal::Completeness,
-    crit: &str,
-    dropped: usize,
-    notes: &[String],
-    short: &[CompletenessShortfall],
-) {
+/// One component's block: kept modes, notes, effective-mass fractions,
+/// completeness about its clamp grid and what would raise a short axis.
+fn component(c: &ComponentView<'_>, short: &[CompletenessShortfall]) {
+    let (name, kind, f) = (c.name, c.kind.name(), &c.data.frequencies_hz);
+    let (crit, dropped) = (&c.selection.criterion, c.selection.dropped.len());
+    let comp = c.completeness();
     println!(
         "{kind} `{name}`: {} modes kept ({crit}; {dropped} dropped)",
         f.len()
     );
-    for n in notes {
+    for n in &c.data.notes {
         println!("   note: {n}");
     }
     println!("   mode   freq [Hz]   eff. mass fraction  Tx     Ty     Tz     Rx     Ry     Rz");
-    for (k, (fk, m)) in f.iter().zip(&c.mode_fractions).enumerate().take(12) {
+    for (k, (fk, m)) in f.iter().zip(&comp.mode_fractions).enumerate().take(12) {
         println!(
             "   {:>4} {:>11.4}                     {:.3}  {:.3}  {:.3}  {:.3}  {:.3}  {:.3}",
             k + 1,
@@ -195,12 +164,12 @@ fn component(
     }
     println!(
         "   completeness: translation {:.4} {:.4} {:.4}   rotation {:.4} {:.4} {:.4}",
-        c.translation[0],
-        c.translation[1],
-        c.translation[2],
-        c.rotation[0],
-        c.rotation[1],
-        c.rotation[2]
+        comp.translation[0],
+        comp.translation[1],
+        comp.translation[2],
+        comp.rotation[0],
+        comp.rotation[1],
+        comp.rotation[2]
     );
     for sh in short.iter().filter(|s| s.component == name) {
         println!(

@@ -13,11 +13,13 @@
 #![allow(non_snake_case)]
 
 mod coefficients;
+mod component;
 mod modes;
 
 pub use coefficients::{
     paper_coefficients, AppendageCoefficients, Coefficients, SystemCoefficients,
 };
+pub use component::{ComponentKind, ComponentView};
 pub use modes::{
     hinge_rotation_effect, system_modes, ConstrainedModes, HingeRotationEffect, SystemModes,
 };
@@ -238,14 +240,10 @@ impl Assembler {
     /// Completeness of each component about its clamp: the body first (if
     /// any), then the appendages in order.
     pub fn completeness(&self) -> Vec<(String, Completeness)> {
-        let mut out = Vec::new();
-        if let (Some(b), Some(inv)) = (&self.spacecraft.body, &self.body_at_interface) {
-            out.push((b.name.clone(), inv.completeness()));
-        }
-        for (a, inv) in self.spacecraft.appendages.iter().zip(&self.appendages) {
-            out.push((a.name.clone(), inv.completeness()));
-        }
-        out
+        self.components()
+            .iter()
+            .map(|c| (c.name.to_string(), c.completeness()))
+            .collect()
     }
 
     /// Assemble at the spacecraft's own hinge angles.

@@ -9,7 +9,7 @@ use serde_json::{json, Map, Value};
 
 use super::json::matrix;
 use crate::assembly::{
-    AppendageCoefficients, Assembler, HingeRotationEffect, SystemModel, SystemModes,
+    AppendageCoefficients, Assembler, ComponentView, HingeRotationEffect, SystemModel, SystemModes,
 };
 use crate::model::Mount;
 
@@ -43,37 +43,33 @@ fn app_coeffs(c: &AppendageCoefficients) -> Map<String, Value> {
 }
 
 /// One entry of model.json's `components`: a flexible component's data,
-/// invariants about its reference point and completeness about `about`
-/// (`interface_grid` for the body, `clamp_grid` for an appendage).
-#[allow(clippy::too_many_arguments)]
-fn component_json(
-    name: &str,
-    kind: &str,
-    data: &crate::modal::ModalData,
-    damping: &[f64],
-    inv: &crate::modal::Invariants,
-    c: &crate::modal::Completeness,
-    about: &str,
-    selection: &crate::model::ModeSelection,
-) -> Value {
+/// invariants about its reference point and completeness about its clamp
+/// grid (`interface_grid` for the body, `clamp_grid` for an appendage).
+fn component_json(c: &ComponentView<'_>) -> Value {
+    let (data, inv) = (c.data, c.invariants);
+    let comp = c.completeness();
     json!({
-        "name": name,
-        "kind": kind,
+        "name": c.name,
+        "kind": c.kind.name(),
         "source": data.origin,
         "reference_point": v3(&inv.reference_point),
         "n_modes": inv.n_modes(),
         "mode_ids": data.mode_ids,
         "frequencies_hz": data.frequencies_hz,
-        "damping": damping,
+        "damping": c.damping,
         "mass": inv.m,
         "first_moment": v3(&inv.s),
         "inertia": m3(&inv.J),
         "L": matrix(&inv.L),
         "H": matrix(&inv.H),
         "invariants_from": inv.source,
-        "completeness": {"translation": c.translation, "rotation": c.rotation, "about": about},
-        "effective_mass_fraction": c.mode_fractions,
-        "selection": selection,
+        "completeness": {
+            "translation": comp.translation,
+            "rotation": comp.rotation,
+            "about": c.kind.clamp_key(),
+        },
+        "effective_mass_fraction": comp.mode_fractions,
+        "selection": c.selection,
         "notes": data.notes,
     })
 }
@@ -95,37 +91,9 @@ pub fn model_json(
     system_coeffs.insert("F_sb".into(), matrix(&sysc.F_sb));
     system_coeffs.insert("F_b".into(), matrix(&sysc.F_b));
 
-    let mut components = Vec::new();
-    let comp = asm.completeness();
-    let mut ci = 0;
-    if let (Some(b), Some(inv)) = (&sc.body, &asm.body) {
-        let (_, c) = &comp[ci];
-        ci += 1;
-        components.push(component_json(
-            &b.name,
-            "body",
-            &b.data,
-            &b.damping,
-            inv,
-            c,
-            "interface_grid",
-            &b.selection,
-        ));
-    }
+    let components: Vec<Value> = asm.components().iter().map(component_json).collect();
     let mut appendages = Vec::new();
     for (i, a) in sc.appendages.iter().enumerate() {
-        let inv = &asm.appendages[i];
-        let (_, c) = &comp[ci + i];
-        components.push(component_json(
-            &a.name,
-            "appendage",
-            &a.data,
-            &a.damping,
-            inv,
-            c,
-            "clamp_grid",
-            &a.selection,
-        ));
         let p = &model.placements[i];
         let mut coeffs = app_coeffs(&model.coefficients.appendages[i]);
         for (k, v) in &system_coeffs {

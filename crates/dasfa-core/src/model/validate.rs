@@ -176,38 +176,117 @@ fn data_of(
     )
 }
 
+/// The keys body and appendages share, under the key path `prefix`
+/// (`body`, `appendage[1]`): where the modal data comes from, the mode
+/// selection, the damping and the grid the component is clamped at.
+struct FlexKeys<'a> {
+    /// The component's key path.
+    prefix: &'a str,
+    /// `modal`.
+    modal: Option<&'a ModalInput>,
+    /// `modes`.
+    modes: Option<&'a ModesSpec>,
+    /// `damping`.
+    damping: Option<&'a toml::Value>,
+    /// The clamp grid's key (`interface_grid`, `clamp_grid`) and id.
+    grid: (&'static str, u32),
+    /// How a missing grid's error names the data (`the body model `, or
+    /// nothing before the origin).
+    in_what: &'static str,
+}
+
+/// A component's modal data, resolved, with its clamp grid found among its
+/// nodes and checked among the clamped ones.
+struct Clamped {
+    /// The mode selection criterion.
+    crit: ModeCriterion,
+    /// The modal data, every mode of the source.
+    data: Arc<ModalData>,
+    /// The clamp grid.
+    grid: GridId,
+    /// Its position, m (the component's frame).
+    at: Vector3<f64>,
+}
+
+/// A component's kept modes: the data, what the selection did, the kept
+/// modes' invariants and the damping ratio per kept mode.
+struct Selected {
+    data: ModalData,
+    selection: ModeSelection,
+    invariants: Option<Invariants>,
+    damping: Vec<f64>,
+}
+
+impl FlexKeys<'_> {
+    fn key(&self, k: &str) -> String {
+        format!("{}.{k}", self.prefix)
+    }
+
+    /// `modes` read, `modal` resolved, the clamp grid checked.
+    fn clamped(&self, st: &Settled, base_dir: &Path) -> Result<Clamped> {
+        let crit = criterion(&self.key("modes"), self.modes)?;
+        let data = data_of(
+            &self.key("modal"),
+            self.modal,
+            st,
+            base_dir,
+            self.modes.is_some(),
+        )?;
+        let (grid_key, id) = self.grid;
+        let grid = GridId(id);
+        let Some(j) = data.node_index(grid) else {
+            return Err(err(
+                self.key(grid_key),
+                format!("grid {grid} is not in {}{}", self.in_what, data.origin),
+            ));
+        };
+        check_clamped(&data, j, &self.key(grid_key))?;
+        let at = data.positions[j];
+        Ok(Clamped {
+            crit,
+            data,
+            grid,
+            at,
+        })
+    }
+
+    /// The selection applied (reported about the clamp grid, the kept
+    /// modes' invariants about `about`, m) and the damping read.
+    fn selected(&self, c: Clamped, about: &Vector3<f64>) -> Result<Selected> {
+        let file_ids = c.data.mode_ids.clone();
+        let (data, selection, invariants) =
+            apply_selection(&self.key("modes"), c.data, &c.crit, &c.at, about)?;
+        let damping = damping_of(&self.key("damping"), self.damping, &data, &file_ids)?;
+        Ok(Selected {
+            data,
+            selection,
+            invariants,
+            damping,
+        })
+    }
+}
+
 fn body_of(b: &BodySpec, st: &Settled, base_dir: &Path) -> Result<(FlexBody, Option<Invariants>)> {
-    let crit = criterion("body.modes", b.modes.as_ref())?;
-    let data = data_of(
-        "body.modal",
-        b.modal.as_ref(),
-        st,
-        base_dir,
-        b.modes.is_some(),
-    )?;
-    let interface = GridId(b.interface_grid);
-    let Some(ji) = data.node_index(interface) else {
-        return Err(err(
-            "body.interface_grid",
-            format!("grid {interface} is not in the body model {}", data.origin),
-        ));
+    let keys = FlexKeys {
+        prefix: "body",
+        modal: b.modal.as_ref(),
+        modes: b.modes.as_ref(),
+        damping: b.damping.as_ref(),
+        grid: ("interface_grid", b.interface_grid),
+        in_what: "the body model ",
     };
-    check_clamped(&data, ji, "body.interface_grid")?;
-    let reference_pt = data.positions[ji];
-    let file_ids = data.mode_ids.clone();
+    let c = keys.clamped(st, base_dir)?;
+    let interface = c.grid;
     // the assembler takes the body's invariants about the B origin
-    let origin = Vector3::zeros();
-    let (data, selection, inv) =
-        apply_selection("body.modes", data, &crit, &reference_pt, &origin)?;
-    let damping = damping_of("body.damping", b.damping.as_ref(), &data, &file_ids)?;
+    let s = keys.selected(c, &Vector3::zeros())?;
     let body = FlexBody {
         name: b.name.clone().unwrap_or_else(|| "body".into()),
-        data,
+        data: s.data,
         interface,
-        damping,
-        selection,
+        damping: s.damping,
+        selection: s.selection,
     };
-    Ok((body, inv))
+    Ok((body, s.invariants))
 }
 
 fn appendage_of(
@@ -217,7 +296,8 @@ fn appendage_of(
     body: Option<&FlexBody>,
     base_dir: &Path,
 ) -> Result<(Appendage, Option<Invariants>)> {
-    let key = |k: &str| format!("appendage[{i}].{k}");
+    let prefix = format!("appendage[{i}]");
+    let key = |k: &str| format!("{prefix}.{k}");
     let name = a.name.clone();
     if name.is_empty()
         || !name
@@ -237,38 +317,29 @@ fn appendage_of(
         None => Hinge::locked(),
         Some(h) => hinge_of(&key("hinge"), h, &st.units)?,
     };
-    let crit = criterion(&key("modes"), a.modes.as_ref())?;
-    let data = data_of(
-        &key("modal"),
-        a.modal.as_ref(),
-        st,
-        base_dir,
-        a.modes.is_some(),
-    )?;
-    let clamp = GridId(a.clamp_grid);
-    let Some(jc) = data.node_index(clamp) else {
-        return Err(err(
-            key("clamp_grid"),
-            format!("grid {clamp} is not in {}", data.origin),
-        ));
+    let keys = FlexKeys {
+        prefix: &prefix,
+        modal: a.modal.as_ref(),
+        modes: a.modes.as_ref(),
+        damping: a.damping.as_ref(),
+        grid: ("clamp_grid", a.clamp_grid),
+        in_what: "",
     };
-    check_clamped(&data, jc, &key("clamp_grid"))?;
+    let c = keys.clamped(st, base_dir)?;
     let mount = mount_of(&key("attach"), &a.attach, body, &st.units)?;
-    let ref_pt = data.positions[jc];
-    let file_ids = data.mode_ids.clone();
-    let (data, selection, inv) = apply_selection(&key("modes"), data, &crit, &ref_pt, &ref_pt)?;
-    let damping = damping_of(&key("damping"), a.damping.as_ref(), &data, &file_ids)?;
+    let (clamp, at) = (c.grid, c.at);
+    let s = keys.selected(c, &at)?;
     let app = Appendage {
         name,
-        data,
+        data: s.data,
         clamp,
         mount,
         R_BA0,
         hinge,
-        damping,
-        selection,
+        damping: s.damping,
+        selection: s.selection,
     };
-    Ok((app, inv))
+    Ok((app, s.invariants))
 }
 
 fn mount_of(key: &str, at: &AttachSpec, body: Option<&FlexBody>, u: &UnitSystem) -> Result<Mount> {

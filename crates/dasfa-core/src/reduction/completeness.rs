@@ -144,13 +144,8 @@ fn component_shortfalls(
 /// Every axis of every component (body first, then the appendages) whose
 /// kept modes give less than `target` inertia completeness about the clamp.
 pub fn completeness_shortfalls(asm: &Assembler, target: f64) -> Vec<CompletenessShortfall> {
-    let sc = &asm.spacecraft;
-    let mut out = Vec::new();
-    if let (Some(b), Some(inv)) = (&sc.body, &asm.body_at_interface) {
-        out.extend(component_shortfalls(&b.name, inv, &b.selection, target));
-    }
-    for (a, inv) in sc.appendages.iter().zip(&asm.appendages) {
-        out.extend(component_shortfalls(&a.name, inv, &a.selection, target));
-    }
-    out
+    asm.components()
+        .iter()
+        .flat_map(|c| component_shortfalls(c.name, c.at_clamp, c.selection, target))
+        .collect()
 }
