@@ -260,19 +260,34 @@ impl Scenario {
     }
 }
 
-fn vec3(a: &toml::Value, key: &str, e: &dyn Fn(&str, String) -> Error) -> Result<Vector3<f64>> {
+/// The error for key path `key`.
+fn err(key: &str, message: String) -> Error {
+    Error::spec(key, message)
+}
+
+/// `x` when it is finite and > 0.
+fn pos(x: f64, key: &str) -> Result<f64> {
+    if x.is_finite() && x > 0.0 {
+        Ok(x)
+    } else {
+        Err(err(key, format!("is {x}, expected a finite number > 0")))
+    }
+}
+
+/// A number (all three components) or three numbers.
+fn vec3(a: &toml::Value, key: &str) -> Result<Vector3<f64>> {
     let num = |v: &toml::Value| v.as_float().or_else(|| v.as_integer().map(|i| i as f64));
     match a {
         toml::Value::Array(x) if x.len() == 3 => {
             let mut out = Vector3::zeros();
             for (i, v) in x.iter().enumerate() {
-                out[i] = num(v).ok_or_else(|| e(key, "expected three numbers".into()))?;
+                out[i] = num(v).ok_or_else(|| err(key, "expected three numbers".into()))?;
             }
             Ok(out)
         }
         v => num(v)
             .map(Vector3::repeat)
-            .ok_or_else(|| e(key, "expected a number or three numbers".into())),
+            .ok_or_else(|| err(key, "expected a number or three numbers".into())),
     }
 }
 
@@ -305,33 +320,57 @@ pub fn parse_scenario(text: &str, path: &Path) -> Result<Scenario> {
 /// A scenario from its keys (a scenario file's table, or Python's keyword
 /// arguments); `path` is the file it came from, if any (the default name is
 /// its stem). Errors are [`Error::Spec`] naming the key path
-/// (`input[0].channel`).
+/// (`input[0].channel`). The sections are read in file order: the top-level
+/// keys, `[integrator]`, `[initial]`, `[[input]]`, `[[hinge]]`,
+/// `[controller]`, `outputs`.
 pub fn scenario_from_table(table: toml::Table, path: Option<&Path>) -> Result<Scenario> {
     let doc: Doc = spec_from(toml::Value::Table(table))?;
-    let e = |key: &str, message: String| Error::spec(key, message);
-    let pos = |x: f64, key: &str| -> Result<f64> {
-        if x.is_finite() && x > 0.0 {
-            Ok(x)
-        } else {
-            Err(e(key, format!("is {x}, expected a finite number > 0")))
+    let mut sc = top_level(&doc, path)?;
+    if let Some(i) = doc.integrator {
+        sc.method = integrator_of(&i)?;
+    }
+    sc.initial = initial_of(doc.initial.unwrap_or_default())?;
+    for (k, inp) in doc.input.into_iter().enumerate() {
+        sc.inputs.push(input_of(k, inp)?);
+    }
+    for (k, h) in doc.hinge.into_iter().enumerate() {
+        let p = hinge_of(k, &h)?;
+        if sc.hinges.insert(h.name.clone(), p).is_some() {
+            return Err(err(
+                &format!("hinge[{k}].name"),
+                format!("hinge `{}` has two profiles", h.name),
+            ));
         }
-    };
+    }
+    if let Some(c) = doc.controller {
+        let (controller, interval) = controller_of(&c, sc.log_interval)?;
+        sc.controller = Some(controller);
+        sc.control_interval = interval;
+    }
+    check_outputs(&doc.outputs)?;
+    sc.outputs = doc.outputs;
+    Ok(sc)
+}
+
+/// The top-level keys: `duration`, `name` (default: the file's stem),
+/// `equations`, `log_interval` (at most the duration), `scene_interval`.
+fn top_level(doc: &Doc, path: Option<&Path>) -> Result<Scenario> {
     let duration = pos(doc.duration, "duration")?;
     let mut sc = Scenario::new(duration);
     sc.path = path.map(Path::to_path_buf).unwrap_or_default();
-    sc.name = doc.name.unwrap_or_else(|| {
+    sc.name = doc.name.clone().unwrap_or_else(|| {
         path.and_then(Path::file_stem)
             .map(|s| s.to_string_lossy().into_owned())
             .unwrap_or_default()
     });
     sc.equations = match doc.equations.as_deref() {
         None => Equations::Full,
-        Some(x) => x.parse().map_err(|m| e("equations", m))?,
+        Some(x) => x.parse().map_err(|m| err("equations", m))?,
     };
     if let Some(l) = doc.log_interval {
         sc.log_interval = pos(l, "log_interval")?;
         if sc.log_interval > duration {
-            return Err(e(
+            return Err(err(
                 "log_interval",
                 format!("is {l} s, longer than the duration ({duration} s): expected at most the duration"),
             ));
@@ -339,78 +378,91 @@ pub fn scenario_from_table(table: toml::Table, path: Option<&Path>) -> Result<Sc
     }
     if let Some(h) = doc.scene_interval {
         if !(h.is_finite() && h >= 0.0) {
-            return Err(e(
+            return Err(err(
                 "scene_interval",
                 format!("is {h}, expected a finite number >= 0 (s; 0 writes no 3D scene)"),
             ));
         }
         sc.scene_interval = Some(h);
     }
-    if let Some(i) = doc.integrator {
-        sc.method = match i.method.as_deref() {
-            Some("rosw") => Integrator::Rosw {
-                rtol: pos(i.rtol.unwrap_or(1e-8), "integrator.rtol")?,
-                atol: pos(i.atol.unwrap_or(1e-10), "integrator.atol")?,
-                initial_step: match i.step {
-                    Some(s) => pos(s, "integrator.step")?,
-                    None => 0.0,
-                },
-                max_step: match i.max_step {
-                    Some(s) => pos(s, "integrator.max_step")?,
-                    None => 0.0,
-                },
-            },
-            None | Some("dopri5") => Integrator::Dopri5 {
-                rtol: pos(i.rtol.unwrap_or(1e-8), "integrator.rtol")?,
-                atol: pos(i.atol.unwrap_or(1e-10), "integrator.atol")?,
-                initial_step: match i.step {
-                    Some(s) => pos(s, "integrator.step")?,
-                    None => 0.0,
-                },
-                max_step: match i.max_step {
-                    Some(s) => pos(s, "integrator.max_step")?,
-                    None => 0.0,
-                },
-            },
-            Some("rk4") => {
-                let s = i
-                    .step
-                    .ok_or_else(|| e("integrator.step", "rk4 needs a step, s".into()))?;
-                if i.rtol.is_some() || i.atol.is_some() {
-                    return Err(e(
-                        "integrator",
-                        "rtol / atol apply to dopri5 and rosw only".into(),
-                    ));
-                }
-                Integrator::Rk4 {
-                    step: pos(s, "integrator.step")?,
-                }
+    Ok(sc)
+}
+
+/// `[integrator]`: `dopri5` (the default), `rosw` or `rk4` (which needs a
+/// `step` and takes no tolerances).
+fn integrator_of(i: &IntegratorSec) -> Result<Integrator> {
+    // rtol, atol, initial and largest step (0: chosen by the integrator)
+    let adaptive = || -> Result<(f64, f64, f64, f64)> {
+        let step = |v: Option<f64>, key: &str| v.map_or(Ok(0.0), |s| pos(s, key));
+        Ok((
+            pos(i.rtol.unwrap_or(1e-8), "integrator.rtol")?,
+            pos(i.atol.unwrap_or(1e-10), "integrator.atol")?,
+            step(i.step, "integrator.step")?,
+            step(i.max_step, "integrator.max_step")?,
+        ))
+    };
+    Ok(match i.method.as_deref() {
+        Some("rosw") => {
+            let (rtol, atol, initial_step, max_step) = adaptive()?;
+            Integrator::Rosw {
+                rtol,
+                atol,
+                initial_step,
+                max_step,
             }
-            Some(x) => {
-                return Err(e(
-                    "integrator.method",
-                    format!("`{x}`: expected \"dopri5\", \"rosw\" or \"rk4\""),
-                ))
+        }
+        None | Some("dopri5") => {
+            let (rtol, atol, initial_step, max_step) = adaptive()?;
+            Integrator::Dopri5 {
+                rtol,
+                atol,
+                initial_step,
+                max_step,
             }
-        };
-    }
-    let ini = doc.initial.unwrap_or_default();
+        }
+        Some("rk4") => {
+            let s = i
+                .step
+                .ok_or_else(|| err("integrator.step", "rk4 needs a step, s".into()))?;
+            if i.rtol.is_some() || i.atol.is_some() {
+                return Err(err(
+                    "integrator",
+                    "rtol / atol apply to dopri5 and rosw only".into(),
+                ));
+            }
+            Integrator::Rk4 {
+                step: pos(s, "integrator.step")?,
+            }
+        }
+        Some(x) => {
+            return Err(err(
+                "integrator.method",
+                format!("`{x}`: expected \"dopri5\", \"rosw\" or \"rk4\""),
+            ))
+        }
+    })
+}
+
+/// `[initial]`: the attitude (a quaternion or Euler angles in a sequence),
+/// rates, velocity and position, hinge angles and rates (degrees in the
+/// file, radians here), modal coordinates and rates.
+fn initial_of(ini: InitialSec) -> Result<Initial> {
     let mut init = Initial::default();
     match (ini.quaternion, ini.euler_deg) {
         (Some(_), Some(_)) => {
-            return Err(e(
+            return Err(err(
                 "initial",
                 "give quaternion or euler_deg, not both".into(),
             ))
         }
-        (Some(q), None) => init.attitude = quat(q).map_err(|m| e("initial.quaternion", m))?,
+        (Some(q), None) => init.attitude = quat(q).map_err(|m| err("initial.quaternion", m))?,
         (None, Some(a)) => {
             let seq = ini.sequence.as_deref().unwrap_or("ZYX");
             let R = euler_intrinsic(
                 seq,
                 [a[0].to_radians(), a[1].to_radians(), a[2].to_radians()],
             )
-            .map_err(|m| e("initial.sequence", m))?;
+            .map_err(|m| err("initial.sequence", m))?;
             init.attitude = UnitQuaternion::from_matrix(&R);
         }
         (None, None) => {}
@@ -420,7 +472,7 @@ pub fn scenario_from_table(table: toml::Table, path: Option<&Path>) -> Result<Sc
         if v.iter().all(|x| x.is_finite()) {
             Ok(v)
         } else {
-            Err(e(key, "expected finite numbers".into()))
+            Err(err(key, "expected finite numbers".into()))
         }
     };
     init.rate = v3(ini.rate_deg_s, "initial.rate_deg_s")?.map(f64::to_radians);
@@ -438,188 +490,200 @@ pub fn scenario_from_table(table: toml::Table, path: Option<&Path>) -> Result<Sc
         .collect();
     init.modes = ini.modes;
     init.mode_rates = ini.mode_rates;
-    sc.initial = init;
-    for (k, inp) in doc.input.into_iter().enumerate() {
-        let key = |s: &str| format!("input[{k}].{s}");
-        let need = |v: Option<f64>, s: &str| {
-            v.ok_or_else(|| e(&key(s), format!("profile `{}` needs `{s}`", inp.profile)))
-        };
-        let start = inp.start.unwrap_or(0.0);
-        let profile = match inp.profile.as_str() {
-            "constant" => Profile::Constant(need(inp.value, "value")?),
-            "step" => Profile::Step {
-                value: need(inp.value, "value")?,
-                start,
-            },
-            "pulse" => Profile::Pulse {
-                value: need(inp.value, "value")?,
-                start,
-                duration: pos(need(inp.duration, "duration")?, &key("duration"))?,
-            },
-            "sine" => Profile::Sine {
-                amplitude: need(inp.amplitude, "amplitude")?,
-                frequency_hz: pos(
-                    need(inp.frequency_hz, "frequency_hz")?,
-                    &key("frequency_hz"),
-                )?,
-                phase: inp.phase_deg.unwrap_or(0.0).to_radians(),
-                offset: inp.offset.unwrap_or(0.0),
-                start,
-            },
-            "table" => Profile::table(
-                inp.times
-                    .clone()
-                    .ok_or_else(|| e(&key("times"), "profile `table` needs `times`".into()))?,
-                inp.values
-                    .clone()
-                    .ok_or_else(|| e(&key("values"), "profile `table` needs `values`".into()))?,
-                &key("times"),
-            )
-            .map_err(|m| e(&key("times"), m.to_string()))?,
-            x => {
-                return Err(e(
-                    &key("profile"),
-                    format!("`{x}`: expected constant, step, pulse, sine or table"),
-                ))
+    Ok(init)
+}
+
+/// `[[input]]` number `k`: a profile (constant, step, pulse, sine, table)
+/// on a linear-model input channel.
+fn input_of(k: usize, inp: InputSec) -> Result<InputProfile> {
+    let key = |s: &str| format!("input[{k}].{s}");
+    let need = |v: Option<f64>, s: &str| {
+        v.ok_or_else(|| err(&key(s), format!("profile `{}` needs `{s}`", inp.profile)))
+    };
+    let start = inp.start.unwrap_or(0.0);
+    let profile = match inp.profile.as_str() {
+        "constant" => Profile::Constant(need(inp.value, "value")?),
+        "step" => Profile::Step {
+            value: need(inp.value, "value")?,
+            start,
+        },
+        "pulse" => Profile::Pulse {
+            value: need(inp.value, "value")?,
+            start,
+            duration: pos(need(inp.duration, "duration")?, &key("duration"))?,
+        },
+        "sine" => Profile::Sine {
+            amplitude: need(inp.amplitude, "amplitude")?,
+            frequency_hz: pos(
+                need(inp.frequency_hz, "frequency_hz")?,
+                &key("frequency_hz"),
+            )?,
+            phase: inp.phase_deg.unwrap_or(0.0).to_radians(),
+            offset: inp.offset.unwrap_or(0.0),
+            start,
+        },
+        "table" => Profile::table(
+            inp.times
+                .clone()
+                .ok_or_else(|| err(&key("times"), "profile `table` needs `times`".into()))?,
+            inp.values
+                .clone()
+                .ok_or_else(|| err(&key("values"), "profile `table` needs `values`".into()))?,
+            &key("times"),
+        )
+        .map_err(|m| err(&key("times"), m.to_string()))?,
+        x => {
+            return Err(err(
+                &key("profile"),
+                format!("`{x}`: expected constant, step, pulse, sine or table"),
+            ))
+        }
+    };
+    crate::linear::InputSpec::parse(&inp.channel)
+        .map_err(|m| err(&key("channel"), m.to_string()))?;
+    Ok(InputProfile {
+        channel: inp.channel,
+        profile,
+    })
+}
+
+/// `[[hinge]]` number `k`: a driven hinge's profile (rate, slew or table;
+/// degrees in the file, radians here).
+fn hinge_of(k: usize, h: &HingeSec) -> Result<HingeProfile> {
+    let key = |s: &str| format!("hinge[{k}].{s}");
+    Ok(match h.profile.as_str() {
+        "rate" => HingeProfile::Rate {
+            theta0: f64::NAN, // filled from the initial angle
+            rate: h
+                .rate_deg_s
+                .ok_or_else(|| err(&key("rate_deg_s"), "profile `rate` needs rate_deg_s".into()))?
+                .to_radians(),
+        },
+        "table" => {
+            let t = h
+                .times
+                .clone()
+                .ok_or_else(|| err(&key("times"), "profile `table` needs times".into()))?;
+            let a = h.angles_deg.as_ref().ok_or_else(|| {
+                err(
+                    &key("angles_deg"),
+                    "profile `table` needs angles_deg".into(),
+                )
+            })?;
+            match Profile::table(t, a.iter().map(|x| x.to_radians()).collect(), &key("times"))
+                .map_err(|m| err(&key("times"), m.to_string()))?
+            {
+                Profile::Table { times, values } => HingeProfile::Table {
+                    times,
+                    angles: values,
+                },
+                _ => unreachable!("Profile::table returns a table"),
             }
-        };
-        crate::linear::InputSpec::parse(&inp.channel)
-            .map_err(|m| e(&key("channel"), m.to_string()))?;
-        sc.inputs.push(InputProfile {
-            channel: inp.channel,
-            profile,
-        });
-    }
-    for (k, h) in doc.hinge.into_iter().enumerate() {
-        let key = |s: &str| format!("hinge[{k}].{s}");
-        let p = match h.profile.as_str() {
-            "rate" => HingeProfile::Rate {
-                theta0: f64::NAN, // filled from the initial angle
-                rate: h
-                    .rate_deg_s
-                    .ok_or_else(|| e(&key("rate_deg_s"), "profile `rate` needs rate_deg_s".into()))?
-                    .to_radians(),
-            },
-            "table" => {
-                let t = h
-                    .times
-                    .ok_or_else(|| e(&key("times"), "profile `table` needs times".into()))?;
-                let a = h.angles_deg.ok_or_else(|| {
-                    e(
-                        &key("angles_deg"),
-                        "profile `table` needs angles_deg".into(),
-                    )
-                })?;
-                match Profile::table(t, a.iter().map(|x| x.to_radians()).collect(), &key("times"))
-                    .map_err(|m| e(&key("times"), m.to_string()))?
-                {
-                    Profile::Table { times, values } => HingeProfile::Table {
-                        times,
-                        angles: values,
-                    },
-                    _ => unreachable!("Profile::table returns a table"),
-                }
-            }
-            "slew" => HingeProfile::Slew {
-                theta0: f64::NAN,
-                angle: h
-                    .angle_deg
-                    .ok_or_else(|| e(&key("angle_deg"), "profile `slew` needs angle_deg".into()))?
-                    .to_radians(),
-                start: h.start.unwrap_or(0.0),
-                duration: pos(
-                    h.duration.ok_or_else(|| {
-                        e(&key("duration"), "profile `slew` needs duration".into())
-                    })?,
-                    &key("duration"),
-                )?,
-            },
-            x => {
-                return Err(e(
-                    &key("profile"),
-                    format!("`{x}`: expected rate, slew or table"),
-                ))
-            }
-        };
-        if sc.hinges.insert(h.name.clone(), p).is_some() {
-            return Err(e(
-                &key("name"),
-                format!("hinge `{}` has two profiles", h.name),
+        }
+        "slew" => HingeProfile::Slew {
+            theta0: f64::NAN,
+            angle: h
+                .angle_deg
+                .ok_or_else(|| err(&key("angle_deg"), "profile `slew` needs angle_deg".into()))?
+                .to_radians(),
+            start: h.start.unwrap_or(0.0),
+            duration: pos(
+                h.duration
+                    .ok_or_else(|| err(&key("duration"), "profile `slew` needs duration".into()))?,
+                &key("duration"),
+            )?,
+        },
+        x => {
+            return Err(err(
+                &key("profile"),
+                format!("`{x}`: expected rate, slew or table"),
+            ))
+        }
+    })
+}
+
+/// `[controller]`: the quaternion PD (gains, target, slew, torque limit)
+/// and its sample interval, s, which must divide the log interval
+/// `log_interval` (s) into a whole number.
+fn controller_of(c: &ControllerSec, log_interval: f64) -> Result<(PdController, Option<f64>)> {
+    if let Some(k) = c.kind.as_deref() {
+        if k != "quaternion_pd" {
+            return Err(err(
+                "controller.kind",
+                format!("`{k}`: expected \"quaternion_pd\""),
             ));
         }
     }
-    if let Some(c) = doc.controller {
-        if let Some(k) = c.kind.as_deref() {
-            if k != "quaternion_pd" {
-                return Err(e(
-                    "controller.kind",
-                    format!("`{k}`: expected \"quaternion_pd\""),
+    let kp = vec3(&c.kp, "controller.kp")?;
+    let kd = vec3(&c.kd, "controller.kd")?;
+    let target = match c.target_quaternion {
+        Some(q) => quat(q).map_err(|m| err("controller.target_quaternion", m))?,
+        None => PdController::DEFAULT_TARGET,
+    };
+    let slew = match &c.slew {
+        None => None,
+        Some(s) => {
+            let ax = Vector3::from(s.axis);
+            if !(ax.norm() > 0.0 && ax.norm().is_finite()) {
+                return Err(err(
+                    "controller.slew.axis",
+                    "expected a non-zero axis".into(),
                 ));
             }
+            Some(Slew {
+                axis: ax.normalize(),
+                angle: s.angle_deg.to_radians(),
+                start: s.start,
+                duration: if s.duration >= 0.0 {
+                    s.duration
+                } else {
+                    return Err(err("controller.slew.duration", "must be >= 0".into()));
+                },
+            })
         }
-        let kp = vec3(&c.kp, "controller.kp", &e)?;
-        let kd = vec3(&c.kd, "controller.kd", &e)?;
-        let target = match c.target_quaternion {
-            Some(q) => quat(q).map_err(|m| e("controller.target_quaternion", m))?,
-            None => PdController::DEFAULT_TARGET,
-        };
-        let slew = match c.slew {
-            None => None,
-            Some(s) => {
-                let ax = Vector3::from(s.axis);
-                if !(ax.norm() > 0.0 && ax.norm().is_finite()) {
-                    return Err(e("controller.slew.axis", "expected a non-zero axis".into()));
-                }
-                Some(Slew {
-                    axis: ax.normalize(),
-                    angle: s.angle_deg.to_radians(),
-                    start: s.start,
-                    duration: if s.duration >= 0.0 {
-                        s.duration
-                    } else {
-                        return Err(e("controller.slew.duration", "must be >= 0".into()));
-                    },
-                })
-            }
-        };
-        if let Some(l) = c.torque_limit {
-            pos(l, "controller.torque_limit")?;
-        }
-        if let Some(h) = c.sample_interval {
-            pos(h, "controller.sample_interval")?;
-            let ratio = (sc.log_interval / h).round();
-            if ratio < 1.0 || (ratio * h - sc.log_interval).abs() > 1e-9 * sc.log_interval {
-                return Err(e(
-                    "controller.sample_interval",
-                    format!(
-                        "is {h} s: expected a whole fraction of the log interval ({} s)",
-                        sc.log_interval
-                    ),
-                ));
-            }
-            sc.control_interval = Some(h);
-        }
-        sc.controller = Some(PdController {
-            kp,
-            kd,
-            torque_limit: c.torque_limit,
-            target,
-            slew,
-        });
+    };
+    if let Some(l) = c.torque_limit {
+        pos(l, "controller.torque_limit")?;
     }
-    for (k, o) in doc.outputs.iter().enumerate() {
+    let mut interval = None;
+    if let Some(h) = c.sample_interval {
+        pos(h, "controller.sample_interval")?;
+        let ratio = (log_interval / h).round();
+        if ratio < 1.0 || (ratio * h - log_interval).abs() > 1e-9 * log_interval {
+            return Err(err(
+                "controller.sample_interval",
+                format!(
+                    "is {h} s: expected a whole fraction of the log interval ({log_interval} s)"
+                ),
+            ));
+        }
+        interval = Some(h);
+    }
+    let controller = PdController {
+        kp,
+        kd,
+        torque_limit: c.torque_limit,
+        target,
+        slew,
+    };
+    Ok((controller, interval))
+}
+
+/// `outputs`: node outputs only (`disp` / `vel` / `acc` / `rate@COMPONENT:GRID`);
+/// the log holds the rest already.
+fn check_outputs(outputs: &[String]) -> Result<()> {
+    for (k, o) in outputs.iter().enumerate() {
         let spec = crate::linear::OutputSpec::parse(o)
-            .map_err(|m| e(&format!("outputs[{k}]"), m.to_string()))?;
+            .map_err(|m| err(&format!("outputs[{k}]"), m.to_string()))?;
         use crate::linear::OutputKind as K;
         if !matches!(
             spec.kind,
             K::NodeDisp(_) | K::NodeVel(_) | K::NodeAcc(_) | K::NodeRate(_)
         ) {
-            return Err(e(&format!("outputs[{k}]"), format!("`{o}`: the log already holds this; list node outputs (disp/vel/acc/rate@COMPONENT:GRID)")));
+            return Err(err(&format!("outputs[{k}]"), format!("`{o}`: the log already holds this; list node outputs (disp/vel/acc/rate@COMPONENT:GRID)")));
         }
     }
-    sc.outputs = doc.outputs;
-    Ok(sc)
+    Ok(())
 }
 
 fn quat(q: [f64; 4]) -> std::result::Result<UnitQuaternion<f64>, String> {
