@@ -252,7 +252,10 @@ impl Assembler {
     }
 
     /// Assemble `M`, `K`, `D` and the named coefficients at hinge angles
-    /// `angles` (rad, one per appendage).
+    /// `angles` (rad, one per appendage), in the steps of docs/theory.md
+    /// section 3: the extended layout, the placements and `O`, `M_b`, each
+    /// appendage's `T_i^T M_ai T_i`, the real layout, then section 4's
+    /// modal `K` and `D`.
     pub fn assemble_at(&self, angles: &[f64]) -> Result<SystemModel> {
         let sc = &self.spacecraft;
         let na = sc.appendages.len();
@@ -262,112 +265,186 @@ impl Assembler {
                 format!("{} hinge angles for {na} appendages", angles.len()),
             ));
         }
+        let ext = self.extended_layout();
+        let Cs: Vec<Matrix3<f64>> = sc
+            .appendages
+            .iter()
+            .zip(angles)
+            .map(|(a, th)| a.R_BA0 * rotation_about(&a.hinge.axis, *th))
+            .collect();
+        let (m_tot, com) = self.mass_and_center(&Cs);
+        let O = match sc.reference {
+            Reference::CenterOfMass => com,
+            Reference::Point(p) => p,
+        };
+
+        let mut M = DMatrix::zeros(ext.n, ext.n);
+        self.add_body_block(&mut M, &O, &ext.body);
+        let mut placements = Vec::with_capacity(na);
+        for (i, C) in Cs.into_iter().enumerate() {
+            let p = self.placement(i, C, &O, angles[i]);
+            self.add_appendage_block(&mut M, i, &p, &ext);
+            placements.push(p);
+        }
+        // exact symmetry
+        let M = (&M + M.transpose()) * 0.5;
+
+        let (keep, layout, names) = self.real_layout(&ext);
+        let n = layout.n;
+        let Mr = DMatrix::from_fn(n, n, |i, j| M[(keep[i], keep[j])]);
+        let (K, D) = self.modal_stiffness_damping(&layout);
+        let coefficients = coefficients::from_blocks(&M, na, &ext.body, &ext.appendages, sc);
+        Ok(SystemModel {
+            name: sc.name.clone(),
+            hinge_rotation: sc.hinge_rotation,
+            angles: angles.to_vec(),
+            reference_point: O,
+            total_mass: m_tot,
+            center_of_mass: com,
+            dof_names: names,
+            layout,
+            mass_matrix: Mr,
+            stiffness_matrix: K,
+            damping_matrix: D,
+            placements,
+            coefficients,
+        })
+    }
+
+    /// The extended layout of `nu` (docs/theory.md section 3) with a hinge
+    /// column for every appendage, fixed ones too (dropped by
+    /// [`Self::real_layout`]); the named coefficients are read from it.
+    fn extended_layout(&self) -> ExtendedLayout {
+        let na = self.spacecraft.appendages.len();
         let nb = self.body.as_ref().map_or(0, |b| b.n_modes());
-        // Extended layout: a hinge column for every appendage (fixed ones are
-        // dropped at the end); named coefficients are read from it.
-        let n_ext = 6 + na + nb + self.appendages.iter().map(|a| a.n_modes()).sum::<usize>();
-        let ext_body = 6 + na..6 + na + nb;
-        let mut ext_app = Vec::with_capacity(na);
-        let mut o = ext_body.end;
+        let n = 6 + na + nb + self.appendages.iter().map(|a| a.n_modes()).sum::<usize>();
+        let body = 6 + na..6 + na + nb;
+        let mut appendages = Vec::with_capacity(na);
+        let mut o = body.end;
         for a in &self.appendages {
-            ext_app.push(o..o + a.n_modes());
+            appendages.push(o..o + a.n_modes());
             o += a.n_modes();
         }
-
-        // Placements at these angles (C_i), and the reference point O.
-        let mut Cs = Vec::with_capacity(na);
-        for (a, th) in sc.appendages.iter().zip(angles) {
-            Cs.push(a.R_BA0 * rotation_about(&a.hinge.axis, *th));
+        ExtendedLayout {
+            n,
+            body,
+            appendages,
         }
-        let core = &sc.core;
+    }
+
+    /// Total mass, kg, and undeformed centre of mass, m, in B, with the
+    /// appendages at the axes `Cs` (`C_i`): the core, the body's `m_b`,
+    /// `s_b` and each appendage's `m_i P_i + C_i s_i` (docs/theory.md
+    /// section 2's invariants; `O` is this point unless model.toml gives one).
+    fn mass_and_center(&self, Cs: &[Matrix3<f64>]) -> (f64, Vector3<f64>) {
+        let core = &self.spacecraft.core;
         let mut m_tot = core.mass;
         let mut s_tot = core.mass * core.center_of_mass;
         if let Some(b) = &self.body {
             m_tot += b.m;
             s_tot += b.s;
         }
-        for ((inv, C), p) in self.appendages.iter().zip(&Cs).zip(&self.hinge_points) {
+        for ((inv, C), p) in self.appendages.iter().zip(Cs).zip(&self.hinge_points) {
             m_tot += inv.m;
             s_tot += inv.m * p + C * inv.s;
         }
-        let com = s_tot / m_tot;
-        let O = match sc.reference {
-            Reference::CenterOfMass => com,
-            Reference::Point(p) => p,
+        (m_tot, s_tot / m_tot)
+    }
+
+    /// `M_b` (docs/theory.md section 3): the core and the body modules about
+    /// `O`, in B, on the `v, omega, etadot_b` rows (`body`: the `etadot_b`
+    /// rows).
+    fn add_body_block(&self, M: &mut DMatrix<f64>, O: &Vector3<f64>, body: &Range<usize>) {
+        let mut rigid = self.spacecraft.core.about(O);
+        if let Some(b) = &self.body {
+            let nb = body.len();
+            let bo = b.about(O);
+            rigid += bo.rigid();
+            M.view_mut((0, body.start), (3, nb)).copy_from(&bo.L);
+            M.view_mut((3, body.start), (3, nb)).copy_from(&bo.H);
+            M.view_mut((body.start, 0), (nb, 3))
+                .copy_from(&bo.L.transpose());
+            M.view_mut((body.start, 3), (nb, 3))
+                .copy_from(&bo.H.transpose());
+            for k in 0..nb {
+                M[(body.start + k, body.start + k)] = 1.0;
+            }
+        }
+        M.view_mut((0, 0), (6, 6)).copy_from(&rigid.matrix6());
+    }
+
+    /// Appendage `i` placed with axes `C` (`C_i`) at angle `theta` (rad):
+    /// `r_i` from `O`, the body's `U_i`, `Psi_i` at its hinge node (zero
+    /// `Psi_i` when `hinge_rotation = false`), docs/theory.md section 3.
+    fn placement(&self, i: usize, C: Matrix3<f64>, O: &Vector3<f64>, theta: f64) -> Placement {
+        let sc = &self.spacecraft;
+        let nb = self.body.as_ref().map_or(0, |b| b.n_modes());
+        let (U, Psi0) = &self.hinge_rows[i];
+        let Psi = if sc.hinge_rotation {
+            Psi0.clone()
+        } else {
+            Matrix3xX::zeros(nb)
         };
-
-        let mut M = DMatrix::zeros(n_ext, n_ext);
-        // M_b: core + body modules about O, in B.
-        {
-            let mut rigid = core.about(&O);
-            if let Some(b) = &self.body {
-                let bo = b.about(&O);
-                rigid += bo.rigid();
-                M.view_mut((0, ext_body.start), (3, nb)).copy_from(&bo.L);
-                M.view_mut((3, ext_body.start), (3, nb)).copy_from(&bo.H);
-                M.view_mut((ext_body.start, 0), (nb, 3))
-                    .copy_from(&bo.L.transpose());
-                M.view_mut((ext_body.start, 3), (nb, 3))
-                    .copy_from(&bo.H.transpose());
-                for k in 0..nb {
-                    M[(ext_body.start + k, ext_body.start + k)] = 1.0;
-                }
-            }
-            M.view_mut((0, 0), (6, 6)).copy_from(&rigid.matrix6());
+        Placement {
+            C,
+            r: self.hinge_points[i] - O,
+            U: U.clone(),
+            Psi,
+            h: sc.appendages[i].hinge.axis,
+            theta,
         }
+    }
 
-        // Appendages: M += T_i^T M_ai T_i on the columns T_i touches.
-        let mut placements = Vec::with_capacity(na);
-        for (i, inv) in self.appendages.iter().enumerate() {
-            let a = &sc.appendages[i];
-            let C = Cs[i];
-            let r = self.hinge_points[i] - O;
-            let (U, Psi0) = &self.hinge_rows[i];
-            let Psi = if sc.hinge_rotation {
-                Psi0.clone()
-            } else {
-                Matrix3xX::zeros(nb)
-            };
-            let ni = inv.n_modes();
-            let Mai = component_mass_matrix(inv);
-            // columns: v(3) omega(3) theta(1) eta_b(nb) eta_ai(ni)
-            let mut cols: Vec<usize> = (0..6).collect();
-            cols.push(6 + i);
-            cols.extend(ext_body.clone());
-            cols.extend(ext_app[i].clone());
-            let nc = cols.len();
-            let mut T = DMatrix::zeros(6 + ni, nc);
-            let Ct = C.transpose();
-            T.view_mut((0, 0), (3, 3)).copy_from(&Ct);
-            T.view_mut((0, 3), (3, 3)).copy_from(&(-Ct * skew(&r)));
-            T.view_mut((3, 3), (3, 3)).copy_from(&Ct);
-            T.view_mut((3, 6), (3, 1)).copy_from(&a.hinge.axis);
-            if nb > 0 {
-                T.view_mut((0, 7), (3, nb)).copy_from(&(Ct * U));
-                T.view_mut((3, 7), (3, nb)).copy_from(&(Ct * &Psi));
-            }
-            for k in 0..ni {
-                T[(6 + k, 7 + nb + k)] = 1.0;
-            }
-            let contrib = T.transpose() * &Mai * &T;
-            for (ci, &gi) in cols.iter().enumerate() {
-                for (cj, &gj) in cols.iter().enumerate() {
-                    M[(gi, gj)] += contrib[(ci, cj)];
-                }
-            }
-            placements.push(Placement {
-                C,
-                r,
-                U: U.clone(),
-                Psi,
-                h: a.hinge.axis,
-                theta: angles[i],
-            });
+    /// `M += T_i^T M_ai T_i` (docs/theory.md section 3) on the columns `T_i`
+    /// touches: `v, omega, thetadot_i, etadot_b, etadot_ai` of the extended
+    /// layout `ext`, with `T_i` the rows `w_i = C_i^T (v - r_i~ omega + U_i
+    /// etadot_b)`, `W_i = C_i^T (omega + Psi_i etadot_b) + h_i thetadot_i`,
+    /// `etadot_ai`.
+    fn add_appendage_block(
+        &self,
+        M: &mut DMatrix<f64>,
+        i: usize,
+        p: &Placement,
+        ext: &ExtendedLayout,
+    ) {
+        let inv = &self.appendages[i];
+        let nb = ext.body.len();
+        let ni = inv.n_modes();
+        let Mai = component_mass_matrix(inv);
+        // columns: v(3) omega(3) theta(1) eta_b(nb) eta_ai(ni)
+        let mut cols: Vec<usize> = (0..6).collect();
+        cols.push(6 + i);
+        cols.extend(ext.body.clone());
+        cols.extend(ext.appendages[i].clone());
+        let nc = cols.len();
+        let mut T = DMatrix::zeros(6 + ni, nc);
+        let Ct = p.C.transpose();
+        T.view_mut((0, 0), (3, 3)).copy_from(&Ct);
+        T.view_mut((0, 3), (3, 3)).copy_from(&(-Ct * skew(&p.r)));
+        T.view_mut((3, 3), (3, 3)).copy_from(&Ct);
+        T.view_mut((3, 6), (3, 1)).copy_from(&p.h);
+        if nb > 0 {
+            T.view_mut((0, 7), (3, nb)).copy_from(&(Ct * &p.U));
+            T.view_mut((3, 7), (3, nb)).copy_from(&(Ct * &p.Psi));
         }
-        // exact symmetry
-        let M = (&M + M.transpose()) * 0.5;
+        for k in 0..ni {
+            T[(6 + k, 7 + nb + k)] = 1.0;
+        }
+        let contrib = T.transpose() * &Mai * &T;
+        for (ci, &gi) in cols.iter().enumerate() {
+            for (cj, &gj) in cols.iter().enumerate() {
+                M[(gi, gj)] += contrib[(ci, cj)];
+            }
+        }
+    }
 
-        // Real layout: drop the hinge columns of fixed hinges.
+    /// The real layout (docs/theory.md section 3: a `thetadot` only for a
+    /// free or driven hinge): the extended columns kept, in order, the
+    /// [`DofLayout`] and the DOF names.
+    fn real_layout(&self, ext: &ExtendedLayout) -> (Vec<usize>, DofLayout, Vec<String>) {
+        let sc = &self.spacecraft;
+        let na = sc.appendages.len();
+        let nb = ext.body.len();
         let mut keep: Vec<usize> = (0..6).collect();
         let mut hinge = Vec::with_capacity(na);
         let mut names: Vec<String> = ["v_x", "v_y", "v_z", "omega_x", "omega_y", "omega_z"]
@@ -384,70 +461,75 @@ impl Assembler {
             }
         }
         let body_start = keep.len();
-        keep.extend(ext_body.clone());
+        keep.extend(ext.body.clone());
         if let Some(b) = &sc.body {
             for k in 0..nb {
                 names.push(format!("eta_{}_{}", b.name, mode_id(&b.data.mode_ids, k)));
             }
         }
-        let body_range = body_start..body_start + nb;
-        let mut app_ranges = Vec::with_capacity(na);
+        let body = body_start..body_start + nb;
+        let mut appendages = Vec::with_capacity(na);
         for (i, a) in sc.appendages.iter().enumerate() {
             let s0 = keep.len();
-            keep.extend(ext_app[i].clone());
-            app_ranges.push(s0..keep.len());
-            for k in 0..ext_app[i].len() {
+            keep.extend(ext.appendages[i].clone());
+            appendages.push(s0..keep.len());
+            for k in 0..ext.appendages[i].len() {
                 names.push(format!("eta_{}_{}", a.name, mode_id(&a.data.mode_ids, k)));
             }
         }
-        let n = keep.len();
-        let Mr = DMatrix::from_fn(n, n, |i, j| M[(keep[i], keep[j])]);
+        let layout = DofLayout {
+            n: keep.len(),
+            hinge,
+            body,
+            appendages,
+        };
+        (keep, layout, names)
+    }
+
+    /// Modal stiffness and damping on `layout` (docs/theory.md section 4):
+    /// `K = blockdiag(0_6, k_hinge, Omega_b^2, Omega_a^2...)`, `D =
+    /// blockdiag(0_6, c_hinge, 2 zeta_b Omega_b, 2 zeta_a Omega_a...)`.
+    fn modal_stiffness_damping(&self, layout: &DofLayout) -> (DMatrix<f64>, DMatrix<f64>) {
+        let sc = &self.spacecraft;
+        let n = layout.n;
         let mut K = DMatrix::zeros(n, n);
         let mut D = DMatrix::zeros(n, n);
         for (i, a) in sc.appendages.iter().enumerate() {
-            if let Some(h) = hinge[i] {
+            if let Some(h) = layout.hinge[i] {
                 K[(h, h)] = a.hinge.stiffness;
                 D[(h, h)] = a.hinge.damping;
             }
         }
         if let (Some(b), Some(inv)) = (&sc.body, &self.body) {
-            for k in 0..nb {
+            for k in 0..layout.body.len() {
                 let w = inv.omega[k];
-                K[(body_range.start + k, body_range.start + k)] = w * w;
-                D[(body_range.start + k, body_range.start + k)] = 2.0 * b.damping[k] * w;
+                let r = layout.body.start + k;
+                K[(r, r)] = w * w;
+                D[(r, r)] = 2.0 * b.damping[k] * w;
             }
         }
         for (i, a) in sc.appendages.iter().enumerate() {
             let inv = &self.appendages[i];
             for k in 0..inv.n_modes() {
                 let w = inv.omega[k];
-                let r = app_ranges[i].start + k;
+                let r = layout.appendages[i].start + k;
                 K[(r, r)] = w * w;
                 D[(r, r)] = 2.0 * a.damping[k] * w;
             }
         }
-        let coefficients = coefficients::from_blocks(&M, na, &ext_body, &ext_app, sc);
-        Ok(SystemModel {
-            name: sc.name.clone(),
-            hinge_rotation: sc.hinge_rotation,
-            angles: angles.to_vec(),
-            reference_point: O,
-            total_mass: m_tot,
-            center_of_mass: com,
-            dof_names: names,
-            layout: DofLayout {
-                n,
-                hinge,
-                body: body_range,
-                appendages: app_ranges,
-            },
-            mass_matrix: Mr,
-            stiffness_matrix: K,
-            damping_matrix: D,
-            placements,
-            coefficients,
-        })
+        (K, D)
     }
+}
+
+/// The extended layout of `nu`: `v, omega`, a hinge column per appendage
+/// (fixed ones too), then the modal coordinates.
+struct ExtendedLayout {
+    /// Its size.
+    n: usize,
+    /// The `etadot_b` columns.
+    body: Range<usize>,
+    /// Each appendage's `etadot_ai` columns.
+    appendages: Vec<Range<usize>>,
 }
 
 fn mode_id(ids: &[u32], k: usize) -> u32 {
