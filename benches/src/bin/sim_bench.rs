@@ -170,7 +170,7 @@ fn main() {
         .zip(&model.placements)
         .map(|((inv, a), p)| {
             json!({
-                "m": inv.m, "s": inv.s.as_slice(), "J": dasfa_core::report::mat(&nalgebra::DMatrix::from_column_slice(3, 3, inv.J.as_slice())),
+                "m": inv.m, "s": inv.s.as_slice(), "J": dasfa_core::io::json::matrix(&inv.J),
                 "L": (0..3).map(|r| inv.L.row(r).iter().cloned().collect::<Vec<_>>()).collect::<Vec<_>>(),
                 "H": (0..3).map(|r| inv.H.row(r).iter().cloned().collect::<Vec<_>>()).collect::<Vec<_>>(),
                 "R_BA0": (0..3).map(|r| (0..3).map(|c| a.R_BA0[(r, c)]).collect::<Vec<_>>()).collect::<Vec<_>>(),
