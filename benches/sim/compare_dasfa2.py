@@ -15,15 +15,19 @@ M and dM/dtheta exactly. The numpy right-hand side is then the full form of
 `Dynamics::evaluate` (crates/dasfa-core/src/sim/dynamics/reference.rs) with a
 dense solve, checked against dasfa's at the dumped states before any timing.
 
-Then solve_ivp RK45, LSODA and Radau (numerical Jacobian, and Radau with the
-analytic Jacobian of the linear part, as dasfa's rosw uses) at a list of
-tolerances, each against dasfa's dopri5 rtol 1e-10 reference: RHS calls, CPU
-time, final attitude error and the largest attitude error over the log
-samples (deg); the ratio scipy CPU / dasfa CPU at comparable accuracy.
+Then solve_ivp RK45, LSODA and Radau (numerical Jacobian, and LSODA and Radau
+with the analytic Jacobian of the linear part, the `J` dasfa's rosw uses) at a
+list of tolerances (atol = rtol 1e-2), each against dasfa's dopri5 rtol 1e-10
+reference: RHS calls (Jacobian differences included), CPU time, final
+attitude error and the largest attitude error over the log samples (deg);
+the ratio scipy CPU / dasfa CPU at equal accuracy (per dasfa run, each scipy
+method's cheapest run at least as accurate). The PD damps attitude errors,
+so the final one understates a run's error; the largest is the fairer measure.
 
     cargo build --release -p dasfa-benches --bin dasfa2_dump
-    /tmp/venv-main/bin/python benches/sim/compare_dasfa2.py [--duration 120] \\
-        [--methods RK45,LSODA,Radau,Radau-linjac] [--rtols 1e-5,1e-6,1e-7,1e-8]
+    python3 benches/sim/compare_dasfa2.py [--duration 120] \\
+        [--methods RK45,LSODA,LSODA-linjac,Radau,Radau-linjac] \\
+        [--rtols 1e-5,3e-6,1e-6,3e-7,1e-7,1e-8,1e-9]
 
 CPU time is the running thread's (time.thread_time; BLAS limited to one
 thread), like dasfa's (/proc/thread-self/schedstat).
@@ -271,8 +275,9 @@ def check(mdl, d):
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--duration", type=float, default=120.0, help="s (the scenario's 120 s by default)")
-    ap.add_argument("--methods", default="RK45,LSODA,Radau,Radau-linjac")
-    ap.add_argument("--rtols", default="1e-5,1e-6,1e-7,1e-8", help="scipy rtol list (atol = rtol 1e-2, as dasfa's benches)")
+    ap.add_argument("--methods", default="RK45,LSODA,LSODA-linjac,Radau,Radau-linjac",
+                    help="solve_ivp methods; NAME-linjac: with the analytic Jacobian of the linear part (jac_linear)")
+    ap.add_argument("--rtols", default="1e-5,3e-6,1e-6,3e-7,1e-7,1e-8,1e-9", help="scipy rtol list (atol = rtol 1e-2, as dasfa's benches)")
     ap.add_argument("--dump", help="an existing dasfa2_dump JSON (else run the binary)")
     ap.add_argument("--bin", default=os.path.join(os.environ.get("CARGO_TARGET_DIR", os.path.join(ROOT, "target")), "release", "dasfa2_dump"))
     args = ap.parse_args()
@@ -295,6 +300,8 @@ def main():
     y0 = np.array(d["y0"])
     T = d["duration"]
     runs = d["runs"]
+    if not runs:
+        sys.exit("the dump has no dasfa runs (dasfa2_dump --no-runs): right-hand sides checked only")
     ref = runs[0]
     assert "reference" in ref["name"]
     t_log = np.array(ref["t"])
@@ -324,8 +331,8 @@ def main():
         for rtol in [float(x) for x in args.rtols.split(",")]:
             kw = {}
             m = meth
-            if meth == "Radau-linjac":
-                m, kw = "Radau", {"jac": mdl.jac_linear}
+            if meth.endswith("-linjac"):
+                m, kw = meth[:-len("-linjac")], {"jac": mdl.jac_linear}
             mdl.calls = 0
             c0 = time.thread_time()
             sol = solve_ivp(mdl.rhs, (0, T), y0, method=m, rtol=rtol, atol=rtol * 1e-2, t_eval=t_log, **kw)
