@@ -383,6 +383,8 @@ pub fn integrate_with(
                     let last = t + h >= end - 1e-12 * end.abs().max(1.0);
                     if last {
                         h = end - t;
+                    } else {
+                        h = even_step(end - t, h);
                     }
                     let tlim = if last { tlim } else { f64::INFINITY };
                     let err = rs.step(sys, t, h, &y, &mut ytmp, rtol, atol, tlim, &mut stats)?;
@@ -490,6 +492,23 @@ impl AdaptiveStart {
         Ok((hmax, true))
     }
 }
+
+/// rosw's step `h` shortened so that the `k` steps left to a stop at
+/// distance `rem` (a sample of a sampled controller, a breakpoint, the
+/// end) are equal, when `k <= EVEN_STEPS`: the steps that end on stops then
+/// repeat one size from stop to stop and keep their factorisation, instead
+/// of a shortened last step with a new one each time.
+fn even_step(rem: f64, h: f64) -> f64 {
+    let k = (rem / h - 1e-9).ceil();
+    if k <= EVEN_STEPS {
+        rem / k
+    } else {
+        h
+    }
+}
+
+/// Within how many steps of a stop rosw evens its steps ([`even_step`]).
+const EVEN_STEPS: f64 = 16.0;
 
 /// The minimum step and the step budget of the adaptive methods.
 #[allow(clippy::too_many_arguments)]
@@ -672,7 +691,9 @@ impl RosState {
         let g = ROS_GAMMA * h;
         // the system decides whether its Jacobian is still good; the shift
         // changes with the step
-        if g != self.g {
+        // (a relative change below 1e-9, the rounding of evened steps, is
+        // the same matrix for a W-method)
+        if (g / self.g - 1.0).abs() > 1e-9 {
             sys.prepare_implicit(t, y, g)?;
             stats.factorizations += 1;
             self.g = g;
