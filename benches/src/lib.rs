@@ -245,6 +245,31 @@ pub fn assemble(sc: &Spacecraft) -> (usize, f64) {
     (model.layout.n, model.mass_matrix.trace())
 }
 
+/// CPU time of the calling thread, s (`/proc/thread-self/schedstat`; NaN
+/// where it cannot be read): the simulation benches' clock, unaffected by
+/// other processes on a shared machine.
+pub fn cpu_time() -> f64 {
+    let s = std::fs::read_to_string("/proc/thread-self/schedstat").unwrap_or_default();
+    s.split_whitespace()
+        .next()
+        .and_then(|x| x.parse::<f64>().ok())
+        .map_or(f64::NAN, |ns| ns * 1e-9)
+}
+
+/// Run scenario `s` of the spacecraft `asm` assembles, keeping every log
+/// sample: the samples, the integrator's work counts and the run's CPU
+/// time, s ([`cpu_time`]).
+pub fn run(
+    asm: &Assembler,
+    s: &dasfa_core::sim::Scenario,
+) -> (Vec<dasfa_core::sim::Sample>, dasfa_core::sim::Stats, f64) {
+    let mut sim = dasfa_core::sim::Simulation::new(asm, s).expect("simulation");
+    let mut out: Vec<dasfa_core::sim::Sample> = Vec::new();
+    let c0 = cpu_time();
+    let st = sim.run(&mut out, &mut |_, _| {}).expect("run");
+    (out, st, cpu_time() - c0)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -15,27 +15,10 @@
 
 use std::path::Path;
 
+use dasfa_benches::{cpu_time, run};
 use dasfa_core::assembly::Assembler;
-use dasfa_core::sim::{
-    load_scenario, Integrator, OdeSystem, Rhs, Sample, Scenario, Simulation, Stats,
-};
+use dasfa_core::sim::{load_scenario, Integrator, OdeSystem, Rhs, Sample, Simulation};
 use nalgebra::{Quaternion, UnitQuaternion};
-
-fn cpu_time() -> f64 {
-    let s = std::fs::read_to_string("/proc/thread-self/schedstat").unwrap_or_default();
-    s.split_whitespace()
-        .next()
-        .and_then(|x| x.parse::<f64>().ok())
-        .map_or(f64::NAN, |ns| ns * 1e-9)
-}
-
-fn run(asm: &Assembler, s: &Scenario) -> (Vec<Sample>, Stats, f64) {
-    let mut sim = Simulation::new(asm, s).expect("simulation");
-    let mut out: Vec<Sample> = Vec::new();
-    let c0 = cpu_time();
-    let st = sim.run(&mut out, &mut |_, _| {}).expect("run");
-    (out, st, cpu_time() - c0)
-}
 
 fn q(s: &Sample) -> UnitQuaternion<f64> {
     let x = s.quaternion;
