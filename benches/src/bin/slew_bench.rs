@@ -5,7 +5,7 @@
 //! node acceleration `acc@array_py:106` and hinge drive torque, of their
 //! peak); the right-hand side's cost alone; one orbit (5400 s) with rosw.
 //!
-//! Usage: `cargo run --release -p dasfa-benches --bin slew_bench [-- --no-orbit | --rhs-only | --rosw-only]`
+//! Usage: `cargo run --release -p dasfa-benches --bin slew_bench [-- --no-orbit | --rhs-only | --rosw-only | --modes]`
 //! (`--rhs-only`: the right-hand side's cost alone; `--rosw-only`: one rosw
 //! rtol 1e-6 run; e.g. under `perf record`)
 //!
@@ -49,6 +49,10 @@ fn errors(a: &[Sample], r: &[Sample]) -> (f64, f64, f64) {
 }
 
 fn main() {
+    if std::env::args().any(|a| a == "--modes") {
+        modes_scaling();
+        return;
+    }
     let orbit = !std::env::args().any(|a| a == "--no-orbit");
     let rhs_only = std::env::args().any(|a| a == "--rhs-only");
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../examples/dasfa2");
@@ -200,5 +204,49 @@ fn main() {
             "orbit (5400 s, drive turning, log every 1 s), rosw rtol 1e-6: {} steps ({} rejected), {} RHS, {c:.3} s CPU",
             st.steps, st.rejected, st.rhs_evaluations
         );
+    }
+}
+
+/// `--modes`: the kernel's cost against the number of modes per component,
+/// with appendages on the flexible body (the DASFA 2.0 configuration): a
+/// synthetic spacecraft (benches/src/lib.rs) with a body and two
+/// appendages of `k` modes each, hung on body grids by free hinges that
+/// both turn between calls; us per call and per mode.
+fn modes_scaling() {
+    use dasfa_benches::{synthetic_spacecraft, SpacecraftSize};
+    use dasfa_core::sim::{Dynamics, Equations};
+    println!("| modes per component | DOFs | Dynamics::accelerations, us | us per mode |");
+    println!("|---|---|---|---|");
+    for k in [20usize, 50, 100, 200, 500] {
+        let size = SpacecraftSize {
+            body_nodes: 600,
+            body_modes: k,
+            n_appendages: 2,
+            appendage_nodes: 600,
+            appendage_modes: k,
+        };
+        let sc = synthetic_spacecraft(size, 7);
+        let asm = Assembler::new(&sc).expect("assembler");
+        let model = asm.assemble().expect("assembly");
+        let dy = Dynamics::new(&asm, &model, Equations::Full).expect("dynamics");
+        let n = dy.n();
+        let mut work = dy.workspace();
+        let mut theta = dy.angles(|_| 0.3);
+        let nu: Vec<f64> = (0..n).map(|j| 1e-3 * (1.0 + (j % 7) as f64)).collect();
+        let f0: Vec<f64> = (0..n).map(|j| 1e-2 * (1.0 + (j % 3) as f64)).collect();
+        let mut f = f0.clone();
+        let mut nudot = vec![0.0; n];
+        let calls = (2_000_000 / (3 * k)).max(1000);
+        let c0 = cpu_time();
+        for i in 0..calls {
+            for t in theta.iter_mut() {
+                *t = 0.3 + 1e-9 * i as f64;
+            }
+            f.copy_from_slice(&f0);
+            dy.accelerations(&theta, &nu, &mut f, &[], &mut work, &mut nudot)
+                .expect("accelerations");
+        }
+        let us = (cpu_time() - c0) / calls as f64 * 1e6;
+        println!("| {k} | {n} | {us:.2} | {:.4} |", us / (3 * k) as f64);
     }
 }
