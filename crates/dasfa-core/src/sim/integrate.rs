@@ -131,19 +131,36 @@ fn next_breakpoint(bp: &[f64], ib: &mut usize, t: f64) -> f64 {
     bp.get(*ib).copied().unwrap_or(f64::INFINITY)
 }
 
-/// Where the step from `t` ends when it must not pass `stop` or the next
-/// breakpoint `tb`: `(end, tlim)`, the end time and the latest time the
-/// stages may be evaluated at (`tb` from the left when the step ends on a
-/// breakpoint, else `INFINITY`). A breakpoint within rounding of `stop`
-/// is taken as `stop`.
-fn step_end(stop: f64, tb: f64) -> (f64, f64) {
+/// An adaptive step from `t` of at most `h` that does not pass `stop` or
+/// the next breakpoint `tb` (a breakpoint within rounding of `stop` is taken
+/// as `stop`).
+struct Bounded {
+    /// The step, s.
+    h: f64,
+    /// Whether it ends on `end` (shortened to reach it).
+    last: bool,
+    /// `stop` or `tb`, whichever comes first, s.
+    end: f64,
+    /// The latest time its stages may be evaluated at: `end` from the left
+    /// when the step ends on a breakpoint, else `INFINITY`.
+    tlim: f64,
+}
+
+fn bounded_step(t: f64, h: f64, stop: f64, tb: f64) -> Bounded {
     let eps = 1e-12 * stop.abs().max(1.0);
-    if tb > stop + eps {
+    let (end, tlim) = if tb > stop + eps {
         (stop, f64::INFINITY)
     } else if tb >= stop - eps {
         (stop, stop.next_down())
     } else {
         (tb, tb.next_down())
+    };
+    let last = t + h >= end - 1e-12 * end.abs().max(1.0);
+    Bounded {
+        h: if last { end - t } else { h },
+        last,
+        end,
+        tlim: if last { tlim } else { f64::INFINITY },
     }
 }
 
@@ -311,14 +328,9 @@ pub fn integrate_with(
                     fsal = false;
                 }
                 while t < t_next {
-                    let mut h = h_adapt.min(hmax);
                     let tb = next_breakpoint(sys.breakpoints(), &mut ib, t);
-                    let (end, tlim) = step_end(t_next, tb);
-                    let last = t + h >= end - 1e-12 * end.abs().max(1.0);
-                    if last {
-                        h = end - t;
-                    }
-                    let tlim = if last { tlim } else { f64::INFINITY };
+                    let Bounded { h, last, end, tlim } =
+                        bounded_step(t, h_adapt.min(hmax), t_next, tb);
                     if !fsal {
                         sys.rhs(t, &y, &mut k[0])?;
                         stats.rhs_evaluations += 1;
@@ -377,16 +389,10 @@ pub fn integrate_with(
                     t_end
                 };
                 while t < t_next - 1e-12 * t_next.abs().max(1.0) {
-                    let mut h = h_adapt.min(hmax);
                     let tb = next_breakpoint(sys.breakpoints(), &mut ib, t);
-                    let (end, tlim) = step_end(stop_at, tb);
-                    let last = t + h >= end - 1e-12 * end.abs().max(1.0);
-                    if last {
-                        h = end - t;
-                    } else {
-                        h = even_step(end - t, h);
-                    }
-                    let tlim = if last { tlim } else { f64::INFINITY };
+                    let Bounded { h, last, end, tlim } =
+                        bounded_step(t, h_adapt.min(hmax), stop_at, tb);
+                    let h = if last { h } else { even_step(end - t, h) };
                     let err = rs.step(sys, t, h, &y, &mut ytmp, rtol, atol, tlim, &mut stats)?;
                     if err <= 1.0 {
                         let t1 = if last { end } else { t + h };

@@ -1319,19 +1319,16 @@ impl<'a> Rhs<'a> {
 struct Implicit {
     /// Hinge angles `M` was formed at, rad (one per appendage).
     theta: Vec<f64>,
-    /// `M(theta)` with the rows and columns of driven hinges replaced by the identity.
-    M: nalgebra::DMatrix<f64>,
-    /// `M + g D + g^2 K` (column-major), its Cholesky factor and inverse
-    /// `Sinv` when `factored`.
+    /// `M + g D + g^2 K` (`n x n`, column-major), its Cholesky factor and
+    /// inverse `Sinv` when `factored`.
     S: Vec<f64>,
     chol: dynamics::la::Cholesky,
-    /// `M` and `S^-1` with their columns padded to `ld` rows (a multiple
-    /// of 8, zeros below `n`) for [`dynamics::la::matvec8`].
+    /// `M(theta)` with the rows and columns of driven hinges replaced by the
+    /// identity, and `S^-1`: columns padded to `ld` rows (a multiple of 8,
+    /// zeros below `n`) for [`dynamics::la::matvec8`].
     Mp: Vec<f64>,
     Sinv: Vec<f64>,
     ld: usize,
-    /// `S^-1` unpadded.
-    inv: Vec<f64>,
     /// `x_v` (`ld` long).
     xv: Vec<f64>,
     factored: bool,
@@ -1358,13 +1355,11 @@ impl Rhs<'_> {
             }
             Implicit {
                 theta: Vec::new(),
-                M: nalgebra::DMatrix::zeros(0, 0),
                 S: vec![0.0; n * n],
                 chol: Default::default(),
                 Mp: vec![0.0; n.div_ceil(8) * 8 * n],
                 Sinv: vec![0.0; n.div_ceil(8) * 8 * n],
                 ld: n.div_ceil(8) * 8,
-                inv: vec![0.0; n * n],
                 xv: vec![0.0; n.div_ceil(8) * 8],
                 factored: false,
                 g: 0.0,
@@ -1392,10 +1387,11 @@ impl Rhs<'_> {
             for (c, col) in im.Mp.chunks_exact_mut(im.ld).zip(M.column_iter()) {
                 c[..n].copy_from_slice(col.as_slice());
             }
-            im.M = M;
             im.theta.clone_from(&im.angles);
         }
-        im.S.copy_from_slice(im.M.as_slice());
+        for (s, m) in im.S.chunks_exact_mut(n).zip(im.Mp.chunks_exact(im.ld)) {
+            s.copy_from_slice(&m[..n]);
+        }
         for j in 6..n {
             if !im.driven[j] {
                 im.S[j * n + j] += g * dy.c_diag[j] + g * g * dy.k_diag[j];
@@ -1447,10 +1443,7 @@ impl pulp::WithSimd for ImplicitFactor<'_> {
         }
         // the solves (four per step) are then products with the inverse;
         // S is free again and holds L^-1 meanwhile
-        im.chol.inverse(&mut im.inv, &mut im.S);
-        for (c, col) in im.Sinv.chunks_exact_mut(im.ld).zip(im.inv.chunks_exact(n)) {
-            c[..n].copy_from_slice(col);
-        }
+        im.chol.inverse(&mut im.Sinv, im.ld, &mut im.S);
         true
     }
 }

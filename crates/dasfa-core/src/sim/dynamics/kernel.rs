@@ -152,44 +152,42 @@ impl AppCache {
     /// `self = t_0 + sum_k w_k t_{k+1}` (every block).
     #[inline(always)]
     fn set_trig(&mut self, t: &[AppCache; 5], w: &[f64; 4]) {
-        let f6 = |m: fn(&AppCache) -> &Matrix6<f64>| {
-            let mut x = *m(&t[0]);
-            for (k, wk) in w.iter().enumerate() {
-                x += *m(&t[k + 1]) * *wk;
-            }
-            x
-        };
-        let v6 = |m: fn(&AppCache) -> &Vector6<f64>| {
-            let mut x = *m(&t[0]);
-            for (k, wk) in w.iter().enumerate() {
-                x += *m(&t[k + 1]) * *wk;
-            }
-            x
-        };
-        self.q = AppBlocks {
-            GRG: f6(|c| &c.q.GRG),
-            GR: f6(|c| &c.q.GR),
-            GR_e: v6(|c| &c.q.GR_e),
-            R: f6(|c| &c.q.R),
-            RT_e: v6(|c| &c.q.RT_e),
-            GX: f6(|c| &c.q.GX),
-            X: f6(|c| &c.q.X),
-        };
-        self.dq = AppBlocks {
-            GRG: f6(|c| &c.dq.GRG),
-            GR: f6(|c| &c.dq.GR),
-            GR_e: v6(|c| &c.dq.GR_e),
-            R: f6(|c| &c.dq.R),
-            RT_e: v6(|c| &c.dq.RT_e),
-            GX: f6(|c| &c.dq.GX),
-            X: f6(|c| &c.dq.X),
-        };
-        self.SGS = f6(|c| &c.SGS);
-        self.SGe = v6(|c| &c.SGe);
+        self.q = trig_blocks(t, w, |c| &c.q);
+        self.dq = trig_blocks(t, w, |c| &c.dq);
+        self.SGS = trig(t, w, |c| &c.SGS);
+        self.SGe = trig(t, w, |c| &c.SGe);
         self.eGe = t[0].eGe + w.iter().zip(&t[1..]).map(|(wk, c)| wk * c.eGe).sum::<f64>();
-        self.Atr = f6(|c| &c.Atr);
-        self.Ate = v6(|c| &c.Ate);
-        self.Rt = f6(|c| &c.Rt);
+        self.Atr = trig(t, w, |c| &c.Atr);
+        self.Ate = trig(t, w, |c| &c.Ate);
+        self.Rt = trig(t, w, |c| &c.Rt);
+    }
+}
+
+/// `m(t_0) + sum_k w_k m(t_{k+1})`: a block of a trigonometric polynomial
+/// from its coefficients `t` and the weights `w` (`cos, sin, cos 2, sin 2`).
+#[inline(always)]
+fn trig<T>(t: &[AppCache; 5], w: &[f64; 4], m: impl Fn(&AppCache) -> &T) -> T
+where
+    T: Copy + std::ops::AddAssign + std::ops::Mul<f64, Output = T>,
+{
+    let mut x = *m(&t[0]);
+    for (k, wk) in w.iter().enumerate() {
+        x += *m(&t[k + 1]) * *wk;
+    }
+    x
+}
+
+/// [`trig`] on every block of the [`AppBlocks`] that `b` picks.
+#[inline(always)]
+fn trig_blocks(t: &[AppCache; 5], w: &[f64; 4], b: impl Fn(&AppCache) -> &AppBlocks) -> AppBlocks {
+    AppBlocks {
+        GRG: trig(t, w, |c| &b(c).GRG),
+        GR: trig(t, w, |c| &b(c).GR),
+        GR_e: trig(t, w, |c| &b(c).GR_e),
+        R: trig(t, w, |c| &b(c).R),
+        RT_e: trig(t, w, |c| &b(c).RT_e),
+        GX: trig(t, w, |c| &b(c).GX),
+        X: trig(t, w, |c| &b(c).X),
     }
 }
 

@@ -372,13 +372,14 @@ impl Cholesky {
         true
     }
 
-    /// `A^-1` (`n x n`, symmetric) into `inv`, with `work` (`n x n`) for
-    /// `L^-1`: for repeated solves as one matrix-vector product (rows of
-    /// independent dot products) instead of two chains of substitutions.
+    /// `A^-1` (`n x n`, symmetric) into `inv`, its columns `ld >= n` apart
+    /// (rows `n..ld` of each set to zero: the padding of [`matvec8`]), with
+    /// `work` (`n x n`) for `L^-1`: for repeated solves as one
+    /// matrix-vector product instead of two chains of substitutions.
     #[inline(always)]
-    pub(crate) fn inverse(&self, inv: &mut [f64], work: &mut [f64]) {
+    pub(crate) fn inverse(&self, inv: &mut [f64], ld: usize, work: &mut [f64]) {
         let n = self.n;
-        let (inv, li) = (&mut inv[..n * n], &mut work[..n * n]);
+        let (inv, li) = (&mut inv[..ld * n], &mut work[..n * n]);
         // L^-1 row by row: row i = (e_i - sum_k<i L_ik row_k) / L_ii
         li.fill(0.0);
         for i in 0..n {
@@ -401,7 +402,7 @@ impl Cholesky {
         for k in 0..n {
             let row = &li[k * n..k * n + k + 1];
             for (a, ra) in row.iter().enumerate() {
-                for (o, rb) in inv[a * n..a * n + k + 1].iter_mut().zip(row) {
+                for (o, rb) in inv[a * ld..a * ld + k + 1].iter_mut().zip(row) {
                     *o += ra * rb;
                 }
             }
@@ -486,7 +487,7 @@ mod tests {
             let mut c = Cholesky::default();
             assert!(c.factor(A.as_slice(), n));
             let (mut inv, mut work) = (vec![0.0; n * n], vec![0.0; n * n]);
-            c.inverse(&mut inv, &mut work);
+            c.inverse(&mut inv, n, &mut work);
             let inv = DMatrix::from_column_slice(n, n, &inv);
             let err = (&inv * &b - &x).amax();
             assert!(err <= 1e-13, "n = {n}: |A^-1 A x - x| = {err:e}");
