@@ -116,24 +116,8 @@ fn main() {
         // the kernel alone (Dynamics::accelerations), the driven hinge
         // turning between calls as in the integration
         let sim = Simulation::new(&asm, &scen).expect("simulation");
-        let dy = &sim.dynamics;
-        let n = dy.n();
-        let mut work = dy.workspace();
-        let mut theta = dy.angles(|_| 0.5);
-        let nu: Vec<f64> = (0..n).map(|k| 1e-3 * (1.0 + (k % 7) as f64)).collect();
-        let f0: Vec<f64> = (0..n).map(|k| 1e-2 * (1.0 + (k % 3) as f64)).collect();
-        let mut f = f0.clone();
-        let driven: Vec<(usize, f64)> = Vec::new();
-        let mut nudot = vec![0.0; n];
         let m = 1_000_000;
-        let c0 = cpu_time();
-        for i in 0..m {
-            theta[0] = 0.5 + 1e-9 * i as f64;
-            f.copy_from_slice(&f0);
-            dy.accelerations(&theta, &nu, &mut f, &driven, &mut work, &mut nudot)
-                .expect("accelerations");
-        }
-        let us = (cpu_time() - c0) / m as f64 * 1e6;
+        let us = time_accelerations(&sim.dynamics, 0.5, &[0], m);
         println!("of which Dynamics::accelerations: {us:.2} us per evaluation");
         // rosw's linear solve with (M + g D + g^2 K) at a 2 ms step, and
         // its preparation (factor and inverse) as at a step-size change
@@ -230,23 +214,37 @@ fn modes_scaling() {
         let model = asm.assemble().expect("assembly");
         let dy = Dynamics::new(&asm, &model, Equations::Full).expect("dynamics");
         let n = dy.n();
-        let mut work = dy.workspace();
-        let mut theta = dy.angles(|_| 0.3);
-        let nu: Vec<f64> = (0..n).map(|j| 1e-3 * (1.0 + (j % 7) as f64)).collect();
-        let f0: Vec<f64> = (0..n).map(|j| 1e-2 * (1.0 + (j % 3) as f64)).collect();
-        let mut f = f0.clone();
-        let mut nudot = vec![0.0; n];
-        let calls = (2_000_000 / (3 * k)).max(1000);
-        let c0 = cpu_time();
-        for i in 0..calls {
-            for t in theta.iter_mut() {
-                *t = 0.3 + 1e-9 * i as f64;
-            }
-            f.copy_from_slice(&f0);
-            dy.accelerations(&theta, &nu, &mut f, &[], &mut work, &mut nudot)
-                .expect("accelerations");
-        }
-        let us = (cpu_time() - c0) / calls as f64 * 1e6;
+        let turning: Vec<usize> = (0..dy.angles(|_| 0.0).len()).collect();
+        let us = time_accelerations(&dy, 0.3, &turning, (2_000_000 / (3 * k)).max(1000));
         println!("| {k} | {n} | {us:.2} | {:.4} |", us / (3 * k) as f64);
     }
+}
+
+/// `Dynamics::accelerations` alone, us per call over `calls` calls: every
+/// hinge angle at `theta0` rad, those of the appendages in `turning`
+/// changed a little between calls (as a driven hinge turns during an
+/// integration, so that their blocks are evaluated each time).
+fn time_accelerations(
+    dy: &dasfa_core::sim::Dynamics,
+    theta0: f64,
+    turning: &[usize],
+    calls: usize,
+) -> f64 {
+    let n = dy.n();
+    let mut work = dy.workspace();
+    let mut theta = dy.angles(|_| theta0);
+    let nu: Vec<f64> = (0..n).map(|k| 1e-3 * (1.0 + (k % 7) as f64)).collect();
+    let f0: Vec<f64> = (0..n).map(|k| 1e-2 * (1.0 + (k % 3) as f64)).collect();
+    let mut f = f0.clone();
+    let mut nudot = vec![0.0; n];
+    let c0 = cpu_time();
+    for i in 0..calls {
+        for &a in turning {
+            theta[a] = theta0 + 1e-9 * i as f64;
+        }
+        f.copy_from_slice(&f0);
+        dy.accelerations(&theta, &nu, &mut f, &[], &mut work, &mut nudot)
+            .expect("accelerations");
+    }
+    (cpu_time() - c0) / calls as f64 * 1e6
 }
