@@ -9,7 +9,7 @@ use std::sync::Arc;
 use dasfa_core::assembly::Assembler;
 use dasfa_core::io::{read_modal, ModalSource};
 use dasfa_core::model::{
-    load_model, parse_model, parse_model_spec, ModalInput, ModelDocument, SpecOrigin,
+    load_model, parse_model, parse_model_spec, ModalInput, ModelDocument, ModelSpec, SpecOrigin,
 };
 use dasfa_core::sim::parse_scenario;
 use dasfa_core::workflow::{AngleGrid, AngleOverride, ReductionArgs, Stage, Study};
@@ -107,6 +107,13 @@ fn scenario_and_channel_errors_name_file_and_line() {
 
 /// The DASFA 2.0 example with every component's modal data given in memory.
 fn in_memory(dir: &Path) -> ModelDocument {
+    let spec = in_memory_spec(dir);
+    // no base directory: nothing is read from a file any more
+    ModelDocument::from_spec(&spec, Path::new("/nonexistent"), SpecOrigin::Memory).unwrap()
+}
+
+/// The DASFA 2.0 example's spec with every `modal` read into memory.
+fn in_memory_spec(dir: &Path) -> ModelSpec {
     let text = std::fs::read_to_string(dir.join("model.toml")).unwrap();
     let (mut spec, _) = parse_model_spec(&text, &dir.join("model.toml")).unwrap();
     let load = |m: &mut Option<ModalInput>| {
@@ -124,8 +131,54 @@ fn in_memory(dir: &Path) -> ModelDocument {
     for a in &mut spec.appendage {
         load(&mut a.modal);
     }
-    // no base directory: nothing is read from a file any more
-    ModelDocument::from_spec(&spec, Path::new("/nonexistent"), SpecOrigin::Memory).unwrap()
+    spec
+}
+
+/// Validation remembers what it derives from an in-memory ModalData object
+/// (model/memo.rs): a second build from the same objects must be the first
+/// one exactly, a changed criterion must be selected anew, and errors must
+/// still be found.
+#[test]
+fn a_second_build_from_the_same_modal_data_objects_is_the_first() {
+    let dir = examples().join("dasfa2");
+    let mut spec = in_memory_spec(&dir);
+    let nowhere = Path::new("/nonexistent");
+    let build = |spec: &ModelSpec| ModelDocument::from_spec(spec, nowhere, SpecOrigin::Memory);
+    let json = |d: &ModelDocument| serde_json::to_string(&d.spacecraft).unwrap();
+    let first = build(&spec).unwrap();
+    let again = build(&spec).unwrap();
+    assert_eq!(json(&first), json(&again));
+    let m = |d: ModelDocument| {
+        let study = Study::new(d).unwrap();
+        let angles = study.angles(Stage::Build, &[]).unwrap();
+        study.at_angles(&angles).unwrap()
+    };
+    let from_file = Assembler::new(&load_model(&dir.join("model.toml")).unwrap().spacecraft)
+        .unwrap()
+        .assemble()
+        .unwrap();
+    let (ma, mb) = (m(first), m(again));
+    assert_eq!(ma.mass_matrix, mb.mass_matrix);
+    assert_eq!(ma.mass_matrix, from_file.mass_matrix);
+    assert_eq!(ma.stiffness_matrix, mb.stiffness_matrix);
+
+    // the same objects under another criterion: selected anew
+    let kept = |d: &ModelDocument| d.spacecraft.appendages[0].data.n_modes();
+    let before = kept(&build(&spec).unwrap());
+    spec.appendage[0].modes.as_mut().unwrap().max_frequency_hz = Some(10.0);
+    let fewer = build(&spec).unwrap();
+    assert!(kept(&fewer) < before, "{} vs {before}", kept(&fewer));
+    let f = &fewer.spacecraft.appendages[0].data.frequencies_hz;
+    assert!(f.iter().all(|f| *f <= 10.0), "{f:?}");
+    // a target the modes cannot reach, on data whose selection is remembered
+    spec.appendage[1].modes.as_mut().unwrap().completeness = Some(toml::Value::Float(0.999_999_9));
+    let e = build(&spec).unwrap_err().to_string();
+    assert!(e.contains("appendage[1].modes"), "{e}");
+    // a grid that is not clamped, on data whose clamp grid was checked
+    spec.appendage[1].modes.as_mut().unwrap().completeness = None;
+    spec.appendage[1].clamp_grid = 2;
+    let e = build(&spec).unwrap_err().to_string();
+    assert!(e.contains("appendage[1].clamp_grid"), "{e}");
 }
 
 #[test]

@@ -19,7 +19,10 @@ use std::time::Instant;
 
 use dasfa_core::assembly::Assembler;
 use dasfa_core::io::{read_modal, ModalSource};
-use dasfa_core::model::{load_model, spec_from, ModalInput, ModelDocument, ModelSpec, SpecOrigin};
+use dasfa_core::modal::ModalData;
+use dasfa_core::model::{
+    load_model, spec_from_fn, ModalInput, ModelDocument, ModelSpec, SpecOrigin,
+};
 use dasfa_core::workflow::{Stage, Study};
 
 fn median(mut v: Vec<f64>) -> f64 {
@@ -36,7 +39,7 @@ fn main() {
     let text = std::fs::read_to_string(dir.join("model.toml")).expect("examples/dasfa2/model.toml");
     let mut table: toml::Table = toml::from_str(&text).expect("model.toml");
     // The components' modal data, read once (as a Python user holds ModalData objects).
-    let mut memory: Vec<(Option<usize>, Arc<dasfa_core::modal::ModalData>)> = Vec::new();
+    let mut memory: Vec<(Option<usize>, Arc<ModalData>)> = Vec::new();
     let mut take = |t: &mut toml::Table, at: Option<usize>| {
         if let Some(toml::Value::String(p)) = t.remove("modal") {
             let src = ModalSource {
@@ -60,16 +63,12 @@ fn main() {
         .expect("model")
         .spacecraft;
 
-    let mut t_spec = Vec::new();
-    let mut t_asm = Vec::new();
-    let mut n = 0;
-    let mut stages: Vec<[f64; 4]> = Vec::new();
-    for _ in 0..repeats {
-        let t0 = Instant::now();
+    // The spec path, timed by stage: [spec_from, from_spec, Study::new, at_angles].
+    let spec_path = |memory: &[(Option<usize>, Arc<ModalData>)]| -> ([f64; 4], usize) {
         let tt = Instant::now();
-        let mut spec: ModelSpec = spec_from(toml::Value::Table(table.clone())).expect("spec");
+        let mut spec: ModelSpec = spec_from_fn(|| toml::Value::Table(table.clone())).expect("spec");
         let d_spec = tt.elapsed().as_secs_f64();
-        for (at, d) in &memory {
+        for (at, d) in memory {
             let slot = match at {
                 None => &mut spec.body.as_mut().expect("body").modal,
                 Some(i) => &mut spec.appendage[*i].modal,
@@ -87,9 +86,28 @@ fn main() {
             .at_angles(&study.angles(Stage::Build, &[]).expect("angles"))
             .expect("assembly");
         let d_asm = tt.elapsed().as_secs_f64();
-        stages.push([d_spec, d_doc, d_study, d_asm]);
-        t_spec.push(t0.elapsed().as_secs_f64());
-        n = m.layout.n;
+        ([d_spec, d_doc, d_study, d_asm], m.layout.n)
+    };
+
+    let mut cold: Vec<[f64; 4]> = Vec::new();
+    let mut warm: Vec<[f64; 4]> = Vec::new();
+    let mut t_asm = Vec::new();
+    let mut n = 0;
+    for _ in 0..repeats {
+        // first build from new ModalData objects (copies made untimed)
+        let fresh: Vec<(Option<usize>, Arc<ModalData>)> = memory
+            .iter()
+            .map(|(at, d)| (*at, Arc::new((**d).clone())))
+            .collect();
+        let (t, k) = spec_path(&fresh);
+        cold.push(t);
+        n = k;
+        drop(fresh);
+        // a later build from the same objects (model/memo.rs remembers
+        // their mode selections)
+        let (t, k) = spec_path(&memory);
+        warm.push(t);
+        assert_eq!(k, n);
 
         let t0 = Instant::now();
         let asm = Assembler::new(&sc).expect("assembler");
@@ -97,11 +115,23 @@ fn main() {
         t_asm.push(t0.elapsed().as_secs_f64());
         assert_eq!(m.layout.n, n);
     }
-    let (a, b) = (median(t_spec), median(t_asm));
+    let total = |v: &[[f64; 4]]| median(v.iter().map(|x| x.iter().sum()).collect());
+    let (a, w, b) = (total(&cold), total(&warm), median(t_asm));
     println!("model_bench: DASFA 2.0 example ({n} DOFs), median of {repeats}");
-    println!("  in-memory spec -> Study + assemble : {:9.3} ms", 1e3 * a);
-    println!("  Assembler::new + assemble          : {:9.3} ms", 1e3 * b);
-    println!("  ratio                              : {:9.3}", a / b);
+    println!(
+        "  Assembler::new + assemble                      : {:9.3} ms",
+        1e3 * b
+    );
+    println!(
+        "  in-memory spec -> Study + assemble, first build : {:9.3} ms  ratio {:.3}",
+        1e3 * a,
+        a / b
+    );
+    println!(
+        "  the same, ModalData objects built from before   : {:9.3} ms  ratio {:.3}",
+        1e3 * w,
+        w / b
+    );
     // where the spec path's time goes (medians of each stage)
     let names = [
         "spec_from (table -> ModelSpec)",
@@ -109,8 +139,14 @@ fn main() {
         "Study::new (Assembler::new)",
         "at_angles (assemble)",
     ];
+    println!("    stage (first build / later builds)");
     for (k, name) in names.iter().enumerate() {
-        let v: Vec<f64> = stages.iter().map(|x| x[k]).collect();
-        println!("    {name:<34}: {:9.4} ms", 1e3 * median(v));
+        let c: Vec<f64> = cold.iter().map(|x| x[k]).collect();
+        let w: Vec<f64> = warm.iter().map(|x| x[k]).collect();
+        println!(
+            "    {name:<34}: {:9.4} / {:9.4} ms",
+            1e3 * median(c),
+            1e3 * median(w)
+        );
     }
 }

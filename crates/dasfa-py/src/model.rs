@@ -11,7 +11,9 @@ use dasfa_core::io::write_atomic;
 use dasfa_core::linear::log_grid;
 use dasfa_core::lpv::{grid_at, LpvOptions, LpvSet};
 use dasfa_core::modal::ModalData;
-use dasfa_core::model::{load_model, spec_from, ModalInput, ModelDocument, ModelSpec, SpecOrigin};
+use dasfa_core::model::{
+    load_model, spec_from_fn, ModalInput, ModelDocument, ModelSpec, SpecOrigin,
+};
 use dasfa_core::report::html::{study_report, write_report};
 use dasfa_core::report::scene::{mode_vector, Scene};
 use dasfa_core::sim::{PD_ACTUATORS, PD_SENSORS};
@@ -311,9 +313,30 @@ impl PyModel {
                 given.push((key.to_string(), md.get().inner.clone()));
                 Ok(Some(None))
             };
-        let value = py_to_toml(spec, "", &mut leaf)?
-            .unwrap_or_else(|| toml::Value::Table(toml::Table::new()));
-        let mut spec: ModelSpec = spec_from(value).map_err(dict_error)?;
+        let empty = || toml::Value::Table(toml::Table::new());
+        let mut first = Some(py_to_toml(spec, "", &mut leaf)?.unwrap_or_else(empty));
+        // Valid dicts are deserialized once without key-path tracking; an
+        // invalid one is converted again (ModalData leaves skipped) for the
+        // error's key path.
+        let mut again_err = None;
+        let parsed: dasfa_core::Result<ModelSpec> = spec_from_fn(|| {
+            first.take().unwrap_or_else(|| {
+                let mut skip = |ob: &Bound<'_, PyAny>, _: &str| {
+                    Ok(ob.cast::<PyModalData>().ok().map(|_| None))
+                };
+                match py_to_toml(spec, "", &mut skip) {
+                    Ok(v) => v.unwrap_or_else(empty),
+                    Err(e) => {
+                        again_err = Some(e);
+                        empty()
+                    }
+                }
+            })
+        });
+        if let Some(e) = again_err {
+            return Err(e.into());
+        }
+        let mut spec = parsed.map_err(dict_error)?;
         for (key, data) in given {
             place_modal(&mut spec, &key, data)?;
         }

@@ -11,6 +11,7 @@
 //! memory, resolved after the checks that do not need it. The reference of
 //! every key is `docs/model-toml.md`.
 
+mod memo;
 mod resolve;
 mod selection;
 mod spacecraft;
@@ -25,8 +26,8 @@ pub use spacecraft::{
     Appendage, FlexBody, Hinge, HingeKind, ModeSelection, Mount, Reference, RigidCore, Spacecraft,
 };
 pub use spec::{
-    spec_from, AppendageSpec, AttachSpec, BodySpec, CoreSpec, HingeSpec, ModalFile, ModalInput,
-    ModelSection, ModelSpec, ModesSpec, OrientationSpec, UnitsSpec,
+    spec_from, spec_from_fn, AppendageSpec, AttachSpec, BodySpec, CoreSpec, HingeSpec, ModalFile,
+    ModalInput, ModelSection, ModelSpec, ModesSpec, OrientationSpec, UnitsSpec,
 };
 pub use toml_file::{load_model, parse_model, parse_model_spec, ModelDocument};
 pub use toml_spans::{SpecOrigin, TomlSpans};

@@ -195,31 +195,37 @@ pub(crate) fn select_modes_with(
             }
         }
         let fixed = keep.clone();
+        // (sort key, mode) pairs: the index breaks ties, so the order is the
+        // one a stable sort by the key alone gives
+        let mut order: Vec<(f64, usize)> = Vec::with_capacity(n);
         for a in 0..6 {
             if !has[a] || target(a) <= 0.0 {
                 continue;
             }
-            let mut order: Vec<usize> = (0..n).collect();
-            order.sort_by(|&x, &y| frac[y][a].total_cmp(&frac[x][a]));
+            order.clear();
+            order.extend((0..n).map(|k| (frac[k][a], k)));
+            // decreasing effective mass on axis a
+            order.sort_unstable_by(|x, y| y.0.total_cmp(&x.0).then(x.1.cmp(&y.1)));
             let mut acc = sum(&keep, a);
-            for k in order {
+            for &(f, k) in &order {
                 if acc + 1e-12 >= target(a) {
                     break;
                 }
                 if !keep[k] {
                     keep[k] = true;
-                    acc += frac[k][a];
+                    acc += f;
                 }
             }
         }
         // prune: drop added modes (smallest largest-fraction first) no axis needs
-        let mut added: Vec<usize> = (0..n).filter(|&k| keep[k] && !fixed[k]).collect();
-        added.sort_by(|&x, &y| {
-            let mx = frac[x].iter().fold(0.0f64, |m, v| m.max(*v));
-            let my = frac[y].iter().fold(0.0f64, |m, v| m.max(*v));
-            mx.total_cmp(&my)
-        });
-        for k in added {
+        order.clear();
+        order.extend(
+            (0..n)
+                .filter(|&k| keep[k] && !fixed[k])
+                .map(|k| (frac[k].iter().fold(0.0f64, |m, v| m.max(*v)), k)),
+        );
+        order.sort_unstable_by(|x, y| x.0.total_cmp(&y.0).then(x.1.cmp(&y.1)));
+        for &(_, k) in &order {
             keep[k] = false;
             let ok =
                 (0..6).all(|a| !has[a] || target(a) <= 0.0 || sum(&keep, a) + 1e-12 >= target(a));

@@ -284,6 +284,25 @@ where
     })
 }
 
+/// [`spec_from`] for input that is usually valid: `make()` is deserialized
+/// first without the key-path bookkeeping (which allocates a string per
+/// key it enters, about half the cost for a model.toml), and only when that
+/// fails is `make()` called a second time and deserialized again with it, so
+/// that the error names its key path. `make` must give the same input both
+/// times.
+pub fn spec_from_fn<'de, T, D, F>(mut make: F) -> Result<T>
+where
+    T: Deserialize<'de>,
+    D: Deserializer<'de>,
+    D::Error: std::fmt::Display,
+    F: FnMut() -> D,
+{
+    match T::deserialize(make()) {
+        Ok(t) => Ok(t),
+        Err(_) => spec_from(make()),
+    }
+}
+
 /// The dotted key path of a serde path: `appendage[1].hinge.axis`.
 fn key_path(p: &serde_path_to_error::Path) -> String {
     use serde_path_to_error::Segment;

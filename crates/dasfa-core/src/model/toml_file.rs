@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 use super::spacecraft::Spacecraft;
-use super::spec::{spec_from, ModelSpec};
+use super::spec::{spec_from_fn, ModelSpec};
 use super::toml_spans::{SpecOrigin, TomlSpans};
 use crate::error::{Error, Result};
 
@@ -71,7 +71,17 @@ pub fn load_model(path: &Path) -> Result<ModelDocument> {
 /// name the file, line and key.
 pub fn parse_model_spec(text: &str, path: &Path) -> Result<(ModelSpec, TomlSpans)> {
     let (spans, table) = TomlSpans::parse(path, text)?;
-    let spec: ModelSpec = spec_from(toml::Value::Table(table)).map_err(|e| spans.locate(e))?;
+    // valid input once, without path tracking; an error's key path from the
+    // text parsed again
+    let mut first = Some(table);
+    let spec: ModelSpec = spec_from_fn(|| {
+        toml::Value::Table(
+            first
+                .take()
+                .unwrap_or_else(|| toml::from_str(text).unwrap_or_default()),
+        )
+    })
+    .map_err(|e| spans.locate(e))?;
     Ok((spec, spans))
 }
 

@@ -11,6 +11,7 @@ use std::sync::Arc;
 
 use nalgebra::{Matrix3, Vector3};
 
+use super::memo;
 use super::resolve::resolve_modal;
 use super::selection::{
     all_mode_invariants, select_modes_with, selection_report_with, ModeCriterion,
@@ -222,6 +223,11 @@ impl FlexKeys<'_> {
         format!("{}.{k}", self.prefix)
     }
 
+    /// The modal data is an in-memory object (not read from a file here).
+    fn in_memory(&self) -> bool {
+        matches!(self.modal, Some(ModalInput::Memory(_)))
+    }
+
     /// `modes` read, `modal` resolved, the clamp grid checked.
     fn clamped(&self, st: &Settled, base_dir: &Path) -> Result<Clamped> {
         let crit = criterion(&self.key("modes"), self.modes)?;
@@ -240,7 +246,13 @@ impl FlexKeys<'_> {
                 format!("grid {grid} is not in {}{}", self.in_what, data.origin),
             ));
         };
-        check_clamped(&data, j, &self.key(grid_key))?;
+        // in-memory data checked once per object (model/memo.rs)
+        if !(self.in_memory() && memo::clamped(&data, grid)) {
+            check_clamped(&data, j, &self.key(grid_key))?;
+            if self.in_memory() {
+                memo::remember_clamped(&data, grid);
+            }
+        }
         let at = data.positions[j];
         Ok(Clamped {
             crit,
@@ -254,8 +266,14 @@ impl FlexKeys<'_> {
     /// modes' invariants about `about`, m) and the damping read.
     fn selected(&self, c: Clamped, about: &Vector3<f64>) -> Result<Selected> {
         let file_ids = c.data.mode_ids.clone();
-        let (data, selection, invariants) =
-            apply_selection(&self.key("modes"), c.data, &c.crit, &c.at, about)?;
+        let (data, selection, invariants) = apply_selection(
+            &self.key("modes"),
+            c.data,
+            &c.crit,
+            &c.at,
+            about,
+            self.in_memory(),
+        )?;
         let damping = damping_of(&self.key("damping"), self.damping, &data, &file_ids)?;
         Ok(Selected {
             data,
@@ -427,7 +445,7 @@ fn check_clamped(data: &ModalData, j: usize, key: &str) -> Result<()> {
         ));
     }
     if let Some(s) = &data.shapes {
-        let max = s.as_slice().iter().fold(0.0f64, |m, x| m.max(x.abs()));
+        let max = max_abs(s.as_slice());
         for k in 0..s.n_modes() {
             let v = s.at(k, j);
             let here = v.iter().fold(0.0f64, |m, x| m.max(x.abs()));
@@ -443,6 +461,24 @@ fn check_clamped(data: &ModalData, j: usize, key: &str) -> Result<()> {
         }
     }
     Ok(())
+}
+
+/// The largest `|x|` of `xs` (0 for none; a NaN is skipped), in eight
+/// independent lanes so that the pass is not one chain of dependent maxima.
+fn max_abs(xs: &[f64]) -> f64 {
+    let mut lanes = [0.0f64; 8];
+    let mut chunks = xs.chunks_exact(8);
+    for c in &mut chunks {
+        for (m, x) in lanes.iter_mut().zip(c) {
+            let a = x.abs();
+            *m = if a > *m { a } else { *m };
+        }
+    }
+    let tail = chunks
+        .remainder()
+        .iter()
+        .fold(0.0f64, |m, x| m.max(x.abs()));
+    lanes.iter().fold(tail, |m, x| m.max(*x))
 }
 
 fn completeness_of(key: &str, c: &toml::Value) -> Result<(f64, f64)> {
@@ -540,25 +576,50 @@ fn apply_selection(
     crit: &ModeCriterion,
     reference: &Vector3<f64>,
     at: &Vector3<f64>,
+    memory: bool,
 ) -> Result<(ModalData, ModeSelection, Option<Invariants>)> {
-    let all = all_mode_invariants(&data, at);
-    let about_ref = match &all {
-        Ok(a) if a.reference_point != *reference => Ok(a.about(reference)),
-        _ => all.clone(),
+    let remembered = if memory {
+        memo::selection(&data, crit, reference, at)
+    } else {
+        None
     };
-    let kept = select_modes_with(&data, crit, &about_ref).map_err(|m| err(key, m))?;
-    let report = selection_report_with(&data, &kept, crit, &about_ref);
-    let inv = all.ok().map(|a| {
-        if kept.len() == a.n_modes() {
-            a
-        } else {
-            a.select(&kept)
+    let sel = match remembered {
+        Some(s) => s,
+        None => {
+            let all = all_mode_invariants(&data, at);
+            let about_ref = match &all {
+                Ok(a) if a.reference_point != *reference => Ok(a.about(reference)),
+                _ => all.clone(),
+            };
+            let kept = select_modes_with(&data, crit, &about_ref).map_err(|m| err(key, m))?;
+            let report = selection_report_with(&data, &kept, crit, &about_ref);
+            let invariants = all.ok().map(|a| {
+                if kept.len() == a.n_modes() {
+                    a
+                } else {
+                    a.select(&kept)
+                }
+            });
+            let s = memo::Selection {
+                kept,
+                report,
+                invariants,
+            };
+            if memory {
+                memo::remember_selection(&data, crit, reference, at, s.clone());
+            }
+            s
         }
-    });
+    };
+    let memo::Selection {
+        kept,
+        report,
+        invariants,
+    } = sel;
     if kept.len() == data.n_modes() {
-        return Ok((Arc::unwrap_or_clone(data), report, inv));
+        return Ok((Arc::unwrap_or_clone(data), report, invariants));
     }
-    Ok((data.select_modes(&kept), report, inv))
+    Ok((data.select_modes(&kept), report, invariants))
 }
 
 fn damping_of(
