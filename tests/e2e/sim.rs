@@ -702,6 +702,92 @@ fn conservation_per_method() {
     );
 }
 
+/// expo (exponential Runge-Kutta, the modal part exact) on the DASFA 2.0
+/// slew's first 25 s against dopri5 at rtol 1e-10, as
+/// `rosw_matches_tight_dopri5_on_the_dasfa2_slew`: attitude within 1e-6 deg,
+/// node acceleration and drive torque within 1e-3 of their peaks (the
+/// issue's bounds) at rtol 1e-6 and 1e-7, the body rate reported; a
+/// fraction of dopri5's right-hand sides; the log metadata names it.
+#[test]
+fn expo_matches_tight_dopri5_on_the_dasfa2_slew() {
+    let T = 25.0;
+    let m = |expo: bool, rtol: f64| {
+        let (rtol, atol, initial_step, max_step) = (rtol, rtol * 1e-2, 0.0, 0.0);
+        if expo {
+            Integrator::Expo {
+                rtol,
+                atol,
+                initial_step,
+                max_step,
+            }
+        } else {
+            Integrator::Dopri5 {
+                rtol,
+                atol,
+                initial_step,
+                max_step,
+            }
+        }
+    };
+    let (r, _) = dasfa2_slew(m(false, 1e-10), T);
+    let (_, ds) = dasfa2_slew(m(false, 1e-7), T);
+    let mut worst_rate = 0.0f64;
+    for rtol in [1e-6, 1e-7] {
+        let (x, st) = dasfa2_slew(m(true, rtol), T);
+        let e = slew_errors(&x, &r);
+        eprintln!(
+            "expo {rtol:e}: attitude {:.2e} deg, rate {:.2e} rad/s, node acc {:.2e} of peak, drive torque {:.2e} of peak; {} steps, {} rejected, {} RHS, {} modal bases",
+            e[0], e[1], e[2], e[3], st.steps, st.rejected, st.rhs_evaluations, st.factorizations
+        );
+        assert!(e[0] < 1e-6, "expo {rtol:e}: attitude error {:e} deg", e[0]);
+        assert!(
+            e[2] < 1e-3,
+            "expo {rtol:e}: node acceleration error {:e}",
+            e[2]
+        );
+        assert!(e[3] < 1e-3, "expo {rtol:e}: drive torque error {:e}", e[3]);
+        assert!(
+            st.rhs_evaluations * 5 < ds.rhs_evaluations,
+            "expo {} RHS, dopri5 {}",
+            st.rhs_evaluations,
+            ds.rhs_evaluations
+        );
+        worst_rate = worst_rate.max(e[1]);
+    }
+    // the body rate peaks near 0.019 rad/s in the slew
+    assert!(worst_rate < 1e-7, "body rate error {worst_rate:e} rad/s");
+    assert!(m(true, 1e-6).describe().starts_with("expo (exponential RK"));
+}
+
+/// expo on the conservation case of `conservation_per_method` (torque-free,
+/// free hinge, full form, 100 s, rtol 1e-8): momentum and energy drift
+/// reported and kept below 1e-7 (it is not a conservative scheme either).
+#[test]
+fn expo_conservation() {
+    let (x, n) = conservation_case_with(
+        Equations::Full,
+        100.0,
+        Integrator::Expo {
+            rtol: 1e-8,
+            atol: 1e-11,
+            initial_step: 0.0,
+            max_step: 0.0,
+        },
+    );
+    eprintln!(
+        "expo rtol 1e-8, 100 s: |dH_N|/|H_N| = {:.2e}, |dP_N|/|P_N| = {:.2e}, |dE|/E = {:.2e}, {n} RHS",
+        x.h, x.p, x.e
+    );
+    assert!(x.hinge_turn > 0.1, "the hinge must turn: {}", x.hinge_turn);
+    assert!(
+        x.h < 1e-7 && x.p < 1e-7 && x.e < 1e-7,
+        "expo drift H {:.2e} P {:.2e} E {:.2e}",
+        x.h,
+        x.p,
+        x.e
+    );
+}
+
 /// The built-in PD (continuous, then sampled at 50 ms) and an equivalent
 /// trait-object controller give the same log to 1e-12 with equal gains.
 #[test]

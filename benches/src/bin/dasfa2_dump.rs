@@ -268,9 +268,9 @@ fn main() {
         for (name, m) in cases {
             let (a, st, c) = run(&asm, &with(m));
             let (rtol, atol) = match m {
-                Integrator::Dopri5 { rtol, atol, .. } | Integrator::Rosw { rtol, atol, .. } => {
-                    (rtol, atol)
-                }
+                Integrator::Dopri5 { rtol, atol, .. }
+                | Integrator::Rosw { rtol, atol, .. }
+                | Integrator::Expo { rtol, atol, .. } => (rtol, atol),
                 _ => (f64::NAN, f64::NAN),
             };
             eprintln!(

@@ -3,11 +3,14 @@
 //! right-hand sides, CPU time of the whole run (logging included), and the
 //! errors against a dopri5 rtol 1e-10 reference (final attitude, deg; peak
 //! node acceleration `acc@array_py:106` and hinge drive torque, of their
-//! peak); the right-hand side's cost alone; one orbit (5400 s) with rosw.
+//! peak); the right-hand side's cost alone; the PD sampled at 20 Hz and one
+//! orbit (5400 s) with rosw and expo.
 //!
-//! Usage: `cargo run --release -p dasfa-benches --bin slew_bench [-- --no-orbit | --rhs-only | --rosw-only | --modes]`
+//! Usage: `cargo run --release -p dasfa-benches --bin slew_bench [-- --no-orbit | --rhs-only | --rosw-only | --expo-one RTOL | --expo-only | --modes]`
 //! (`--rhs-only`: the right-hand side's cost alone; `--rosw-only`: one rosw
-//! rtol 1e-6 run; e.g. under `perf record`)
+//! rtol 1e-6 run, e.g. under `perf record`; `--expo-one RTOL`: one expo
+//! run; `--expo-only`: the reference and the expo rows, the sampled PD and
+//! the orbit with expo only)
 //!
 //! CPU time is this thread's (`/proc/thread-self/schedstat`), so figures on
 //! a shared machine are not diluted by other processes.
@@ -76,6 +79,26 @@ fn main() {
         initial_step: 0.0,
         max_step: 0.0,
     };
+    let expo = |rtol: f64| Integrator::Expo {
+        rtol,
+        atol: rtol * 1e-2,
+        initial_step: 0.0,
+        max_step: 0.0,
+    };
+    let expo_only = std::env::args().any(|a| a == "--expo-only");
+    if let Some(r) = std::env::args()
+        .skip_while(|a| a != "--expo-one")
+        .nth(1)
+        .and_then(|r| r.parse::<f64>().ok())
+    {
+        // one expo run at rtol r (e.g. under `perf record`)
+        let (_, st, c) = run(&asm, &with(expo(r)));
+        println!(
+            "expo rtol {r:e}: {} steps ({} rejected), {} RHS, {} modal bases, {c:.3} s CPU",
+            st.steps, st.rejected, st.rhs_evaluations, st.factorizations
+        );
+        return;
+    }
     // right-hand side alone, at the initial state
     {
         let sim = Simulation::new(&asm, &scen).expect("simulation");
@@ -152,14 +175,27 @@ fn main() {
         "| dopri5 rtol 1e-10 (reference) | {} ({}) | {} | 0 | {rc:.3} | - | - | - |",
         rs.steps, rs.rejected, rs.rhs_evaluations
     );
-    for (name, m) in [
+    let mut cases = vec![
         ("dopri5 rtol 1e-7", dop(1e-7)),
         ("rk4 step 2 ms", Integrator::Rk4 { step: 0.002 }),
         ("rosw rtol 1e-7 (slew.toml)", ros(1e-7)),
         ("rosw rtol 1e-5", ros(1e-5)),
         ("rosw rtol 1e-6", ros(1e-6)),
         ("rosw rtol 1e-8", ros(1e-8)),
-    ] {
+    ];
+    if expo_only {
+        cases.clear();
+    }
+    cases.extend([
+        ("expo rtol 1e-4", expo(1e-4)),
+        ("expo rtol 1e-5", expo(1e-5)),
+        ("expo rtol 3e-6", expo(3e-6)),
+        ("expo rtol 2e-6", expo(2e-6)),
+        ("expo rtol 1e-6", expo(1e-6)),
+        ("expo rtol 1e-7", expo(1e-7)),
+        ("expo rtol 1e-8", expo(1e-8)),
+    ]);
+    for (name, m) in cases {
         let (a, st, c) = run(&asm, &with(m));
         let (ea, en, et) = errors(&a, &r);
         println!(
@@ -167,26 +203,32 @@ fn main() {
             st.steps, st.rejected, st.rhs_evaluations, st.factorizations
         );
     }
-    {
+    let expo_rtol = 1e-6;
+    let mut loops = vec![("rosw rtol 1e-6", ros(1e-6))];
+    if expo_only {
+        loops.clear();
+    }
+    loops.push(("expo rtol 1e-6", expo(expo_rtol)));
+    for (name, m) in &loops {
         // the scenario's PD sampled at 20 Hz (a controller held between
         // samples, as a Python controller is called): steps end on samples
-        let mut s = with(ros(1e-6));
+        let mut s = with(*m);
         s.control_interval = Some(0.05);
         s.log_interval = 0.1;
         let (_, st, c) = run(&asm, &s);
         println!(
-            "sampled PD at 20 Hz (2400 samples), rosw rtol 1e-6: {} steps ({} rejected), {} RHS, {} factorisations, {c:.3} s CPU",
+            "sampled PD at 20 Hz (2400 samples), {name}: {} steps ({} rejected), {} RHS, {} factorisations, {c:.3} s CPU",
             st.steps, st.rejected, st.rhs_evaluations, st.factorizations
         );
     }
-    if orbit {
-        let mut s = with(ros(1e-6));
+    for (name, m) in loops.iter().filter(|_| orbit) {
+        let mut s = with(*m);
         s.duration = 5400.0;
         s.log_interval = 1.0;
         let (_, st, c) = run(&asm, &s);
         println!(
-            "orbit (5400 s, drive turning, log every 1 s), rosw rtol 1e-6: {} steps ({} rejected), {} RHS, {c:.3} s CPU",
-            st.steps, st.rejected, st.rhs_evaluations
+            "orbit (5400 s, drive turning, log every 1 s), {name}: {} steps ({} rejected), {} RHS, {} factorisations, {c:.3} s CPU",
+            st.steps, st.rejected, st.rhs_evaluations, st.factorizations
         );
     }
 }

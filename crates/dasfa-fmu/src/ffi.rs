@@ -230,7 +230,8 @@ impl Instance {
         let mut s = scenario_of(sc, &self.vars, &self.values).map_err(|e| e.to_string())?;
         if let Some(r) = self.rtol_override {
             if let dasfa_core::sim::Integrator::Dopri5 { rtol, .. }
-            | dasfa_core::sim::Integrator::Rosw { rtol, .. } = &mut s.method
+            | dasfa_core::sim::Integrator::Rosw { rtol, .. }
+            | dasfa_core::sim::Integrator::Expo { rtol, .. } = &mut s.method
             {
                 *rtol = r;
             }

@@ -159,6 +159,7 @@ fn method_code(m: &Integrator) -> f64 {
         Integrator::Rk4 { .. } => 1.0,
         Integrator::Dopri5 { .. } => 2.0,
         Integrator::Rosw { .. } => 3.0,
+        Integrator::Expo { .. } => 4.0,
     }
 }
 
@@ -278,13 +279,19 @@ pub fn variables(
             atol,
             max_step,
             ..
+        }
+        | Integrator::Expo {
+            rtol,
+            atol,
+            max_step,
+            ..
         } => (1e-3, rtol, atol, max_step),
     };
     param(
         "integrator.method".into(),
         Param::Integrator,
         None,
-        "1 = rk4 (fixed step integrator.step), 2 = dopri5, 3 = rosw (adaptive, integrator.rtol / atol)",
+        "1 = rk4 (fixed step integrator.step), 2 = dopri5, 3 = rosw, 4 = expo (adaptive, integrator.rtol / atol)",
         method_code(&defaults.method),
     );
     param(
@@ -394,6 +401,12 @@ pub fn scenario_of(sc: &Spacecraft, vars: &[Variable], values: &[f64]) -> Result
     s.method = match method as i64 {
         1 => Integrator::Rk4 { step },
         2 => Integrator::Dopri5 {
+            rtol,
+            atol,
+            initial_step: 0.0,
+            max_step,
+        },
+        4 => Integrator::Expo {
             rtol,
             atol,
             initial_step: 0.0,

@@ -46,17 +46,38 @@ pub enum Integrator {
         /// Largest step, s (infinite when 0).
         max_step: f64,
     },
+    /// Exponential Runge-Kutta (Hochbruck and Ostermann, SIAM J. Numer.
+    /// Anal. 43 (2005) 1069-1090, their 5-stage method of stiff order 4)
+    /// with an embedded order-3 solution for the error control: the
+    /// system's linear modal part ([`OdeSystem::exponential_blocks`]) is
+    /// propagated exactly (closed-form 2 x 2 exponential and phi functions
+    /// per mode), the rest of `f` explicitly, so the step follows the
+    /// accuracy of the slow remainder, not the frequency of the modes.
+    Expo {
+        /// Relative tolerance.
+        rtol: f64,
+        /// Absolute tolerance.
+        atol: f64,
+        /// Initial step, s (0: chosen automatically).
+        initial_step: f64,
+        /// Largest step, s (infinite when 0).
+        max_step: f64,
+    },
 }
 
 impl Integrator {
     /// The method and its settings in one line, as the log metadata names it
-    /// (`rk4 step=0.01`, `dopri5 rtol=1e-8 atol=1e-10`, `rosw (ROS34PW2) rtol=... atol=...`).
+    /// (`rk4 step=0.01`, `dopri5 rtol=1e-8 atol=1e-10`, `rosw (ROS34PW2) rtol=... atol=...`,
+    /// `expo (exponential RK 4(3), ...) rtol=... atol=...`).
     pub fn describe(&self) -> String {
         match *self {
             Integrator::Rk4 { step } => format!("rk4 step={step}"),
             Integrator::Dopri5 { rtol, atol, .. } => format!("dopri5 rtol={rtol} atol={atol}"),
             Integrator::Rosw { rtol, atol, .. } => {
                 format!("rosw (ROS34PW2 Rosenbrock-W) rtol={rtol} atol={atol}")
+            }
+            Integrator::Expo { rtol, atol, .. } => {
+                format!("expo (exponential RK 4(3), modal part exact) rtol={rtol} atol={atol}")
             }
         }
     }
@@ -78,7 +99,8 @@ pub struct Stats {
     pub steps: u64,
     /// Rejected steps (adaptive only).
     pub rejected: u64,
-    /// Preparations of the implicit solve (`rosw`: one per step-size change).
+    /// Preparations of the implicit solve (`rosw`: one per step-size
+    /// change) or of the modal basis (`expo`: one per refresh).
     pub factorizations: u64,
 }
 
@@ -119,6 +141,50 @@ pub trait OdeSystem {
     fn breakpoints(&self) -> &[f64] {
         &[]
     }
+    /// Prepare the linear part of `expo` at `(t, y)`: the system may keep
+    /// its modal basis from an earlier call or form it anew (e.g. when the
+    /// mass matrix has changed enough); `true` when it was formed anew (the
+    /// integrator then takes [`OdeSystem::exponential_blocks`] again).
+    /// Default: no linear part (`expo` is then the explicit Runge-Kutta
+    /// method under it), `false`.
+    fn prepare_exponential(&mut self, _t: f64, _y: &[f64]) -> Result<bool> {
+        Ok(false)
+    }
+    /// The length of the exponential coordinates `z` (default: the state's, `n`).
+    fn exponential_dim(&self, n: usize) -> usize {
+        n
+    }
+    /// The linear part in the exponential coordinates `z`: each block is
+    /// `z[p]' = z[v]`, `z[v]' = -omega^2 z[p] - damping z[v]`; the entries
+    /// of `z` in no block have no linear part. Default: none.
+    fn exponential_blocks(&self) -> &[ModalBlock] {
+        &[]
+    }
+    /// `z` of the state `y` (`state`: with the system's offset, e.g. the
+    /// springs' neutral positions) or of a derivative / difference (linear,
+    /// no offset). Default: `z = y`.
+    fn to_exponential(&mut self, y: &[f64], z: &mut [f64], _state: bool) {
+        z.copy_from_slice(y);
+    }
+    /// The inverse of [`OdeSystem::to_exponential`]. Default: `y = z`.
+    fn back_from_exponential(&mut self, z: &[f64], y: &mut [f64], _state: bool) {
+        y.copy_from_slice(z);
+    }
+}
+
+/// One mode of the linear part of [`Integrator::Expo`] in exponential
+/// coordinates `z`: `z[p]' = z[v]`, `z[v]' = -omega^2 z[p] - damping z[v]`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ModalBlock {
+    /// Index of the modal coordinate in `z`.
+    pub p: usize,
+    /// Index of its rate in `z`.
+    pub v: usize,
+    /// Natural frequency, rad/s (0: a rigid or free motion).
+    pub omega: f64,
+    /// Damping coefficient `2 zeta omega`, 1/s (the method keeps at most
+    /// `zeta = 0.9` in the linear part, the excess goes to the remainder).
+    pub damping: f64,
 }
 
 /// The next breakpoint after `t` (`INFINITY`: none); `ib` is the index of
@@ -291,6 +357,10 @@ pub fn integrate_with(
         Integrator::Rosw { .. } => Some(RosState::new(n)),
         _ => None,
     };
+    let mut expo = match method {
+        Integrator::Expo { .. } => Some(ExpState::new()),
+        _ => None,
+    };
     let mut yout = vec![0.0; n];
     let mut ib = 0;
     for i in 1..=n_out {
@@ -426,11 +496,77 @@ pub fn integrate_with(
                     check_limits(h_adapt, h_min, t, t0, t_end, &y, &stats, "rosw")?;
                 }
             }
+            Integrator::Expo {
+                rtol,
+                atol,
+                initial_step,
+                max_step,
+            } => {
+                let es = expo.as_mut().expect("expo state");
+                let start = AdaptiveStart {
+                    rtol,
+                    atol,
+                    initial_step,
+                    max_step,
+                    order: 4,
+                };
+                let (hmax, _) =
+                    start.step(sys, t, &y, &mut h_adapt, &mut k, &mut ytmp, &mut stats)?;
+                // the output may have changed the state: start anew
+                es.start_valid = false;
+                // steps cross output times (dense output) unless the inputs
+                // changed at the last output or the run ends, as rosw's
+                let stop_at = if stop_rosw || i == n_out {
+                    t_next
+                } else {
+                    t_end
+                };
+                while t < t_next - 1e-12 * t_next.abs().max(1.0) {
+                    let tb = next_breakpoint(sys.breakpoints(), &mut ib, t);
+                    let Bounded { h, last, end, tlim } =
+                        bounded_step(t, h_adapt.min(hmax), stop_at, tb);
+                    let h = if last { h } else { even_step(end - t, h) };
+                    let err = es.step(sys, t, h, &y, &mut ytmp, rtol, atol, tlim, &mut stats)?;
+                    if err <= 1.0 {
+                        t = if last { end } else { t + h };
+                        std::mem::swap(&mut y, &mut ytmp);
+                        sys.project(&mut y);
+                        check_finite(&y, t)?;
+                        es.start_valid = false;
+                        stats.steps += 1;
+                        let fac = if err == 0.0 {
+                            5.0
+                        } else {
+                            (0.9 * err.powf(-0.25)).clamp(0.2, 5.0)
+                        };
+                        // keep the step (and its coefficients) unless it
+                        // should change by more than 20 %
+                        let h_new = if (0.9..=1.2).contains(&fac) {
+                            h
+                        } else {
+                            h * fac
+                        };
+                        if !last {
+                            h_adapt = h_new;
+                        } else {
+                            h_adapt = h_adapt.max(h_new);
+                        }
+                    } else {
+                        stats.rejected += 1;
+                        h_adapt = h * (0.9 * err.powf(-0.25)).clamp(0.1, 0.9);
+                    }
+                    check_limits(h_adapt, h_min, t, t0, t_end, &y, &stats, "expo")?;
+                }
+            }
         }
         let beyond = t > t_next + 1e-12 * t_next.abs().max(1.0);
-        if let (true, Some(rs)) = (beyond, ros.as_ref()) {
-            // rosw stepped past the output time: its dense output there
-            rs.interpolate(t, &y, t_next, &mut yout);
+        if beyond {
+            // rosw or expo stepped past the output time: their dense output there
+            if let Some(rs) = ros.as_ref() {
+                rs.interpolate(t, &y, t_next, &mut yout);
+            } else if let Some(es) = expo.as_mut() {
+                es.interpolate(sys, t_next, &mut yout);
+            }
             sys.project(&mut yout);
         }
         let flow = if beyond {
@@ -444,12 +580,12 @@ pub fn integrate_with(
                 fsal = false;
                 stop_rosw = true;
                 if let Some(rs) = ros.as_mut() {
-                    // the system changed at the output time: restart there
                     rs.f0_t = f64::NAN;
-                    if beyond {
-                        t = t_next;
-                        y.copy_from_slice(&yout);
-                    }
+                }
+                if beyond {
+                    // the system changed at the output time: restart there
+                    t = t_next;
+                    y.copy_from_slice(&yout);
                 }
             }
             Flow::Continue => stop_rosw = false,
@@ -799,6 +935,476 @@ impl RosState {
         for i in 0..out.len() {
             out[i] = h00 * self.yp[i] + h10 * self.fp[i] + h01 * y1[i] + h11 * self.f0[i];
         }
+    }
+}
+
+/// The coefficients of [`ExpState`]: `e^{hA/2}`, `e^{hA}`, then `h a_ij`
+/// and `h b_i` of Hochbruck and Ostermann's method (c = 0, 1/2, 1/2, 1, 1/2).
+const X_EH: usize = 0;
+const X_E1: usize = 1;
+const X_A21: usize = 2;
+const X_A31: usize = 3;
+const X_A32: usize = 4;
+const X_A41: usize = 5;
+const X_A42: usize = 6;
+const X_A51: usize = 7;
+const X_A52: usize = 8;
+const X_A54: usize = 9;
+const X_B1: usize = 10;
+const X_B4: usize = 11;
+const X_B5: usize = 12;
+const N_COEF: usize = 13;
+/// The stage times of [`ExpState`], in steps.
+const EXP_C: [f64; 5] = [0.0, 0.5, 0.5, 1.0, 0.5];
+/// The largest damping ratio [`ExpState`] keeps in the linear part of a
+/// mode (the rest goes to the remainder: the closed form stays away from
+/// critical damping, where its two eigenvalues meet).
+pub(crate) const EXP_MAX_ZETA: f64 = 0.9;
+
+/// `1 / (j + 4)!`, `j = 0..20`.
+const INV_FACT_4: [f64; 20] = {
+    let mut t = [0.0; 20];
+    let mut f = 24.0;
+    let mut j = 0;
+    while j < 20 {
+        t[j] = 1.0 / f;
+        f *= (j + 5) as f64;
+        j += 1;
+    }
+    t
+};
+
+/// `phi_k(z)`, `k = 0..4` (`phi_0 = e^z`, `phi_{k+1}(z) = (phi_k(z) - 1/k!) / z`):
+/// the Taylor series of `phi_4` and the recurrence down for `|z| < 1`, the
+/// recurrence up from `e^z` beyond (stable there; it loses at most about
+/// three digits in `phi_3` near `|z| = 1`, far below any tolerance: the
+/// exact propagation is `phi_0`).
+pub(crate) fn phi_functions(z: nalgebra::Complex<f64>) -> [nalgebra::Complex<f64>; 5] {
+    use nalgebra::Complex;
+    const INV_FACT: [f64; 5] = [1.0, 1.0, 0.5, 1.0 / 6.0, 1.0 / 24.0];
+    let one = |x: f64| Complex::new(x, 0.0);
+    let mut p = [one(0.0); 5];
+    if z.norm() < 1.0 {
+        // phi_4(z) = sum_j z^j / (j + 4)!, 20 terms (1 / 24! < 1e-23)
+        let mut s = one(0.0);
+        for f in INV_FACT_4.iter().rev() {
+            s = s * z + one(*f);
+        }
+        p[4] = s;
+        for k in (0..4).rev() {
+            p[k] = one(INV_FACT[k]) + z * p[k + 1];
+        }
+    } else {
+        p[0] = z.exp();
+        for k in 0..4 {
+            p[k + 1] = (p[k] - one(INV_FACT[k])) / z;
+        }
+    }
+    p
+}
+
+/// `phi_k(tau A)`, `k = 0..3`, of one mode's `A = [[0, 1], [-w^2, -d]]`
+/// as `p I + q (A - mu I)`: for `w > 0` (`d < 2 w`), `mu = -d/2` and with
+/// `lambda = mu + i beta` an eigenvalue, `p = Re phi_k(tau lambda)`,
+/// `q = Im phi_k(tau lambda) / beta`; for `w = 0` (eigenvalues 0 and `-d`),
+/// `mu = 0`, `p = 1/k!`, `q = tau phi_{k+1}(-tau d)` (the divided difference).
+pub(crate) fn block_phi(tau: f64, w: f64, d: f64) -> (f64, [(f64, f64); 4]) {
+    use nalgebra::Complex;
+    let mut out = [(0.0, 0.0); 4];
+    if w > 0.0 {
+        let mu = -0.5 * d;
+        let beta = (w * w - mu * mu).sqrt();
+        let p = phi_functions(Complex::new(tau * mu, tau * beta));
+        for k in 0..4 {
+            out[k] = (p[k].re, p[k].im / beta);
+        }
+        (mu, out)
+    } else {
+        const INV_FACT: [f64; 4] = [1.0, 1.0, 0.5, 1.0 / 6.0];
+        let p = phi_functions(Complex::new(-tau * d, 0.0));
+        for k in 0..4 {
+            out[k] = (INV_FACT[k], tau * p[k + 1].re);
+        }
+        (0.0, out)
+    }
+}
+
+/// The coefficients of one step `h` from `phi_k(h A / 2)` (`f2`) and
+/// `phi_k(h A)` (`f1`), each a value `x` of any linear combination form
+/// (`p, q` pairs combine entry by entry).
+fn exp_coefficients(h: f64, f2: &[(f64, f64); 4], f1: &[(f64, f64); 4]) -> [(f64, f64); N_COEF] {
+    let lin = |terms: &[(f64, (f64, f64))]| {
+        let mut o = (0.0, 0.0);
+        for (c, (p, q)) in terms {
+            o.0 += c * p;
+            o.1 += c * q;
+        }
+        o
+    };
+    let mut x = [(0.0, 0.0); N_COEF];
+    x[X_EH] = f2[0];
+    x[X_E1] = f1[0];
+    x[X_A21] = lin(&[(0.5 * h, f2[1])]);
+    x[X_A31] = lin(&[(0.5 * h, f2[1]), (-h, f2[2])]);
+    x[X_A32] = lin(&[(h, f2[2])]);
+    x[X_A41] = lin(&[(h, f1[1]), (-2.0 * h, f1[2])]);
+    x[X_A42] = lin(&[(h, f1[2])]);
+    // a52 = a53 = phi2(1/2)/2 - phi3 + phi2/4 - phi3(1/2)/2, a54 = phi2(1/2)/4 - a52,
+    // a51 = phi1(1/2)/2 - 2 a52 - a54
+    let a52 = lin(&[
+        (0.5 * h, f2[2]),
+        (-h, f1[3]),
+        (0.25 * h, f1[2]),
+        (-0.5 * h, f2[3]),
+    ]);
+    let a54 = lin(&[(0.25 * h, f2[2]), (-1.0, a52)]);
+    x[X_A52] = a52;
+    x[X_A54] = a54;
+    x[X_A51] = lin(&[(0.5 * h, f2[1]), (-2.0, a52), (-1.0, a54)]);
+    x[X_B1] = lin(&[(h, f1[1]), (-3.0 * h, f1[2]), (4.0 * h, f1[3])]);
+    x[X_B4] = lin(&[(-h, f1[2]), (4.0 * h, f1[3])]);
+    x[X_B5] = lin(&[(4.0 * h, f1[2]), (-8.0 * h, f1[3])]);
+    x
+}
+
+/// One mode of [`ExpState`] with its coefficients at the current step.
+#[derive(Debug, Clone, Copy)]
+struct ExpBlock {
+    p: usize,
+    v: usize,
+    w2: f64,
+    d: f64,
+    mu: f64,
+    x: [(f64, f64); N_COEF],
+}
+
+/// The exponential Runge-Kutta method of [`Integrator::Expo`] on
+/// `y' = A y + g(t, y)` in the system's exponential coordinates `z`, `A`
+/// block diagonal (the system's modes), `g = f - A y`:
+/// `U_i = e^{c_i h A} z_0 + h sum_j a_ij(hA) G_j`, `G_i = g(t + c_i h, U_i)`,
+/// `z_1 = e^{hA} z_0 + h sum_i b_i(hA) G_i` (Hochbruck and Ostermann 2005,
+/// their method of stiff order 4, 5 stages). The embedded solution takes
+/// `G_3` for `G_5` (same node, `c = 1/2`; stiff order 2, classical order 3):
+/// the error estimate is `h b_5(hA) (G_5 - G_3)`, measured on `y`.
+struct ExpState {
+    /// Length of `z`.
+    nz: usize,
+    blocks: Vec<ExpBlock>,
+    /// Entries of `z` in no block (their `A` is 0: the coefficients at 0).
+    free: Vec<usize>,
+    x0: [f64; N_COEF],
+    /// The step the coefficients are for (NaN: none).
+    h: f64,
+    z0: Vec<f64>,
+    u: Vec<f64>,
+    z1: Vec<f64>,
+    /// `G_1 .. G_5`.
+    g: Vec<Vec<f64>>,
+    ys: Vec<f64>,
+    f: Vec<f64>,
+    /// `z0` and `G_1` are those of the step's start (after a rejection).
+    start_valid: bool,
+    /// Start and length of the last step taken (for the dense output), s.
+    t_step: f64,
+    h_step: f64,
+}
+
+impl ExpState {
+    /// The dense output at `tau` in the last step `[t0, t0 + h]` (after it
+    /// was accepted, before the next one): `e^{s A} z_0 + h sum_i b_i(theta) G_i`
+    /// with `s = theta h = tau - t0` and the weights of the step with
+    /// `phi_k(h A)` replaced by `theta^k phi_k(s A)`:
+    /// `b_1 = theta phi_1 - 3 theta^2 phi_2 + 4 theta^3 phi_3`,
+    /// `b_4 = -theta^2 phi_2 + 4 theta^3 phi_3`, `b_5 = 4 theta^2 phi_2 - 8 theta^3 phi_3`.
+    /// That is the exact solution of `z' = A z + p(t)` with `p` the
+    /// quadratic through `G_1, G_5, G_4` (at `c = 0, 1/2, 1`): stiff order
+    /// 3, local error `O(h^4)`, the order of the error estimate.
+    fn interpolate(&mut self, sys: &mut dyn OdeSystem, tau: f64, out: &mut [f64]) {
+        let s = tau - self.t_step;
+        let th = s / self.h_step;
+        let dense = |f: &[(f64, f64); 4]| {
+            let lin = |terms: [(f64, (f64, f64)); 3]| {
+                let mut o = (0.0, 0.0);
+                for (c, (p, q)) in terms {
+                    o.0 += c * p;
+                    o.1 += c * q;
+                }
+                o
+            };
+            [
+                f[0],
+                lin([(s, f[1]), (-3.0 * s * th, f[2]), (4.0 * s * th * th, f[3])]),
+                lin([(0.0, f[1]), (-s * th, f[2]), (4.0 * s * th * th, f[3])]),
+                lin([
+                    (0.0, f[1]),
+                    (4.0 * s * th, f[2]),
+                    (-8.0 * s * th * th, f[3]),
+                ]),
+            ]
+        };
+        let zero = [(1.0, 0.0), (1.0, 0.0), (0.5, 0.0), (1.0 / 6.0, 0.0)];
+        let x0 = dense(&zero);
+        let mut z = std::mem::take(&mut self.z1);
+        let g = &self.g;
+        let terms: [&[f64]; 4] = [&self.z0, &g[0], &g[3], &g[4]];
+        for &i in &self.free {
+            z[i] = (0..4).map(|k| x0[k].0 * terms[k][i]).sum();
+        }
+        for b in &self.blocks {
+            let (mu, f) = block_phi(s, b.w2.sqrt(), b.d);
+            let x = dense(&f);
+            let (mut op, mut ov) = (0.0, 0.0);
+            for (k, v) in terms.iter().enumerate() {
+                let (p, q) = x[k];
+                let (xp, xv) = (v[b.p], v[b.v]);
+                let mp = xv - mu * xp;
+                let mv = -b.w2 * xp - (b.d + mu) * xv;
+                op += p * xp + q * mp;
+                ov += p * xv + q * mv;
+            }
+            z[b.p] = op;
+            z[b.v] = ov;
+        }
+        sys.back_from_exponential(&z, out, true);
+        self.z1 = z;
+    }
+
+    fn new() -> ExpState {
+        ExpState {
+            nz: 0,
+            blocks: Vec::new(),
+            free: Vec::new(),
+            x0: [0.0; N_COEF],
+            h: f64::NAN,
+            z0: Vec::new(),
+            u: Vec::new(),
+            z1: Vec::new(),
+            g: Vec::new(),
+            ys: Vec::new(),
+            f: Vec::new(),
+            start_valid: false,
+            t_step: f64::NAN,
+            h_step: f64::NAN,
+        }
+    }
+
+    /// Take the system's blocks (after a new modal basis).
+    fn take_blocks(&mut self, sys: &dyn OdeSystem, n: usize) {
+        let nz = sys.exponential_dim(n);
+        if nz != self.nz {
+            self.nz = nz;
+            self.z0 = vec![0.0; nz];
+            self.u = vec![0.0; nz];
+            self.z1 = vec![0.0; nz];
+            self.g = vec![vec![0.0; nz]; 5];
+        }
+        self.ys = vec![0.0; n];
+        self.f = vec![0.0; n];
+        let mut in_block = vec![false; nz];
+        self.blocks.clear();
+        for b in sys.exponential_blocks() {
+            in_block[b.p] = true;
+            in_block[b.v] = true;
+            let w = if b.omega.is_finite() && b.omega > 0.0 {
+                b.omega
+            } else {
+                0.0
+            };
+            let d = if w > 0.0 {
+                b.damping.min(2.0 * EXP_MAX_ZETA * w)
+            } else {
+                b.damping
+            };
+            self.blocks.push(ExpBlock {
+                p: b.p,
+                v: b.v,
+                w2: w * w,
+                d,
+                mu: 0.0,
+                x: [(0.0, 0.0); N_COEF],
+            });
+        }
+        self.free = (0..nz).filter(|i| !in_block[*i]).collect();
+        self.h = f64::NAN;
+        self.start_valid = false;
+    }
+
+    /// The coefficients at step `h`.
+    fn set_step(&mut self, h: f64) {
+        // (a relative change below 1e-10, the rounding of steps that end on
+        // stops, keeps the coefficients: a time error below 1e-10 h)
+        if (h / self.h - 1.0).abs() <= 1e-10 {
+            return;
+        }
+        let zero = [(1.0, 0.0), (1.0, 0.0), (0.5, 0.0), (1.0 / 6.0, 0.0)];
+        let x0 = exp_coefficients(h, &zero, &zero);
+        for (a, b) in self.x0.iter_mut().zip(x0) {
+            *a = b.0;
+        }
+        for b in &mut self.blocks {
+            let w = b.w2.sqrt();
+            let (mu, f2) = block_phi(0.5 * h, w, b.d);
+            let (_, f1) = block_phi(h, w, b.d);
+            b.mu = mu;
+            b.x = exp_coefficients(h, &f2, &f1);
+        }
+        self.h = h;
+    }
+
+    /// `out = sum_k X_k(hA) x_k` over `terms` `(k, x_k)`.
+    fn combine(&self, terms: &[(usize, &[f64])], out: &mut [f64]) {
+        for &i in &self.free {
+            let mut s = 0.0;
+            for (k, x) in terms {
+                s += self.x0[*k] * x[i];
+            }
+            out[i] = s;
+        }
+        for b in &self.blocks {
+            let (mut op, mut ov) = (0.0, 0.0);
+            for (k, x) in terms {
+                let (p, q) = b.x[*k];
+                let (xp, xv) = (x[b.p], x[b.v]);
+                // (A - mu I) x
+                let mp = xv - b.mu * xp;
+                let mv = -b.w2 * xp - (b.d + b.mu) * xv;
+                op += p * xp + q * mp;
+                ov += p * xv + q * mv;
+            }
+            out[b.p] = op;
+            out[b.v] = ov;
+        }
+    }
+
+    /// `G = F - A U` in place (`g` holds `F`).
+    fn remainder(&self, u: &[f64], g: &mut [f64]) {
+        for b in &self.blocks {
+            g[b.p] -= u[b.v];
+            g[b.v] += b.w2 * u[b.p] + b.d * u[b.v];
+        }
+    }
+
+    /// `G_i` at `(t, U)`, `U = self.u` (`first`: `U` is `y`, given in `y`).
+    fn stage(
+        &mut self,
+        sys: &mut dyn OdeSystem,
+        t: f64,
+        i: usize,
+        y: Option<&[f64]>,
+        stats: &mut Stats,
+    ) -> Result<()> {
+        match y {
+            Some(y) => sys.rhs(t, y, &mut self.f)?,
+            None => {
+                sys.back_from_exponential(&self.u, &mut self.ys, true);
+                sys.rhs(t, &self.ys, &mut self.f)?;
+            }
+        }
+        stats.rhs_evaluations += 1;
+        let mut g = std::mem::take(&mut self.g[i]);
+        sys.to_exponential(&self.f, &mut g, false);
+        let u = if i == 0 { &self.z0 } else { &self.u };
+        self.remainder(u, &mut g);
+        self.g[i] = g;
+        Ok(())
+    }
+
+    /// One step of `h` from `(t, y)` into `ynew`; the scaled error norm.
+    #[allow(clippy::too_many_arguments)]
+    fn step(
+        &mut self,
+        sys: &mut dyn OdeSystem,
+        t: f64,
+        h: f64,
+        y: &[f64],
+        ynew: &mut [f64],
+        rtol: f64,
+        atol: f64,
+        tlim: f64,
+        stats: &mut Stats,
+    ) -> Result<f64> {
+        let n = y.len();
+        if !self.start_valid {
+            if sys.prepare_exponential(t, y)? || self.nz == 0 {
+                self.take_blocks(sys, n);
+                stats.factorizations += 1;
+            }
+            let mut z0 = std::mem::take(&mut self.z0);
+            sys.to_exponential(y, &mut z0, true);
+            self.z0 = z0;
+            self.stage(sys, t, 0, Some(y), stats)?;
+            self.start_valid = true;
+        }
+        self.set_step(h);
+        self.t_step = t;
+        self.h_step = h;
+        let ts = |i: usize| (t + EXP_C[i] * h).min(tlim);
+        let mut u = std::mem::take(&mut self.u);
+        {
+            let (z0, g) = (&self.z0[..], &self.g);
+            self.combine(&[(X_EH, z0), (X_A21, &g[0])], &mut u);
+        }
+        self.u = u;
+        self.stage(sys, ts(1), 1, None, stats)?;
+        let mut u = std::mem::take(&mut self.u);
+        {
+            let (z0, g) = (&self.z0[..], &self.g);
+            self.combine(&[(X_EH, z0), (X_A31, &g[0]), (X_A32, &g[1])], &mut u);
+        }
+        self.u = u;
+        self.stage(sys, ts(2), 2, None, stats)?;
+        let mut u = std::mem::take(&mut self.u);
+        {
+            let (z0, g) = (&self.z0[..], &self.g);
+            self.combine(
+                &[(X_E1, z0), (X_A41, &g[0]), (X_A42, &g[1]), (X_A42, &g[2])],
+                &mut u,
+            );
+        }
+        self.u = u;
+        self.stage(sys, ts(3), 3, None, stats)?;
+        let mut u = std::mem::take(&mut self.u);
+        {
+            let (z0, g) = (&self.z0[..], &self.g);
+            self.combine(
+                &[
+                    (X_EH, z0),
+                    (X_A51, &g[0]),
+                    (X_A52, &g[1]),
+                    (X_A52, &g[2]),
+                    (X_A54, &g[3]),
+                ],
+                &mut u,
+            );
+        }
+        self.u = u;
+        self.stage(sys, ts(4), 4, None, stats)?;
+        let mut z1 = std::mem::take(&mut self.z1);
+        {
+            let (z0, g) = (&self.z0[..], &self.g);
+            self.combine(
+                &[(X_E1, z0), (X_B1, &g[0]), (X_B4, &g[3]), (X_B5, &g[4])],
+                &mut z1,
+            );
+        }
+        sys.back_from_exponential(&z1, ynew, true);
+        // the error: h b5 (G5 - G3), in y
+        let mut d = std::mem::take(&mut self.u);
+        for ((o, a), b) in d.iter_mut().zip(&self.g[4]).zip(&self.g[2]) {
+            *o = a - b;
+        }
+        self.combine(&[(X_B5, &d)], &mut z1);
+        self.u = d;
+        sys.back_from_exponential(&z1, &mut self.ys, false);
+        self.z1 = z1;
+        let mut sum = 0.0;
+        for i in 0..n {
+            let sc = atol + rtol * y[i].abs().max(ynew[i].abs());
+            let r = self.ys[i] / sc;
+            sum += r * r;
+        }
+        let err = (sum / n.max(1) as f64).sqrt();
+        Ok(if err.is_finite() { err } else { f64::INFINITY })
     }
 }
 
@@ -1207,6 +1813,317 @@ mod tests {
         }
     }
 
+    /// `sum_j (tau A)^j / (j + k)!` of a 2 x 2 `A`, by its series (the oracle).
+    fn phi_series(tau: f64, a: [[f64; 2]; 2], k: usize) -> [[f64; 2]; 2] {
+        let mul = |x: [[f64; 2]; 2], y: [[f64; 2]; 2]| {
+            let mut o = [[0.0; 2]; 2];
+            for i in 0..2 {
+                for j in 0..2 {
+                    o[i][j] = x[i][0] * y[0][j] + x[i][1] * y[1][j];
+                }
+            }
+            o
+        };
+        let ta = [
+            [tau * a[0][0], tau * a[0][1]],
+            [tau * a[1][0], tau * a[1][1]],
+        ];
+        let mut pw = [[1.0, 0.0], [0.0, 1.0]];
+        let mut out = [[0.0; 2]; 2];
+        let mut fact: f64 = (1..=k).map(|i| i as f64).product();
+        for j in 0..80 {
+            for r in 0..2 {
+                for c in 0..2 {
+                    out[r][c] += pw[r][c] / fact;
+                }
+            }
+            pw = mul(pw, ta);
+            fact *= (j + k + 1) as f64;
+        }
+        out
+    }
+
+    /// The closed-form `phi_k(tau A)` of one mode (underdamped, rigid with
+    /// and without damping) equals the series of the 2 x 2 matrix, for
+    /// `|tau lambda|` below and above the switch between the Taylor and the
+    /// recurrence branches.
+    #[test]
+    fn block_phi_matches_the_series() {
+        for (w, d) in [(3.0, 0.4), (40.0, 0.02), (0.0, 0.5), (0.0, 0.0), (2.0, 3.2)] {
+            let a = [[0.0, 1.0], [-w * w, -d]];
+            for tau in [1e-3, 0.2, 0.7, 1.3] {
+                let (mu, f) = block_phi(tau, w, d);
+                // the series (the oracle) of tau A at 2^-s, for phi_0 squared
+                // back s times; phi_k, k > 0, by the series where it is
+                // accurate (|tau A| < 6), else by the recurrence
+                // tau A phi_{k+1}(tau A) = phi_k(tau A) - I / k!
+                let big = tau * (w + d) > 6.0;
+                let m = [[-mu, 1.0], [-w * w, -d - mu]];
+                let mat = |(p, q): (f64, f64)| {
+                    [
+                        [p + q * m[0][0], q * m[0][1]],
+                        [q * m[1][0], p + q * m[1][1]],
+                    ]
+                };
+                if big {
+                    let sq = 12;
+                    let mut e = phi_series(tau / f64::from(1 << sq), a, 0);
+                    for _ in 0..sq {
+                        let x = e;
+                        for r in 0..2 {
+                            for c in 0..2 {
+                                e[r][c] = x[r][0] * x[0][c] + x[r][1] * x[1][c];
+                            }
+                        }
+                    }
+                    let got = mat(f[0]);
+                    for r in 0..2 {
+                        for c in 0..2 {
+                            let scale = w.max(1.0);
+                            assert!(
+                                (got[r][c] - e[r][c]).abs() <= 1e-10 * scale,
+                                "w {w} d {d} tau {tau} exp[{r}][{c}]: {:e} vs {:e}",
+                                got[r][c],
+                                e[r][c]
+                            );
+                        }
+                    }
+                    let inv = [1.0, 1.0, 0.5];
+                    for k in 0..3 {
+                        let (pk, pk1) = (mat(f[k]), mat(f[k + 1]));
+                        for r in 0..2 {
+                            for c in 0..2 {
+                                let lhs = tau * (a[r][0] * pk1[0][c] + a[r][1] * pk1[1][c]);
+                                let id = if r == c { inv[k] } else { 0.0 };
+                                let rhs = pk[r][c] - id;
+                                assert!(
+                                    (lhs - rhs).abs() <= 1e-12 * w * w,
+                                    "w {w} d {d} tau {tau} k {k} [{r}][{c}]: {lhs:e} vs {rhs:e}"
+                                );
+                            }
+                        }
+                    }
+                    continue;
+                }
+                for (k, &(p, q)) in f.iter().enumerate() {
+                    let want = phi_series(tau, a, k);
+                    let scale = want.iter().flatten().fold(1.0f64, |m, x| m.max(x.abs()));
+                    for r in 0..2 {
+                        for c in 0..2 {
+                            let id = if r == c { 1.0 } else { 0.0 };
+                            let got = p * id + q * m[r][c];
+                            assert!(
+                                (got - want[r][c]).abs() <= 1e-12 * scale,
+                                "w {w} d {d} tau {tau} phi_{k}[{r}][{c}]: {got:e} vs {:e}",
+                                want[r][c]
+                            );
+                        }
+                    }
+                }
+            }
+        }
+    }
+
+    /// `phi_k` of a complex argument: `phi_0 = e^z` and the recurrence
+    /// `z phi_{k+1} = phi_k - 1/k!` hold on both branches.
+    #[test]
+    fn phi_functions_satisfy_their_recurrence() {
+        use nalgebra::Complex;
+        for z in [
+            Complex::new(1e-8, 0.0),
+            Complex::new(-0.3, 0.8),
+            Complex::new(0.0, 0.99),
+            Complex::new(-0.01, 1.01),
+            Complex::new(-2.0, 35.0),
+            Complex::new(-40.0, 0.0),
+        ] {
+            let p = phi_functions(z);
+            assert!(
+                (p[0] - z.exp()).norm() <= 1e-15 * z.exp().norm().max(1.0),
+                "{z}"
+            );
+            let inv = [1.0, 1.0, 0.5, 1.0 / 6.0];
+            for k in 0..4 {
+                let r = z * p[k + 1] - (p[k] - Complex::new(inv[k], 0.0));
+                assert!(r.norm() <= 1e-13 * p[k].norm().max(1.0), "{z} k {k}: {r}");
+            }
+        }
+    }
+
+    /// `x'' + 2 zeta w x' + w^2 x = F`: a stiff mode (50 Hz, with and
+    /// without damping) under a constant force, with the mode as `expo`'s
+    /// linear part. The remainder is the constant force, which the method
+    /// integrates exactly: its steps grow to the output interval (0.5 s,
+    /// 25 periods) and every output is the exact solution to rounding.
+    #[test]
+    fn expo_is_exact_on_a_forced_mode_with_steps_over_many_periods() {
+        struct Mode {
+            w: f64,
+            d: f64,
+            f: f64,
+            b: [ModalBlock; 1],
+        }
+        impl OdeSystem for Mode {
+            fn rhs(&mut self, _t: f64, y: &[f64], dy: &mut [f64]) -> Result<()> {
+                dy[0] = y[1];
+                dy[1] = -self.w * self.w * y[0] - self.d * y[1] + self.f;
+                Ok(())
+            }
+            fn exponential_blocks(&self) -> &[ModalBlock] {
+                &self.b
+            }
+        }
+        for zeta in [0.0, 0.02] {
+            let w = 2.0 * std::f64::consts::PI * 50.0;
+            let (d, f) = (2.0 * zeta * w, 3.0);
+            let mut sys = Mode {
+                w,
+                d,
+                f,
+                b: [ModalBlock {
+                    p: 0,
+                    v: 1,
+                    omega: w,
+                    damping: d,
+                }],
+            };
+            // x(0) = 0.01, x'(0) = 0: x = xs + e^{-zeta w t} (a cos wd t + b sin wd t)
+            let xs = f / (w * w);
+            let wd = w * (1.0 - zeta * zeta).sqrt();
+            let a = 0.01 - xs;
+            let b = zeta * w * a / wd;
+            let exact =
+                |t: f64| xs + (-zeta * w * t).exp() * (a * (wd * t).cos() + b * (wd * t).sin());
+            let m = Integrator::Expo {
+                rtol: 1e-8,
+                atol: 1e-12,
+                initial_step: 0.0,
+                max_step: 0.0,
+            };
+            let mut worst = 0.0f64;
+            let st = integrate(&mut sys, m, &[0.01, 0.0], 0.0, 5.0, 0.5, &mut |t, y| {
+                worst = worst.max((y[0] - exact(t)).abs());
+                Ok(true)
+            })
+            .unwrap();
+            assert!(worst < 1e-14, "zeta {zeta}: worst error {worst:e}");
+            assert!(st.steps < 40, "zeta {zeta}: {} steps", st.steps);
+        }
+    }
+
+    /// A slow forced response over a stiff mode, as `rosw_steps_over_a_stiff_mode`
+    /// (1 kHz, `x'' + c x' + k x = k sin t`): `expo` follows it to the
+    /// tolerance in a few hundred steps.
+    #[test]
+    fn expo_steps_over_a_stiff_mode() {
+        let k = (2.0 * std::f64::consts::PI * 1000.0f64).powi(2);
+        struct Forced {
+            k: f64,
+            c: f64,
+            b: [ModalBlock; 1],
+        }
+        impl OdeSystem for Forced {
+            fn rhs(&mut self, t: f64, y: &[f64], dy: &mut [f64]) -> Result<()> {
+                dy[0] = y[1];
+                dy[1] = -self.k * y[0] - self.c * y[1] + self.k * t.sin();
+                Ok(())
+            }
+            fn exponential_blocks(&self) -> &[ModalBlock] {
+                &self.b
+            }
+        }
+        let mut sys = Forced {
+            k,
+            c: 10.0,
+            b: [ModalBlock {
+                p: 0,
+                v: 1,
+                omega: k.sqrt(),
+                damping: 10.0,
+            }],
+        };
+        let m = Integrator::Expo {
+            rtol: 1e-6,
+            atol: 1e-8,
+            initial_step: 0.0,
+            max_step: 0.0,
+        };
+        let mut last = 0.0;
+        let st = integrate(&mut sys, m, &[0.0, 1.0], 0.0, 10.0, 1.0, &mut |_t, y| {
+            last = y[0];
+            Ok(true)
+        })
+        .unwrap();
+        let exact = 10.0f64.sin() * (1.0 + 1.0 / k);
+        assert!((last - exact).abs() < 1e-6, "expo {last} vs {exact}");
+        // rosw takes 4584 steps here, dopri5 49796
+        assert!(st.steps < 1000, "{} steps", st.steps);
+    }
+
+    /// Order 4: `x'' = -w^2 x - eps x^3` (the cubic in the remainder,
+    /// `w h` 0.1 ... 0.4) with fixed steps: halving the step divides
+    /// the error by about 16.
+    #[test]
+    fn expo_converges_at_order_four() {
+        struct Duffing {
+            w: f64,
+            b: [ModalBlock; 1],
+        }
+        impl OdeSystem for Duffing {
+            fn rhs(&mut self, _t: f64, y: &[f64], dy: &mut [f64]) -> Result<()> {
+                dy[0] = y[1];
+                dy[1] = -self.w * self.w * y[0] - 30.0 * y[0].powi(3);
+                Ok(())
+            }
+            fn exponential_blocks(&self) -> &[ModalBlock] {
+                &self.b
+            }
+        }
+        let w = 40.0;
+        let run = |h: f64| {
+            let mut sys = Duffing {
+                w,
+                b: [ModalBlock {
+                    p: 0,
+                    v: 1,
+                    omega: w,
+                    damping: 0.0,
+                }],
+            };
+            let mut es = ExpState::new();
+            let mut y = vec![0.5, 0.0];
+            let mut ynew = vec![0.0; 2];
+            let mut st = Stats::default();
+            let steps = (1.0 / h).round() as usize;
+            for i in 0..steps {
+                es.step(
+                    &mut sys,
+                    i as f64 * h,
+                    h,
+                    &y,
+                    &mut ynew,
+                    1.0,
+                    1.0,
+                    f64::INFINITY,
+                    &mut st,
+                )
+                .unwrap();
+                es.start_valid = false;
+                y.copy_from_slice(&ynew);
+            }
+            y[0]
+        };
+        let reference = run(1.0 / 6400.0);
+        let e: Vec<f64> = [0.01, 0.005, 0.0025]
+            .iter()
+            .map(|h| (run(*h) - reference).abs())
+            .collect();
+        for i in 0..2 {
+            let ratio = e[i] / e[i + 1];
+            assert!((12.0..20.0).contains(&ratio), "errors {e:?}, ratio {ratio}");
+        }
+    }
+
     /// A step input at a breakpoint between output times: both adaptive
     /// methods end a step on it and integrate `y' = u(t)` exactly (a
     /// piecewise-constant right-hand side), with no rejected step; the
@@ -1237,6 +2154,12 @@ mod tests {
                 max_step: 0.0,
             },
             Integrator::Rosw {
+                rtol: 1e-8,
+                atol: 1e-10,
+                initial_step: 0.0,
+                max_step: 0.0,
+            },
+            Integrator::Expo {
                 rtol: 1e-8,
                 atol: 1e-10,
                 initial_step: 0.0,

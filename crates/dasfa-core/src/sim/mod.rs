@@ -27,7 +27,8 @@ pub use control::{PdController, Slew};
 pub use controller::{Controller, FnController, Pd, PD_ACTUATORS, PD_SENSORS};
 pub use dynamics::{Dynamics, Equations, Evaluation, Workspace};
 pub use integrate::{
-    integrate, integrate_with, Flow, Integrator, OdeSystem, Stats, MAX_STEPS, MIN_STEP_FACTOR,
+    integrate, integrate_with, Flow, Integrator, ModalBlock, OdeSystem, Stats, MAX_STEPS,
+    MIN_STEP_FACTOR,
 };
 pub use metrics::{Metrics, MetricsSink, MetricsSpec};
 pub use plant::Plant;
@@ -1292,6 +1293,7 @@ pub struct Rhs<'a> {
     work: RhsWork,
     arch: pulp::Arch,
     implicit: Option<Implicit>,
+    expo: Option<ExpoPart>,
     /// The control loop its forces include (set by [`Simulation::run_with`]).
     control: Option<&'a ControlLoop>,
 }
@@ -1304,6 +1306,7 @@ impl<'a> Rhs<'a> {
             work: sim.work(),
             arch: pulp::Arch::new(),
             implicit: None,
+            expo: None,
             control: None,
         }
     }
@@ -1423,6 +1426,202 @@ impl Rhs<'_> {
             r,
         });
         Ok(())
+    }
+}
+
+/// The frozen linear modal part for the exponential integrator `expo`:
+/// with `M0 = M(theta0)` at recent hinge angles (driven hinges' rows and
+/// columns replaced by the identity, as in [`Implicit`]), `K`, `D` the
+/// diagonal stiffness and damping (zero on the rigid DOFs and the driven
+/// hinges), the undamped modes `K phi = w^2 M0 phi`, `M0`-orthonormal
+/// (`Phi^T M0 Phi = I`), by a Cholesky factor of `M0` and the symmetric
+/// eigenproblem of `L^-1 K L^-T`. The exponential coordinates are
+/// `z = [X_N, q_NB, s, sdot]` with `x = Phi s`, `nu = Phi sdot`, `x` the
+/// DOF positions from their springs' neutral positions (the rigid DOFs
+/// have none in the state: a fictitious 0, which no other coordinate sees
+/// since `K`'s rigid columns are zero). Each mode is a block
+/// `s'' = -w^2 s - d s'` with `d` the diagonal of `Phi^T D Phi`; the
+/// remainder `f - A z` (the off-diagonal damping, `M(theta) - M0`, the
+/// gyroscopic terms, the inputs) is left to the method's explicit part.
+struct ExpoPart {
+    /// Hinge angles `M0` was formed at, rad (one per appendage).
+    theta: Vec<f64>,
+    angles: Vec<f64>,
+    /// `T = Phi^-1 = Phi^T M0` and `Phi`, column-major, columns padded to
+    /// `ld` rows for [`dynamics::la::matvec8`].
+    T: Vec<f64>,
+    P: Vec<f64>,
+    blocks: Vec<ModalBlock>,
+    xin: Vec<f64>,
+    xout: Vec<f64>,
+    driven: Vec<bool>,
+}
+
+/// `M0` and the modal basis of `expo` are formed anew when a hinge has
+/// turned by more than this, rad. Any `M0` is exact (the remainder takes
+/// `f - A z` as it is), but the remainder's stiffness grows with
+/// `M(theta) - M0` (about `|dM / M| w^2` on a mode of `w`), which the
+/// explicit part has to follow.
+const EXPO_ANGLE_TOLERANCE: f64 = 0.01;
+
+impl Rhs<'_> {
+    fn expo_prepare(&mut self, t: f64, y: &[f64]) -> Result<bool> {
+        let sim = self.sim;
+        let dy = &sim.dynamics;
+        let n = dy.n();
+        let ld = n.div_ceil(8) * 8;
+        let ep = self.expo.get_or_insert_with(|| {
+            let mut driven = vec![false; n];
+            for (_, j, _) in &sim.driven {
+                driven[*j] = true;
+            }
+            ExpoPart {
+                theta: Vec::new(),
+                angles: vec![0.0; sim.names.len()],
+                T: vec![0.0; ld * n],
+                P: vec![0.0; ld * n],
+                blocks: Vec::new(),
+                xin: vec![0.0; n],
+                xout: vec![0.0; ld],
+                driven,
+            }
+        });
+        sim.hinge_angles(t, y, self.control, &mut ep.angles);
+        let stale = ep.theta.len() != ep.angles.len()
+            || ep
+                .theta
+                .iter()
+                .zip(&ep.angles)
+                .any(|(a, b)| (a - b).abs() > EXPO_ANGLE_TOLERANCE);
+        if !stale {
+            return Ok(false);
+        }
+        let mut M = dy.mass_matrix(&ep.angles);
+        let mut k = vec![0.0; n];
+        let mut c = vec![0.0; n];
+        for j in 0..n {
+            if ep.driven[j] {
+                M.row_mut(j).fill(0.0);
+                M.column_mut(j).fill(0.0);
+                M[(j, j)] = 1.0;
+            } else if j >= 6 {
+                k[j] = dy.k_diag[j];
+                c[j] = dy.c_diag[j];
+            }
+        }
+        let bad = || {
+            Error::numerical(
+                "time integration (expo)",
+                format!("the mass matrix is not positive definite at t = {t:.6} s"),
+            )
+        };
+        let L = nalgebra::linalg::Cholesky::new(M.clone())
+            .ok_or_else(bad)?
+            .l();
+        let Linv = L
+            .solve_lower_triangular(&nalgebra::DMatrix::identity(n, n))
+            .ok_or_else(bad)?;
+        // L^-1 K L^-T
+        let mut Kt = nalgebra::DMatrix::zeros(n, n);
+        for a in 0..n {
+            for b in 0..=a {
+                let mut s = 0.0;
+                for j in 6..n {
+                    s += Linv[(a, j)] * k[j] * Linv[(b, j)];
+                }
+                Kt[(a, b)] = s;
+                Kt[(b, a)] = s;
+            }
+        }
+        let eig = nalgebra::linalg::SymmetricEigen::new(Kt);
+        let Phi = Linv.transpose() * &eig.eigenvectors;
+        let T = eig.eigenvectors.transpose() * L.transpose();
+        let wmax2 = eig.eigenvalues.iter().cloned().fold(0.0, f64::max);
+        ep.blocks.clear();
+        for m in 0..n {
+            let w2 = eig.eigenvalues[m];
+            // rigid and free motions: numerically zero eigenvalues
+            let w = if w2 > 1e-12 * wmax2 { w2.sqrt() } else { 0.0 };
+            let d: f64 = (6..n).map(|j| c[j] * Phi[(j, m)] * Phi[(j, m)]).sum();
+            ep.blocks.push(ModalBlock {
+                p: 7 + m,
+                v: 7 + n + m,
+                omega: w,
+                damping: d,
+            });
+        }
+        for (dst, src) in [(&mut ep.T, &T), (&mut ep.P, &Phi)] {
+            for (col, s) in dst.chunks_exact_mut(ld).zip(src.column_iter()) {
+                col[..n].copy_from_slice(s.as_slice());
+            }
+        }
+        ep.theta.clone_from(&ep.angles);
+        Ok(true)
+    }
+
+    fn expo_to(&mut self, y: &[f64], z: &mut [f64], state: bool) {
+        let sim = self.sim;
+        let n = sim.dynamics.n();
+        let Some(ep) = self.expo.as_mut() else {
+            z.copy_from_slice(y);
+            return;
+        };
+        z[..7].copy_from_slice(&y[..7]);
+        ep.xin[..6].fill(0.0);
+        for j in 6..n {
+            ep.xin[j] = y[j + 1] - if state { sim.pos0[j] } else { 0.0 };
+        }
+        self.arch.dispatch(MatVec {
+            a: &ep.T,
+            x: &ep.xin,
+            y: &mut ep.xout,
+        });
+        z[7..7 + n].copy_from_slice(&ep.xout[..n]);
+        self.arch.dispatch(MatVec {
+            a: &ep.T,
+            x: &y[n + 1..2 * n + 1],
+            y: &mut ep.xout,
+        });
+        z[7 + n..7 + 2 * n].copy_from_slice(&ep.xout[..n]);
+    }
+
+    fn expo_from(&mut self, z: &[f64], y: &mut [f64], state: bool) {
+        let sim = self.sim;
+        let n = sim.dynamics.n();
+        let Some(ep) = self.expo.as_mut() else {
+            y.copy_from_slice(z);
+            return;
+        };
+        y[..7].copy_from_slice(&z[..7]);
+        self.arch.dispatch(MatVec {
+            a: &ep.P,
+            x: &z[7..7 + n],
+            y: &mut ep.xout,
+        });
+        for j in 6..n {
+            y[j + 1] = ep.xout[j] + if state { sim.pos0[j] } else { 0.0 };
+        }
+        self.arch.dispatch(MatVec {
+            a: &ep.P,
+            x: &z[7 + n..7 + 2 * n],
+            y: &mut ep.xout,
+        });
+        y[n + 1..2 * n + 1].copy_from_slice(&ep.xout[..n]);
+    }
+}
+
+/// `y = A x` by [`dynamics::la::matvec8`], compiled by pulp for each SIMD level.
+struct MatVec<'a> {
+    a: &'a [f64],
+    x: &'a [f64],
+    y: &'a mut [f64],
+}
+
+impl pulp::WithSimd for MatVec<'_> {
+    type Output = ();
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _simd: S) {
+        dynamics::la::matvec8(self.a, self.x, self.y);
     }
 }
 
@@ -1552,6 +1751,26 @@ impl OdeSystem for Rhs<'_> {
 
     fn breakpoints(&self) -> &[f64] {
         &self.sim.breakpoints
+    }
+
+    fn prepare_exponential(&mut self, t: f64, y: &[f64]) -> Result<bool> {
+        self.expo_prepare(t, y)
+    }
+
+    fn exponential_dim(&self, n: usize) -> usize {
+        n + 6
+    }
+
+    fn exponential_blocks(&self) -> &[ModalBlock] {
+        self.expo.as_ref().map_or(&[], |e| &e.blocks)
+    }
+
+    fn to_exponential(&mut self, y: &[f64], z: &mut [f64], state: bool) {
+        self.expo_to(y, z, state);
+    }
+
+    fn back_from_exponential(&mut self, z: &[f64], y: &mut [f64], state: bool) {
+        self.expo_from(z, y, state);
     }
 
     fn project(&mut self, y: &mut [f64]) {

@@ -388,7 +388,7 @@ fn top_level(doc: &Doc, path: Option<&Path>) -> Result<Scenario> {
     Ok(sc)
 }
 
-/// `[integrator]`: `dopri5` (the default), `rosw` or `rk4` (which needs a
+/// `[integrator]`: `dopri5` (the default), `rosw`, `expo` or `rk4` (which needs a
 /// `step` and takes no tolerances).
 fn integrator_of(i: &IntegratorSec) -> Result<Integrator> {
     // rtol, atol, initial and largest step (0: chosen by the integrator)
@@ -411,6 +411,15 @@ fn integrator_of(i: &IntegratorSec) -> Result<Integrator> {
                 max_step,
             }
         }
+        Some("expo") => {
+            let (rtol, atol, initial_step, max_step) = adaptive()?;
+            Integrator::Expo {
+                rtol,
+                atol,
+                initial_step,
+                max_step,
+            }
+        }
         None | Some("dopri5") => {
             let (rtol, atol, initial_step, max_step) = adaptive()?;
             Integrator::Dopri5 {
@@ -427,7 +436,7 @@ fn integrator_of(i: &IntegratorSec) -> Result<Integrator> {
             if i.rtol.is_some() || i.atol.is_some() {
                 return Err(err(
                     "integrator",
-                    "rtol / atol apply to dopri5 and rosw only".into(),
+                    "rtol / atol apply to dopri5, rosw and expo only".into(),
                 ));
             }
             Integrator::Rk4 {
@@ -437,7 +446,7 @@ fn integrator_of(i: &IntegratorSec) -> Result<Integrator> {
         Some(x) => {
             return Err(err(
                 "integrator.method",
-                format!("`{x}`: expected \"dopri5\", \"rosw\" or \"rk4\""),
+                format!("`{x}`: expected \"dopri5\", \"rosw\", \"expo\" or \"rk4\""),
             ))
         }
     })
