@@ -984,7 +984,7 @@ pub(crate) fn phi_functions(z: nalgebra::Complex<f64>) -> [nalgebra::Complex<f64
     const INV_FACT: [f64; 5] = [1.0, 1.0, 0.5, 1.0 / 6.0, 1.0 / 24.0];
     let one = |x: f64| Complex::new(x, 0.0);
     let mut p = [one(0.0); 5];
-    if z.norm() < 1.0 {
+    if z.norm_sqr() < 1.0 {
         // phi_4(z) = sum_j z^j / (j + 4)!, 20 terms (1 / 24! < 1e-23)
         let mut s = one(0.0);
         for f in INV_FACT_4.iter().rev() {
@@ -996,8 +996,9 @@ pub(crate) fn phi_functions(z: nalgebra::Complex<f64>) -> [nalgebra::Complex<f64
         }
     } else {
         p[0] = z.exp();
+        let zi = z.inv();
         for k in 0..4 {
-            p[k + 1] = (p[k] - one(INV_FACT[k])) / z;
+            p[k + 1] = (p[k] - one(INV_FACT[k])) * zi;
         }
     }
     p
