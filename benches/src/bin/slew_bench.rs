@@ -189,9 +189,10 @@ fn main() {
     cases.extend([
         ("expo rtol 1e-4", expo(1e-4)),
         ("expo rtol 1e-5", expo(1e-5)),
-        ("expo rtol 3e-6", expo(3e-6)),
-        ("expo rtol 2e-6", expo(2e-6)),
         ("expo rtol 1e-6", expo(1e-6)),
+        ("expo rtol 5e-7", expo(5e-7)),
+        ("expo rtol 3e-7", expo(3e-7)),
+        ("expo rtol 2e-7", expo(2e-7)),
         ("expo rtol 1e-7", expo(1e-7)),
         ("expo rtol 1e-8", expo(1e-8)),
     ]);
@@ -203,12 +204,12 @@ fn main() {
             st.steps, st.rejected, st.rhs_evaluations, st.factorizations
         );
     }
-    let expo_rtol = 1e-6;
+    let expo_rtol = 2e-7;
     let mut loops = vec![("rosw rtol 1e-6", ros(1e-6))];
     if expo_only {
         loops.clear();
     }
-    loops.push(("expo rtol 1e-6", expo(expo_rtol)));
+    loops.push(("expo rtol 2e-7", expo(expo_rtol)));
     for (name, m) in &loops {
         // the scenario's PD sampled at 20 Hz (a controller held between
         // samples, as a Python controller is called): steps end on samples

@@ -953,7 +953,9 @@ const X_A54: usize = 9;
 const X_B1: usize = 10;
 const X_B4: usize = 11;
 const X_B5: usize = 12;
-const N_COEF: usize = 13;
+/// `2 h phi_3(hA)`, the error estimate's weight.
+const X_EST: usize = 13;
+const N_COEF: usize = 14;
 /// The stage times of [`ExpState`], in steps.
 const EXP_C: [f64; 5] = [0.0, 0.5, 0.5, 1.0, 0.5];
 /// The largest damping ratio [`ExpState`] keeps in the linear part of a
@@ -1065,6 +1067,7 @@ fn exp_coefficients(h: f64, f2: &[(f64, f64); 4], f1: &[(f64, f64); 4]) -> [(f64
     x[X_B1] = lin(&[(h, f1[1]), (-3.0 * h, f1[2]), (4.0 * h, f1[3])]);
     x[X_B4] = lin(&[(-h, f1[2]), (4.0 * h, f1[3])]);
     x[X_B5] = lin(&[(4.0 * h, f1[2]), (-8.0 * h, f1[3])]);
+    x[X_EST] = lin(&[(2.0 * h, f1[3])]);
     x
 }
 
@@ -1084,9 +1087,14 @@ struct ExpBlock {
 /// block diagonal (the system's modes), `g = f - A y`:
 /// `U_i = e^{c_i h A} z_0 + h sum_j a_ij(hA) G_j`, `G_i = g(t + c_i h, U_i)`,
 /// `z_1 = e^{hA} z_0 + h sum_i b_i(hA) G_i` (Hochbruck and Ostermann 2005,
-/// their method of stiff order 4, 5 stages). The embedded solution takes
-/// `G_3` for `G_5` (same node, `c = 1/2`; stiff order 2, classical order 3):
-/// the error estimate is `h b_5(hA) (G_5 - G_3)`, measured on `y`.
+/// their method of stiff order 4, 5 stages). The embedded solution has the
+/// weights `b + beta (0, 1, 1, 0, -2)` with `beta = 2 phi_3(hA)`: the three
+/// stages at `c = 1/2` traded so that every condition of stiff order 3
+/// still holds (the sums of `b`, `b c`, `b c^2 / 2` do not change, and
+/// `psi_2` of stages 2 and 3 are opposite), so the error estimate
+/// `2 h phi_3(hA) (G_2 + G_3 - 2 G_5)` is `O(h^4)`, measured on `y`. (Taking
+/// `G_3` for `G_5` alone, the first version, gives an `O(h^3)` estimate:
+/// stage 3 approximates the solution at `c = 1/2` only to `O(h^2)`.)
 struct ExpState {
     /// Length of `z`.
     nz: usize,
@@ -1389,12 +1397,12 @@ impl ExpState {
             );
         }
         sys.back_from_exponential(&z1, ynew, true);
-        // the error: h b5 (G5 - G3), in y
+        // the error: 2 h phi_3(hA) (G_2 + G_3 - 2 G_5), in y
         let mut d = std::mem::take(&mut self.u);
-        for ((o, a), b) in d.iter_mut().zip(&self.g[4]).zip(&self.g[2]) {
-            *o = a - b;
+        for (((o, a), b), c) in d.iter_mut().zip(&self.g[1]).zip(&self.g[2]).zip(&self.g[4]) {
+            *o = a + b - 2.0 * c;
         }
-        self.combine(&[(X_B5, &d)], &mut z1);
+        self.combine(&[(X_EST, &d)], &mut z1);
         self.u = d;
         sys.back_from_exponential(&z1, &mut self.ys, false);
         self.z1 = z1;
