@@ -603,6 +603,32 @@ fn slew_errors(a: &[Sample], r: &[Sample]) -> [f64; 4] {
     e
 }
 
+/// The adaptive `method` (`rosw`, `expo`, else dopri5) at `rtol`, with
+/// `atol = 1e-2 rtol` and no initial or largest step.
+fn adaptive(method: &str, rtol: f64) -> Integrator {
+    let (rtol, atol, initial_step, max_step) = (rtol, rtol * 1e-2, 0.0, 0.0);
+    match method {
+        "rosw" => Integrator::Rosw {
+            rtol,
+            atol,
+            initial_step,
+            max_step,
+        },
+        "expo" => Integrator::Expo {
+            rtol,
+            atol,
+            initial_step,
+            max_step,
+        },
+        _ => Integrator::Dopri5 {
+            rtol,
+            atol,
+            initial_step,
+            max_step,
+        },
+    }
+}
+
 /// Accuracy stated per method on the DASFA 2.0 slew (the README scenario's
 /// first 25 s: the slew starts at 5 s), against dopri5 at rtol 1e-10: the
 /// scenario's dopri5 (rtol 1e-7) and rosw at the same tolerance agree with
@@ -612,24 +638,7 @@ fn slew_errors(a: &[Sample], r: &[Sample]) -> [f64; 4] {
 #[test]
 fn rosw_matches_tight_dopri5_on_the_dasfa2_slew() {
     let T = 25.0;
-    let adaptive = |rosw: bool, rtol: f64| {
-        let (rtol, atol, initial_step, max_step) = (rtol, rtol * 1e-2, 0.0, 0.0);
-        if rosw {
-            Integrator::Rosw {
-                rtol,
-                atol,
-                initial_step,
-                max_step,
-            }
-        } else {
-            Integrator::Dopri5 {
-                rtol,
-                atol,
-                initial_step,
-                max_step,
-            }
-        }
-    };
+    let adaptive = |rosw: bool, rtol: f64| adaptive(if rosw { "rosw" } else { "dopri5" }, rtol);
     let (r, rs) = dasfa2_slew(adaptive(false, 1e-10), T);
     let (d, ds) = dasfa2_slew(adaptive(false, 1e-7), T);
     let (w, ws) = dasfa2_slew(adaptive(true, 1e-7), T);
@@ -711,24 +720,7 @@ fn conservation_per_method() {
 #[test]
 fn expo_matches_tight_dopri5_on_the_dasfa2_slew() {
     let T = 25.0;
-    let m = |expo: bool, rtol: f64| {
-        let (rtol, atol, initial_step, max_step) = (rtol, rtol * 1e-2, 0.0, 0.0);
-        if expo {
-            Integrator::Expo {
-                rtol,
-                atol,
-                initial_step,
-                max_step,
-            }
-        } else {
-            Integrator::Dopri5 {
-                rtol,
-                atol,
-                initial_step,
-                max_step,
-            }
-        }
-    };
+    let m = |expo: bool, rtol: f64| adaptive(if expo { "expo" } else { "dopri5" }, rtol);
     let (r, _) = dasfa2_slew(m(false, 1e-10), T);
     let (_, ds) = dasfa2_slew(m(false, 1e-7), T);
     let mut worst_rate = 0.0f64;

@@ -439,124 +439,40 @@ pub fn integrate_with(
                 atol,
                 initial_step,
                 max_step,
-            } => {
-                let rs = ros.as_mut().expect("rosw state");
-                let start = AdaptiveStart {
-                    rtol,
-                    atol,
-                    initial_step,
-                    max_step,
-                    order: 3,
-                };
-                let (hmax, _) =
-                    start.step(sys, t, &y, &mut h_adapt, &mut k, &mut ytmp, &mut stats)?;
-                // steps cross output times (dense output) unless the inputs
-                // changed at the last output (a sampled controller: its
-                // samples are discontinuities) or the run ends
-                let stop_at = if stop_rosw || i == n_out {
-                    t_next
-                } else {
-                    t_end
-                };
-                while t < t_next - 1e-12 * t_next.abs().max(1.0) {
-                    let tb = next_breakpoint(sys.breakpoints(), &mut ib, t);
-                    let Bounded { h, last, end, tlim } =
-                        bounded_step(t, h_adapt.min(hmax), stop_at, tb);
-                    let h = if last { h } else { even_step(end - t, h) };
-                    let err = rs.step(sys, t, h, &y, &mut ytmp, rtol, atol, tlim, &mut stats)?;
-                    if err <= 1.0 {
-                        let t1 = if last { end } else { t + h };
-                        sys.project(&mut ytmp);
-                        check_finite(&ytmp, t1)?;
-                        rs.accept(sys, t, &y, t1, &ytmp, tlim, &mut stats)?;
-                        t = t1;
-                        std::mem::swap(&mut y, &mut ytmp);
-                        stats.steps += 1;
-                        let fac = if err == 0.0 {
-                            5.0
-                        } else {
-                            (0.9 * err.powf(-1.0 / 3.0)).clamp(0.2, 5.0)
-                        };
-                        // keep the step (and the factorisation) unless it
-                        // should change by more than 20 %
-                        let h_new = if (0.9..=1.2).contains(&fac) {
-                            h
-                        } else {
-                            h * fac
-                        };
-                        if !last {
-                            h_adapt = h_new;
-                        } else {
-                            h_adapt = h_adapt.max(h_new);
-                        }
-                    } else {
-                        stats.rejected += 1;
-                        h_adapt = h * (0.9 * err.powf(-1.0 / 3.0)).clamp(0.1, 0.9);
-                    }
-                    check_limits(h_adapt, h_min, t, t0, t_end, &y, &stats, "rosw")?;
-                }
             }
-            Integrator::Expo {
+            | Integrator::Expo {
                 rtol,
                 atol,
                 initial_step,
                 max_step,
             } => {
-                let es = expo.as_mut().expect("expo state");
-                let start = AdaptiveStart {
+                let run = EmbeddedRun {
                     rtol,
                     atol,
                     initial_step,
                     max_step,
-                    order: 4,
-                };
-                let (hmax, _) =
-                    start.step(sys, t, &y, &mut h_adapt, &mut k, &mut ytmp, &mut stats)?;
-                // the output may have changed the state: start anew
-                es.start_valid = false;
-                // steps cross output times (dense output) unless the inputs
-                // changed at the last output or the run ends, as rosw's
-                let stop_at = if stop_rosw || i == n_out {
-                    t_next
-                } else {
-                    t_end
-                };
-                while t < t_next - 1e-12 * t_next.abs().max(1.0) {
-                    let tb = next_breakpoint(sys.breakpoints(), &mut ib, t);
-                    let Bounded { h, last, end, tlim } =
-                        bounded_step(t, h_adapt.min(hmax), stop_at, tb);
-                    let h = if last { h } else { even_step(end - t, h) };
-                    let err = es.step(sys, t, h, &y, &mut ytmp, rtol, atol, tlim, &mut stats)?;
-                    if err <= 1.0 {
-                        t = if last { end } else { t + h };
-                        std::mem::swap(&mut y, &mut ytmp);
-                        sys.project(&mut y);
-                        check_finite(&y, t)?;
-                        es.start_valid = false;
-                        stats.steps += 1;
-                        let fac = if err == 0.0 {
-                            5.0
-                        } else {
-                            (0.9 * err.powf(-0.25)).clamp(0.2, 5.0)
-                        };
-                        // keep the step (and its coefficients) unless it
-                        // should change by more than 20 %
-                        let h_new = if (0.9..=1.2).contains(&fac) {
-                            h
-                        } else {
-                            h * fac
-                        };
-                        if !last {
-                            h_adapt = h_new;
-                        } else {
-                            h_adapt = h_adapt.max(h_new);
-                        }
+                    // steps cross output times (dense output) unless the
+                    // inputs changed at the last output (a sampled
+                    // controller: its samples are discontinuities) or the
+                    // run ends
+                    stop_at: if stop_rosw || i == n_out {
+                        t_next
                     } else {
-                        stats.rejected += 1;
-                        h_adapt = h * (0.9 * err.powf(-0.25)).clamp(0.1, 0.9);
+                        t_end
+                    },
+                    t_next,
+                    limits: (h_min, t0, t_end),
+                };
+                let state = (t, &mut y, &mut ytmp);
+                t = match (ros.as_mut(), expo.as_mut()) {
+                    (Some(rs), _) => {
+                        run.steps(rs, sys, state, &mut h_adapt, &mut k, &mut ib, &mut stats)?
                     }
-                    check_limits(h_adapt, h_min, t, t0, t_end, &y, &stats, "expo")?;
-                }
+                    (None, Some(es)) => {
+                        run.steps(es, sys, state, &mut h_adapt, &mut k, &mut ib, &mut stats)?
+                    }
+                    (None, None) => unreachable!("the rosw / expo state is made with the method"),
+                };
             }
         }
         let beyond = t > t_next + 1e-12 * t_next.abs().max(1.0);
@@ -601,6 +517,358 @@ struct AdaptiveStart {
     initial_step: f64,
     max_step: f64,
     order: i32,
+}
+
+/// The one-step states of the embedded adaptive methods (rosw, expo) as
+/// their common step loop ([`EmbeddedRun::steps`]) drives them.
+trait EmbeddedStep {
+    /// The order of the local error estimate: the step changes by
+    /// `err^(-1 / ORDER)`.
+    const ORDER: f64;
+    /// The method's name in error messages.
+    const NAME: &'static str;
+    /// Called once per output interval, before its steps (the output may
+    /// have changed the state).
+    fn restart(&mut self) {}
+    /// One step of `h` from `(t, y)` into `ynew`; the scaled error norm.
+    #[allow(clippy::too_many_arguments)]
+    fn step(
+        &mut self,
+        sys: &mut dyn OdeSystem,
+        t: f64,
+        h: f64,
+        y: &[f64],
+        ynew: &mut [f64],
+        rtol: f64,
+        atol: f64,
+        tlim: f64,
+        stats: &mut Stats,
+    ) -> Result<f64>;
+    /// The step from `(t, y)` to `(t1, y1)` (projected, finite) was accepted.
+    #[allow(clippy::too_many_arguments)]
+    fn accept(
+        &mut self,
+        sys: &mut dyn OdeSystem,
+        t: f64,
+        y: &[f64],
+        t1: f64,
+        y1: &[f64],
+        tlim: f64,
+        stats: &mut Stats,
+    ) -> Result<()>;
+}
+
+impl EmbeddedStep for RosState {
+    const ORDER: f64 = 3.0;
+    const NAME: &'static str = "rosw";
+
+    /// One step of `h` from `(t, y)` into `ynew`; the scaled error norm.
+    #[allow(clippy::too_many_arguments)]
+    fn step(
+        &mut self,
+        sys: &mut dyn OdeSystem,
+        t: f64,
+        h: f64,
+        y: &[f64],
+        ynew: &mut [f64],
+        rtol: f64,
+        atol: f64,
+        tlim: f64,
+        stats: &mut Stats,
+    ) -> Result<f64> {
+        let n = y.len();
+        let g = ROS_GAMMA * h;
+        // the system decides whether its Jacobian is still good; the shift
+        // changes with the step
+        // (a relative change below 1e-9, the rounding of evened steps, is
+        // the same matrix for a W-method)
+        if (g / self.g - 1.0).abs() > 1e-9 {
+            sys.prepare_implicit(t, y, g)?;
+            stats.factorizations += 1;
+            self.g = g;
+        }
+        for i in 0..4 {
+            let (done, rest) = self.u.split_at_mut(i);
+            let ui = &mut rest[0];
+            ynew[..n].copy_from_slice(&y[..n]);
+            for (j, uj) in done.iter().enumerate() {
+                let a = self.a[i][j];
+                if a != 0.0 {
+                    for (yi, x) in ynew.iter_mut().zip(&uj[..n]) {
+                        *yi += a * x;
+                    }
+                }
+            }
+            let f = if i == 0 {
+                // f(t, y): kept from the previous step's end when it is there
+                if self.f0_t.to_bits() != t.to_bits() {
+                    sys.rhs(t, ynew, &mut self.f0)?;
+                    stats.rhs_evaluations += 1;
+                    self.f0_t = t;
+                }
+                &self.f0
+            } else {
+                sys.rhs((t + self.ci[i] * h).min(tlim), ynew, &mut self.f)?;
+                stats.rhs_evaluations += 1;
+                &self.f
+            };
+            for (o, x) in ui.iter_mut().zip(f) {
+                *o = g * x;
+            }
+            for (j, uj) in done.iter().enumerate() {
+                let c = g * self.c[i][j] / h;
+                for (o, x) in ui.iter_mut().zip(&uj[..n]) {
+                    *o += c * x;
+                }
+            }
+            sys.solve_implicit(ui)?;
+        }
+        let mut sum = 0.0;
+        for i in 0..n {
+            let mut d = 0.0;
+            let mut e = 0.0;
+            for s in 0..4 {
+                d += self.m[s] * self.u[s][i];
+                e += (self.m[s] - self.mhat[s]) * self.u[s][i];
+            }
+            ynew[i] = y[i] + d;
+            let sc = atol + rtol * y[i].abs().max(ynew[i].abs());
+            let r = e / sc;
+            sum += r * r;
+        }
+        let err = (sum / n.max(1) as f64).sqrt();
+        Ok(if err.is_finite() { err } else { f64::INFINITY })
+    }
+
+    /// After an accepted step from `(t, y)` to `(t1, y1)` (`y1` projected):
+    /// keep `(t, y, f0)` for the dense output and evaluate `f(t1, y1)`, the
+    /// next step's first stage (no extra evaluation over the run). A step
+    /// that ended on a breakpoint (`tlim < t1`) takes the end slope from the
+    /// left (at `tlim`), and the next step evaluates its first stage anew.
+    #[allow(clippy::too_many_arguments)]
+    fn accept(
+        &mut self,
+        sys: &mut dyn OdeSystem,
+        t: f64,
+        y: &[f64],
+        t1: f64,
+        y1: &[f64],
+        tlim: f64,
+        stats: &mut Stats,
+    ) -> Result<()> {
+        self.tp = t;
+        self.yp.copy_from_slice(y);
+        std::mem::swap(&mut self.fp, &mut self.f0);
+        let te = t1.min(tlim);
+        sys.rhs(te, y1, &mut self.f0)?;
+        stats.rhs_evaluations += 1;
+        self.f0_t = te;
+        Ok(())
+    }
+}
+
+impl EmbeddedStep for ExpState {
+    const ORDER: f64 = 4.0;
+    const NAME: &'static str = "expo";
+
+    fn restart(&mut self) {
+        self.start_valid = false;
+    }
+
+    /// One step of `h` from `(t, y)` into `ynew`; the scaled error norm.
+    #[allow(clippy::too_many_arguments)]
+    fn step(
+        &mut self,
+        sys: &mut dyn OdeSystem,
+        t: f64,
+        h: f64,
+        y: &[f64],
+        ynew: &mut [f64],
+        rtol: f64,
+        atol: f64,
+        tlim: f64,
+        stats: &mut Stats,
+    ) -> Result<f64> {
+        let n = y.len();
+        if !self.start_valid {
+            if sys.prepare_exponential(t, y)? || self.nz == 0 {
+                self.take_blocks(sys, n);
+                stats.factorizations += 1;
+            }
+            let mut z0 = std::mem::take(&mut self.z0);
+            sys.to_exponential(y, &mut z0, true);
+            self.z0 = z0;
+            self.stage(sys, t, 0, Some(y), stats)?;
+            self.start_valid = true;
+        }
+        self.set_step(h);
+        self.t_step = t;
+        self.h_step = h;
+        let ts = |i: usize| (t + EXP_C[i] * h).min(tlim);
+        let mut u = std::mem::take(&mut self.u);
+        {
+            let (z0, g) = (&self.z0[..], &self.g);
+            self.combine(&[(X_EH, z0), (X_A21, &g[0])], &mut u);
+        }
+        self.u = u;
+        self.stage(sys, ts(1), 1, None, stats)?;
+        let mut u = std::mem::take(&mut self.u);
+        {
+            let (z0, g) = (&self.z0[..], &self.g);
+            self.combine(&[(X_EH, z0), (X_A31, &g[0]), (X_A32, &g[1])], &mut u);
+        }
+        self.u = u;
+        self.stage(sys, ts(2), 2, None, stats)?;
+        let mut u = std::mem::take(&mut self.u);
+        {
+            let (z0, g) = (&self.z0[..], &self.g);
+            self.combine(
+                &[(X_E1, z0), (X_A41, &g[0]), (X_A42, &g[1]), (X_A42, &g[2])],
+                &mut u,
+            );
+        }
+        self.u = u;
+        self.stage(sys, ts(3), 3, None, stats)?;
+        let mut u = std::mem::take(&mut self.u);
+        {
+            let (z0, g) = (&self.z0[..], &self.g);
+            self.combine(
+                &[
+                    (X_EH, z0),
+                    (X_A51, &g[0]),
+                    (X_A52, &g[1]),
+                    (X_A52, &g[2]),
+                    (X_A54, &g[3]),
+                ],
+                &mut u,
+            );
+        }
+        self.u = u;
+        self.stage(sys, ts(4), 4, None, stats)?;
+        let mut z1 = std::mem::take(&mut self.z1);
+        {
+            let (z0, g) = (&self.z0[..], &self.g);
+            self.combine(
+                &[(X_E1, z0), (X_B1, &g[0]), (X_B4, &g[3]), (X_B5, &g[4])],
+                &mut z1,
+            );
+        }
+        sys.back_from_exponential(&z1, ynew, true);
+        // the error: 2 h phi_3(hA) (G_2 + G_3 - 2 G_5), in y
+        let mut d = std::mem::take(&mut self.u);
+        for (((o, a), b), c) in d.iter_mut().zip(&self.g[1]).zip(&self.g[2]).zip(&self.g[4]) {
+            *o = a + b - 2.0 * c;
+        }
+        self.combine(&[(X_EST, &d)], &mut z1);
+        self.u = d;
+        sys.back_from_exponential(&z1, &mut self.ys, false);
+        self.z1 = z1;
+        let mut sum = 0.0;
+        for i in 0..n {
+            let sc = atol + rtol * y[i].abs().max(ynew[i].abs());
+            let r = self.ys[i] / sc;
+            sum += r * r;
+        }
+        let err = (sum / n.max(1) as f64).sqrt();
+        Ok(if err.is_finite() { err } else { f64::INFINITY })
+    }
+
+    fn accept(
+        &mut self,
+        _sys: &mut dyn OdeSystem,
+        _t: f64,
+        _y: &[f64],
+        _t1: f64,
+        _y1: &[f64],
+        _tlim: f64,
+        _stats: &mut Stats,
+    ) -> Result<()> {
+        self.start_valid = false;
+        Ok(())
+    }
+}
+
+/// One output interval of an embedded adaptive method: its tolerances and
+/// step limits, where its steps must stop (`stop_at`) and the output time
+/// `t_next` they run to, s; `limits` = (`h_min`, `t0`, `t_end`) for
+/// [`check_limits`].
+struct EmbeddedRun {
+    rtol: f64,
+    atol: f64,
+    initial_step: f64,
+    max_step: f64,
+    stop_at: f64,
+    t_next: f64,
+    limits: (f64, f64, f64),
+}
+
+impl EmbeddedRun {
+    /// Step `st` from `(t, y)` (`ytmp` scratch) until `t_next` is reached
+    /// or passed; `h_adapt` is the step carried from interval to interval.
+    /// Steps end on breakpoints and on `stop_at`, are evened within 16
+    /// steps of it ([`even_step`]), and are kept while they would change by
+    /// less than 20 % (a method's factorisation or coefficients are then
+    /// reused). Returns the time reached.
+    #[allow(clippy::too_many_arguments)]
+    fn steps<S: EmbeddedStep>(
+        &self,
+        st: &mut S,
+        sys: &mut dyn OdeSystem,
+        (mut t, y, ytmp): (f64, &mut Vec<f64>, &mut Vec<f64>),
+        h_adapt: &mut f64,
+        k: &mut [Vec<f64>],
+        ib: &mut usize,
+        stats: &mut Stats,
+    ) -> Result<f64> {
+        let (rtol, atol, t_next) = (self.rtol, self.atol, self.t_next);
+        let (h_min, t0, t_end) = self.limits;
+        let start = AdaptiveStart {
+            rtol,
+            atol,
+            initial_step: self.initial_step,
+            max_step: self.max_step,
+            order: S::ORDER as i32,
+        };
+        let (hmax, _) = start.step(sys, t, y, h_adapt, k, ytmp, stats)?;
+        st.restart();
+        let expo = -1.0 / S::ORDER;
+        while t < t_next - 1e-12 * t_next.abs().max(1.0) {
+            let tb = next_breakpoint(sys.breakpoints(), ib, t);
+            let Bounded { h, last, end, tlim } =
+                bounded_step(t, h_adapt.min(hmax), self.stop_at, tb);
+            let h = if last { h } else { even_step(end - t, h) };
+            let err = st.step(sys, t, h, y, ytmp, rtol, atol, tlim, stats)?;
+            if err <= 1.0 {
+                let t1 = if last { end } else { t + h };
+                sys.project(ytmp);
+                check_finite(ytmp, t1)?;
+                st.accept(sys, t, y, t1, ytmp, tlim, stats)?;
+                t = t1;
+                std::mem::swap(y, ytmp);
+                stats.steps += 1;
+                let fac = if err == 0.0 {
+                    5.0
+                } else {
+                    (0.9 * err.powf(expo)).clamp(0.2, 5.0)
+                };
+                let h_new = if (0.9..=1.2).contains(&fac) {
+                    h
+                } else {
+                    h * fac
+                };
+                if !last {
+                    *h_adapt = h_new;
+                } else {
+                    *h_adapt = h_adapt.max(h_new);
+                }
+            } else {
+                stats.rejected += 1;
+                *h_adapt = h * (0.9 * err.powf(expo)).clamp(0.1, 0.9);
+            }
+            check_limits(*h_adapt, h_min, t, t0, t_end, y, stats, S::NAME)?;
+        }
+        Ok(t)
+    }
 }
 
 impl AdaptiveStart {
@@ -814,113 +1082,9 @@ impl RosState {
             g: 0.0,
         }
     }
-
-    /// One step of `h` from `(t, y)` into `ynew`; the scaled error norm.
-    #[allow(clippy::too_many_arguments)]
-    fn step(
-        &mut self,
-        sys: &mut dyn OdeSystem,
-        t: f64,
-        h: f64,
-        y: &[f64],
-        ynew: &mut [f64],
-        rtol: f64,
-        atol: f64,
-        tlim: f64,
-        stats: &mut Stats,
-    ) -> Result<f64> {
-        let n = y.len();
-        let g = ROS_GAMMA * h;
-        // the system decides whether its Jacobian is still good; the shift
-        // changes with the step
-        // (a relative change below 1e-9, the rounding of evened steps, is
-        // the same matrix for a W-method)
-        if (g / self.g - 1.0).abs() > 1e-9 {
-            sys.prepare_implicit(t, y, g)?;
-            stats.factorizations += 1;
-            self.g = g;
-        }
-        for i in 0..4 {
-            let (done, rest) = self.u.split_at_mut(i);
-            let ui = &mut rest[0];
-            ynew[..n].copy_from_slice(&y[..n]);
-            for (j, uj) in done.iter().enumerate() {
-                let a = self.a[i][j];
-                if a != 0.0 {
-                    for (yi, x) in ynew.iter_mut().zip(&uj[..n]) {
-                        *yi += a * x;
-                    }
-                }
-            }
-            let f = if i == 0 {
-                // f(t, y): kept from the previous step's end when it is there
-                if self.f0_t.to_bits() != t.to_bits() {
-                    sys.rhs(t, ynew, &mut self.f0)?;
-                    stats.rhs_evaluations += 1;
-                    self.f0_t = t;
-                }
-                &self.f0
-            } else {
-                sys.rhs((t + self.ci[i] * h).min(tlim), ynew, &mut self.f)?;
-                stats.rhs_evaluations += 1;
-                &self.f
-            };
-            for (o, x) in ui.iter_mut().zip(f) {
-                *o = g * x;
-            }
-            for (j, uj) in done.iter().enumerate() {
-                let c = g * self.c[i][j] / h;
-                for (o, x) in ui.iter_mut().zip(&uj[..n]) {
-                    *o += c * x;
-                }
-            }
-            sys.solve_implicit(ui)?;
-        }
-        let mut sum = 0.0;
-        for i in 0..n {
-            let mut d = 0.0;
-            let mut e = 0.0;
-            for s in 0..4 {
-                d += self.m[s] * self.u[s][i];
-                e += (self.m[s] - self.mhat[s]) * self.u[s][i];
-            }
-            ynew[i] = y[i] + d;
-            let sc = atol + rtol * y[i].abs().max(ynew[i].abs());
-            let r = e / sc;
-            sum += r * r;
-        }
-        let err = (sum / n.max(1) as f64).sqrt();
-        Ok(if err.is_finite() { err } else { f64::INFINITY })
-    }
 }
 
 impl RosState {
-    /// After an accepted step from `(t, y)` to `(t1, y1)` (`y1` projected):
-    /// keep `(t, y, f0)` for the dense output and evaluate `f(t1, y1)`, the
-    /// next step's first stage (no extra evaluation over the run). A step
-    /// that ended on a breakpoint (`tlim < t1`) takes the end slope from the
-    /// left (at `tlim`), and the next step evaluates its first stage anew.
-    #[allow(clippy::too_many_arguments)]
-    fn accept(
-        &mut self,
-        sys: &mut dyn OdeSystem,
-        t: f64,
-        y: &[f64],
-        t1: f64,
-        y1: &[f64],
-        tlim: f64,
-        stats: &mut Stats,
-    ) -> Result<()> {
-        self.tp = t;
-        self.yp.copy_from_slice(y);
-        std::mem::swap(&mut self.fp, &mut self.f0);
-        let te = t1.min(tlim);
-        sys.rhs(te, y1, &mut self.f0)?;
-        stats.rhs_evaluations += 1;
-        self.f0_t = te;
-        Ok(())
-    }
-
     /// The dense output at `tau` in the last accepted step `[tp, t1]`: the
     /// cubic Hermite interpolant of `y` and `f` at both ends (local error
     /// `O(h^4)`, the order of the step's own local error).
@@ -1317,104 +1481,6 @@ impl ExpState {
         self.g[i] = g;
         Ok(())
     }
-
-    /// One step of `h` from `(t, y)` into `ynew`; the scaled error norm.
-    #[allow(clippy::too_many_arguments)]
-    fn step(
-        &mut self,
-        sys: &mut dyn OdeSystem,
-        t: f64,
-        h: f64,
-        y: &[f64],
-        ynew: &mut [f64],
-        rtol: f64,
-        atol: f64,
-        tlim: f64,
-        stats: &mut Stats,
-    ) -> Result<f64> {
-        let n = y.len();
-        if !self.start_valid {
-            if sys.prepare_exponential(t, y)? || self.nz == 0 {
-                self.take_blocks(sys, n);
-                stats.factorizations += 1;
-            }
-            let mut z0 = std::mem::take(&mut self.z0);
-            sys.to_exponential(y, &mut z0, true);
-            self.z0 = z0;
-            self.stage(sys, t, 0, Some(y), stats)?;
-            self.start_valid = true;
-        }
-        self.set_step(h);
-        self.t_step = t;
-        self.h_step = h;
-        let ts = |i: usize| (t + EXP_C[i] * h).min(tlim);
-        let mut u = std::mem::take(&mut self.u);
-        {
-            let (z0, g) = (&self.z0[..], &self.g);
-            self.combine(&[(X_EH, z0), (X_A21, &g[0])], &mut u);
-        }
-        self.u = u;
-        self.stage(sys, ts(1), 1, None, stats)?;
-        let mut u = std::mem::take(&mut self.u);
-        {
-            let (z0, g) = (&self.z0[..], &self.g);
-            self.combine(&[(X_EH, z0), (X_A31, &g[0]), (X_A32, &g[1])], &mut u);
-        }
-        self.u = u;
-        self.stage(sys, ts(2), 2, None, stats)?;
-        let mut u = std::mem::take(&mut self.u);
-        {
-            let (z0, g) = (&self.z0[..], &self.g);
-            self.combine(
-                &[(X_E1, z0), (X_A41, &g[0]), (X_A42, &g[1]), (X_A42, &g[2])],
-                &mut u,
-            );
-        }
-        self.u = u;
-        self.stage(sys, ts(3), 3, None, stats)?;
-        let mut u = std::mem::take(&mut self.u);
-        {
-            let (z0, g) = (&self.z0[..], &self.g);
-            self.combine(
-                &[
-                    (X_EH, z0),
-                    (X_A51, &g[0]),
-                    (X_A52, &g[1]),
-                    (X_A52, &g[2]),
-                    (X_A54, &g[3]),
-                ],
-                &mut u,
-            );
-        }
-        self.u = u;
-        self.stage(sys, ts(4), 4, None, stats)?;
-        let mut z1 = std::mem::take(&mut self.z1);
-        {
-            let (z0, g) = (&self.z0[..], &self.g);
-            self.combine(
-                &[(X_E1, z0), (X_B1, &g[0]), (X_B4, &g[3]), (X_B5, &g[4])],
-                &mut z1,
-            );
-        }
-        sys.back_from_exponential(&z1, ynew, true);
-        // the error: 2 h phi_3(hA) (G_2 + G_3 - 2 G_5), in y
-        let mut d = std::mem::take(&mut self.u);
-        for (((o, a), b), c) in d.iter_mut().zip(&self.g[1]).zip(&self.g[2]).zip(&self.g[4]) {
-            *o = a + b - 2.0 * c;
-        }
-        self.combine(&[(X_EST, &d)], &mut z1);
-        self.u = d;
-        sys.back_from_exponential(&z1, &mut self.ys, false);
-        self.z1 = z1;
-        let mut sum = 0.0;
-        for i in 0..n {
-            let sc = atol + rtol * y[i].abs().max(ynew[i].abs());
-            let r = self.ys[i] / sc;
-            sum += r * r;
-        }
-        let err = (sum / n.max(1) as f64).sqrt();
-        Ok(if err.is_finite() { err } else { f64::INFINITY })
-    }
 }
 
 fn rk4_step(
@@ -1559,6 +1625,23 @@ fn first_step(
 mod tests {
     use super::*;
 
+    /// `y0` stepped from t = 0 to `t_end` by `step(t, y, ynew)` with the
+    /// fixed step `h` (`t_end / h` steps, rounded).
+    fn fixed_steps(
+        y0: &[f64],
+        h: f64,
+        t_end: f64,
+        mut step: impl FnMut(f64, &[f64], &mut [f64]),
+    ) -> Vec<f64> {
+        let mut y = y0.to_vec();
+        let mut ynew = vec![0.0; y.len()];
+        for i in 0..(t_end / h).round() as usize {
+            step(i as f64 * h, &y, &mut ynew);
+            y.copy_from_slice(&ynew);
+        }
+        y
+    }
+
     /// y'' = -w^2 y
     struct Osc(f64);
     impl OdeSystem for Osc {
@@ -1636,25 +1719,11 @@ mod tests {
                     g: 0.0,
                 };
                 let mut rs = RosState::new(2);
-                let mut y = vec![1.0, 0.0];
-                let mut ynew = vec![0.0; 2];
                 let mut st = Stats::default();
-                let steps = (2.0 / h).round() as usize;
-                for i in 0..steps {
-                    rs.step(
-                        &mut sys,
-                        i as f64 * h,
-                        h,
-                        &y,
-                        &mut ynew,
-                        1.0,
-                        1.0,
-                        f64::INFINITY,
-                        &mut st,
-                    )
-                    .unwrap();
-                    y.copy_from_slice(&ynew);
-                }
+                let y = fixed_steps(&[1.0, 0.0], h, 2.0, |t, y, ynew| {
+                    rs.step(&mut sys, t, h, y, ynew, 1.0, 1.0, f64::INFINITY, &mut st)
+                        .unwrap();
+                });
                 (y[0] - exact(2.0)).abs()
             };
             let (e1, e2) = (run(0.02), run(0.01));
@@ -2100,26 +2169,12 @@ mod tests {
                 }],
             };
             let mut es = ExpState::new();
-            let mut y = vec![0.5, 0.0];
-            let mut ynew = vec![0.0; 2];
             let mut st = Stats::default();
-            let steps = (1.0 / h).round() as usize;
-            for i in 0..steps {
-                es.step(
-                    &mut sys,
-                    i as f64 * h,
-                    h,
-                    &y,
-                    &mut ynew,
-                    1.0,
-                    1.0,
-                    f64::INFINITY,
-                    &mut st,
-                )
-                .unwrap();
+            let y = fixed_steps(&[0.5, 0.0], h, 1.0, |t, y, ynew| {
+                es.step(&mut sys, t, h, y, ynew, 1.0, 1.0, f64::INFINITY, &mut st)
+                    .unwrap();
                 es.start_valid = false;
-                y.copy_from_slice(&ynew);
-            }
+            });
             y[0]
         };
         let reference = run(1.0 / 6400.0);
