@@ -527,9 +527,6 @@ trait EmbeddedStep {
     const ORDER: f64;
     /// The method's name in error messages.
     const NAME: &'static str;
-    /// Called once per output interval, before its steps (the output may
-    /// have changed the state).
-    fn restart(&mut self) {}
     /// One step of `h` from `(t, y)` into `ynew`; the scaled error norm.
     #[allow(clippy::too_many_arguments)]
     fn step(
@@ -671,10 +668,6 @@ impl EmbeddedStep for ExpState {
     const ORDER: f64 = 4.0;
     const NAME: &'static str = "expo";
 
-    fn restart(&mut self) {
-        self.start_valid = false;
-    }
-
     /// One step of `h` from `(t, y)` into `ynew`; the scaled error norm.
     #[allow(clippy::too_many_arguments)]
     fn step(
@@ -705,54 +698,21 @@ impl EmbeddedStep for ExpState {
         self.t_step = t;
         self.h_step = h;
         let ts = |i: usize| (t + EXP_C[i] * h).min(tlim);
-        let mut u = std::mem::take(&mut self.u);
-        {
-            let (z0, g) = (&self.z0[..], &self.g);
-            self.combine(&[(X_EH, z0), (X_A21, &g[0])], &mut u);
+        // the stages: U_i from z0 (source 0) and G_j (source j + 1)
+        let stages: [&[(usize, usize)]; 4] = [
+            &[(X_EH, 0), (X_A21, 1)],
+            &[(X_EH, 0), (X_A31, 1), (X_A32, 2)],
+            &[(X_E1, 0), (X_A41, 1), (X_A42, 2), (X_A42, 3)],
+            &[(X_EH, 0), (X_A51, 1), (X_A52, 2), (X_A52, 3), (X_A54, 4)],
+        ];
+        for (i, terms) in stages.iter().enumerate() {
+            let mut u = std::mem::take(&mut self.u);
+            self.combine_sources(terms, &mut u);
+            self.u = u;
+            self.stage(sys, ts(i + 1), i + 1, None, stats)?;
         }
-        self.u = u;
-        self.stage(sys, ts(1), 1, None, stats)?;
-        let mut u = std::mem::take(&mut self.u);
-        {
-            let (z0, g) = (&self.z0[..], &self.g);
-            self.combine(&[(X_EH, z0), (X_A31, &g[0]), (X_A32, &g[1])], &mut u);
-        }
-        self.u = u;
-        self.stage(sys, ts(2), 2, None, stats)?;
-        let mut u = std::mem::take(&mut self.u);
-        {
-            let (z0, g) = (&self.z0[..], &self.g);
-            self.combine(
-                &[(X_E1, z0), (X_A41, &g[0]), (X_A42, &g[1]), (X_A42, &g[2])],
-                &mut u,
-            );
-        }
-        self.u = u;
-        self.stage(sys, ts(3), 3, None, stats)?;
-        let mut u = std::mem::take(&mut self.u);
-        {
-            let (z0, g) = (&self.z0[..], &self.g);
-            self.combine(
-                &[
-                    (X_EH, z0),
-                    (X_A51, &g[0]),
-                    (X_A52, &g[1]),
-                    (X_A52, &g[2]),
-                    (X_A54, &g[3]),
-                ],
-                &mut u,
-            );
-        }
-        self.u = u;
-        self.stage(sys, ts(4), 4, None, stats)?;
         let mut z1 = std::mem::take(&mut self.z1);
-        {
-            let (z0, g) = (&self.z0[..], &self.g);
-            self.combine(
-                &[(X_E1, z0), (X_B1, &g[0]), (X_B4, &g[3]), (X_B5, &g[4])],
-                &mut z1,
-            );
-        }
+        self.combine_sources(&[(X_E1, 0), (X_B1, 1), (X_B4, 4), (X_B5, 5)], &mut z1);
         sys.back_from_exponential(&z1, ynew, true);
         // the error: 2 h phi_3(hA) (G_2 + G_3 - 2 G_5), in y
         let mut d = std::mem::take(&mut self.u);
@@ -783,6 +743,8 @@ impl EmbeddedStep for ExpState {
         _tlim: f64,
         _stats: &mut Stats,
     ) -> Result<()> {
+        // the next step starts from its own `y` (projected, and perhaps
+        // changed by an output): `z0` and `G_1` are formed anew there
         self.start_valid = false;
         Ok(())
     }
@@ -830,7 +792,6 @@ impl EmbeddedRun {
             order: S::ORDER as i32,
         };
         let (hmax, _) = start.step(sys, t, y, h_adapt, k, ytmp, stats)?;
-        st.restart();
         let expo = -1.0 / S::ORDER;
         while t < t_next - 1e-12 * t_next.abs().max(1.0) {
             let tb = next_breakpoint(sys.breakpoints(), ib, t);
@@ -1127,6 +1088,18 @@ const EXP_C: [f64; 5] = [0.0, 0.5, 0.5, 1.0, 0.5];
 /// critical damping, where its two eigenvalues meet).
 pub(crate) const EXP_MAX_ZETA: f64 = 0.9;
 
+/// `1 / k!`, `k = 0..4`: `phi_k(0)`.
+const INV_FACT: [f64; 5] = [1.0, 1.0, 0.5, 1.0 / 6.0, 1.0 / 24.0];
+
+/// `phi_k(0) = 1/k!`, `k = 0..3`, as the `(p, q)` pairs of [`block_phi`]
+/// (`q = 0`): the coefficients of the entries of `z` in no block.
+const PHI_AT_ZERO: [(f64, f64); 4] = [
+    (INV_FACT[0], 0.0),
+    (INV_FACT[1], 0.0),
+    (INV_FACT[2], 0.0),
+    (INV_FACT[3], 0.0),
+];
+
 /// `1 / (j + 4)!`, `j = 0..20`.
 const INV_FACT_4: [f64; 20] = {
     let mut t = [0.0; 20];
@@ -1147,7 +1120,6 @@ const INV_FACT_4: [f64; 20] = {
 /// exact propagation is `phi_0`).
 pub(crate) fn phi_functions(z: nalgebra::Complex<f64>) -> [nalgebra::Complex<f64>; 5] {
     use nalgebra::Complex;
-    const INV_FACT: [f64; 5] = [1.0, 1.0, 0.5, 1.0 / 6.0, 1.0 / 24.0];
     let one = |x: f64| Complex::new(x, 0.0);
     let mut p = [one(0.0); 5];
     if z.norm_sqr() < 1.0 {
@@ -1187,7 +1159,6 @@ pub(crate) fn block_phi(tau: f64, w: f64, d: f64) -> (f64, [(f64, f64); 4]) {
         }
         (mu, out)
     } else {
-        const INV_FACT: [f64; 4] = [1.0, 1.0, 0.5, 1.0 / 6.0];
         let p = phi_functions(Complex::new(-tau * d, 0.0));
         for k in 0..4 {
             out[k] = (INV_FACT[k], tau * p[k + 1].re);
@@ -1196,18 +1167,44 @@ pub(crate) fn block_phi(tau: f64, w: f64, d: f64) -> (f64, [(f64, f64); 4]) {
     }
 }
 
+/// `sum_k c_k (p_k, q_k)` of the `(c, (p, q))` terms: a linear combination
+/// of coefficients in the `p I + q (A - mu I)` form of [`block_phi`].
+fn lin(terms: &[(f64, (f64, f64))]) -> (f64, f64) {
+    let mut o = (0.0, 0.0);
+    for (c, (p, q)) in terms {
+        o.0 += c * p;
+        o.1 += c * q;
+    }
+    o
+}
+
+/// The weights `h b_1, h b_4, h b_5` of the step's solution at `s = theta h`
+/// into it from `phi_k(s A)` (`f`): `theta = 1` for the step's end,
+/// [`ExpState::interpolate`]'s dense output between
+/// (`b_1 = theta phi_1 - 3 theta^2 phi_2 + 4 theta^3 phi_3`,
+/// `b_4 = -theta^2 phi_2 + 4 theta^3 phi_3`, `b_5 = 4 theta^2 phi_2 - 8 theta^3 phi_3`
+/// with `phi_k = phi_k(s A)`, scaled by `h`).
+fn b_weights(s: f64, th: f64, f: &[(f64, f64); 4]) -> [(f64, f64); 3] {
+    [
+        lin(&[(s, f[1]), (-3.0 * s * th, f[2]), (4.0 * s * th * th, f[3])]),
+        lin(&[(-s * th, f[2]), (4.0 * s * th * th, f[3])]),
+        lin(&[(4.0 * s * th, f[2]), (-8.0 * s * th * th, f[3])]),
+    ]
+}
+
+/// `(p I + q (A - mu I)) x` on one mode's `(x_p, x_v)`, `A = [[0, 1],
+/// [-w^2, -d]]`.
+#[inline(always)]
+fn block_term((p, q): (f64, f64), mu: f64, w2: f64, d: f64, (xp, xv): (f64, f64)) -> (f64, f64) {
+    let mp = xv - mu * xp;
+    let mv = -w2 * xp - (d + mu) * xv;
+    (p * xp + q * mp, p * xv + q * mv)
+}
+
 /// The coefficients of one step `h` from `phi_k(h A / 2)` (`f2`) and
 /// `phi_k(h A)` (`f1`), each a value `x` of any linear combination form
 /// (`p, q` pairs combine entry by entry).
 fn exp_coefficients(h: f64, f2: &[(f64, f64); 4], f1: &[(f64, f64); 4]) -> [(f64, f64); N_COEF] {
-    let lin = |terms: &[(f64, (f64, f64))]| {
-        let mut o = (0.0, 0.0);
-        for (c, (p, q)) in terms {
-            o.0 += c * p;
-            o.1 += c * q;
-        }
-        o
-    };
     let mut x = [(0.0, 0.0); N_COEF];
     x[X_EH] = f2[0];
     x[X_E1] = f1[0];
@@ -1228,9 +1225,7 @@ fn exp_coefficients(h: f64, f2: &[(f64, f64); 4], f1: &[(f64, f64); 4]) -> [(f64
     x[X_A52] = a52;
     x[X_A54] = a54;
     x[X_A51] = lin(&[(0.5 * h, f2[1]), (-2.0, a52), (-1.0, a54)]);
-    x[X_B1] = lin(&[(h, f1[1]), (-3.0 * h, f1[2]), (4.0 * h, f1[3])]);
-    x[X_B4] = lin(&[(-h, f1[2]), (4.0 * h, f1[3])]);
-    x[X_B5] = lin(&[(4.0 * h, f1[2]), (-8.0 * h, f1[3])]);
+    [x[X_B1], x[X_B4], x[X_B5]] = b_weights(h, 1.0, f1);
     x[X_EST] = lin(&[(2.0 * h, f1[3])]);
     x
 }
@@ -1296,27 +1291,10 @@ impl ExpState {
         let s = tau - self.t_step;
         let th = s / self.h_step;
         let dense = |f: &[(f64, f64); 4]| {
-            let lin = |terms: [(f64, (f64, f64)); 3]| {
-                let mut o = (0.0, 0.0);
-                for (c, (p, q)) in terms {
-                    o.0 += c * p;
-                    o.1 += c * q;
-                }
-                o
-            };
-            [
-                f[0],
-                lin([(s, f[1]), (-3.0 * s * th, f[2]), (4.0 * s * th * th, f[3])]),
-                lin([(0.0, f[1]), (-s * th, f[2]), (4.0 * s * th * th, f[3])]),
-                lin([
-                    (0.0, f[1]),
-                    (4.0 * s * th, f[2]),
-                    (-8.0 * s * th * th, f[3]),
-                ]),
-            ]
+            let [b1, b4, b5] = b_weights(s, th, f);
+            [f[0], b1, b4, b5]
         };
-        let zero = [(1.0, 0.0), (1.0, 0.0), (0.5, 0.0), (1.0 / 6.0, 0.0)];
-        let x0 = dense(&zero);
+        let x0 = dense(&PHI_AT_ZERO);
         let mut z = std::mem::take(&mut self.z1);
         let g = &self.g;
         let terms: [&[f64]; 4] = [&self.z0, &g[0], &g[3], &g[4]];
@@ -1328,12 +1306,9 @@ impl ExpState {
             let x = dense(&f);
             let (mut op, mut ov) = (0.0, 0.0);
             for (k, v) in terms.iter().enumerate() {
-                let (p, q) = x[k];
-                let (xp, xv) = (v[b.p], v[b.v]);
-                let mp = xv - mu * xp;
-                let mv = -b.w2 * xp - (b.d + mu) * xv;
-                op += p * xp + q * mp;
-                ov += p * xv + q * mv;
+                let (tp, tv) = block_term(x[k], mu, b.w2, b.d, (v[b.p], v[b.v]));
+                op += tp;
+                ov += tv;
             }
             z[b.p] = op;
             z[b.v] = ov;
@@ -1409,8 +1384,7 @@ impl ExpState {
         if (h / self.h - 1.0).abs() <= 1e-10 {
             return;
         }
-        let zero = [(1.0, 0.0), (1.0, 0.0), (0.5, 0.0), (1.0 / 6.0, 0.0)];
-        let x0 = exp_coefficients(h, &zero, &zero);
+        let x0 = exp_coefficients(h, &PHI_AT_ZERO, &PHI_AT_ZERO);
         for (a, b) in self.x0.iter_mut().zip(x0) {
             *a = b.0;
         }
@@ -1436,17 +1410,23 @@ impl ExpState {
         for b in &self.blocks {
             let (mut op, mut ov) = (0.0, 0.0);
             for (k, x) in terms {
-                let (p, q) = b.x[*k];
-                let (xp, xv) = (x[b.p], x[b.v]);
-                // (A - mu I) x
-                let mp = xv - b.mu * xp;
-                let mv = -b.w2 * xp - (b.d + b.mu) * xv;
-                op += p * xp + q * mp;
-                ov += p * xv + q * mv;
+                let (tp, tv) = block_term(b.x[*k], b.mu, b.w2, b.d, (x[b.p], x[b.v]));
+                op += tp;
+                ov += tv;
             }
             out[b.p] = op;
             out[b.v] = ov;
         }
+    }
+
+    /// [`ExpState::combine`] of `(coefficient, source)` terms, source 0
+    /// being `z0` and `j + 1` being `G_j`.
+    fn combine_sources(&self, terms: &[(usize, usize)], out: &mut [f64]) {
+        let mut t: [(usize, &[f64]); 5] = [(0, &[]); 5];
+        for (o, &(k, src)) in t.iter_mut().zip(terms) {
+            *o = (k, if src == 0 { &self.z0 } else { &self.g[src - 1] });
+        }
+        self.combine(&t[..terms.len()], out);
     }
 
     /// `G = F - A U` in place (`g` holds `F`).
