@@ -1320,8 +1320,8 @@ impl<'a> Rhs<'a> {
 /// `(I - g J) x = r` is then `x_v = (M + g D + g^2 K)^-1 (M r_v - g K r_p)`,
 /// `x_p = r_p + g x_v` on the free coordinates, `x = r` on the rest.
 struct Implicit {
-    /// Hinge angles `M` was formed at, rad (one per appendage).
-    theta: Vec<f64>,
+    /// The hinge angles `M` was formed at and the driven hinges.
+    frozen: FrozenMass,
     /// `M + g D + g^2 K` (`n x n`, column-major), its Cholesky factor and
     /// inverse `Sinv` when `factored`.
     S: Vec<f64>,
@@ -1336,9 +1336,68 @@ struct Implicit {
     xv: Vec<f64>,
     factored: bool,
     g: f64,
-    driven: Vec<bool>,
-    angles: Vec<f64>,
     b: Vec<f64>,
+}
+
+/// `M(theta)` at recent hinge angles, with the rows and columns of the
+/// driven hinges (whose motion is prescribed) replaced by the identity: the
+/// mass matrix of the linear parts of rosw ([`Implicit`]) and expo
+/// ([`ExpoPart`]), formed anew when a hinge has turned by more than their
+/// tolerance.
+struct FrozenMass {
+    /// Hinge angles `M` was formed at, rad (one per appendage; empty: none yet).
+    theta: Vec<f64>,
+    /// The hinge angles at the last call, rad.
+    angles: Vec<f64>,
+    /// Whether each DOF is a driven hinge.
+    driven: Vec<bool>,
+}
+
+impl FrozenMass {
+    fn new(sim: &Simulation) -> FrozenMass {
+        let mut driven = vec![false; sim.dynamics.n()];
+        for (_, j, _) in &sim.driven {
+            driven[*j] = true;
+        }
+        FrozenMass {
+            theta: Vec::new(),
+            angles: vec![0.0; sim.names.len()],
+            driven,
+        }
+    }
+
+    /// `M` at the hinge angles of `(t, y)` when one of them has turned by
+    /// more than `tol` (rad) since `M` was last formed (or it never was),
+    /// else `None`.
+    fn refresh(
+        &mut self,
+        sim: &Simulation,
+        t: f64,
+        y: &[f64],
+        control: Option<&ControlLoop>,
+        tol: f64,
+    ) -> Option<nalgebra::DMatrix<f64>> {
+        sim.hinge_angles(t, y, control, &mut self.angles);
+        let stale = self.theta.len() != self.angles.len()
+            || self
+                .theta
+                .iter()
+                .zip(&self.angles)
+                .any(|(a, b)| (a - b).abs() > tol);
+        if !stale {
+            return None;
+        }
+        let mut M = sim.dynamics.mass_matrix(&self.angles);
+        for (j, d) in self.driven.iter().enumerate() {
+            if *d {
+                M.row_mut(j).fill(0.0);
+                M.column_mut(j).fill(0.0);
+                M[(j, j)] = 1.0;
+            }
+        }
+        self.theta.clone_from(&self.angles);
+        Some(M)
+    }
 }
 
 /// `M(theta)` is formed anew when a hinge has turned by more than this, rad
@@ -1351,52 +1410,31 @@ impl Rhs<'_> {
         let sim = self.sim;
         let dy = &sim.dynamics;
         let n = dy.n();
-        let im = self.implicit.get_or_insert_with(|| {
-            let mut driven = vec![false; n];
-            for (_, j, _) in &sim.driven {
-                driven[*j] = true;
-            }
-            Implicit {
-                theta: Vec::new(),
-                S: vec![0.0; n * n],
-                chol: Default::default(),
-                Mp: vec![0.0; n.div_ceil(8) * 8 * n],
-                Sinv: vec![0.0; n.div_ceil(8) * 8 * n],
-                ld: n.div_ceil(8) * 8,
-                xv: vec![0.0; n.div_ceil(8) * 8],
-                factored: false,
-                g: 0.0,
-                driven,
-                angles: vec![0.0; sim.names.len()],
-                b: vec![0.0; n.div_ceil(8) * 8],
-            }
+        let im = self.implicit.get_or_insert_with(|| Implicit {
+            frozen: FrozenMass::new(sim),
+            S: vec![0.0; n * n],
+            chol: Default::default(),
+            Mp: vec![0.0; n.div_ceil(8) * 8 * n],
+            Sinv: vec![0.0; n.div_ceil(8) * 8 * n],
+            ld: n.div_ceil(8) * 8,
+            xv: vec![0.0; n.div_ceil(8) * 8],
+            factored: false,
+            g: 0.0,
+            b: vec![0.0; n.div_ceil(8) * 8],
         });
-        sim.hinge_angles(t, y, self.control, &mut im.angles);
-        let stale = im.theta.len() != im.angles.len()
-            || im
-                .theta
-                .iter()
-                .zip(&im.angles)
-                .any(|(a, b)| (a - b).abs() > JACOBIAN_ANGLE_TOLERANCE);
-        if stale {
-            let mut M = dy.mass_matrix(&im.angles);
-            for (j, d) in im.driven.iter().enumerate() {
-                if *d {
-                    M.row_mut(j).fill(0.0);
-                    M.column_mut(j).fill(0.0);
-                    M[(j, j)] = 1.0;
-                }
-            }
+        let M = im
+            .frozen
+            .refresh(sim, t, y, self.control, JACOBIAN_ANGLE_TOLERANCE);
+        if let Some(M) = M {
             for (c, col) in im.Mp.chunks_exact_mut(im.ld).zip(M.column_iter()) {
                 c[..n].copy_from_slice(col.as_slice());
             }
-            im.theta.clone_from(&im.angles);
         }
         for (s, m) in im.S.chunks_exact_mut(n).zip(im.Mp.chunks_exact(im.ld)) {
             s.copy_from_slice(&m[..n]);
         }
         for j in 6..n {
-            if !im.driven[j] {
+            if !im.frozen.driven[j] {
                 im.S[j * n + j] += g * dy.c_diag[j] + g * g * dy.k_diag[j];
             }
         }
@@ -1444,9 +1482,8 @@ impl Rhs<'_> {
 /// remainder `f - A z` (the off-diagonal damping, `M(theta) - M0`, the
 /// gyroscopic terms, the inputs) is left to the method's explicit part.
 struct ExpoPart {
-    /// Hinge angles `M0` was formed at, rad (one per appendage).
-    theta: Vec<f64>,
-    angles: Vec<f64>,
+    /// `M0`'s hinge angles and the driven hinges.
+    frozen: FrozenMass,
     /// `T = Phi^-1 = Phi^T M0` and `Phi`, column-major, columns padded to
     /// `ld` rows for [`dynamics::la::matvec8`].
     T: Vec<f64>,
@@ -1454,7 +1491,6 @@ struct ExpoPart {
     blocks: Vec<ModalBlock>,
     xin: Vec<f64>,
     xout: Vec<f64>,
-    driven: Vec<bool>,
 }
 
 /// `M0` and the modal basis of `expo` are formed anew when a hinge has
@@ -1470,54 +1506,37 @@ impl Rhs<'_> {
         let dy = &sim.dynamics;
         let n = dy.n();
         let ld = n.div_ceil(8) * 8;
-        let ep = self.expo.get_or_insert_with(|| {
-            let mut driven = vec![false; n];
-            for (_, j, _) in &sim.driven {
-                driven[*j] = true;
-            }
-            ExpoPart {
-                theta: Vec::new(),
-                angles: vec![0.0; sim.names.len()],
-                T: vec![0.0; ld * n],
-                P: vec![0.0; ld * n],
-                blocks: Vec::new(),
-                xin: vec![0.0; n],
-                xout: vec![0.0; ld],
-                driven,
-            }
+        let ep = self.expo.get_or_insert_with(|| ExpoPart {
+            frozen: FrozenMass::new(sim),
+            T: vec![0.0; ld * n],
+            P: vec![0.0; ld * n],
+            blocks: Vec::new(),
+            xin: vec![0.0; n],
+            xout: vec![0.0; ld],
         });
-        sim.hinge_angles(t, y, self.control, &mut ep.angles);
-        let stale = ep.theta.len() != ep.angles.len()
-            || ep
-                .theta
-                .iter()
-                .zip(&ep.angles)
-                .any(|(a, b)| (a - b).abs() > EXPO_ANGLE_TOLERANCE);
-        if !stale {
+        let Some(M) = ep
+            .frozen
+            .refresh(sim, t, y, self.control, EXPO_ANGLE_TOLERANCE)
+        else {
             return Ok(false);
-        }
-        let mut M = dy.mass_matrix(&ep.angles);
+        };
         let mut k = vec![0.0; n];
         let mut c = vec![0.0; n];
-        for j in 0..n {
-            if ep.driven[j] {
-                M.row_mut(j).fill(0.0);
-                M.column_mut(j).fill(0.0);
-                M[(j, j)] = 1.0;
-            } else if j >= 6 {
+        for j in 6..n {
+            if !ep.frozen.driven[j] {
                 k[j] = dy.k_diag[j];
                 c[j] = dy.c_diag[j];
             }
         }
+        // (linalg::generalized_eigen solves the same problem, about 2.7 ms
+        // per 39 x 39 solve against 0.1 ms here: too slow for a refresh)
         let bad = || {
             Error::numerical(
                 "time integration (expo)",
                 format!("the mass matrix is not positive definite at t = {t:.6} s"),
             )
         };
-        let L = nalgebra::linalg::Cholesky::new(M.clone())
-            .ok_or_else(bad)?
-            .l();
+        let L = nalgebra::linalg::Cholesky::new(M).ok_or_else(bad)?.l();
         let Linv = L
             .solve_lower_triangular(&nalgebra::DMatrix::identity(n, n))
             .ok_or_else(bad)?;
@@ -1534,12 +1553,11 @@ impl Rhs<'_> {
             }
         }
         let eig = nalgebra::linalg::SymmetricEigen::new(Kt);
-        let Phi = Linv.transpose() * &eig.eigenvectors;
+        let Phi = &(Linv.transpose() * &eig.eigenvectors);
         let T = eig.eigenvectors.transpose() * L.transpose();
         let wmax2 = eig.eigenvalues.iter().cloned().fold(0.0, f64::max);
         ep.blocks.clear();
-        for m in 0..n {
-            let w2 = eig.eigenvalues[m];
+        for (m, &w2) in eig.eigenvalues.iter().enumerate() {
             // rigid and free motions: numerically zero eigenvalues
             let w = if w2 > 1e-12 * wmax2 { w2.sqrt() } else { 0.0 };
             let d: f64 = (6..n).map(|j| c[j] * Phi[(j, m)] * Phi[(j, m)]).sum();
@@ -1550,12 +1568,11 @@ impl Rhs<'_> {
                 damping: d,
             });
         }
-        for (dst, src) in [(&mut ep.T, &T), (&mut ep.P, &Phi)] {
+        for (dst, src) in [(&mut ep.T, &T), (&mut ep.P, Phi)] {
             for (col, s) in dst.chunks_exact_mut(ld).zip(src.column_iter()) {
                 col[..n].copy_from_slice(s.as_slice());
             }
         }
-        ep.theta.clone_from(&ep.angles);
         Ok(true)
     }
 
@@ -1664,7 +1681,7 @@ impl pulp::WithSimd for ImplicitSolve<'_> {
         // b = M r_v - g K r_p
         dynamics::la::matvec8(&im.Mp, &r[n + 1..2 * n + 1], &mut im.b);
         for j in 6..n {
-            if !im.driven[j] {
+            if !im.frozen.driven[j] {
                 im.b[j] -= g * k[j] * r[j + 1];
             }
         }
@@ -1672,7 +1689,7 @@ impl pulp::WithSimd for ImplicitSolve<'_> {
         dynamics::la::matvec8(&im.Sinv, &im.b[..n], &mut im.xv);
         r[n + 1..2 * n + 1].copy_from_slice(&im.xv[..n]);
         for j in 6..n {
-            if !im.driven[j] {
+            if !im.frozen.driven[j] {
                 r[j + 1] += g * r[n + 1 + j];
             }
         }
