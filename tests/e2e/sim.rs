@@ -988,11 +988,23 @@ fn fast_right_hand_side_equals_reference_dasfa2() {
             .wrapping_add(1442695040888963407);
         ((seed >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
     };
-    for k0 in kinds {
-        for k1 in kinds {
+    // the body with four modes too: they cannot move an array's node in
+    // all six directions, so the kernel eliminates a turning array's node by
+    // its general (LU) form instead of the positive definite one
+    for (few, k0, k1) in [false, true].into_iter().flat_map(|few| {
+        kinds
+            .into_iter()
+            .flat_map(move |k0| kinds.map(|k1| (few, k0, k1)))
+    }) {
+        {
             let mut sc = doc.spacecraft.clone();
             sc.appendages[0].hinge.kind = k0;
             sc.appendages[1].hinge.kind = k1;
+            if few {
+                let body = sc.body.as_mut().unwrap();
+                body.data = body.data.select_modes(&[0, 1, 2, 3]);
+                body.damping.truncate(4);
+            }
             let asm = Assembler::new(&sc).unwrap();
             let model = asm.assemble().unwrap();
             for eq in [Equations::Full, Equations::Paper] {
@@ -1025,7 +1037,7 @@ fn fast_right_hand_side_equals_reference_dasfa2() {
                     let mut fast = vec![0.0; n];
                     dy.accelerations(&theta, &nu, &mut ff, &driven, &mut work, &mut fast)
                         .unwrap();
-                    let what = format!("{k0:?}/{k1:?}, {eq:?}, trial {trial}");
+                    let what = format!("{k0:?}/{k1:?}, {eq:?}, trial {trial}, few {few}");
                     assert_same_solution(&dy, &theta, &driven, &reference, &fast, None, &what);
                     // a log sample's momentum, energy and drive torques from
                     // the kernel's accelerations and total force

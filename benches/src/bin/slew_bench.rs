@@ -6,7 +6,7 @@
 //! peak); the right-hand side's cost alone; the PD sampled at 20 Hz and one
 //! orbit (5400 s) with rosw and expo.
 //!
-//! Usage: `cargo run --release -p dasfa-benches --bin slew_bench [-- --no-orbit | --rhs-only | --rosw-only | --expo-one RTOL | --expo-only | --modes]`
+//! Usage: `cargo run --release -p dasfa-benches --bin slew_bench [-- --no-orbit | --rhs-only [--calls N] | --rosw-only | --expo-one RTOL | --expo-only | --modes]`
 //! (`--rhs-only`: the right-hand side's cost alone; `--rosw-only`: one rosw
 //! rtol 1e-6 run, e.g. under `perf record`; `--expo-one RTOL`: one expo
 //! run; `--expo-only`: the reference and the expo rows, the sampled PD and
@@ -58,6 +58,12 @@ fn main() {
     }
     let orbit = !std::env::args().any(|a| a == "--no-orbit");
     let rhs_only = std::env::args().any(|a| a == "--rhs-only");
+    // calls per timing of `--rhs-only` (`--calls N`: fewer under valgrind)
+    let calls = std::env::args()
+        .skip_while(|a| a != "--calls")
+        .nth(1)
+        .and_then(|r| r.parse::<usize>().ok())
+        .unwrap_or(1_000_000);
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../examples/dasfa2");
     let doc = dasfa_core::model::load_model(&root.join("model.toml")).expect("model");
     let scen = load_scenario(&root.join("slew.toml")).expect("scenario");
@@ -107,19 +113,8 @@ fn main() {
         for (k, v) in y1.iter_mut().enumerate().skip(7) {
             *v += 1e-4 * (1.0 + (k % 5) as f64);
         }
-        let mut rhs = Rhs::new(&sim);
-        let mut dy = vec![0.0; y0.len()];
-        let n = if rhs_only { 1_000_000 } else { 20_000 };
-        let c0 = cpu_time();
-        for i in 0..n {
-            rhs.rhs(
-                1.0 + 1e-3 * i as f64,
-                if i % 2 == 0 { &y0 } else { &y1 },
-                &mut dy,
-            )
-            .expect("rhs");
-        }
-        let us = (cpu_time() - c0) / n as f64 * 1e6;
+        let n = if rhs_only { calls } else { 20_000 };
+        let us = time_rhs(&sim, &y0, &y1, n);
         println!(
             "DASFA 2.0 right-hand side: {us:.2} us per evaluation ({} DOFs, small system {})",
             sim.dynamics.n(),
@@ -139,7 +134,7 @@ fn main() {
         // the kernel alone (Dynamics::accelerations), the driven hinge
         // turning between calls as in the integration
         let sim = Simulation::new(&asm, &scen).expect("simulation");
-        let m = 1_000_000;
+        let m = calls;
         let us = time_accelerations(&sim.dynamics, 0.5, &[0], m);
         println!("of which Dynamics::accelerations: {us:.2} us per evaluation");
         // rosw's linear solve with (M + g D + g^2 K) at a 2 ms step, and
@@ -261,6 +256,26 @@ fn modes_scaling() {
         let us = time_accelerations(&dy, 0.3, &turning, (2_000_000 / (3 * k)).max(1000));
         println!("| {k} | {n} | {us:.2} | {:.4} |", us / (3 * k) as f64);
     }
+}
+
+/// `Rhs::rhs` alone, us per call over `calls` calls at `t = 1 + 1e-3 k`,
+/// alternating between the states `y0` and `y1` (a function of its own, so
+/// that `valgrind --tool=callgrind --toggle-collect='*time_rhs*'` counts
+/// these calls alone).
+#[inline(never)]
+fn time_rhs(sim: &Simulation, y0: &[f64], y1: &[f64], calls: usize) -> f64 {
+    let mut rhs = Rhs::new(sim);
+    let mut dy = vec![0.0; y0.len()];
+    let c0 = cpu_time();
+    for i in 0..calls {
+        rhs.rhs(
+            1.0 + 1e-3 * i as f64,
+            if i % 2 == 0 { y0 } else { y1 },
+            &mut dy,
+        )
+        .expect("rhs");
+    }
+    (cpu_time() - c0) / calls as f64 * 1e6
 }
 
 /// `Dynamics::accelerations` alone, us per call over `calls` calls: every

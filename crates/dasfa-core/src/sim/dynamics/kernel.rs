@@ -31,8 +31,17 @@
 //!    `A~`. Per evaluation only the *moving* slots (a hinge DOF) remain:
 //!    `K_p = (I + R~_p H_0,pp)^{-1} R~_p` (`6 n_p` square; 6 x 6 for the one
 //!    turning array of DASFA 2.0), `V = (H_0 A~)_p`, and
-//!    `S = Q~_rr - A~^T H_0 A~ + V^T K_p V`.
-//! 3. `S x_r = rhs` (m x m, LDL^T on the lower triangle), then the modes back
+//!    `S = Q~_rr - A~^T H_0 A~ + V^T K_p V`. When `H_0,pp` is positive
+//!    definite (the body's modes move each moving slot's node in all six
+//!    directions; checked once per workspace), `E = H_0,pp^-1` gives
+//!    `K_p = (R~_p^-1 + H_0,pp)^-1 = E - E N^-1 E` with `N = E + R~_p =
+//!    L L^T`, and with `Y = E (H_0 A_c)_p + A~_p`, `W = L^-1 Y`:
+//!    `S = Q~_rr - A_c^T H_0 A_c + (H_0 A_c)_p^T E (H_0 A_c)_p - W^T W`
+//!    (the first three constant), one Cholesky factorisation of `N` and no
+//!    LU, `V` or `Z`; the moving slots' parts of the right side and of the
+//!    modes' back substitution follow the same way (`moving_spd`).
+//! 3. `S x_r = rhs` (m x m, LDL^T on the lower triangle; the rigid body's
+//!    6 x 6 alone, unrolled, when every hinge DOF is driven), then the modes back
 //!    in reverse order: `x_b = f_b - W_b^T y_b`, `x_i = f_i - P_i^T y_i`.
 //!
 //! The blocks of an appendage with a hinge DOF are trigonometric polynomials
@@ -49,7 +58,7 @@
 
 use nalgebra::{DMatrix, Matrix3, Matrix6, Matrix6xX, Vector3, Vector6};
 
-use super::la::{back2, back_acc, ldlt_solve, lu_solve, project2, solve6};
+use super::la::{back2, back_acc, ldlt6_solve, ldlt_solve, lu_solve, project2, solve6};
 use super::{app_blocks, AppBlocks, AppDyn, Dynamics, Equations};
 use crate::error::{Error, Result};
 
@@ -229,22 +238,50 @@ pub struct Workspace {
     H0b: Vec<Matrix6<f64>>,
     HAb: Vec<Matrix6<f64>>,
     C0: Matrix6<f64>,
-    /// Per evaluation, per slot: `phi = T_s(P f) - H_0 (u + c)`; per moving
+    /// Per evaluation, per slot: `phi = T_s(P f) - H_0 (u + c)`; in the
+    /// general form of the moving slots' elimination (`spd` off), per moving
     /// slot `c` and column `j` of `rho` (at `c + n_p j`): the rows `A_p` of
     /// `A~` and `V = (H_0 A~)_p`, and `Z = K_p [V | phi_p]` (column `m`:
     /// `phi_p`) with `K_p = (I + R~_p H_0,pp)^-1 R~_p` (`L` its matrix,
-    /// `Kp` flat, `Kpb` by blocks).
+    /// `Kp` flat, `Kpb` by blocks). `nl`: lanes of 4 per row of [`Spd`]'s
+    /// `W` (`4 nl >= m`).
     phi: Vec<Vector6<f64>>,
+    nl: usize,
     Ap: Vec<Vector6<f64>>,
     V: Vec<Vector6<f64>>,
     Z: Vec<Vector6<f64>>,
     L: Vec<f64>,
     Kp: Vec<f64>,
     Kpb: Vec<Matrix6<f64>>,
+    /// The moving slots' part in its positive definite form.
+    spd: Spd,
     Qrr: Vec<f64>,
     S: Vec<f64>,
     b: Vec<f64>,
     inv_diag: Vec<f64>,
+}
+
+/// The moving slots' part of the body's elimination when `H_0,pp` is
+/// positive definite (`on`, decided with the static part): `E = H_0,pp^-1`
+/// and `E (H_0 A_c)_p` (made once; `6 n_p` square and `6 n_p x 6`,
+/// column-major; `YE` as `W`), and per evaluation `N = E + R~_p` (its
+/// Cholesky factor `L` in the lower triangle, `inv` the inverses of its
+/// diagonal), `W = L^-1 Y` with `Y = E (H_0 A_c)_p + A_p` (`6 n_p` rows of
+/// `nl` lanes, so that the substitution and `W^T W` run along the rows),
+/// and vectors of `6 n_p`: `psi = E phi_p`, `t = L^-1 psi`, `q` (work).
+/// Then `K_p = E - E N^-1 E`, and the moving slots add `-W^T W` to `S`
+/// (`(H_0 A_c)_p^T E (H_0 A_c)_p` is in `S0`).
+#[derive(Debug, Clone)]
+struct Spd {
+    on: bool,
+    E: Vec<f64>,
+    YE: Vec<Lane>,
+    N: Vec<f64>,
+    inv: Vec<f64>,
+    W: Vec<Lane>,
+    psi: Vec<f64>,
+    t: Vec<f64>,
+    q: Vec<f64>,
 }
 
 fn e_h(a: &AppDyn) -> Vector6<f64> {
@@ -403,6 +440,7 @@ impl Dynamics {
         let rb = 6 * ns;
         let (ds, dp) = (6 * fp.stat.len(), 6 * fp.mov.len());
         let m = self.m;
+        let nl = m.div_ceil(4);
         let na = self.apps.len();
         let z6 = Matrix6::zeros();
         let zb = AppBlocks::zeros();
@@ -442,12 +480,24 @@ impl Dynamics {
             HAb: vec![z6; ns],
             C0: z6,
             phi: vec![Vector6::zeros(); ns],
+            nl,
             Ap: vec![Vector6::zeros(); (dp / 6) * m],
             V: vec![Vector6::zeros(); (dp / 6) * m],
             Z: vec![Vector6::zeros(); (dp / 6) * (m + 1)],
             L: vec![0.0; dp.max(ds) * dp.max(ds)],
             Kp: vec![0.0; dp * dp],
             Kpb: vec![z6; (dp / 6) * (dp / 6)],
+            spd: Spd {
+                on: false,
+                E: vec![0.0; dp * dp],
+                YE: vec![[0.0; 4]; dp * nl],
+                N: vec![0.0; dp * dp],
+                inv: vec![0.0; dp],
+                W: vec![[0.0; 4]; dp * nl],
+                psi: vec![0.0; dp],
+                t: vec![0.0; dp],
+                q: vec![0.0; dp],
+            },
             Qrr: vec![0.0; m * m],
             S: vec![0.0; m * m],
             b: vec![0.0; m],
@@ -602,6 +652,232 @@ impl Dynamics {
         Ok(())
     }
 
+    /// The constant part of the moving slots' elimination in its positive
+    /// definite form (made once, after [`Dynamics::static_body`]): when
+    /// `H_0,pp` is positive definite, `E = H_0,pp^-1`, `E (H_0 A_c)_p`, and
+    /// `(H_0 A_c)_p^T E (H_0 A_c)_p` added to `S0`; else `spd` stays false
+    /// and every evaluation takes the general form (`K_p` by an LU).
+    fn moving_inverse(&self, g: &Group, work: &mut Workspace) {
+        let fp = &self.fast;
+        let (ns, np) = (g.slots, fp.mov.len());
+        let dp = 6 * np;
+        work.spd.on = false;
+        if np == 0 {
+            return;
+        }
+        // H_0,pp, and its Cholesky factor (positive definite when the body's
+        // modes move each moving slot's node in all six directions)
+        let H = &mut work.spd.N;
+        for (c, &s) in fp.mov.iter().enumerate() {
+            for (d, &t) in fp.mov.iter().enumerate() {
+                let B = &work.H0b[s + ns * t];
+                for col in 0..6 {
+                    for r in 0..6 {
+                        H[6 * c + r + (6 * d + col) * dp] = B[(r, col)];
+                    }
+                }
+            }
+        }
+        let big = (0..dp).fold(0.0f64, |a, i| a.max(H[i + i * dp]));
+        let mut L = H.clone();
+        let mut inv = vec![0.0; dp];
+        if !chol_lower(&mut L, dp, &mut inv) || (0..dp).any(|i| L[i + i * dp].powi(2) <= 1e-8 * big)
+        {
+            return;
+        }
+        // E = H^-1 (columns of the identity through L L^T), symmetrised
+        let E = &mut work.spd.E;
+        E.fill(0.0);
+        for i in 0..dp {
+            E[i + i * dp] = 1.0;
+        }
+        for col in 0..dp {
+            let e = &mut E[col * dp..(col + 1) * dp];
+            forward_lower(&L, &inv, dp, e);
+            backward_lower(&L, &inv, dp, e);
+        }
+        for c in 0..dp {
+            for r in 0..c {
+                let x = 0.5 * (E[r + c * dp] + E[c + r * dp]);
+                E[r + c * dp] = x;
+                E[c + r * dp] = x;
+            }
+        }
+        // E HA_p, and HA_p^T E HA_p into S0
+        let ha = |r: usize, col: usize| work.HAb[fp.mov[r / 6]][(r % 6, col)];
+        let nl = work.nl;
+        for col in 0..6 {
+            for r in 0..dp {
+                *at_mut(&mut work.spd.YE, nl, r, col) =
+                    (0..dp).map(|k| E[r + k * dp] * ha(k, col)).sum();
+            }
+        }
+        let m = self.m;
+        let mut SE = Matrix6::zeros();
+        for col in 0..6 {
+            for r in 0..6 {
+                SE[(r, col)] = (0..dp)
+                    .map(|k| ha(k, r) * at(&work.spd.YE, nl, k, col))
+                    .sum();
+            }
+        }
+        add_top6(&mut work.S0, m, &((SE + SE.transpose()) * 0.5), 1.0);
+        work.spd.on = true;
+    }
+
+    /// The moving slots' part of `S` and `b` in the positive definite form:
+    /// `N = E + R~_p = L L^T`, `W = L^-1 Y`, `S -= W^T W`; `psi = E phi_p`,
+    /// `t = L^-1 psi`, `b += (H_0 A_c)_p^T psi - W^T t` (`HAb`, `phi`: the
+    /// workspace's).
+    #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
+    fn moving_spd(
+        &self,
+        sp: &mut Spd,
+        apps: &[AppCache],
+        phi: &[Vector6<f64>],
+        HAb: &[Matrix6<f64>],
+        driven: &[(usize, f64)],
+        S: &mut [f64],
+        b: &mut [f64],
+    ) -> Result<()> {
+        let fp = &self.fast;
+        let m = self.m;
+        let dp = 6 * fp.mov.len();
+        let nl = sp.W.len() / dp;
+        let (N, W) = (&mut sp.N, &mut sp.W);
+        N.copy_from_slice(&sp.E);
+        W.copy_from_slice(&sp.YE);
+        for (c, &s) in fp.mov.iter().enumerate() {
+            let i = fp.body_apps[s - 1];
+            let ac = &apps[i];
+            let hinge = self.apps[i].hinge;
+            for r in 0..6 {
+                let row = W[(6 * c + r) * nl..(6 * c + r + 1) * nl].as_flattened_mut();
+                for (col, x) in row[..6].iter_mut().enumerate() {
+                    N[6 * c + r + (6 * c + col) * dp] += ac.Rt[(r, col)];
+                    *x += ac.Atr[(r, col)];
+                }
+                if let Some(j) = hinge {
+                    row[j] = ac.Ate[r];
+                }
+            }
+        }
+        if !chol_lower(N, dp, &mut sp.inv) {
+            return Err(Error::numerical(
+                "equations of motion",
+                "the body's modal mass matrix became singular",
+            ));
+        }
+        let inv = &sp.inv;
+        // W = L^-1 Y, row by row along the lanes
+        for i in 0..dp {
+            for l in 0..nl {
+                let mut acc = W[i * nl + l];
+                for k in 0..i {
+                    let (lik, wk) = (N[i + k * dp], &W[k * nl + l]);
+                    for (a, w) in acc.iter_mut().zip(wk) {
+                        *a -= lik * w;
+                    }
+                }
+                for a in &mut acc {
+                    *a *= inv[i];
+                }
+                W[i * nl + l] = acc;
+            }
+        }
+        // S -= W^T W by columns, four rows at a time (the driven hinges'
+        // columns are replaced later)
+        let Wf = W.as_flattened();
+        for col in 0..m {
+            if driven.iter().any(|&(j, _)| j == col) {
+                continue;
+            }
+            for (l, out) in S[col * m..(col + 1) * m].chunks_mut(4).enumerate() {
+                let mut acc = [0.0; 4];
+                for k in 0..dp {
+                    let (wc, wk) = (Wf[4 * nl * k + col], &W[k * nl + l]);
+                    for (a, w) in acc.iter_mut().zip(wk) {
+                        *a += wc * w;
+                    }
+                }
+                for (x, a) in out.iter_mut().zip(acc) {
+                    *x -= a;
+                }
+            }
+        }
+        let (psi, t) = (&mut sp.psi, &mut sp.t);
+        for (c, &s) in fp.mov.iter().enumerate() {
+            t[6 * c..6 * c + 6].copy_from_slice(phi[s].as_slice());
+        }
+        for (r, p) in psi.iter_mut().enumerate() {
+            *p = t
+                .iter()
+                .enumerate()
+                .map(|(k, tk)| sp.E[r + k * dp] * tk)
+                .sum();
+        }
+        t.copy_from_slice(psi);
+        forward_lower(N, inv, dp, t);
+        // b -= W^T t, four rows at a time
+        for (l, out) in b.chunks_mut(4).enumerate() {
+            let mut acc = [0.0; 4];
+            for (k, tk) in t.iter().enumerate() {
+                for (a, w) in acc.iter_mut().zip(&W[k * nl + l]) {
+                    *a += tk * w;
+                }
+            }
+            for (x, a) in out.iter_mut().zip(acc) {
+                *x -= a;
+            }
+        }
+        for (c, &s) in fp.mov.iter().enumerate() {
+            let hp = HAb[s].tr_mul(&Vector6::from_column_slice(&psi[6 * c..6 * c + 6]));
+            for k in 0..6 {
+                b[k] += hp[k];
+            }
+        }
+        Ok(())
+    }
+
+    /// The moving slots' `y` in the positive definite form, added to `by`:
+    /// `y_p = E (phi_p - (H_0 A_c)_p x_6 - L^-T (t - W x))`.
+    #[inline(always)]
+    fn moving_spd_back(
+        &self,
+        sp: &mut Spd,
+        phi: &[Vector6<f64>],
+        HAb: &[Matrix6<f64>],
+        x: &[f64],
+        by: &mut [Vector6<f64>],
+    ) {
+        let fp = &self.fast;
+        let dp = 6 * fp.mov.len();
+        let nl = sp.W.len() / dp;
+        let x6 = Vector6::from_column_slice(&x[..6]);
+        let q = &mut sp.q;
+        // q = t - W x
+        for (k, qk) in q.iter_mut().enumerate() {
+            let row = sp.W[k * nl..(k + 1) * nl].iter().flatten();
+            *qk = sp.t[k] - row.zip(x).map(|(w, x)| w * x).sum::<f64>();
+        }
+        backward_lower(&sp.N, &sp.inv, dp, q);
+        for (c, &s) in fp.mov.iter().enumerate() {
+            let r = phi[s] - HAb[s] * x6;
+            for k in 0..6 {
+                q[6 * c + k] = r[k] - q[6 * c + k];
+            }
+        }
+        for (c, &s) in fp.mov.iter().enumerate() {
+            let mut y = Vector6::zeros();
+            for k in 0..6 {
+                let r = 6 * c + k;
+                y[k] = (0..dp).map(|l| sp.E[r + l * dp] * q[l]).sum();
+            }
+            by[s] += y;
+        }
+    }
+
     /// `nudot` from the same inputs as [`Dynamics::evaluate`] into `nudot`
     /// (length `n`), without allocating, for every configuration (appendages
     /// on the core or on the flexible body; fixed, free and driven hinges;
@@ -672,6 +948,8 @@ impl Dynamics {
             }
             if let Some(g) = &fp.body {
                 self.static_body(g, work)?;
+                add_top6(&mut work.S0, m, &work.C0, -1.0);
+                self.moving_inverse(g, work);
             }
             work.st_ready = true;
         }
@@ -842,7 +1120,9 @@ impl Dynamics {
             // b -= A~^T phi; S -= A_c^T H_0 A_c
             let phi = &work.phi;
             let mut b6 = phi[0];
-            for &s in fp.stat.iter().chain(&fp.mov) {
+            // (the moving slots' part cancels in the positive definite form)
+            let mov: &[usize] = if work.spd.on { &[] } else { &fp.mov };
+            for &s in fp.stat.iter().chain(mov) {
                 let i = fp.body_apps[s - 1];
                 let ac = &work.apps[i];
                 b6 += ac.Atr.tr_mul(&phi[s]);
@@ -853,8 +1133,17 @@ impl Dynamics {
             for k in 0..6 {
                 b[k] -= b6[k];
             }
-            add_top6(S, m, &work.C0, -1.0);
-            if np > 0 {
+            if np > 0 && work.spd.on {
+                self.moving_spd(
+                    &mut work.spd,
+                    &work.apps,
+                    &work.phi,
+                    &work.HAb,
+                    driven,
+                    S,
+                    b,
+                )?;
+            } else if np > 0 {
                 let (Ap, V, Z) = (&mut work.Ap, &mut work.V, &mut work.Z);
                 let HAb = &work.HAb;
                 // A_p: the moving slots' rows of A~, by columns of rho
@@ -954,16 +1243,31 @@ impl Dynamics {
                 }
             }
         }
-        // 3. rho
+        // 3. rho (the driven hinges' x zero here: their accelerations are
+        // set at the end); when every hinge DOF is driven, the rigid body's
+        // 6 x 6 alone
+        let rigid_only = m == 6 + driven.len()
+            && driven
+                .iter()
+                .enumerate()
+                .all(|(k, &(j, _))| j >= 6 && driven[..k].iter().all(|&(i, _)| i != j));
         for &(j, _) in driven {
+            b[j] = 0.0;
+            if rigid_only {
+                continue;
+            }
             for r in 0..m {
                 S[r + j * m] = 0.0;
                 S[j + r * m] = 0.0;
             }
             S[j + j * m] = 1.0;
-            b[j] = 0.0;
         }
-        if !ldlt_solve(S, b, &mut work.inv_diag, m) {
+        let solved = if rigid_only {
+            ldlt6_solve(S, m, b)
+        } else {
+            ldlt_solve(S, b, &mut work.inv_diag, m)
+        };
+        if !solved {
             return Err(Error::numerical(
                 "equations of motion",
                 "the mass matrix became singular",
@@ -974,8 +1278,8 @@ impl Dynamics {
         // G_b q)_s, q = u + c + A~ x_r + E_p K_p (phi_p - V x_r)
         if let Some(g) = &fp.body {
             let ns = g.slots;
-            let np = fp.mov.len();
             let nst = fp.stat.len();
+            let np = fp.mov.len();
             let Z = &work.Z;
             for s in 0..ns {
                 work.by[s] = work.bc[s];
@@ -984,7 +1288,11 @@ impl Dynamics {
             for &s in &fp.stat {
                 work.by[s] += work.apps[fp.body_apps[s - 1]].Atr * x6;
             }
-            for (c, &s) in fp.mov.iter().enumerate() {
+            if work.spd.on {
+                self.moving_spd_back(&mut work.spd, &work.phi, &work.HAb, b, &mut work.by);
+            }
+            let mov: &[usize] = if work.spd.on { &[] } else { &fp.mov };
+            for (c, &s) in mov.iter().enumerate() {
                 let i = fp.body_apps[s - 1];
                 let ac = &work.apps[i];
                 let mut y = ac.Atr * x6 + Z[c + np * m];
@@ -1044,6 +1352,77 @@ impl Dynamics {
         }
         Ok(())
     }
+}
+
+/// `A = L L^T` in place (`n x n` column-major, `L` in the lower triangle;
+/// the upper triangle is not read), `inv` the inverses of `L`'s diagonal;
+/// `false` when `A` is not positive definite.
+#[inline(always)]
+fn chol_lower(A: &mut [f64], n: usize, inv: &mut [f64]) -> bool {
+    for j in 0..n {
+        let (done, rest) = A.split_at_mut(j * n);
+        let col = &mut rest[..n];
+        for k in 0..j {
+            let ck = &done[k * n..(k + 1) * n];
+            let l = ck[j];
+            for i in j..n {
+                col[i] -= ck[i] * l;
+            }
+        }
+        let d = col[j];
+        if d <= 0.0 || !d.is_finite() {
+            return false;
+        }
+        let l = d.sqrt();
+        col[j] = l;
+        let r = 1.0 / l;
+        inv[j] = r;
+        for x in &mut col[j + 1..n] {
+            *x *= r;
+        }
+    }
+    true
+}
+
+/// `x = L^-1 x` for [`chol_lower`]'s `L` and `inv`.
+#[inline(always)]
+fn forward_lower(L: &[f64], inv: &[f64], n: usize, x: &mut [f64]) {
+    for k in 0..n {
+        let ck = &L[k * n..(k + 1) * n];
+        let v = x[k] * inv[k];
+        x[k] = v;
+        for i in k + 1..n {
+            x[i] -= ck[i] * v;
+        }
+    }
+}
+
+/// `x = L^-T x` for [`chol_lower`]'s `L` and `inv`.
+#[inline(always)]
+fn backward_lower(L: &[f64], inv: &[f64], n: usize, x: &mut [f64]) {
+    for k in (0..n).rev() {
+        let ck = &L[k * n..(k + 1) * n];
+        let mut v = x[k];
+        for i in k + 1..n {
+            v -= ck[i] * x[i];
+        }
+        x[k] = v * inv[k];
+    }
+}
+
+/// Four lanes of a row (the rows of the moving slots' products).
+type Lane = [f64; 4];
+
+/// Entry `(k, col)` of rows of `nl` lanes.
+#[inline(always)]
+fn at(x: &[Lane], nl: usize, k: usize, col: usize) -> f64 {
+    x[k * nl + col / 4][col % 4]
+}
+
+/// [`at`], to write.
+#[inline(always)]
+fn at_mut(x: &mut [Lane], nl: usize, k: usize, col: usize) -> &mut f64 {
+    &mut x[k * nl + col / 4][col % 4]
 }
 
 /// The system `(I + R~ B) K = R~` of a Woodbury elimination over the body

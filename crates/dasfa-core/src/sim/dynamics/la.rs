@@ -246,6 +246,52 @@ pub(super) fn ldlt_solve(A: &mut [f64], b: &mut [f64], inv: &mut [f64], m: usize
     true
 }
 
+/// [`ldlt_solve`] on the leading 6 x 6 of the `m x m` column-major `A`
+/// (read, not overwritten) and `b[0..6]`, with every loop of fixed length
+/// (unrolled): the same operations in the same order.
+#[inline(always)]
+pub(super) fn ldlt6_solve(A: &[f64], m: usize, b: &mut [f64]) -> bool {
+    // l[c][r]: column c of the lower triangle
+    let mut l = [[0.0f64; 6]; 6];
+    for (c, lc) in l.iter_mut().enumerate() {
+        lc[c..].copy_from_slice(&A[c + c * m..6 + c * m]);
+    }
+    let mut inv = [0.0f64; 6];
+    for j in 0..6 {
+        for k in 0..j {
+            let lk = l[k];
+            let w = lk[j] * lk[k];
+            for i in j..6 {
+                l[j][i] -= lk[i] * w;
+            }
+        }
+        let d = l[j][j];
+        if d <= 0.0 || !d.is_finite() {
+            return false;
+        }
+        let r = 1.0 / d;
+        inv[j] = r;
+        for x in &mut l[j][j + 1..] {
+            *x *= r;
+        }
+    }
+    let b = &mut b[..6];
+    for i in 0..6 {
+        let s = b[i];
+        for k in i + 1..6 {
+            b[k] -= l[i][k] * s;
+        }
+    }
+    for i in (0..6).rev() {
+        let mut s = b[i] * inv[i];
+        for k in i + 1..6 {
+            s -= l[i][k] * b[k];
+        }
+        b[i] = s;
+    }
+    true
+}
+
 /// Gaussian elimination with partial pivoting on a small dense system.
 pub(super) fn solve_small(mut A: DMatrix<f64>, mut b: DVector<f64>) -> Option<DVector<f64>> {
     let n = A.nrows();
