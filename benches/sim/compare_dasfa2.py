@@ -7,7 +7,7 @@ torque_x pulse at 80-82 s, array_py's drive turning at its constant rate,
 the other hinges fixed; full-form equations of docs/theory.md section 4).
 `dasfa2_dump` (benches/src/bin/dasfa2_dump.rs) writes everything a numpy
 implementation needs through dasfa's public API, check triples of dasfa's
-right-hand side, and dasfa's own runs (dopri5, rosw; CPU time of the run,
+right-hand side, and dasfa's own runs (dopri5, rosw, expo; CPU time of the run,
 logging included). Only array_py's angle changes, so the dense mass matrix
 M(theta) = I + W Sigma(theta) W^T is a trigonometric polynomial of degree 2 in
 it: its five coefficient matrices are recovered from M at five angles, giving

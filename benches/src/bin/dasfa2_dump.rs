@@ -6,7 +6,7 @@
 //! mass matrix at five angles of the driven hinge: `M(theta)` is a
 //! trigonometric polynomial of degree 2 in that angle), check triples
 //! `(t, y, dy)` of dasfa's right-hand side with and without the PD torque at
-//! states of a dasfa run, and dasfa's own runs (dopri5 and rosw at several
+//! states of a dasfa run, and dasfa's own runs (dopri5, rosw and expo at several
 //! tolerances, and a dopri5 rtol 1e-10 reference): steps, right-hand sides,
 //! CPU time of the run (logging at the scenario's 0.1 s included), final
 //! attitude and the attitude at every log sample.
@@ -210,6 +210,12 @@ fn main() {
             }
         }
     };
+    let expo = |rtol: f64| Integrator::Expo {
+        rtol,
+        atol: rtol * 1e-2,
+        initial_step: 0.0,
+        max_step: 0.0,
+    };
     let with = |m: Integrator| {
         let mut s = scen.clone();
         s.method = m;
@@ -264,6 +270,8 @@ fn main() {
             ("rosw rtol 1e-6", method(1e-6, true)),
             ("rosw rtol 1e-7", method(1e-7, true)),
             ("rosw rtol 1e-8", method(1e-8, true)),
+            ("expo rtol 2e-7", expo(2e-7)),
+            ("expo rtol 1e-8", expo(1e-8)),
         ];
         for (name, m) in cases {
             let (a, st, c) = run(&asm, &with(m));
