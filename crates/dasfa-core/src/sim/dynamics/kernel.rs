@@ -58,7 +58,7 @@
 
 use nalgebra::{DMatrix, Matrix3, Matrix6, Matrix6xX, Vector3, Vector6};
 
-use super::la::{back2, back_acc, ldlt6_solve, ldlt_solve, lu_solve, project2, solve6};
+use super::la::{back2, back_acc, ldlt6_solve, ldlt_solve, lu_solve, project2, solve6, Cholesky};
 use super::{app_blocks, AppBlocks, AppDyn, Dynamics, Equations};
 use crate::error::{Error, Result};
 
@@ -243,10 +243,8 @@ pub struct Workspace {
     /// slot `c` and column `j` of `rho` (at `c + n_p j`): the rows `A_p` of
     /// `A~` and `V = (H_0 A~)_p`, and `Z = K_p [V | phi_p]` (column `m`:
     /// `phi_p`) with `K_p = (I + R~_p H_0,pp)^-1 R~_p` (`L` its matrix,
-    /// `Kp` flat, `Kpb` by blocks). `nl`: lanes of 4 per row of [`Spd`]'s
-    /// `W` (`4 nl >= m`).
+    /// `Kp` flat, `Kpb` by blocks).
     phi: Vec<Vector6<f64>>,
-    nl: usize,
     Ap: Vec<Vector6<f64>>,
     V: Vec<Vector6<f64>>,
     Z: Vec<Vector6<f64>>,
@@ -264,20 +262,21 @@ pub struct Workspace {
 /// The moving slots' part of the body's elimination when `H_0,pp` is
 /// positive definite (`on`, decided with the static part): `E = H_0,pp^-1`
 /// and `E (H_0 A_c)_p` (made once; `6 n_p` square and `6 n_p x 6`,
-/// column-major; `YE` as `W`), and per evaluation `N = E + R~_p` (its
-/// Cholesky factor `L` in the lower triangle, `inv` the inverses of its
-/// diagonal), `W = L^-1 Y` with `Y = E (H_0 A_c)_p + A_p` (`6 n_p` rows of
-/// `nl` lanes, so that the substitution and `W^T W` run along the rows),
+/// column-major; `YE` as `W`), and per evaluation `N = E + R~_p` (`chol`
+/// its Cholesky factor `L`), `W = L^-1 Y` with `Y = E (H_0 A_c)_p + A_p`
+/// (`6 n_p` rows of `nl` lanes of 4, `4 nl >= m`, so that the substitution
+/// and `W^T W` run along the rows),
 /// and vectors of `6 n_p`: `psi = E phi_p`, `t = L^-1 psi`, `q` (work).
 /// Then `K_p = E - E N^-1 E`, and the moving slots add `-W^T W` to `S`
 /// (`(H_0 A_c)_p^T E (H_0 A_c)_p` is in `S0`).
 #[derive(Debug, Clone)]
 struct Spd {
     on: bool,
+    nl: usize,
     E: Vec<f64>,
     YE: Vec<Lane>,
     N: Vec<f64>,
-    inv: Vec<f64>,
+    chol: Cholesky,
     W: Vec<Lane>,
     psi: Vec<f64>,
     t: Vec<f64>,
@@ -440,7 +439,6 @@ impl Dynamics {
         let rb = 6 * ns;
         let (ds, dp) = (6 * fp.stat.len(), 6 * fp.mov.len());
         let m = self.m;
-        let nl = m.div_ceil(4);
         let na = self.apps.len();
         let z6 = Matrix6::zeros();
         let zb = AppBlocks::zeros();
@@ -480,7 +478,6 @@ impl Dynamics {
             HAb: vec![z6; ns],
             C0: z6,
             phi: vec![Vector6::zeros(); ns],
-            nl,
             Ap: vec![Vector6::zeros(); (dp / 6) * m],
             V: vec![Vector6::zeros(); (dp / 6) * m],
             Z: vec![Vector6::zeros(); (dp / 6) * (m + 1)],
@@ -489,11 +486,12 @@ impl Dynamics {
             Kpb: vec![z6; (dp / 6) * (dp / 6)],
             spd: Spd {
                 on: false,
+                nl: m.div_ceil(4),
                 E: vec![0.0; dp * dp],
-                YE: vec![[0.0; 4]; dp * nl],
+                YE: vec![[0.0; 4]; dp * m.div_ceil(4)],
                 N: vec![0.0; dp * dp],
-                inv: vec![0.0; dp],
-                W: vec![[0.0; 4]; dp * nl],
+                chol: Cholesky::default(),
+                W: vec![[0.0; 4]; dp * m.div_ceil(4)],
                 psi: vec![0.0; dp],
                 t: vec![0.0; dp],
                 q: vec![0.0; dp],
@@ -679,33 +677,16 @@ impl Dynamics {
             }
         }
         let big = (0..dp).fold(0.0f64, |a, i| a.max(H[i + i * dp]));
-        let mut L = H.clone();
-        let mut inv = vec![0.0; dp];
-        if !chol_lower(&mut L, dp, &mut inv) || (0..dp).any(|i| L[i + i * dp].powi(2) <= 1e-8 * big)
-        {
+        let mut ch = Cholesky::default();
+        if !ch.factor(H, dp) || ch.min_pivot().powi(2) <= 1e-8 * big {
             return;
         }
-        // E = H^-1 (columns of the identity through L L^T), symmetrised
+        // E = H^-1 (symmetric)
         let E = &mut work.spd.E;
-        E.fill(0.0);
-        for i in 0..dp {
-            E[i + i * dp] = 1.0;
-        }
-        for col in 0..dp {
-            let e = &mut E[col * dp..(col + 1) * dp];
-            forward_lower(&L, &inv, dp, e);
-            backward_lower(&L, &inv, dp, e);
-        }
-        for c in 0..dp {
-            for r in 0..c {
-                let x = 0.5 * (E[r + c * dp] + E[c + r * dp]);
-                E[r + c * dp] = x;
-                E[c + r * dp] = x;
-            }
-        }
+        ch.inverse(E, dp, &mut vec![0.0; dp * dp]);
         // E HA_p, and HA_p^T E HA_p into S0
         let ha = |r: usize, col: usize| work.HAb[fp.mov[r / 6]][(r % 6, col)];
-        let nl = work.nl;
+        let nl = work.spd.nl;
         for col in 0..6 {
             for r in 0..dp {
                 *at_mut(&mut work.spd.YE, nl, r, col) =
@@ -744,7 +725,7 @@ impl Dynamics {
         let fp = &self.fast;
         let m = self.m;
         let dp = 6 * fp.mov.len();
-        let nl = sp.W.len() / dp;
+        let nl = sp.nl;
         let (N, W) = (&mut sp.N, &mut sp.W);
         N.copy_from_slice(&sp.E);
         W.copy_from_slice(&sp.YE);
@@ -763,29 +744,13 @@ impl Dynamics {
                 }
             }
         }
-        if !chol_lower(N, dp, &mut sp.inv) {
+        if !sp.chol.factor(N, dp) {
             return Err(Error::numerical(
                 "equations of motion",
                 "the body's modal mass matrix became singular",
             ));
         }
-        let inv = &sp.inv;
-        // W = L^-1 Y, row by row along the lanes
-        for i in 0..dp {
-            for l in 0..nl {
-                let mut acc = W[i * nl + l];
-                for k in 0..i {
-                    let (lik, wk) = (N[i + k * dp], &W[k * nl + l]);
-                    for (a, w) in acc.iter_mut().zip(wk) {
-                        *a -= lik * w;
-                    }
-                }
-                for a in &mut acc {
-                    *a *= inv[i];
-                }
-                W[i * nl + l] = acc;
-            }
-        }
+        sp.chol.forward_rows(W, nl);
         // S -= W^T W by columns, four rows at a time (the driven hinges'
         // columns are replaced later)
         let Wf = W.as_flattened();
@@ -818,7 +783,7 @@ impl Dynamics {
                 .sum();
         }
         t.copy_from_slice(psi);
-        forward_lower(N, inv, dp, t);
+        sp.chol.forward(t);
         // b -= W^T t, four rows at a time
         for (l, out) in b.chunks_mut(4).enumerate() {
             let mut acc = [0.0; 4];
@@ -853,7 +818,7 @@ impl Dynamics {
     ) {
         let fp = &self.fast;
         let dp = 6 * fp.mov.len();
-        let nl = sp.W.len() / dp;
+        let nl = sp.nl;
         let x6 = Vector6::from_column_slice(&x[..6]);
         let q = &mut sp.q;
         // q = t - W x
@@ -861,7 +826,7 @@ impl Dynamics {
             let row = sp.W[k * nl..(k + 1) * nl].iter().flatten();
             *qk = sp.t[k] - row.zip(x).map(|(w, x)| w * x).sum::<f64>();
         }
-        backward_lower(&sp.N, &sp.inv, dp, q);
+        sp.chol.backward(q);
         for (c, &s) in fp.mov.iter().enumerate() {
             let r = phi[s] - HAb[s] * x6;
             for k in 0..6 {
@@ -1278,8 +1243,8 @@ impl Dynamics {
         // G_b q)_s, q = u + c + A~ x_r + E_p K_p (phi_p - V x_r)
         if let Some(g) = &fp.body {
             let ns = g.slots;
-            let nst = fp.stat.len();
             let np = fp.mov.len();
+            let nst = fp.stat.len();
             let Z = &work.Z;
             for s in 0..ns {
                 work.by[s] = work.bc[s];
@@ -1351,62 +1316,6 @@ impl Dynamics {
             nudot[j] = acc;
         }
         Ok(())
-    }
-}
-
-/// `A = L L^T` in place (`n x n` column-major, `L` in the lower triangle;
-/// the upper triangle is not read), `inv` the inverses of `L`'s diagonal;
-/// `false` when `A` is not positive definite.
-#[inline(always)]
-fn chol_lower(A: &mut [f64], n: usize, inv: &mut [f64]) -> bool {
-    for j in 0..n {
-        let (done, rest) = A.split_at_mut(j * n);
-        let col = &mut rest[..n];
-        for k in 0..j {
-            let ck = &done[k * n..(k + 1) * n];
-            let l = ck[j];
-            for i in j..n {
-                col[i] -= ck[i] * l;
-            }
-        }
-        let d = col[j];
-        if d <= 0.0 || !d.is_finite() {
-            return false;
-        }
-        let l = d.sqrt();
-        col[j] = l;
-        let r = 1.0 / l;
-        inv[j] = r;
-        for x in &mut col[j + 1..n] {
-            *x *= r;
-        }
-    }
-    true
-}
-
-/// `x = L^-1 x` for [`chol_lower`]'s `L` and `inv`.
-#[inline(always)]
-fn forward_lower(L: &[f64], inv: &[f64], n: usize, x: &mut [f64]) {
-    for k in 0..n {
-        let ck = &L[k * n..(k + 1) * n];
-        let v = x[k] * inv[k];
-        x[k] = v;
-        for i in k + 1..n {
-            x[i] -= ck[i] * v;
-        }
-    }
-}
-
-/// `x = L^-T x` for [`chol_lower`]'s `L` and `inv`.
-#[inline(always)]
-fn backward_lower(L: &[f64], inv: &[f64], n: usize, x: &mut [f64]) {
-    for k in (0..n).rev() {
-        let ck = &L[k * n..(k + 1) * n];
-        let mut v = x[k];
-        for i in k + 1..n {
-            v -= ck[i] * x[i];
-        }
-        x[k] = v * inv[k];
     }
 }
 

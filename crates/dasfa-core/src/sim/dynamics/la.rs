@@ -248,7 +248,9 @@ pub(super) fn ldlt_solve(A: &mut [f64], b: &mut [f64], inv: &mut [f64], m: usize
 
 /// [`ldlt_solve`] on the leading 6 x 6 of the `m x m` column-major `A`
 /// (read, not overwritten) and `b[0..6]`, with every loop of fixed length
-/// (unrolled): the same operations in the same order.
+/// (unrolled): the same operations in the same order. (`ldlt_solve` called
+/// with `m = 6` on a copy was not unrolled: 840 more instructions per
+/// right-hand side of the DASFA 2.0 slew, callgrind.)
 #[inline(always)]
 pub(super) fn ldlt6_solve(A: &[f64], m: usize, b: &mut [f64]) -> bool {
     // l[c][r]: column c of the lower triangle
@@ -418,6 +420,58 @@ impl Cholesky {
         true
     }
 
+    /// The smallest diagonal entry of `L`.
+    pub(crate) fn min_pivot(&self) -> f64 {
+        self.inv_diag
+            .iter()
+            .fold(f64::INFINITY, |a, r| a.min(1.0 / r))
+    }
+
+    /// `x = L^-1 x`.
+    #[inline(always)]
+    pub(crate) fn forward(&self, x: &mut [f64]) {
+        let n = self.n;
+        for i in 0..n {
+            let s = x[i] - dot(&self.l[i * n..i * n + i], &x[..i]);
+            x[i] = s * self.inv_diag[i];
+        }
+    }
+
+    /// `x = L^-T x`.
+    #[inline(always)]
+    pub(crate) fn backward(&self, x: &mut [f64]) {
+        let n = self.n;
+        for i in (0..n).rev() {
+            let v = x[i] * self.inv_diag[i];
+            x[i] = v;
+            for (xk, l) in x[..i].iter_mut().zip(&self.l[i * n..i * n + i]) {
+                *xk -= l * v;
+            }
+        }
+    }
+
+    /// `Y = L^-1 Y` for `Y` of `n` rows of `nl` lanes of 4 stored row by
+    /// row: the substitution runs along the rows.
+    #[inline(always)]
+    pub(crate) fn forward_rows(&self, Y: &mut [[f64; 4]], nl: usize) {
+        let n = self.n;
+        for i in 0..n {
+            let (done, rest) = Y.split_at_mut(i * nl);
+            for (l, yi) in rest[..nl].iter_mut().enumerate() {
+                let mut acc = *yi;
+                for (k, lik) in self.l[i * n..i * n + i].iter().enumerate() {
+                    for (a, w) in acc.iter_mut().zip(&done[k * nl + l]) {
+                        *a -= lik * w;
+                    }
+                }
+                for a in &mut acc {
+                    *a *= self.inv_diag[i];
+                }
+                *yi = acc;
+            }
+        }
+    }
+
     /// `A^-1` (`n x n`, symmetric) into `inv`, its columns `ld >= n` apart
     /// (rows `n..ld` of each set to zero: the padding of [`matvec8`]), with
     /// `work` (`n x n`) for `L^-1`: for repeated solves as one
@@ -550,6 +604,31 @@ mod tests {
             assert!((DVector::from_column_slice(&y[..n]) - &b).amax() <= 1e-13 * b.amax());
             assert!(y[n..].iter().all(|v| *v == 0.0));
             assert!((dot(x.as_slice(), x.as_slice()) - x.norm_squared()).abs() <= 1e-13 * n as f64);
+            // the substitutions: L^-T L^-1 b = x, and L^-1 on rows of lanes
+            // (two right sides, b and x, in the lanes of each row) as on vectors
+            let mut z = b.as_slice().to_vec();
+            c.forward(&mut z);
+            let w = z.clone();
+            c.backward(&mut z);
+            let err = (DVector::from_column_slice(&z) - &x).amax();
+            assert!(err <= 1e-13, "n = {n}: |L^-T L^-1 A x - x| = {err:e}");
+            let mut rows: Vec<[f64; 4]> = (0..n).map(|i| [b[i], x[i], 0.0, 0.0]).collect();
+            c.forward_rows(&mut rows, 1);
+            let mut wx = x.as_slice().to_vec();
+            c.forward(&mut wx);
+            for i in 0..n {
+                let e = (rows[i][0] - w[i]).abs();
+                assert!(
+                    e <= 1e-14 * w[i].abs().max(1.0),
+                    "n = {n}: forward_rows, row {i}"
+                );
+                assert!((rows[i][1] - wx[i]).abs() <= 1e-14 * wx[i].abs().max(1.0));
+            }
+            let lmin = (0..n)
+                .map(|i| A[(i, i)])
+                .fold(f64::INFINITY, f64::min)
+                .sqrt();
+            assert!(c.min_pivot() > 0.0 && c.min_pivot() <= lmin * (1.0 + 1e-14));
         }
         let mut c = Cholesky::default();
         assert!(!c.factor(&[1.0, 2.0, 2.0, 1.0], 2));
