@@ -1654,7 +1654,7 @@ impl pulp::WithSimd for ImplicitFactor<'_> {
     #[inline(always)]
     fn with_simd<S: pulp::Simd>(self, _simd: S) -> bool {
         let ImplicitFactor { im, n } = self;
-        if !im.chol.factor(&im.S, n) {
+        if !dynamics::la::SpdFactor::factor(&mut im.chol, &im.S, n) {
             return false;
         }
         // the solves (four per step) are then products with the inverse;

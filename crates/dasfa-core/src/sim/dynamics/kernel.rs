@@ -39,7 +39,10 @@
 //!    `S = Q~_rr - A_c^T H_0 A_c + (H_0 A_c)_p^T E (H_0 A_c)_p - W^T W`
 //!    (the first three constant), one Cholesky factorisation of `N` and no
 //!    LU, `V` or `Z`; the moving slots' parts of the right side and of the
-//!    modes' back substitution follow the same way (`moving_spd`).
+//!    modes' back substitution follow the same way (`moving_spd`). With one
+//!    moving slot (DASFA 2.0's turning array) `N` is 6 x 6 and its factor a
+//!    fixed-size [`Chol6`]: every loop of that part has a length known at
+//!    compile time (unrolled, no bounds checks).
 //! 3. `S x_r = rhs` (m x m, LDL^T on the lower triangle; the rigid body's
 //!    6 x 6 alone, unrolled, when every hinge DOF is driven), then the modes back
 //!    in reverse order: `x_b = f_b - W_b^T y_b`, `x_i = f_i - P_i^T y_i`.
@@ -51,14 +54,19 @@
 //! entry when the hinge turned.
 //!
 //! Cost per evaluation: two passes over `6 (1 + n_c)` body rows and 6 rows
-//! per appendage (linear in the number of modes), 6 x 6 block algebra per
+//! per appendage (linear in the number of modes; the first reads the
+//! projections column by column, the second row by row, so that both run
+//! along the modes without reductions), 6 x 6 block algebra per
 //! slot and per appendage whose hinge turned, and the solve of the
 //! `6 n_p` square.
 #![allow(non_snake_case)]
 
 use nalgebra::{DMatrix, Matrix3, Matrix6, Matrix6xX, Vector3, Vector6};
 
-use super::la::{back2, back_acc, ldlt6_solve, ldlt_solve, lu_solve, project2, solve6, Cholesky};
+use super::la::{
+    back2, back_acc, ldlt6_solve, ldlt_solve, lu_solve, project2, solve6, Chol6, Cholesky,
+    SpdFactor,
+};
 use super::{app_blocks, AppBlocks, AppDyn, Dynamics, Equations};
 use crate::error::{Error, Result};
 
@@ -71,6 +79,9 @@ struct Group {
     slots: usize,
     /// The projections row by row (`6 slots` rows of `len`).
     Pr: Vec<f64>,
+    /// The same column by column, slot by slot (slot `s`'s `len` columns at
+    /// `s len ..`, each padded with zeros to 8 entries).
+    Pc: Vec<[f64; 8]>,
     /// `G = P P^T` (`6 slots` square, column-major).
     G: Vec<f64>,
     /// `G` by 6 x 6 blocks, `(s, t)` at `s + slots t`.
@@ -80,6 +91,9 @@ struct Group {
 impl Group {
     fn rows(&self, s: usize) -> &[f64] {
         &self.Pr[6 * s * self.len..6 * (s + 1) * self.len]
+    }
+    fn cols(&self, s: usize) -> &[[f64; 8]] {
+        &self.Pc[s * self.len..(s + 1) * self.len]
     }
     /// The 6 x 6 block `(s, t)` of `G`.
     #[inline(always)]
@@ -251,8 +265,11 @@ pub struct Workspace {
     L: Vec<f64>,
     Kp: Vec<f64>,
     Kpb: Vec<Matrix6<f64>>,
-    /// The moving slots' part in its positive definite form.
+    /// The moving slots' part in its positive definite form, and the
+    /// Cholesky factor of its `N` (`chol6` for one moving slot).
     spd: Spd,
+    chol: Cholesky,
+    chol6: Chol6,
     Qrr: Vec<f64>,
     S: Vec<f64>,
     b: Vec<f64>,
@@ -262,10 +279,11 @@ pub struct Workspace {
 /// The moving slots' part of the body's elimination when `H_0,pp` is
 /// positive definite (`on`, decided with the static part): `E = H_0,pp^-1`
 /// and `E (H_0 A_c)_p` (made once; `6 n_p` square and `6 n_p x 6`,
-/// column-major; `YE` as `W`), and per evaluation `N = E + R~_p` (`chol`
-/// its Cholesky factor `L`), `W = L^-1 Y` with `Y = E (H_0 A_c)_p + A_p`
-/// (`6 n_p` rows of `nl` lanes of 4, `4 nl >= m`, so that the substitution
-/// and `W^T W` run along the rows),
+/// column-major; `YE` as `W`), and per evaluation `N = E + R~_p` (its
+/// Cholesky factor `L` in the workspace), `W = L^-1 Y` with `Y = E (H_0 A_c)_p + A_p`
+/// (`6 n_p` rows of `m` stored by `nl` blocks of four columns, `4 nl >= m`,
+/// as [`at`] reads them: the substitution and `W^T W` run on the lanes of
+/// a block, whose `6 n_p` rows have a length known where it is fixed),
 /// and vectors of `6 n_p`: `psi = E phi_p`, `t = L^-1 psi`, `q` (work).
 /// Then `K_p = E - E N^-1 E`, and the moving slots add `-W^T W` to `S`
 /// (`(H_0 A_c)_p^T E (H_0 A_c)_p` is in `S0`).
@@ -276,7 +294,6 @@ struct Spd {
     E: Vec<f64>,
     YE: Vec<Lane>,
     N: Vec<f64>,
-    chol: Cholesky,
     W: Vec<Lane>,
     psi: Vec<f64>,
     t: Vec<f64>,
@@ -337,6 +354,14 @@ fn group(start: usize, Ps: &[&Matrix6xX<f64>], offsets: &[usize], G: &DMatrix<f6
             Pr.extend((0..len).map(|c| P[(r, c)]));
         }
     }
+    let mut Pc = Vec::with_capacity(Ps.len() * len);
+    for P in Ps {
+        Pc.extend((0..len).map(|c| {
+            let mut col = [0.0; 8];
+            col[..6].copy_from_slice(P.column(c).as_slice());
+            col
+        }));
+    }
     let rb = 6 * Ps.len();
     let mut g = vec![0.0; rb * rb];
     for (s, &os) in offsets.iter().enumerate() {
@@ -360,6 +385,7 @@ fn group(start: usize, Ps: &[&Matrix6xX<f64>], offsets: &[usize], G: &DMatrix<f6
         len,
         slots: ns,
         Pr,
+        Pc,
         G: g,
         Gb,
     }
@@ -490,12 +516,13 @@ impl Dynamics {
                 E: vec![0.0; dp * dp],
                 YE: vec![[0.0; 4]; dp * m.div_ceil(4)],
                 N: vec![0.0; dp * dp],
-                chol: Cholesky::default(),
                 W: vec![[0.0; 4]; dp * m.div_ceil(4)],
                 psi: vec![0.0; dp],
                 t: vec![0.0; dp],
                 q: vec![0.0; dp],
             },
+            chol: Cholesky::default(),
+            chol6: Chol6::default(),
             Qrr: vec![0.0; m * m],
             S: vec![0.0; m * m],
             b: vec![0.0; m],
@@ -686,10 +713,9 @@ impl Dynamics {
         ch.inverse(E, dp, &mut vec![0.0; dp * dp]);
         // E HA_p, and HA_p^T E HA_p into S0
         let ha = |r: usize, col: usize| work.HAb[fp.mov[r / 6]][(r % 6, col)];
-        let nl = work.spd.nl;
         for col in 0..6 {
             for r in 0..dp {
-                *at_mut(&mut work.spd.YE, nl, r, col) =
+                *at_mut(&mut work.spd.YE, dp, r, col) =
                     (0..dp).map(|k| E[r + k * dp] * ha(k, col)).sum();
             }
         }
@@ -698,7 +724,7 @@ impl Dynamics {
         for col in 0..6 {
             for r in 0..6 {
                 SE[(r, col)] = (0..dp)
-                    .map(|k| ha(k, r) * at(&work.spd.YE, nl, k, col))
+                    .map(|k| ha(k, r) * at(&work.spd.YE, dp, k, col))
                     .sum();
             }
         }
@@ -709,12 +735,14 @@ impl Dynamics {
     /// The moving slots' part of `S` and `b` in the positive definite form:
     /// `N = E + R~_p = L L^T`, `W = L^-1 Y`, `S -= W^T W`; `psi = E phi_p`,
     /// `t = L^-1 psi`, `b += (H_0 A_c)_p^T psi - W^T t` (`HAb`, `phi`: the
-    /// workspace's).
+    /// workspace's), `chol` the factor of `N`: [`Chol6`] for one moving
+    /// slot (every loop then has fixed bounds), [`Cholesky`] for any number.
     #[allow(clippy::too_many_arguments)]
     #[inline(always)]
-    fn moving_spd(
+    fn moving_spd<C: SpdFactor>(
         &self,
         sp: &mut Spd,
+        chol: &mut C,
         apps: &[AppCache],
         phi: &[Vector6<f64>],
         HAb: &[Matrix6<f64>],
@@ -724,46 +752,52 @@ impl Dynamics {
     ) -> Result<()> {
         let fp = &self.fast;
         let m = self.m;
-        let dp = 6 * fp.mov.len();
-        let nl = sp.nl;
-        let (N, W) = (&mut sp.N, &mut sp.W);
-        N.copy_from_slice(&sp.E);
-        W.copy_from_slice(&sp.YE);
-        for (c, &s) in fp.mov.iter().enumerate() {
+        let dp = if C::N == 0 { 6 * fp.mov.len() } else { C::N };
+        let (nl, mov) = (sp.nl, &fp.mov[..dp / 6]);
+        let E = &sp.E[..dp * dp];
+        let (N, W) = (&mut sp.N[..dp * dp], &mut sp.W[..dp * nl]);
+        N.copy_from_slice(E);
+        W.copy_from_slice(&sp.YE[..dp * nl]);
+        for (c, &s) in mov.iter().enumerate() {
             let i = fp.body_apps[s - 1];
             let ac = &apps[i];
-            let hinge = self.apps[i].hinge;
-            for r in 0..6 {
-                let row = W[(6 * c + r) * nl..(6 * c + r + 1) * nl].as_flattened_mut();
-                for (col, x) in row[..6].iter_mut().enumerate() {
-                    N[6 * c + r + (6 * c + col) * dp] += ac.Rt[(r, col)];
-                    *x += ac.Atr[(r, col)];
+            for col in 0..6 {
+                let Nc = &mut N[(6 * c + col) * dp + 6 * c..][..6];
+                let Wc = &mut W[(col / 4) * dp + 6 * c..][..6];
+                for r in 0..6 {
+                    Nc[r] += ac.Rt[(r, col)];
+                    Wc[r][col % 4] += ac.Atr[(r, col)];
                 }
-                if let Some(j) = hinge {
-                    row[j] = ac.Ate[r];
+            }
+            if let Some(j) = self.apps[i].hinge {
+                let Wj = &mut W[(j / 4) * dp + 6 * c..][..6];
+                for (w, a) in Wj.iter_mut().zip(ac.Ate.iter()) {
+                    w[j % 4] = *a;
                 }
             }
         }
-        if !sp.chol.factor(N, dp) {
+        if !chol.factor(N, dp) {
             return Err(Error::numerical(
                 "equations of motion",
                 "the body's modal mass matrix became singular",
             ));
         }
-        sp.chol.forward_rows(W, nl);
-        // S -= W^T W by columns, four rows at a time (the driven hinges'
-        // columns are replaced later)
-        let Wf = W.as_flattened();
+        chol.forward_rows(W, dp, nl);
+        // S -= W^T W by columns, four rows at a time from the diagonal's
+        // (the LDL^T reads the lower triangle; the driven hinges' columns
+        // are replaced later)
         for col in 0..m {
             if driven.iter().any(|&(j, _)| j == col) {
                 continue;
             }
-            for (l, out) in S[col * m..(col + 1) * m].chunks_mut(4).enumerate() {
+            let (wc, cl) = (&W[(col / 4) * dp..][..dp], col % 4);
+            let rows = S[col * m..(col + 1) * m].chunks_mut(4).enumerate();
+            for (l, out) in rows.skip(col / 4) {
+                let wl = &W[l * dp..][..dp];
                 let mut acc = [0.0; 4];
-                for k in 0..dp {
-                    let (wc, wk) = (Wf[4 * nl * k + col], &W[k * nl + l]);
-                    for (a, w) in acc.iter_mut().zip(wk) {
-                        *a += wc * w;
+                for (u, w) in wc.iter().zip(wl) {
+                    for (a, x) in acc.iter_mut().zip(w) {
+                        *a += u[cl] * x;
                     }
                 }
                 for (x, a) in out.iter_mut().zip(acc) {
@@ -771,32 +805,28 @@ impl Dynamics {
                 }
             }
         }
-        let (psi, t) = (&mut sp.psi, &mut sp.t);
-        for (c, &s) in fp.mov.iter().enumerate() {
+        let (psi, t) = (&mut sp.psi[..dp], &mut sp.t[..dp]);
+        for (c, &s) in mov.iter().enumerate() {
             t[6 * c..6 * c + 6].copy_from_slice(phi[s].as_slice());
         }
         for (r, p) in psi.iter_mut().enumerate() {
-            *p = t
-                .iter()
-                .enumerate()
-                .map(|(k, tk)| sp.E[r + k * dp] * tk)
-                .sum();
+            *p = t.iter().enumerate().map(|(k, tk)| E[r + k * dp] * tk).sum();
         }
         t.copy_from_slice(psi);
-        sp.chol.forward(t);
+        chol.forward(t);
         // b -= W^T t, four rows at a time
         for (l, out) in b.chunks_mut(4).enumerate() {
             let mut acc = [0.0; 4];
-            for (k, tk) in t.iter().enumerate() {
-                for (a, w) in acc.iter_mut().zip(&W[k * nl + l]) {
-                    *a += tk * w;
+            for (tk, w) in t.iter().zip(&W[l * dp..][..dp]) {
+                for (a, x) in acc.iter_mut().zip(w) {
+                    *a += tk * x;
                 }
             }
             for (x, a) in out.iter_mut().zip(acc) {
                 *x -= a;
             }
         }
-        for (c, &s) in fp.mov.iter().enumerate() {
+        for (c, &s) in mov.iter().enumerate() {
             let hp = HAb[s].tr_mul(&Vector6::from_column_slice(&psi[6 * c..6 * c + 6]));
             for k in 0..6 {
                 b[k] += hp[k];
@@ -806,38 +836,45 @@ impl Dynamics {
     }
 
     /// The moving slots' `y` in the positive definite form, added to `by`:
-    /// `y_p = E (phi_p - (H_0 A_c)_p x_6 - L^-T (t - W x))`.
+    /// `y_p = E (phi_p - (H_0 A_c)_p x_6 - L^-T (t - W x))` (`chol` as in
+    /// [`Dynamics::moving_spd`]).
     #[inline(always)]
-    fn moving_spd_back(
+    fn moving_spd_back<C: SpdFactor>(
         &self,
         sp: &mut Spd,
+        chol: &C,
         phi: &[Vector6<f64>],
         HAb: &[Matrix6<f64>],
         x: &[f64],
         by: &mut [Vector6<f64>],
     ) {
         let fp = &self.fast;
-        let dp = 6 * fp.mov.len();
-        let nl = sp.nl;
+        let dp = if C::N == 0 { 6 * fp.mov.len() } else { C::N };
+        let (nl, mov) = (sp.nl, &fp.mov[..dp / 6]);
+        let (E, W, t) = (&sp.E[..dp * dp], &sp.W[..dp * nl], &sp.t[..dp]);
         let x6 = Vector6::from_column_slice(&x[..6]);
-        let q = &mut sp.q;
-        // q = t - W x
-        for (k, qk) in q.iter_mut().enumerate() {
-            let row = sp.W[k * nl..(k + 1) * nl].iter().flatten();
-            *qk = sp.t[k] - row.zip(x).map(|(w, x)| w * x).sum::<f64>();
+        let q = &mut sp.q[..dp];
+        // q = t - W x, by blocks of four columns
+        q.copy_from_slice(t);
+        for (l, xs) in x.chunks(4).enumerate() {
+            let mut xl = [0.0; 4];
+            xl[..xs.len()].copy_from_slice(xs);
+            for (qk, w) in q.iter_mut().zip(&W[l * dp..][..dp]) {
+                *qk -= (w[0] * xl[0] + w[1] * xl[1]) + (w[2] * xl[2] + w[3] * xl[3]);
+            }
         }
-        sp.chol.backward(q);
-        for (c, &s) in fp.mov.iter().enumerate() {
+        chol.backward(q);
+        for (c, &s) in mov.iter().enumerate() {
             let r = phi[s] - HAb[s] * x6;
             for k in 0..6 {
                 q[6 * c + k] = r[k] - q[6 * c + k];
             }
         }
-        for (c, &s) in fp.mov.iter().enumerate() {
+        for (c, &s) in mov.iter().enumerate() {
             let mut y = Vector6::zeros();
             for k in 0..6 {
                 let r = 6 * c + k;
-                y[k] = (0..dp).map(|l| sp.E[r + l * dp] * q[l]).sum();
+                y[k] = (0..dp).map(|l| E[r + l * dp] * q[l]).sum();
             }
             by[s] += y;
         }
@@ -938,7 +975,7 @@ impl Dynamics {
         if let Some(g) = &fp.body {
             let r = g.start..g.start + g.len;
             for s in 0..g.slots {
-                let (x, w) = project2(g.rows(s), &nu[r.clone()], &f[r.clone()]);
+                let (x, w) = project2(g.cols(s), &nu[r.clone()], &f[r.clone()]);
                 work.bx[s] = x;
                 work.bf[s] = w;
                 work.bu[s] = Vector6::zeros();
@@ -948,7 +985,7 @@ impl Dynamics {
         for (i, g) in fp.own.iter().enumerate() {
             if let Some(g) = g {
                 let r = g.start..g.start + g.len;
-                let (x, w) = project2(g.rows(0), &nu[r.clone()], &f[r]);
+                let (x, w) = project2(g.cols(0), &nu[r.clone()], &f[r]);
                 work.ax[i] = x;
                 work.af[i] = w;
             }
@@ -1099,15 +1136,12 @@ impl Dynamics {
                 b[k] -= b6[k];
             }
             if np > 0 && work.spd.on {
-                self.moving_spd(
-                    &mut work.spd,
-                    &work.apps,
-                    &work.phi,
-                    &work.HAb,
-                    driven,
-                    S,
-                    b,
-                )?;
+                let (sp, apps, phi, HAb) = (&mut work.spd, &work.apps, &work.phi, &work.HAb);
+                if np == 1 {
+                    self.moving_spd(sp, &mut work.chol6, apps, phi, HAb, driven, S, b)?;
+                } else {
+                    self.moving_spd(sp, &mut work.chol, apps, phi, HAb, driven, S, b)?;
+                }
             } else if np > 0 {
                 let (Ap, V, Z) = (&mut work.Ap, &mut work.V, &mut work.Z);
                 let HAb = &work.HAb;
@@ -1254,7 +1288,12 @@ impl Dynamics {
                 work.by[s] += work.apps[fp.body_apps[s - 1]].Atr * x6;
             }
             if work.spd.on {
-                self.moving_spd_back(&mut work.spd, &work.phi, &work.HAb, b, &mut work.by);
+                let (sp, phi, HAb, by) = (&mut work.spd, &work.phi, &work.HAb, &mut work.by);
+                if np == 1 {
+                    self.moving_spd_back(sp, &work.chol6, phi, HAb, b, by);
+                } else {
+                    self.moving_spd_back(sp, &work.chol, phi, HAb, b, by);
+                }
             }
             let mov: &[usize] = if work.spd.on { &[] } else { &fp.mov };
             for (c, &s) in mov.iter().enumerate() {
@@ -1322,16 +1361,17 @@ impl Dynamics {
 /// Four lanes of a row (the rows of the moving slots' products).
 type Lane = [f64; 4];
 
-/// Entry `(k, col)` of rows of `nl` lanes.
+/// Entry `(k, col)` of `n` rows stored by blocks of four columns (block
+/// `l`, columns `4 l .. 4 l + 4`: the `n` rows' lanes at `l n ..`).
 #[inline(always)]
-fn at(x: &[Lane], nl: usize, k: usize, col: usize) -> f64 {
-    x[k * nl + col / 4][col % 4]
+fn at(x: &[Lane], n: usize, k: usize, col: usize) -> f64 {
+    x[(col / 4) * n + k][col % 4]
 }
 
 /// [`at`], to write.
 #[inline(always)]
-fn at_mut(x: &mut [Lane], nl: usize, k: usize, col: usize) -> &mut f64 {
-    &mut x[k * nl + col / 4][col % 4]
+fn at_mut(x: &mut [Lane], n: usize, k: usize, col: usize) -> &mut f64 {
+    &mut x[(col / 4) * n + k][col % 4]
 }
 
 /// The system `(I + R~ B) K = R~` of a Woodbury elimination over the body

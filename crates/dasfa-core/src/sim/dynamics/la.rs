@@ -15,42 +15,28 @@ pub(super) fn rows6(Pr: &[f64], len: usize) -> [&[f64]; 6] {
     [p0, p1, p2, p3, p4, &p5[..len]]
 }
 
-/// `(P a, P b)` for `P` stored as 6 rows of `a.len()`; four partial sums per
-/// row so that the loop vectorises across modes.
+/// `(P a, P b)` for `P` (6 x `a.len()`) stored column by column, each
+/// column padded with zeros to 8: per mode one multiply-add of its column
+/// by `a_i` and by `b_i` into eight sums (two 4-lane registers each), no
+/// reductions at the end (the row-wise form with four partial sums per row
+/// needed twelve, and a scalar remainder: 2.4k of the 14.6k instructions of
+/// a DASFA 2.0 right-hand side, against about 0.7k this way).
 #[inline(always)]
-pub(super) fn project2(Pr: &[f64], a: &[f64], b: &[f64]) -> (Vector6<f64>, Vector6<f64>) {
+pub(super) fn project2(Pc: &[[f64; 8]], a: &[f64], b: &[f64]) -> (Vector6<f64>, Vector6<f64>) {
     let len = a.len();
-    let b = &b[..len];
-    let rows = rows6(Pr, len);
-    let mut sa = [[0.0f64; 4]; 6];
-    let mut sb = [[0.0f64; 4]; 6];
-    let nc = len - len % 4;
-    let mut i = 0;
-    while i < nc {
-        let x = &a[i..i + 4];
-        let y = &b[i..i + 4];
-        for r in 0..6 {
-            let p = &rows[r][i..i + 4];
-            for l in 0..4 {
-                sa[r][l] += p[l] * x[l];
-                sb[r][l] += p[l] * y[l];
-            }
+    let (Pc, b) = (&Pc[..len], &b[..len]);
+    let mut sa = [0.0f64; 8];
+    let mut sb = [0.0f64; 8];
+    for ((p, x), y) in Pc.iter().zip(a).zip(b) {
+        for l in 0..8 {
+            sa[l] += p[l] * x;
+            sb[l] += p[l] * y;
         }
-        i += 4;
     }
-    let mut pa = Vector6::zeros();
-    let mut pb = Vector6::zeros();
-    for r in 0..6 {
-        let mut ta = (sa[r][0] + sa[r][1]) + (sa[r][2] + sa[r][3]);
-        let mut tb = (sb[r][0] + sb[r][1]) + (sb[r][2] + sb[r][3]);
-        for k in nc..len {
-            ta += rows[r][k] * a[k];
-            tb += rows[r][k] * b[k];
-        }
-        pa[r] = ta;
-        pb[r] = tb;
-    }
-    (pa, pb)
+    (
+        Vector6::from_column_slice(&sa[..6]),
+        Vector6::from_column_slice(&sb[..6]),
+    )
 }
 
 /// `out = f - P^T y` for `P` stored as 6 rows of `out.len()`.
@@ -386,16 +372,40 @@ pub(crate) struct Cholesky {
     inv_diag: Vec<f64>,
 }
 
-impl Cholesky {
-    /// Factor `A` (`n x n`, symmetric; its lower triangle is read, column
-    /// `j` at `a[j n ..]`); `false` when `A` is not positive definite.
+/// A Cholesky factorisation `A = L L^T` of an SPD matrix and its
+/// substitutions, of a size known at run time ([`Cholesky`]) or fixed at
+/// compile time ([`Chol6`]), so that one kernel routine serves both.
+pub(crate) trait SpdFactor {
+    /// The size when it is fixed at compile time, else 0.
+    const N: usize;
+    /// Factor `A` (`n x n` column-major, symmetric; its upper triangle is
+    /// read: `A_ji`, `j <= i`, at `a[i n + j]`); `false` when `A` is not
+    /// positive definite.
+    fn factor(&mut self, a: &[f64], n: usize) -> bool;
+    /// `x = L^-1 x` (`x` of `n` entries, the factored size).
+    fn forward(&self, x: &mut [f64]);
+    /// `x = L^-T x` (`x` of `n` entries, the factored size).
+    fn backward(&self, x: &mut [f64]);
+    /// `Y = L^-1 Y` for `Y` of `n` rows (the factored size) and `4 nl`
+    /// columns stored by blocks of four columns: block `l` (columns `4 l ..
+    /// 4 l + 4`) holds the `n` rows' lanes at `Y[l n ..]`; the substitution
+    /// runs on the lanes of a block.
+    fn forward_rows(&self, Y: &mut [[f64; 4]], n: usize, nl: usize);
+}
+
+impl SpdFactor for Cholesky {
+    const N: usize = 0;
+
     #[inline(always)]
-    pub(crate) fn factor(&mut self, a: &[f64], n: usize) -> bool {
+    fn factor(&mut self, a: &[f64], n: usize) -> bool {
         self.n = n;
         self.l.resize(n * n, 0.0);
         self.inv_diag.resize(n, 0.0);
+        // slices of exact length: with `n` known where this is inlined,
+        // the loops below have fixed bounds and no checks
+        let (a, l, inv) = (&a[..n * n], &mut self.l[..n * n], &mut self.inv_diag[..n]);
         for i in 0..n {
-            let (done, rest) = self.l.split_at_mut(i * n);
+            let (done, rest) = l.split_at_mut(i * n);
             let li = &mut rest[..n];
             for j in 0..=i {
                 // A is symmetric: A_ij = A_ji, column i at a[i n ..]
@@ -406,70 +416,70 @@ impl Cholesky {
                 };
                 let s = a[i * n + j] - dot(&li[..j], lj);
                 if j < i {
-                    li[j] = s * self.inv_diag[j];
+                    li[j] = s * inv[j];
                 } else {
                     if s <= 0.0 || !s.is_finite() {
                         return false;
                     }
                     let d = s.sqrt();
                     li[i] = d;
-                    self.inv_diag[i] = 1.0 / d;
+                    inv[i] = 1.0 / d;
                 }
             }
         }
         true
     }
 
-    /// The smallest diagonal entry of `L`.
-    pub(crate) fn min_pivot(&self) -> f64 {
-        self.inv_diag
-            .iter()
-            .fold(f64::INFINITY, |a, r| a.min(1.0 / r))
-    }
-
-    /// `x = L^-1 x`.
     #[inline(always)]
-    pub(crate) fn forward(&self, x: &mut [f64]) {
-        let n = self.n;
+    fn forward(&self, x: &mut [f64]) {
+        let n = x.len();
+        debug_assert_eq!(n, self.n);
+        let (l, inv) = (&self.l[..n * n], &self.inv_diag[..n]);
         for i in 0..n {
-            let s = x[i] - dot(&self.l[i * n..i * n + i], &x[..i]);
-            x[i] = s * self.inv_diag[i];
+            let s = x[i] - dot(&l[i * n..i * n + i], &x[..i]);
+            x[i] = s * inv[i];
         }
     }
 
-    /// `x = L^-T x`.
     #[inline(always)]
-    pub(crate) fn backward(&self, x: &mut [f64]) {
-        let n = self.n;
+    fn backward(&self, x: &mut [f64]) {
+        let n = x.len();
+        debug_assert_eq!(n, self.n);
+        let (l, inv) = (&self.l[..n * n], &self.inv_diag[..n]);
         for i in (0..n).rev() {
-            let v = x[i] * self.inv_diag[i];
+            let v = x[i] * inv[i];
             x[i] = v;
-            for (xk, l) in x[..i].iter_mut().zip(&self.l[i * n..i * n + i]) {
+            for (xk, l) in x[..i].iter_mut().zip(&l[i * n..i * n + i]) {
                 *xk -= l * v;
             }
         }
     }
 
-    /// `Y = L^-1 Y` for `Y` of `n` rows of `nl` lanes of 4 stored row by
-    /// row: the substitution runs along the rows.
     #[inline(always)]
-    pub(crate) fn forward_rows(&self, Y: &mut [[f64; 4]], nl: usize) {
-        let n = self.n;
-        for i in 0..n {
-            let (done, rest) = Y.split_at_mut(i * nl);
-            for (l, yi) in rest[..nl].iter_mut().enumerate() {
-                let mut acc = *yi;
-                for (k, lik) in self.l[i * n..i * n + i].iter().enumerate() {
-                    for (a, w) in acc.iter_mut().zip(&done[k * nl + l]) {
-                        *a -= lik * w;
+    fn forward_rows(&self, Y: &mut [[f64; 4]], n: usize, nl: usize) {
+        debug_assert_eq!(n, self.n);
+        let (l, inv) = (&self.l[..n * n], &self.inv_diag[..n]);
+        for blk in Y[..n * nl].chunks_exact_mut(n) {
+            for i in 0..n {
+                let (done, rest) = blk.split_at_mut(i);
+                let mut acc = rest[0];
+                for (lik, w) in l[i * n..i * n + i].iter().zip(&*done) {
+                    for (a, x) in acc.iter_mut().zip(w) {
+                        *a -= lik * x;
                     }
                 }
-                for a in &mut acc {
-                    *a *= self.inv_diag[i];
-                }
-                *yi = acc;
+                rest[0] = acc.map(|a| a * inv[i]);
             }
         }
+    }
+}
+
+impl Cholesky {
+    /// The smallest diagonal entry of `L`.
+    pub(crate) fn min_pivot(&self) -> f64 {
+        self.inv_diag
+            .iter()
+            .fold(f64::INFINITY, |a, r| a.min(1.0 / r))
     }
 
     /// `A^-1` (`n x n`, symmetric) into `inv`, its columns `ld >= n` apart
@@ -506,6 +516,97 @@ impl Cholesky {
                     *o += ra * rb;
                 }
             }
+        }
+    }
+}
+
+/// The Cholesky factor of a 6 x 6 SPD matrix by columns (`l[c][r]`, rows
+/// `r >= c`), every loop of fixed length: unrolled where it is inlined (the
+/// runtime-sized [`Cholesky`] with `n = 6` was not: 1 400 instructions per
+/// factorisation, against about 150).
+#[derive(Debug, Clone, Copy, Default)]
+pub(crate) struct Chol6 {
+    l: [[f64; 6]; 6],
+    /// `1 / L_ii`.
+    inv_diag: [f64; 6],
+}
+
+impl SpdFactor for Chol6 {
+    const N: usize = 6;
+
+    #[inline(always)]
+    fn factor(&mut self, a: &[f64], n: usize) -> bool {
+        debug_assert_eq!(n, 6);
+        let (a, l) = (&a[..36], &mut self.l);
+        for (c, lc) in l.iter_mut().enumerate() {
+            for r in c..6 {
+                lc[r] = a[6 * r + c];
+            }
+        }
+        for j in 0..6 {
+            for k in 0..j {
+                let lk = l[k];
+                let w = lk[j];
+                for i in j..6 {
+                    l[j][i] -= lk[i] * w;
+                }
+            }
+            let s = l[j][j];
+            if s <= 0.0 || !s.is_finite() {
+                return false;
+            }
+            let d = s.sqrt();
+            let r = 1.0 / d;
+            self.inv_diag[j] = r;
+            l[j][j] = d;
+            for x in &mut l[j][j + 1..] {
+                *x *= r;
+            }
+        }
+        true
+    }
+
+    #[inline(always)]
+    fn forward(&self, x: &mut [f64]) {
+        let x = &mut x[..6];
+        for j in 0..6 {
+            let v = x[j] * self.inv_diag[j];
+            x[j] = v;
+            for (xi, lij) in x[j + 1..].iter_mut().zip(&self.l[j][j + 1..]) {
+                *xi -= lij * v;
+            }
+        }
+    }
+
+    #[inline(always)]
+    fn backward(&self, x: &mut [f64]) {
+        let x = &mut x[..6];
+        for i in (0..6).rev() {
+            let mut s = x[i];
+            for (lki, xk) in self.l[i][i + 1..].iter().zip(&x[i + 1..]) {
+                s -= lki * xk;
+            }
+            x[i] = s * self.inv_diag[i];
+        }
+    }
+
+    #[inline(always)]
+    fn forward_rows(&self, Y: &mut [[f64; 4]], n: usize, nl: usize) {
+        debug_assert_eq!(n, 6);
+        for blk in Y[..6 * nl].chunks_exact_mut(6) {
+            // the block's six lanes in registers
+            let mut v: [[f64; 4]; 6] = [blk[0], blk[1], blk[2], blk[3], blk[4], blk[5]];
+            for j in 0..6 {
+                let d = self.inv_diag[j];
+                let vj = v[j].map(|x| x * d);
+                v[j] = vj;
+                for (vi, lij) in v[j + 1..].iter_mut().zip(&self.l[j][j + 1..]) {
+                    for (a, w) in vi.iter_mut().zip(vj) {
+                        *a -= lij * w;
+                    }
+                }
+            }
+            blk.copy_from_slice(&v);
         }
     }
 }
@@ -613,7 +714,7 @@ mod tests {
             let err = (DVector::from_column_slice(&z) - &x).amax();
             assert!(err <= 1e-13, "n = {n}: |L^-T L^-1 A x - x| = {err:e}");
             let mut rows: Vec<[f64; 4]> = (0..n).map(|i| [b[i], x[i], 0.0, 0.0]).collect();
-            c.forward_rows(&mut rows, 1);
+            c.forward_rows(&mut rows, n, 1);
             let mut wx = x.as_slice().to_vec();
             c.forward(&mut wx);
             for i in 0..n {
@@ -632,5 +733,58 @@ mod tests {
         }
         let mut c = Cholesky::default();
         assert!(!c.factor(&[1.0, 2.0, 2.0, 1.0], 2));
+    }
+
+    /// The fixed 6 x 6 Cholesky factorisation and substitutions give the
+    /// runtime-sized ones' results (to rounding) on seeded random SPD
+    /// matrices, and a solution known in advance; an indefinite matrix is
+    /// refused.
+    #[test]
+    fn fixed_cholesky_matches_the_general_one() {
+        let mut seed = 11u64;
+        for _ in 0..20 {
+            let B = Matrix6::from_fn(|_, _| rnd(&mut seed));
+            let A = B * B.transpose() + Matrix6::identity() * 0.1;
+            let x = Vector6::from_fn(|_, _| rnd(&mut seed));
+            let b = A * x;
+            let (mut c, mut c6) = (Cholesky::default(), Chol6::default());
+            assert!(c.factor(A.as_slice(), 6) && c6.factor(A.as_slice(), 6));
+            let (mut z, mut z6) = (b.as_slice().to_vec(), b.as_slice().to_vec());
+            c.forward(&mut z);
+            c6.forward(&mut z6);
+            let close = |u: &[f64], v: &[f64], what: &str| {
+                for (p, q) in u.iter().zip(v) {
+                    assert!(
+                        (p - q).abs() <= 1e-12 * p.abs().max(1.0),
+                        "{what}: {p} vs {q}"
+                    );
+                }
+            };
+            close(&z, &z6, "forward");
+            let rows: Vec<[f64; 4]> = (0..6).map(|i| [b[i], x[i], 1.0, 0.0]).collect();
+            let rows2: Vec<[f64; 4]> = (0..6).map(|i| [x[i], 0.0, 0.0, b[i]]).collect();
+            // two blocks of four columns: each as the vector substitution
+            let mut two: Vec<[f64; 4]> = rows.iter().chain(&rows2).copied().collect();
+            let mut gen = two.clone();
+            c6.forward_rows(&mut two, 6, 2);
+            c.forward_rows(&mut gen, 6, 2);
+            for (k, (p, q)) in two.iter().zip(&gen).enumerate() {
+                close(p, q, "forward_rows");
+                let (blk, i) = (k / 6, k % 6);
+                for lane in 0..4 {
+                    let mut col: Vec<f64> = (0..6).map(|r| [&rows, &rows2][blk][r][lane]).collect();
+                    c.forward(&mut col);
+                    close(&[p[lane]], &[col[i]], "forward_rows against forward");
+                }
+            }
+            c.backward(&mut z);
+            c6.backward(&mut z6);
+            close(&z, &z6, "backward");
+            close(&z6, x.as_slice(), "L^-T L^-1 A x = x");
+        }
+        let mut c6 = Chol6::default();
+        let mut A = Matrix6::<f64>::identity();
+        A[(5, 5)] = -1.0;
+        assert!(!c6.factor(A.as_slice(), 6));
     }
 }
