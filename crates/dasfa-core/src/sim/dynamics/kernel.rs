@@ -955,6 +955,9 @@ impl Dynamics {
             }
             work.st_ready = true;
         }
+        // the moving slots that the general form of their elimination takes
+        // (none when the positive definite one does)
+        let general_mov: &[usize] = if work.spd.on { &[] } else { &fp.mov };
         // Q_rr, and S = Q_rr - sum_i A_i^T G_i A_i: the hinge DOFs' terms
         let (Qrr, S) = (&mut work.Qrr, &mut work.S);
         Qrr.copy_from_slice(&work.Qrr0);
@@ -1123,8 +1126,7 @@ impl Dynamics {
             let phi = &work.phi;
             let mut b6 = phi[0];
             // (the moving slots' part cancels in the positive definite form)
-            let mov: &[usize] = if work.spd.on { &[] } else { &fp.mov };
-            for &s in fp.stat.iter().chain(mov) {
+            for &s in fp.stat.iter().chain(general_mov) {
                 let i = fp.body_apps[s - 1];
                 let ac = &work.apps[i];
                 b6 += ac.Atr.tr_mul(&phi[s]);
@@ -1295,8 +1297,7 @@ impl Dynamics {
                     self.moving_spd_back(sp, &work.chol, phi, HAb, b, by);
                 }
             }
-            let mov: &[usize] = if work.spd.on { &[] } else { &fp.mov };
-            for (c, &s) in mov.iter().enumerate() {
+            for (c, &s) in general_mov.iter().enumerate() {
                 let i = fp.body_apps[s - 1];
                 let ac = &work.apps[i];
                 let mut y = ac.Atr * x6 + Z[c + np * m];
