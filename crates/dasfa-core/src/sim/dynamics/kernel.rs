@@ -92,6 +92,7 @@ impl Group {
     fn rows(&self, s: usize) -> &[f64] {
         &self.Pr[6 * s * self.len..6 * (s + 1) * self.len]
     }
+    /// Slot `s`'s projection column by column (padded to 8).
     fn cols(&self, s: usize) -> &[[f64; 8]] {
         &self.Pc[s * self.len..(s + 1) * self.len]
     }
