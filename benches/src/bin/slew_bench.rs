@@ -253,7 +253,7 @@ fn modes_scaling() {
         let dy = Dynamics::new(&asm, &model, Equations::Full).expect("dynamics");
         let n = dy.n();
         let turning: Vec<usize> = (0..dy.angles(|_| 0.0).len()).collect();
-        let us = time_accelerations(&dy, 0.3, &turning, (2_000_000 / (3 * k)).max(1000));
+        let us = time_accelerations(&dy, 0.3, &turning, (20_000_000 / (3 * k)).max(10_000));
         println!("| {k} | {n} | {us:.2} | {:.4} |", us / (3 * k) as f64);
     }
 }

@@ -41,7 +41,7 @@
 //!    LU, `V` or `Z`; the moving slots' parts of the right side and of the
 //!    modes' back substitution follow the same way (`moving_spd`). With one
 //!    moving slot (DASFA 2.0's turning array) `N` is 6 x 6 and its factor a
-//!    fixed-size [`Chol6`]: every loop of that part has a length known at
+//!    fixed-size [`CholN`]: every loop of that part has a length known at
 //!    compile time (unrolled, no bounds checks).
 //! 3. `S x_r = rhs` (m x m, LDL^T on the lower triangle; the rigid body's
 //!    6 x 6 alone, unrolled, when every hinge DOF is driven), then the modes back
@@ -64,7 +64,7 @@
 use nalgebra::{DMatrix, Matrix3, Matrix6, Matrix6xX, Vector3, Vector6};
 
 use super::la::{
-    back2, back_acc, ldlt6_solve, ldlt_solve, lu_solve, project2, solve6, Chol6, Cholesky,
+    back2, back_acc, ldlt6_solve, ldlt_solve, lu_solve, project2, solve6, CholN, Cholesky,
     SpdFactor,
 };
 use super::{app_blocks, AppBlocks, AppDyn, Dynamics, Equations};
@@ -267,10 +267,12 @@ pub struct Workspace {
     Kp: Vec<f64>,
     Kpb: Vec<Matrix6<f64>>,
     /// The moving slots' part in its positive definite form, and the
-    /// Cholesky factor of its `N` (`chol6` for one moving slot).
+    /// Cholesky factor of its `N` (`chol6` for one moving slot, `chol` for
+    /// more: a fixed-size 12 x 12 factor for two took fewer instructions but
+    /// more time, `slew_bench --modes` 4.2 against 3.8 us at 20 modes).
     spd: Spd,
     chol: Cholesky,
-    chol6: Chol6,
+    chol6: CholN<6>,
     Qrr: Vec<f64>,
     S: Vec<f64>,
     b: Vec<f64>,
@@ -523,7 +525,7 @@ impl Dynamics {
                 q: vec![0.0; dp],
             },
             chol: Cholesky::default(),
-            chol6: Chol6::default(),
+            chol6: CholN::default(),
             Qrr: vec![0.0; m * m],
             S: vec![0.0; m * m],
             b: vec![0.0; m],
@@ -736,7 +738,7 @@ impl Dynamics {
     /// The moving slots' part of `S` and `b` in the positive definite form:
     /// `N = E + R~_p = L L^T`, `W = L^-1 Y`, `S -= W^T W`; `psi = E phi_p`,
     /// `t = L^-1 psi`, `b += (H_0 A_c)_p^T psi - W^T t` (`HAb`, `phi`: the
-    /// workspace's), `chol` the factor of `N`: [`Chol6`] for one moving
+    /// workspace's), `chol` the factor of `N`: [`CholN`] for one moving
     /// slot (every loop then has fixed bounds), [`Cholesky`] for any number.
     #[allow(clippy::too_many_arguments)]
     #[inline(always)]
@@ -753,7 +755,11 @@ impl Dynamics {
     ) -> Result<()> {
         let fp = &self.fast;
         let m = self.m;
-        let dp = if C::N == 0 { 6 * fp.mov.len() } else { C::N };
+        let dp = if C::SIZE == 0 {
+            6 * fp.mov.len()
+        } else {
+            C::SIZE
+        };
         let (nl, mov) = (sp.nl, &fp.mov[..dp / 6]);
         let E = &sp.E[..dp * dp];
         let (N, W) = (&mut sp.N[..dp * dp], &mut sp.W[..dp * nl]);
@@ -850,7 +856,11 @@ impl Dynamics {
         by: &mut [Vector6<f64>],
     ) {
         let fp = &self.fast;
-        let dp = if C::N == 0 { 6 * fp.mov.len() } else { C::N };
+        let dp = if C::SIZE == 0 {
+            6 * fp.mov.len()
+        } else {
+            C::SIZE
+        };
         let (nl, mov) = (sp.nl, &fp.mov[..dp / 6]);
         let (E, W, t) = (&sp.E[..dp * dp], &sp.W[..dp * nl], &sp.t[..dp]);
         let x6 = Vector6::from_column_slice(&x[..6]);

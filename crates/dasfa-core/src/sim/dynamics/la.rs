@@ -374,10 +374,10 @@ pub(crate) struct Cholesky {
 
 /// A Cholesky factorisation `A = L L^T` of an SPD matrix and its
 /// substitutions, of a size known at run time ([`Cholesky`]) or fixed at
-/// compile time ([`Chol6`]), so that one kernel routine serves both.
+/// compile time ([`CholN`]), so that one kernel routine serves both.
 pub(crate) trait SpdFactor {
     /// The size when it is fixed at compile time, else 0.
-    const N: usize;
+    const SIZE: usize;
     /// Factor `A` (`n x n` column-major, symmetric; its upper triangle is
     /// read: `A_ji`, `j <= i`, at `a[i n + j]`); `false` when `A` is not
     /// positive definite.
@@ -394,7 +394,7 @@ pub(crate) trait SpdFactor {
 }
 
 impl SpdFactor for Cholesky {
-    const N: usize = 0;
+    const SIZE: usize = 0;
 
     #[inline(always)]
     fn factor(&mut self, a: &[f64], n: usize) -> bool {
@@ -520,34 +520,44 @@ impl Cholesky {
     }
 }
 
-/// The Cholesky factor of a 6 x 6 SPD matrix by columns (`l[c][r]`, rows
-/// `r >= c`), every loop of fixed length: unrolled where it is inlined (the
-/// runtime-sized [`Cholesky`] with `n = 6` was not: 1 400 instructions per
-/// factorisation, against about 150).
-#[derive(Debug, Clone, Copy, Default)]
-pub(crate) struct Chol6 {
-    l: [[f64; 6]; 6],
+/// The Cholesky factor of an `N x N` SPD matrix by columns (`l[c][r]`,
+/// rows `r >= c`), every loop of fixed length: unrolled where it is inlined
+/// (the runtime-sized [`Cholesky`] with `n = 6` was not: 1 400 instructions
+/// per factorisation, against about 360 with `N = 6`). The kernel uses
+/// `N = 6` (one turning appendage on the body); the tests check 6 and 12.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct CholN<const N: usize> {
+    l: [[f64; N]; N],
     /// `1 / L_ii`.
-    inv_diag: [f64; 6],
+    inv_diag: [f64; N],
 }
 
-impl SpdFactor for Chol6 {
-    const N: usize = 6;
+impl<const N: usize> Default for CholN<N> {
+    fn default() -> Self {
+        CholN {
+            l: [[0.0; N]; N],
+            inv_diag: [0.0; N],
+        }
+    }
+}
+
+impl<const N: usize> SpdFactor for CholN<N> {
+    const SIZE: usize = N;
 
     #[inline(always)]
     fn factor(&mut self, a: &[f64], n: usize) -> bool {
-        debug_assert_eq!(n, 6);
-        let (a, l) = (&a[..36], &mut self.l);
+        debug_assert_eq!(n, N);
+        let (a, l) = (&a[..N * N], &mut self.l);
         for (c, lc) in l.iter_mut().enumerate() {
-            for r in c..6 {
-                lc[r] = a[6 * r + c];
+            for r in c..N {
+                lc[r] = a[N * r + c];
             }
         }
-        for j in 0..6 {
+        for j in 0..N {
             for k in 0..j {
                 let lk = l[k];
                 let w = lk[j];
-                for i in j..6 {
+                for i in j..N {
                     l[j][i] -= lk[i] * w;
                 }
             }
@@ -568,8 +578,8 @@ impl SpdFactor for Chol6 {
 
     #[inline(always)]
     fn forward(&self, x: &mut [f64]) {
-        let x = &mut x[..6];
-        for j in 0..6 {
+        let x = &mut x[..N];
+        for j in 0..N {
             let v = x[j] * self.inv_diag[j];
             x[j] = v;
             for (xi, lij) in x[j + 1..].iter_mut().zip(&self.l[j][j + 1..]) {
@@ -580,8 +590,8 @@ impl SpdFactor for Chol6 {
 
     #[inline(always)]
     fn backward(&self, x: &mut [f64]) {
-        let x = &mut x[..6];
-        for i in (0..6).rev() {
+        let x = &mut x[..N];
+        for i in (0..N).rev() {
             let mut s = x[i];
             for (lki, xk) in self.l[i][i + 1..].iter().zip(&x[i + 1..]) {
                 s -= lki * xk;
@@ -592,11 +602,11 @@ impl SpdFactor for Chol6 {
 
     #[inline(always)]
     fn forward_rows(&self, Y: &mut [[f64; 4]], n: usize, nl: usize) {
-        debug_assert_eq!(n, 6);
-        for blk in Y[..6 * nl].chunks_exact_mut(6) {
-            // the block's six lanes in registers
-            let mut v: [[f64; 4]; 6] = [blk[0], blk[1], blk[2], blk[3], blk[4], blk[5]];
-            for j in 0..6 {
+        debug_assert_eq!(n, N);
+        for blk in Y[..N * nl].chunks_exact_mut(N) {
+            // the block's lanes in registers
+            let mut v: [[f64; 4]; N] = std::array::from_fn(|i| blk[i]);
+            for j in 0..N {
                 let d = self.inv_diag[j];
                 let vj = v[j].map(|x| x * d);
                 v[j] = vj;
@@ -735,56 +745,61 @@ mod tests {
         assert!(!c.factor(&[1.0, 2.0, 2.0, 1.0], 2));
     }
 
-    /// The fixed 6 x 6 Cholesky factorisation and substitutions give the
-    /// runtime-sized ones' results (to rounding) on seeded random SPD
-    /// matrices, and a solution known in advance; an indefinite matrix is
-    /// refused.
+    /// The fixed-size Cholesky factorisation and substitutions (`N` = 6,
+    /// the kernel's size, and 12) give the runtime-sized ones' results (to
+    /// rounding) on seeded random SPD matrices, and a solution known in
+    /// advance; an indefinite matrix is refused.
     #[test]
     fn fixed_cholesky_matches_the_general_one() {
+        check_fixed::<6>();
+        check_fixed::<12>();
+    }
+
+    fn check_fixed<const N: usize>() {
         let mut seed = 11u64;
+        let close = |u: &[f64], v: &[f64], what: &str| {
+            for (p, q) in u.iter().zip(v) {
+                assert!(
+                    (p - q).abs() <= 1e-12 * p.abs().max(1.0),
+                    "N = {N}, {what}: {p} vs {q}"
+                );
+            }
+        };
         for _ in 0..20 {
-            let B = Matrix6::from_fn(|_, _| rnd(&mut seed));
-            let A = B * B.transpose() + Matrix6::identity() * 0.1;
-            let x = Vector6::from_fn(|_, _| rnd(&mut seed));
-            let b = A * x;
-            let (mut c, mut c6) = (Cholesky::default(), Chol6::default());
-            assert!(c.factor(A.as_slice(), 6) && c6.factor(A.as_slice(), 6));
-            let (mut z, mut z6) = (b.as_slice().to_vec(), b.as_slice().to_vec());
+            let B = DMatrix::from_fn(N, N, |_, _| rnd(&mut seed));
+            let A = &B * B.transpose() + DMatrix::identity(N, N) * 0.1;
+            let x = DVector::from_fn(N, |_, _| rnd(&mut seed));
+            let b = &A * &x;
+            let (mut c, mut cf) = (Cholesky::default(), CholN::<N>::default());
+            assert!(c.factor(A.as_slice(), N) && cf.factor(A.as_slice(), N));
+            let (mut z, mut zf) = (b.as_slice().to_vec(), b.as_slice().to_vec());
             c.forward(&mut z);
-            c6.forward(&mut z6);
-            let close = |u: &[f64], v: &[f64], what: &str| {
-                for (p, q) in u.iter().zip(v) {
-                    assert!(
-                        (p - q).abs() <= 1e-12 * p.abs().max(1.0),
-                        "{what}: {p} vs {q}"
-                    );
-                }
-            };
-            close(&z, &z6, "forward");
-            let rows: Vec<[f64; 4]> = (0..6).map(|i| [b[i], x[i], 1.0, 0.0]).collect();
-            let rows2: Vec<[f64; 4]> = (0..6).map(|i| [x[i], 0.0, 0.0, b[i]]).collect();
+            cf.forward(&mut zf);
+            close(&z, &zf, "forward");
+            let rows: Vec<[f64; 4]> = (0..N).map(|i| [b[i], x[i], 1.0, 0.0]).collect();
+            let rows2: Vec<[f64; 4]> = (0..N).map(|i| [x[i], 0.0, 0.0, b[i]]).collect();
             // two blocks of four columns: each as the vector substitution
             let mut two: Vec<[f64; 4]> = rows.iter().chain(&rows2).copied().collect();
             let mut gen = two.clone();
-            c6.forward_rows(&mut two, 6, 2);
-            c.forward_rows(&mut gen, 6, 2);
+            cf.forward_rows(&mut two, N, 2);
+            c.forward_rows(&mut gen, N, 2);
             for (k, (p, q)) in two.iter().zip(&gen).enumerate() {
                 close(p, q, "forward_rows");
-                let (blk, i) = (k / 6, k % 6);
+                let (blk, i) = (k / N, k % N);
                 for lane in 0..4 {
-                    let mut col: Vec<f64> = (0..6).map(|r| [&rows, &rows2][blk][r][lane]).collect();
+                    let mut col: Vec<f64> = (0..N).map(|r| [&rows, &rows2][blk][r][lane]).collect();
                     c.forward(&mut col);
                     close(&[p[lane]], &[col[i]], "forward_rows against forward");
                 }
             }
             c.backward(&mut z);
-            c6.backward(&mut z6);
-            close(&z, &z6, "backward");
-            close(&z6, x.as_slice(), "L^-T L^-1 A x = x");
+            cf.backward(&mut zf);
+            close(&z, &zf, "backward");
+            close(&zf, x.as_slice(), "L^-T L^-1 A x = x");
         }
-        let mut c6 = Chol6::default();
-        let mut A = Matrix6::<f64>::identity();
-        A[(5, 5)] = -1.0;
-        assert!(!c6.factor(A.as_slice(), 6));
+        let mut cf = CholN::<N>::default();
+        let mut A = DMatrix::<f64>::identity(N, N);
+        A[(N - 1, N - 1)] = -1.0;
+        assert!(!cf.factor(A.as_slice(), N));
     }
 }
