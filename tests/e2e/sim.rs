@@ -991,84 +991,83 @@ fn fast_right_hand_side_equals_reference_dasfa2() {
     // the body with four modes too: they cannot move an array's node in
     // all six directions, so the kernel eliminates a turning array's node by
     // its general (LU) form instead of the positive definite one
-    for (few, k0, k1) in [false, true].into_iter().flat_map(|few| {
+    let cases = [false, true].into_iter().flat_map(|few| {
         kinds
             .into_iter()
             .flat_map(move |k0| kinds.map(|k1| (few, k0, k1)))
-    }) {
-        {
-            let mut sc = doc.spacecraft.clone();
-            sc.appendages[0].hinge.kind = k0;
-            sc.appendages[1].hinge.kind = k1;
-            if few {
-                let body = sc.body.as_mut().unwrap();
-                body.data = body.data.select_modes(&[0, 1, 2, 3]);
-                body.damping.truncate(4);
-            }
-            let asm = Assembler::new(&sc).unwrap();
-            let model = asm.assemble().unwrap();
-            for eq in [Equations::Full, Equations::Paper] {
-                let dy = dasfa_core::sim::Dynamics::new(&asm, &model, eq).unwrap();
-                let n = dy.n();
-                let mut work = dy.workspace();
-                for trial in 0..4 {
-                    let theta: Vec<f64> = (0..3)
-                        .map(|i| match model.layout.hinge[i] {
-                            Some(_) => rnd() * 3.0,
-                            None => dy.neutral_angle(i),
-                        })
-                        .collect();
-                    let nu: Vec<f64> = (0..n).map(|_| 0.3 * rnd()).collect();
-                    let f: Vec<f64> = (0..n).map(|_| 2.0 * rnd()).collect();
-                    let driven: Vec<(usize, f64)> = (0..2)
-                        .filter(|&i| sc.appendages[i].hinge.kind == HingeKind::Driven)
-                        .map(|i| (model.layout.hinge[i].unwrap(), 0.7 * rnd()))
-                        .collect();
-                    let full = dy
-                        .evaluate(
-                            &theta,
-                            &DVector::from_column_slice(&nu),
-                            &DVector::from_column_slice(&f),
-                            &driven,
-                        )
-                        .unwrap();
-                    let reference = full.nudot.clone();
-                    let mut ff = f.clone();
-                    let mut fast = vec![0.0; n];
-                    dy.accelerations(&theta, &nu, &mut ff, &driven, &mut work, &mut fast)
-                        .unwrap();
-                    let what = format!("{k0:?}/{k1:?}, {eq:?}, trial {trial}, few {few}");
-                    assert_same_solution(&dy, &theta, &driven, &reference, &fast, None, &what);
-                    // a log sample's momentum, energy and drive torques from
-                    // the kernel's accelerations and total force
-                    let sample = dy.evaluation_of(
+    });
+    for (few, k0, k1) in cases {
+        let mut sc = doc.spacecraft.clone();
+        sc.appendages[0].hinge.kind = k0;
+        sc.appendages[1].hinge.kind = k1;
+        if few {
+            let body = sc.body.as_mut().unwrap();
+            body.data = body.data.select_modes(&[0, 1, 2, 3]);
+            body.damping.truncate(4);
+        }
+        let asm = Assembler::new(&sc).unwrap();
+        let model = asm.assemble().unwrap();
+        for eq in [Equations::Full, Equations::Paper] {
+            let dy = dasfa_core::sim::Dynamics::new(&asm, &model, eq).unwrap();
+            let n = dy.n();
+            let mut work = dy.workspace();
+            for trial in 0..4 {
+                let theta: Vec<f64> = (0..3)
+                    .map(|i| match model.layout.hinge[i] {
+                        Some(_) => rnd() * 3.0,
+                        None => dy.neutral_angle(i),
+                    })
+                    .collect();
+                let nu: Vec<f64> = (0..n).map(|_| 0.3 * rnd()).collect();
+                let f: Vec<f64> = (0..n).map(|_| 2.0 * rnd()).collect();
+                let driven: Vec<(usize, f64)> = (0..2)
+                    .filter(|&i| sc.appendages[i].hinge.kind == HingeKind::Driven)
+                    .map(|i| (model.layout.hinge[i].unwrap(), 0.7 * rnd()))
+                    .collect();
+                let full = dy
+                    .evaluate(
                         &theta,
                         &DVector::from_column_slice(&nu),
-                        DVector::from_column_slice(&fast),
-                        &ff,
+                        &DVector::from_column_slice(&f),
                         &driven,
-                    );
-                    let pm = full.momentum.amax();
+                    )
+                    .unwrap();
+                let reference = full.nudot.clone();
+                let mut ff = f.clone();
+                let mut fast = vec![0.0; n];
+                dy.accelerations(&theta, &nu, &mut ff, &driven, &mut work, &mut fast)
+                    .unwrap();
+                let what = format!("{k0:?}/{k1:?}, {eq:?}, trial {trial}, few {few}");
+                assert_same_solution(&dy, &theta, &driven, &reference, &fast, None, &what);
+                // a log sample's momentum, energy and drive torques from
+                // the kernel's accelerations and total force
+                let sample = dy.evaluation_of(
+                    &theta,
+                    &DVector::from_column_slice(&nu),
+                    DVector::from_column_slice(&fast),
+                    &ff,
+                    &driven,
+                );
+                let pm = full.momentum.amax();
+                assert!(
+                    (&sample.momentum - &full.momentum).amax() <= 1e-13 * pm,
+                    "{what}: momentum"
+                );
+                assert!(
+                    (sample.kinetic - full.kinetic).abs() <= 1e-13 * full.kinetic,
+                    "{what}: kinetic energy"
+                );
+                let tm = full
+                    .drive_torque
+                    .iter()
+                    .fold(1e-300f64, |a, t| a.max(t.abs()));
+                // (M nudot)_j - f_j of two accelerations that agree to
+                // assert_same_solution's tolerance (~1e-13 of cond M)
+                for (a, b) in sample.drive_torque.iter().zip(&full.drive_torque) {
                     assert!(
-                        (&sample.momentum - &full.momentum).amax() <= 1e-13 * pm,
-                        "{what}: momentum"
+                        (a - b).abs() <= 1e-11 * tm,
+                        "{what}: drive torque {a} against {b}"
                     );
-                    assert!(
-                        (sample.kinetic - full.kinetic).abs() <= 1e-13 * full.kinetic,
-                        "{what}: kinetic energy"
-                    );
-                    let tm = full
-                        .drive_torque
-                        .iter()
-                        .fold(1e-300f64, |a, t| a.max(t.abs()));
-                    // (M nudot)_j - f_j of two accelerations that agree to
-                    // assert_same_solution's tolerance (~1e-13 of cond M)
-                    for (a, b) in sample.drive_torque.iter().zip(&full.drive_torque) {
-                        assert!(
-                            (a - b).abs() <= 1e-11 * tm,
-                            "{what}: drive torque {a} against {b}"
-                        );
-                    }
                 }
             }
         }

@@ -1654,7 +1654,8 @@ impl pulp::WithSimd for ImplicitFactor<'_> {
     #[inline(always)]
     fn with_simd<S: pulp::Simd>(self, _simd: S) -> bool {
         let ImplicitFactor { im, n } = self;
-        if !dynamics::la::SpdFactor::factor(&mut im.chol, &im.S, n) {
+        use dynamics::la::SpdFactor;
+        if !im.chol.factor(&im.S, n) {
             return false;
         }
         // the solves (four per step) are then products with the inverse;

@@ -468,6 +468,8 @@ impl Dynamics {
         let rb = 6 * ns;
         let (ds, dp) = (6 * fp.stat.len(), 6 * fp.mov.len());
         let m = self.m;
+        // blocks of four columns of m (the moving slots' W)
+        let nl = m.div_ceil(4);
         let na = self.apps.len();
         let z6 = Matrix6::zeros();
         let zb = AppBlocks::zeros();
@@ -515,11 +517,11 @@ impl Dynamics {
             Kpb: vec![z6; (dp / 6) * (dp / 6)],
             spd: Spd {
                 on: false,
-                nl: m.div_ceil(4),
+                nl,
                 E: vec![0.0; dp * dp],
-                YE: vec![[0.0; 4]; dp * m.div_ceil(4)],
+                YE: vec![[0.0; 4]; dp * nl],
                 N: vec![0.0; dp * dp],
-                W: vec![[0.0; 4]; dp * m.div_ceil(4)],
+                W: vec![[0.0; 4]; dp * nl],
                 psi: vec![0.0; dp],
                 t: vec![0.0; dp],
                 q: vec![0.0; dp],
@@ -755,11 +757,7 @@ impl Dynamics {
     ) -> Result<()> {
         let fp = &self.fast;
         let m = self.m;
-        let dp = if C::SIZE == 0 {
-            6 * fp.mov.len()
-        } else {
-            C::SIZE
-        };
+        let dp = C::size(6 * fp.mov.len());
         let (nl, mov) = (sp.nl, &fp.mov[..dp / 6]);
         let E = &sp.E[..dp * dp];
         let (N, W) = (&mut sp.N[..dp * dp], &mut sp.W[..dp * nl]);
@@ -856,11 +854,7 @@ impl Dynamics {
         by: &mut [Vector6<f64>],
     ) {
         let fp = &self.fast;
-        let dp = if C::SIZE == 0 {
-            6 * fp.mov.len()
-        } else {
-            C::SIZE
-        };
+        let dp = C::size(6 * fp.mov.len());
         let (nl, mov) = (sp.nl, &fp.mov[..dp / 6]);
         let (E, W, t) = (&sp.E[..dp * dp], &sp.W[..dp * nl], &sp.t[..dp]);
         let x6 = Vector6::from_column_slice(&x[..6]);
@@ -1370,7 +1364,8 @@ impl Dynamics {
     }
 }
 
-/// Four lanes of a row (the rows of the moving slots' products).
+/// Four columns of a row (the moving slots' `W` and `YE`, by blocks of
+/// four columns: [`at`]).
 type Lane = [f64; 4];
 
 /// Entry `(k, col)` of `n` rows stored by blocks of four columns (block

@@ -19,8 +19,8 @@ pub(super) fn rows6(Pr: &[f64], len: usize) -> [&[f64]; 6] {
 /// column padded with zeros to 8: per mode one multiply-add of its column
 /// by `a_i` and by `b_i` into eight sums (two 4-lane registers each), no
 /// reductions at the end (the row-wise form with four partial sums per row
-/// needed twelve, and a scalar remainder: 2.4k of the 14.6k instructions of
-/// a DASFA 2.0 right-hand side, against about 0.7k this way).
+/// needed twelve, and a scalar remainder: 2.6k of the 14.6k instructions of
+/// a DASFA 2.0 right-hand side, against about 1.0k this way).
 #[inline(always)]
 pub(super) fn project2(Pc: &[[f64; 8]], a: &[f64], b: &[f64]) -> (Vector6<f64>, Vector6<f64>) {
     let len = a.len();
@@ -378,6 +378,16 @@ pub(crate) struct Cholesky {
 pub(crate) trait SpdFactor {
     /// The size when it is fixed at compile time, else 0.
     const SIZE: usize;
+    /// The size to factor: [`SpdFactor::SIZE`] when fixed (a constant where
+    /// this is inlined), else `n`.
+    #[inline(always)]
+    fn size(n: usize) -> usize {
+        if Self::SIZE == 0 {
+            n
+        } else {
+            Self::SIZE
+        }
+    }
     /// Factor `A` (`n x n` column-major, symmetric; its upper triangle is
     /// read: `A_ji`, `j <= i`, at `a[i n + j]`); `false` when `A` is not
     /// positive definite.
